@@ -1,0 +1,2 @@
+//! Benchmarks of the kernel loops (filled in below).
+fn main() {}

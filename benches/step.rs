@@ -1,0 +1,2 @@
+//! Benchmark of one full step (filled in below).
+fn main() {}

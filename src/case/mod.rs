@@ -1,0 +1,171 @@
+//! Case files: TOML → [`CaseFile`] (schema) → [`ResolvedCase`] (every derived quantity computed
+//! and checked).
+//!
+//! Loading reads the file, applies `--set KEY=VALUE` overrides to the parsed table by dotted
+//! path, and deserialises with unknown keys rejected. Every failure is a [`CaseError`] that
+//! names the file, the key and what is wrong, in one paragraph.
+
+mod overrides;
+mod resolve;
+pub mod schema;
+
+pub use overrides::apply_override;
+pub use resolve::{resolve, ResolvedCase, ResolvedPhase, TimeStepLimits};
+pub use schema::CaseFile;
+
+use std::path::{Path, PathBuf};
+
+/// A case that cannot be used, with the file, the key and the reason.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read the case file: {source}")]
+    Read {
+        /// The case file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// TOML syntax error.
+    #[error("{file}: TOML syntax error at line {line}, column {column}: {message}")]
+    Syntax {
+        /// The case file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser says.
+        message: String,
+    },
+    /// A key is unknown, missing or has the wrong type or value.
+    #[error("{file}: key `{key}`: {message}")]
+    Invalid {
+        /// The case file.
+        file: PathBuf,
+        /// Dotted key path.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A `--set` override cannot be applied.
+    #[error("{file}: --set {assignment}: {message}")]
+    Override {
+        /// The case file.
+        file: PathBuf,
+        /// The `KEY=VALUE` text.
+        assignment: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Reads, overrides and deserialises a case file.
+pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, path, overrides)
+}
+
+/// Parses case text (`path` is used in messages only).
+pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let (line, column) = e
+            .span()
+            .map(|s| line_column(text, s.start))
+            .unwrap_or((1, 1));
+        CaseError::Syntax {
+            file: path.to_path_buf(),
+            line,
+            column,
+            message: first_line(e.message()),
+        }
+    })?;
+    for assignment in overrides {
+        apply_override(&mut table, assignment).map_err(|message| CaseError::Override {
+            file: path.to_path_buf(),
+            assignment: assignment.clone(),
+            message,
+        })?;
+    }
+    // Deserialise from a canonical re-serialisation, so an error's span locates its key path
+    // whether or not overrides changed the text.
+    let canonical = toml::to_string(&table).map_err(|e| CaseError::Invalid {
+        file: path.to_path_buf(),
+        key: "(case)".into(),
+        message: e.to_string(),
+    })?;
+    toml::from_str::<CaseFile>(&canonical).map_err(|e| {
+        let key = e
+            .span()
+            .map(|s| key_path_at(&canonical, s.start))
+            .unwrap_or_else(|| "(case)".into());
+        CaseError::Invalid {
+            file: path.to_path_buf(),
+            key,
+            message: first_line(e.message()),
+        }
+    })
+}
+
+fn first_line(message: &str) -> String {
+    message.lines().next().unwrap_or("").trim().to_string()
+}
+
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Dotted path of the key on the line containing `offset` in canonical TOML text.
+fn key_path_at(text: &str, offset: usize) -> String {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |p| p + 1);
+    let line_end = text[offset..].find('\n').map_or(text.len(), |p| offset + p);
+    let line = text[line_start..line_end].trim();
+    let mut table = String::new();
+    for l in text[..line_start].lines().rev() {
+        let l = l.trim();
+        if l.starts_with('[') {
+            table = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            break;
+        }
+    }
+    if line.starts_with('[') {
+        return line
+            .trim_matches(|c| c == '[' || c == ']')
+            .trim()
+            .to_string();
+    }
+    let key = line
+        .split('=')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .trim_matches('"');
+    match (table.is_empty(), key.is_empty()) {
+        (true, true) => "(case)".into(),
+        (true, false) => key.to_string(),
+        (false, true) => table,
+        (false, false) => format!("{table}.{key}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_path_names_table_and_key() {
+        let text = "name = \"a\"\n[physics]\nfoo = 1\n[[phase]]\nname = \"w\"\n";
+        let at = text.find("foo").unwrap_or(0);
+        assert_eq!(key_path_at(text, at), "physics.foo");
+        assert_eq!(key_path_at(text, 0), "name");
+        let at = text.find("name = \"w\"").unwrap_or(0);
+        assert_eq!(key_path_at(text, at), "phase.name");
+    }
+}

@@ -1,0 +1,90 @@
+//! `--set KEY=VALUE`: change any case key by its dotted path before deserialisation.
+//!
+//! The path walks tables by name and arrays of tables by index (`phase.0.dynamic_viscosity_pa_s`).
+//! VALUE is read as a TOML value (`1e-3`, `true`, `[0.0, 1.0]`, `"text"`, `{ kind = "tait", gamma = 7.0 }`);
+//! a bare word that is not valid TOML is taken as a string. A missing last key is created (so
+//! optional keys can be set); a missing intermediate table is an error, and the deserialiser
+//! rejects keys the schema does not know.
+
+use toml::{Table, Value};
+
+/// Applies one `KEY=VALUE` assignment to `table`.
+pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String> {
+    let (path, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| "expected KEY=VALUE, for example time.end_s=0.5".to_string())?;
+    let path = path.trim();
+    let parts: Vec<&str> = path.split('.').map(str::trim).collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("`{path}` is not a dotted key path"));
+    }
+    let value = parse_value(raw.trim());
+    let (last, parents) = parts.split_last().ok_or("the key is empty")?;
+    let Some((first, rest)) = parents.split_first() else {
+        table.insert((*last).to_string(), value);
+        return Ok(());
+    };
+    let mut current = table
+        .get_mut(*first)
+        .ok_or_else(|| format!("no key `{first}` in the case"))?;
+    for (depth, part) in rest.iter().enumerate() {
+        let here = parts[..depth + 2].join(".");
+        current = step(current, part).ok_or_else(|| format!("no key `{here}` in the case"))?;
+    }
+    match current {
+        Value::Table(t) => {
+            t.insert((*last).to_string(), value);
+            Ok(())
+        }
+        Value::Array(a) => {
+            let idx: usize = last
+                .parse()
+                .map_err(|_| format!("`{path}`: `{last}` is not an array index"))?;
+            let slot = a
+                .get_mut(idx)
+                .ok_or_else(|| format!("`{path}`: index {idx} is past the end of the array"))?;
+            *slot = value;
+            Ok(())
+        }
+        _ => Err(format!("`{path}`: the parent is not a table")),
+    }
+}
+
+fn step<'a>(value: &'a mut Value, part: &str) -> Option<&'a mut Value> {
+    match value {
+        Value::Table(t) => t.get_mut(part),
+        Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get_mut(i)),
+        _ => None,
+    }
+}
+
+fn parse_value(raw: &str) -> Value {
+    let doc = format!("v = {raw}");
+    match doc.parse::<Table>() {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| Value::String(raw.to_string())),
+        Err(_) => Value::String(raw.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sets_nested_and_indexed_keys() {
+        let mut t: Table = "[time]\nend_s = 1.0\n[[phase]]\nname = \"w\"\n"
+            .parse()
+            .unwrap_or_default();
+        apply_override(&mut t, "time.end_s=0.25").unwrap_or_default();
+        apply_override(&mut t, "phase.0.sound_speed_m_s = 3e-3").unwrap_or_default();
+        apply_override(&mut t, "name=poiseuille").unwrap_or_default();
+        assert_eq!(t["time"]["end_s"].as_float(), Some(0.25));
+        assert_eq!(t["phase"][0]["sound_speed_m_s"].as_float(), Some(3e-3));
+        assert_eq!(t["name"].as_str(), Some("poiseuille"));
+        assert!(apply_override(&mut t, "nothere.x=1").is_err());
+        assert!(apply_override(&mut t, "phase.3.name=x").is_err());
+        assert!(apply_override(&mut t, "time.end_s").is_err());
+    }
+}

@@ -1,0 +1,494 @@
+//! Resolution: from what the user wrote to every derived quantity, checked.
+//!
+//! * h = ratio · Δx, support 2h; wall layers default to ceil(2h/Δx).
+//! * Sound speed per phase: given, or `sound_speed_factor · U` with the velocity scale
+//!   `U = max(U_ref, sqrt(|g_k · e_a| H_a))` over the bounded axes a (hydrostatic pressure, METHOD
+//!   C.4); the Mach number `U / c_k` must not exceed 0.1.
+//! * Time-step limits (METHOD C.5): acoustic `C_a h/(c_max + U)`, viscous `C_v h²/ν_max`, body
+//!   force `C_f sqrt(h/|g|max)`; the run recomputes the first and last from the state each step.
+//! * Domain: each bounded axis at least one kernel support long; each periodic axis at least
+//!   two supports (minimum image) and an integer number of spacings (the lattice must tile the
+//!   period without a seam).
+
+use super::schema::{CaseFile, DiffusionSpec, EosSpec, Face, RegionSpec, ValidationSpec};
+use super::CaseError;
+use crate::kernels::WendlandC2;
+use std::path::{Path, PathBuf};
+
+/// Largest Mach number of a weakly-compressible phase.
+pub const MAX_MACH: f64 = 0.1;
+/// Relative tolerance for "an integer number of spacings".
+const LATTICE_FIT_TOLERANCE: f64 = 1e-6;
+
+/// A phase with its derived constants.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResolvedPhase {
+    /// Name.
+    pub name: String,
+    /// ρ0 [kg/m^3].
+    pub rest_density_kg_m3: f64,
+    /// μ [Pa s].
+    pub dynamic_viscosity_pa_s: f64,
+    /// c [m/s].
+    pub sound_speed_m_s: f64,
+    /// Velocity scale used for the Mach number [m/s].
+    pub velocity_scale_m_s: f64,
+    /// Mach number U/c.
+    pub mach: f64,
+    /// Equation of state.
+    pub eos: EosSpec,
+    /// Total body acceleration of the phase (gravity + own driving) [m/s²].
+    pub body_acceleration_m_s2: Vec<f64>,
+}
+
+/// The time-step limits at the start of a run [s].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeStepLimits {
+    /// Acoustic CFL limit.
+    pub acoustic_s: f64,
+    /// Viscous limit.
+    pub viscous_s: f64,
+    /// Body-force limit (infinite without body force).
+    pub force_s: f64,
+}
+
+impl TimeStepLimits {
+    /// The smallest limit.
+    pub fn min(&self) -> f64 {
+        self.acoustic_s.min(self.viscous_s).min(self.force_s)
+    }
+
+    /// Name of the limiting criterion.
+    pub fn limiting(&self) -> &'static str {
+        let m = self.min();
+        if m == self.acoustic_s {
+            "acoustic"
+        } else if m == self.viscous_s {
+            "viscous"
+        } else {
+            "body force"
+        }
+    }
+}
+
+/// A case with every derived quantity computed and checked.
+#[derive(Clone, Debug)]
+pub struct ResolvedCase {
+    /// The case as run: defaults filled in, overrides applied.
+    pub file: CaseFile,
+    /// Where it was read from.
+    pub source: PathBuf,
+    /// 2 or 3.
+    pub dimension: usize,
+    /// Δx [m].
+    pub dx_m: f64,
+    /// h [m].
+    pub h_m: f64,
+    /// Kernel support 2h [m].
+    pub support_m: f64,
+    /// Domain lower corner [m].
+    pub lower_m: Vec<f64>,
+    /// Domain upper corner [m].
+    pub upper_m: Vec<f64>,
+    /// Periodic axes.
+    pub periodic: Vec<bool>,
+    /// Phases.
+    pub phases: Vec<ResolvedPhase>,
+    /// Wall layers per face, in `file.walls` order.
+    pub wall_layers: Vec<usize>,
+    /// Initial time-step limits.
+    pub time_step: TimeStepLimits,
+    /// Estimated number of steps to the end time.
+    pub steps_estimate: u64,
+}
+
+fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> CaseError {
+    CaseError::Invalid {
+        file: file.to_path_buf(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+fn check_positive(file: &Path, key: &str, v: f64) -> Result<(), CaseError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(
+            file,
+            key,
+            format!("must be a positive finite number, got {v}"),
+        ))
+    }
+}
+
+fn check_vector(file: &Path, key: &str, v: &[f64], d: usize) -> Result<(), CaseError> {
+    if v.len() != d {
+        return Err(invalid(
+            file,
+            key,
+            format!(
+                "needs {d} entries (one per axis of a {d}D case), got {}",
+                v.len()
+            ),
+        ));
+    }
+    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+        return Err(invalid(
+            file,
+            key,
+            format!("entries must be finite, got {x}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Resolves and checks a case read from `source`.
+pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseError> {
+    let f = source;
+    let d = file.dimension as usize;
+    if d != 2 && d != 3 {
+        return Err(invalid(f, "dimension", format!("must be 2 or 3, got {d}")));
+    }
+    check_vector(f, "domain.lower_m", &file.domain.lower_m, d)?;
+    check_vector(f, "domain.upper_m", &file.domain.upper_m, d)?;
+    if file.domain.periodic.is_empty() {
+        file.domain.periodic = vec![false; d];
+    }
+    if file.domain.periodic.len() != d {
+        return Err(invalid(
+            f,
+            "domain.periodic",
+            format!("needs {d} entries, got {}", file.domain.periodic.len()),
+        ));
+    }
+    let dx = file.particles.spacing_m;
+    check_positive(f, "particles.spacing_m", dx)?;
+    let ratio = file.particles.smoothing_length_ratio;
+    if !(ratio.is_finite() && (1.0..=2.5).contains(&ratio)) {
+        return Err(invalid(
+            f,
+            "particles.smoothing_length_ratio",
+            format!("h/dx must lie in [1.0, 2.5], got {ratio}"),
+        ));
+    }
+    let h = ratio * dx;
+    let support = WendlandC2::SUPPORT_OVER_H * h;
+    let lower = file.domain.lower_m.clone();
+    let upper = file.domain.upper_m.clone();
+    let periodic = file.domain.periodic.clone();
+    for a in 0..d {
+        let extent = upper[a] - lower[a];
+        let axis = ["x", "y", "z"][a];
+        if extent.is_nan() || extent <= 0.0 {
+            return Err(invalid(
+                f,
+                "domain.upper_m",
+                format!(
+                    "upper {axis} ({}) must exceed lower {axis} ({})",
+                    upper[a], lower[a]
+                ),
+            ));
+        }
+        if periodic[a] {
+            if extent < 2.0 * support {
+                return Err(invalid(
+                    f,
+                    "domain.upper_m",
+                    format!(
+                        "the periodic {axis} extent {extent:e} m is smaller than twice the kernel support 2h = {support:e} m"
+                    ),
+                ));
+            }
+            let cells = extent / dx;
+            if (cells - cells.round()).abs() > LATTICE_FIT_TOLERANCE * cells.max(1.0) {
+                return Err(invalid(
+                    f,
+                    "domain.periodic",
+                    format!(
+                        "the periodic {axis} extent {extent:e} m is not a whole number of spacings ({cells:.6} × {dx:e} m): the lattice would not tile the period"
+                    ),
+                ));
+            }
+        } else if extent < support {
+            return Err(invalid(
+                f,
+                "domain.upper_m",
+                format!("the {axis} extent {extent:e} m is smaller than the kernel support 2h = {support:e} m"),
+            ));
+        }
+    }
+
+    // Physics.
+    let u_ref = file.physics.reference_velocity_m_s;
+    check_positive(f, "physics.reference_velocity_m_s", u_ref)?;
+    check_positive(
+        f,
+        "physics.sound_speed_factor",
+        file.physics.sound_speed_factor,
+    )?;
+    let gravity = file
+        .physics
+        .gravity_m_s2
+        .clone()
+        .unwrap_or_else(|| vec![0.0; d]);
+    check_vector(f, "physics.gravity_m_s2", &gravity, d)?;
+    if !file.physics.background_pressure_pa.is_finite() {
+        return Err(invalid(
+            f,
+            "physics.background_pressure_pa",
+            "must be finite",
+        ));
+    }
+    if let DiffusionSpec::MolteniColagrossi { delta } = file.physics.density_diffusion {
+        if !(delta.is_finite() && (0.0..=1.0).contains(&delta)) {
+            return Err(invalid(
+                f,
+                "physics.density_diffusion.delta",
+                format!("must lie in [0, 1], got {delta}"),
+            ));
+        }
+    }
+    if file.phases.is_empty() {
+        return Err(invalid(
+            f,
+            "phase",
+            "at least one [[phase]] table is required",
+        ));
+    }
+    if file.phases.len() > u8::MAX as usize {
+        return Err(invalid(f, "phase", "at most 255 phases"));
+    }
+    let mut phases = Vec::new();
+    for (k, spec) in file.phases.iter_mut().enumerate() {
+        let key = |name: &str| format!("phase[{k}].{name}");
+        if spec.name.trim().is_empty() {
+            return Err(invalid(f, key("name"), "must not be empty"));
+        }
+        if phases.iter().any(|p: &ResolvedPhase| p.name == spec.name) {
+            return Err(invalid(
+                f,
+                key("name"),
+                format!("phase `{}` is defined twice", spec.name),
+            ));
+        }
+        check_positive(f, &key("rest_density_kg_m3"), spec.rest_density_kg_m3)?;
+        let mu = spec.dynamic_viscosity_pa_s;
+        if !(mu.is_finite() && mu >= 0.0) {
+            return Err(invalid(
+                f,
+                key("dynamic_viscosity_pa_s"),
+                format!("must be ≥ 0, got {mu}"),
+            ));
+        }
+        if let EosSpec::Tait { gamma } = spec.equation_of_state {
+            if !(gamma.is_finite() && gamma >= 1.0) {
+                return Err(invalid(
+                    f,
+                    key("equation_of_state.gamma"),
+                    format!("must be ≥ 1, got {gamma}"),
+                ));
+            }
+        }
+        let own = spec
+            .body_acceleration_m_s2
+            .clone()
+            .unwrap_or_else(|| vec![0.0; d]);
+        check_vector(f, &key("body_acceleration_m_s2"), &own, d)?;
+        let g: Vec<f64> = (0..d).map(|a| gravity[a] + own[a]).collect();
+        // Hydrostatic velocity scale along bounded axes.
+        let hydro = (0..d)
+            .filter(|&a| !periodic[a])
+            .map(|a| (g[a].abs() * (upper[a] - lower[a])).sqrt())
+            .fold(0.0, f64::max);
+        let scale = u_ref.max(hydro);
+        let c = match spec.sound_speed_m_s {
+            Some(c) => {
+                check_positive(f, &key("sound_speed_m_s"), c)?;
+                c
+            }
+            None => file.physics.sound_speed_factor * scale,
+        };
+        let mach = scale / c;
+        if mach > MAX_MACH * (1.0 + 1e-9) {
+            return Err(invalid(
+                f,
+                if spec.sound_speed_m_s.is_some() { key("sound_speed_m_s") } else { "physics.sound_speed_factor".into() },
+                format!(
+                    "phase `{}`: Mach number {mach:.3} = {scale:e} m/s / {c:e} m/s exceeds {MAX_MACH}; raise the sound speed to at least {:e} m/s",
+                    spec.name,
+                    scale / MAX_MACH
+                ),
+            ));
+        }
+        spec.sound_speed_m_s = Some(c);
+        phases.push(ResolvedPhase {
+            name: spec.name.clone(),
+            rest_density_kg_m3: spec.rest_density_kg_m3,
+            dynamic_viscosity_pa_s: mu,
+            sound_speed_m_s: c,
+            velocity_scale_m_s: scale,
+            mach,
+            eos: spec.equation_of_state.clone(),
+            body_acceleration_m_s2: g,
+        });
+    }
+    file.physics.gravity_m_s2 = Some(gravity);
+
+    // Fills and walls.
+    for (k, fill) in file.fills.iter().enumerate() {
+        if !phases.iter().any(|p| p.name == fill.phase) {
+            return Err(invalid(
+                f,
+                format!("fill[{k}].phase"),
+                format!("no phase named `{}`", fill.phase),
+            ));
+        }
+        if let Some(RegionSpec::Box { lower_m, upper_m }) = &fill.region {
+            check_vector(f, &format!("fill[{k}].region.lower_m"), lower_m, d)?;
+            check_vector(f, &format!("fill[{k}].region.upper_m"), upper_m, d)?;
+        }
+        if let Some(v) = &fill.velocity_m_s {
+            check_vector(f, &format!("fill[{k}].velocity_m_s"), v, d)?;
+        }
+    }
+    let default_layers = (support / dx - 1e-9).ceil() as usize;
+    let mut wall_layers = Vec::new();
+    let mut faces: Vec<Face> = Vec::new();
+    for (k, wall) in file.walls.iter_mut().enumerate() {
+        let axis = wall.face.axis();
+        if axis >= d {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].face"),
+                format!("face {} does not exist in {d}D", wall.face.name()),
+            ));
+        }
+        if periodic[axis] {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].face"),
+                format!("face {} lies on a periodic axis", wall.face.name()),
+            ));
+        }
+        if faces.contains(&wall.face) {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].face"),
+                format!("face {} has two walls", wall.face.name()),
+            ));
+        }
+        faces.push(wall.face);
+        let v = wall.velocity_m_s.clone().unwrap_or_else(|| vec![0.0; d]);
+        check_vector(f, &format!("wall[{k}].velocity_m_s"), &v, d)?;
+        if v[axis] != 0.0 {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].velocity_m_s"),
+                "a fixed wall may move only tangentially (normal component must be 0)",
+            ));
+        }
+        wall.velocity_m_s = Some(v);
+        let layers = wall.layers.map_or(default_layers, |l| l as usize);
+        if layers < default_layers {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].layers"),
+                format!("{layers} layers do not cover the kernel support; at least {default_layers} are needed"),
+            ));
+        }
+        wall.layers = Some(layers as u32);
+        wall_layers.push(layers);
+    }
+
+    // Time.
+    let t = &file.time;
+    check_positive(f, "time.end_s", t.end_s)?;
+    check_positive(f, "time.output_interval_s", t.output_interval_s)?;
+    for (key, v) in [
+        ("time.cfl_acoustic", t.cfl_acoustic),
+        ("time.cfl_viscous", t.cfl_viscous),
+        ("time.cfl_force", t.cfl_force),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+            return Err(invalid(f, key, format!("must lie in (0, 1], got {v}")));
+        }
+    }
+    if file.numerics.sort_interval_steps == 0 {
+        return Err(invalid(
+            f,
+            "numerics.sort_interval_steps",
+            "must be at least 1",
+        ));
+    }
+    let dev = file.health.max_density_deviation;
+    if !(dev.is_finite() && dev > 0.0 && dev < 1.0) {
+        return Err(invalid(
+            f,
+            "health.max_density_deviation",
+            format!("must lie in (0, 1), got {dev}"),
+        ));
+    }
+    if let Some(ValidationSpec::Poiseuille { steady_from_s }) = &file.validation {
+        if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
+            return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+        }
+        if !(faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0]) {
+            return Err(invalid(
+                f,
+                "validation.kind",
+                "the Poiseuille reference needs walls on the y- and y+ faces and a periodic x axis",
+            ));
+        }
+    }
+
+    let c_max = phases.iter().map(|p| p.sound_speed_m_s).fold(0.0, f64::max);
+    let u_max = phases
+        .iter()
+        .map(|p| p.velocity_scale_m_s)
+        .fold(0.0, f64::max);
+    let nu_max = phases
+        .iter()
+        .map(|p| p.dynamic_viscosity_pa_s / p.rest_density_kg_m3)
+        .fold(0.0, f64::max);
+    let g_max = phases
+        .iter()
+        .map(|p| {
+            p.body_acceleration_m_s2
+                .iter()
+                .map(|x| x * x)
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    let time_step = TimeStepLimits {
+        acoustic_s: t.cfl_acoustic * h / (c_max + u_max),
+        viscous_s: if nu_max > 0.0 {
+            t.cfl_viscous * h * h / nu_max
+        } else {
+            f64::INFINITY
+        },
+        force_s: if g_max > 0.0 {
+            t.cfl_force * (h / g_max).sqrt()
+        } else {
+            f64::INFINITY
+        },
+    };
+    let steps_estimate = (t.end_s / time_step.min()).ceil() as u64;
+
+    Ok(ResolvedCase {
+        source: source.to_path_buf(),
+        dimension: d,
+        dx_m: dx,
+        h_m: h,
+        support_m: support,
+        lower_m: lower,
+        upper_m: upper,
+        periodic,
+        phases,
+        wall_layers,
+        time_step,
+        steps_estimate,
+        file,
+    })
+}

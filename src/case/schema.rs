@@ -1,0 +1,363 @@
+//! The case file schema: what a user writes in TOML.
+//!
+//! Every dimensional key carries its unit (`_m`, `_s`, `_m_s`, `_m_s2`, `_kg_m3`, `_pa`,
+//! `_pa_s`); choices are tagged enums (`kind = "..."`, `shape = "..."`); unknown keys are
+//! rejected. Optional keys have documented defaults, which [`super::resolve`] fills in, so the
+//! `case.toml` written next to the results lists every value the run used.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole case file.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Case name (used in output metadata).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Spatial dimension: 2 or 3.
+    pub dimension: u8,
+    /// Fluid domain box and periodic axes.
+    pub domain: DomainSpec,
+    /// Lattice spacing and smoothing length.
+    pub particles: ParticleSpec,
+    /// Phase table.
+    #[serde(rename = "phase")]
+    pub phases: Vec<PhaseSpec>,
+    /// Initial fill regions (first match wins); none means the first phase fills the domain.
+    #[serde(rename = "fill", default)]
+    pub fills: Vec<FillSpec>,
+    /// Walls on faces of the domain box.
+    #[serde(rename = "wall", default)]
+    pub walls: Vec<WallSpec>,
+    /// Physical model options.
+    pub physics: PhysicsSpec,
+    /// End time, output interval, time-step factors.
+    pub time: TimeSpec,
+    /// Performance and precision options.
+    #[serde(default)]
+    pub numerics: NumericsSpec,
+    /// Run-time health checks.
+    #[serde(default)]
+    pub health: HealthSpec,
+    /// Reference solution to compare against, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validation: Option<ValidationSpec>,
+    /// What to write.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// The fluid domain: an axis-aligned box, each axis periodic or bounded.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// Lower corner [m].
+    pub lower_m: Vec<f64>,
+    /// Upper corner [m].
+    pub upper_m: Vec<f64>,
+    /// Periodic axes (default: none).
+    #[serde(default)]
+    pub periodic: Vec<bool>,
+}
+
+/// Particle lattice.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Initial particle spacing Δx [m].
+    pub spacing_m: f64,
+    /// h/Δx (default 1.3: support 2.6Δx, about 21 neighbours in 2D).
+    #[serde(default = "default_smoothing_ratio")]
+    pub smoothing_length_ratio: f64,
+}
+
+fn default_smoothing_ratio() -> f64 {
+    1.3
+}
+
+/// One phase.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseSpec {
+    /// Unique name.
+    pub name: String,
+    /// Rest density ρ0 [kg/m^3].
+    pub rest_density_kg_m3: f64,
+    /// Dynamic viscosity μ [Pa s].
+    pub dynamic_viscosity_pa_s: f64,
+    /// Artificial sound speed [m/s]; default `physics.sound_speed_factor` × the velocity scale.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sound_speed_m_s: Option<f64>,
+    /// Equation of state (default linear).
+    #[serde(default)]
+    pub equation_of_state: EosSpec,
+    /// Driving acceleration of this phase only [m/s²], added to `physics.gravity_m_s2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_acceleration_m_s2: Option<Vec<f64>>,
+}
+
+/// Equation of state.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EosSpec {
+    /// p = c²(ρ − ρ0) + p_b.
+    #[default]
+    Linear,
+    /// Tait with exponent γ.
+    Tait {
+        /// γ (7 for water).
+        gamma: f64,
+    },
+}
+
+/// A region of the initial fill.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FillSpec {
+    /// Name of the phase that fills the region.
+    pub phase: String,
+    /// The region (default: the whole domain).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<RegionSpec>,
+    /// Initial velocity [m/s] (default zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_m_s: Option<Vec<f64>>,
+}
+
+/// Region shapes.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RegionSpec {
+    /// Axis-aligned box.
+    Box {
+        /// Lower corner [m].
+        lower_m: Vec<f64>,
+        /// Upper corner [m].
+        upper_m: Vec<f64>,
+    },
+}
+
+/// A face of the domain box.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Hash)]
+pub enum Face {
+    /// Lower x face.
+    #[serde(rename = "x-")]
+    XMinus,
+    /// Upper x face.
+    #[serde(rename = "x+")]
+    XPlus,
+    /// Lower y face.
+    #[serde(rename = "y-")]
+    YMinus,
+    /// Upper y face.
+    #[serde(rename = "y+")]
+    YPlus,
+    /// Lower z face.
+    #[serde(rename = "z-")]
+    ZMinus,
+    /// Upper z face.
+    #[serde(rename = "z+")]
+    ZPlus,
+}
+
+impl Face {
+    /// Axis normal to the face.
+    pub fn axis(self) -> usize {
+        match self {
+            Face::XMinus | Face::XPlus => 0,
+            Face::YMinus | Face::YPlus => 1,
+            Face::ZMinus | Face::ZPlus => 2,
+        }
+    }
+
+    /// True for the upper face of its axis.
+    pub fn is_upper(self) -> bool {
+        matches!(self, Face::XPlus | Face::YPlus | Face::ZPlus)
+    }
+
+    /// The case-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Face::XMinus => "x-",
+            Face::XPlus => "x+",
+            Face::YMinus => "y-",
+            Face::YPlus => "y+",
+            Face::ZMinus => "z-",
+            Face::ZPlus => "z+",
+        }
+    }
+}
+
+/// A wall of fixed ghost particles outside one face of the domain.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// The face: "x-", "x+", "y-", "y+", "z-" or "z+".
+    pub face: Face,
+    /// Prescribed wall velocity [m/s] (default zero; tangential for a moving lid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_m_s: Option<Vec<f64>>,
+    /// Number of particle layers (default ceil(2h/Δx), the kernel support).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layers: Option<u32>,
+}
+
+/// Physical model options.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsSpec {
+    /// The flow's velocity scale [m/s]: sets default sound speeds and the Mach check.
+    pub reference_velocity_m_s: f64,
+    /// Default sound speed = factor × velocity scale (default 10, i.e. Mach 0.1).
+    #[serde(default = "default_sound_speed_factor")]
+    pub sound_speed_factor: f64,
+    /// Gravity shared by all phases [m/s²] (default zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_m_s2: Option<Vec<f64>>,
+    /// Background pressure p_b shared by all phases [Pa] (default 0).
+    #[serde(default)]
+    pub background_pressure_pa: f64,
+    /// Density diffusion (default δ-SPH with δ = 0.1).
+    #[serde(default)]
+    pub density_diffusion: DiffusionSpec,
+}
+
+fn default_sound_speed_factor() -> f64 {
+    10.0
+}
+
+/// Density diffusion options.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DiffusionSpec {
+    /// No diffusion.
+    None,
+    /// Molteni & Colagrossi δ-SPH.
+    MolteniColagrossi {
+        /// δ (default 0.1).
+        #[serde(default = "default_delta")]
+        delta: f64,
+    },
+}
+
+impl Default for DiffusionSpec {
+    fn default() -> Self {
+        DiffusionSpec::MolteniColagrossi {
+            delta: default_delta(),
+        }
+    }
+}
+
+fn default_delta() -> f64 {
+    crate::physics::density_diffusion::DEFAULT_DELTA
+}
+
+/// Time control.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Simulated end time [s].
+    pub end_s: f64,
+    /// Interval between snapshots [s].
+    pub output_interval_s: f64,
+    /// Acoustic CFL factor: Δt ≤ factor · h / (c + |u|max) (default 0.25).
+    #[serde(default = "default_cfl_acoustic")]
+    pub cfl_acoustic: f64,
+    /// Viscous factor: Δt ≤ factor · h² / ν (default 0.125).
+    #[serde(default = "default_cfl_viscous")]
+    pub cfl_viscous: f64,
+    /// Body-force factor: Δt ≤ factor · sqrt(h / |a|max) (default 0.25).
+    #[serde(default = "default_cfl_force")]
+    pub cfl_force: f64,
+}
+
+fn default_cfl_acoustic() -> f64 {
+    0.25
+}
+fn default_cfl_viscous() -> f64 {
+    0.125
+}
+fn default_cfl_force() -> f64 {
+    0.25
+}
+
+/// Performance and precision options.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSpec {
+    /// Re-sort the store in Morton order every this many steps (default 20).
+    #[serde(default = "default_sort_interval")]
+    pub sort_interval_steps: u32,
+}
+
+impl Default for NumericsSpec {
+    fn default() -> Self {
+        Self {
+            sort_interval_steps: default_sort_interval(),
+        }
+    }
+}
+
+fn default_sort_interval() -> u32 {
+    20
+}
+
+/// Health checks run after every step.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HealthSpec {
+    /// Largest allowed |ρ/ρ0 − 1| of any fluid particle (default 0.2).
+    #[serde(default = "default_density_deviation")]
+    pub max_density_deviation: f64,
+}
+
+impl Default for HealthSpec {
+    fn default() -> Self {
+        Self {
+            max_density_deviation: default_density_deviation(),
+        }
+    }
+}
+
+fn default_density_deviation() -> f64 {
+    0.2
+}
+
+/// Reference solutions.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ValidationSpec {
+    /// Body-force-driven flow between walls on the y faces, flow along x, started from rest
+    /// (transient series solution, METHOD I.2).
+    Poiseuille {
+        /// Output times at or after this are judged against the steady-state tolerance [s].
+        steady_from_s: f64,
+    },
+}
+
+/// Output options.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write particle snapshots (default true).
+    #[serde(default = "yes")]
+    pub snapshots: bool,
+    /// Write charts of the validation (default true).
+    #[serde(default = "yes")]
+    pub charts: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            snapshots: true,
+            charts: true,
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}

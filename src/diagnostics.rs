@@ -1,0 +1,138 @@
+//! Health checks and deterministic reductions.
+//!
+//! [`health_check`] runs after every step: a NaN or infinite field, a density outside
+//! `ρ0 (1 ± max_density_deviation)`, or a particle outside the domain grown by the wall layers
+//! stops the run with the first offending particle (lowest array index, so the report does not
+//! depend on the thread count) named by its stable id.
+
+use crate::particles::{Kind, Particles};
+use crate::physics::Model;
+use rayon::prelude::*;
+
+/// What went unphysical, where and when.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Unphysical {
+    /// Step at which it was detected.
+    pub step: u64,
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// Stable id of the first offending particle.
+    pub particle_id: i64,
+    /// Field name (`rho_kg_m3`, `p_pa`, `vel_m_s`, `pos_m`).
+    pub field: String,
+    /// The offending value.
+    pub value: f64,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl std::fmt::Display for Unphysical {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "step {} (t = {:.6e} s): particle id {}: {} = {:e}: {}",
+            self.step, self.time_s, self.particle_id, self.field, self.value, self.reason
+        )
+    }
+}
+
+/// Limits checked by [`health_check`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HealthLimits<const D: usize> {
+    /// Largest |ρ/ρ0 − 1|.
+    pub max_density_deviation: f64,
+    /// Lower corner of the box particles must stay in [m].
+    pub lower_m: [f64; D],
+    /// Upper corner [m].
+    pub upper_m: [f64; D],
+}
+
+type Finding = (usize, &'static str, f64, &'static str);
+
+/// First unphysical particle, if any (checks fluid-like particles).
+pub fn health_check<const D: usize>(
+    particles: &Particles<D>,
+    model: &Model<D>,
+    limits: &HealthLimits<D>,
+    step: u64,
+    time_s: f64,
+) -> Option<Unphysical> {
+    let found: Option<Finding> = (0..particles.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .filter_map(|i| check_particle(particles, model, limits, i))
+        .min_by_key(|f| f.0);
+    found.map(|(i, field, value, reason)| Unphysical {
+        step,
+        time_s,
+        particle_id: particles.id[i],
+        field: field.into(),
+        value,
+        reason: reason.into(),
+    })
+}
+
+fn check_particle<const D: usize>(
+    p: &Particles<D>,
+    model: &Model<D>,
+    limits: &HealthLimits<D>,
+    i: usize,
+) -> Option<Finding> {
+    if p.kind[i] == Kind::Wall as u8 {
+        return None;
+    }
+    let rho = p.rho_kg_m3[i];
+    if !rho.is_finite() {
+        return Some((i, "rho_kg_m3", rho as f64, "not finite"));
+    }
+    if !p.p_pa[i].is_finite() {
+        return Some((i, "p_pa", p.p_pa[i] as f64, "not finite"));
+    }
+    for a in 0..D {
+        let v = p.vel_m_s[a][i];
+        if !v.is_finite() {
+            return Some((i, "vel_m_s", v as f64, "not finite"));
+        }
+        let x = p.pos_m[a][i];
+        if !x.is_finite() {
+            return Some((i, "pos_m", x, "not finite"));
+        }
+        if x < limits.lower_m[a] || x > limits.upper_m[a] {
+            return Some((i, "pos_m", x, "left the domain"));
+        }
+    }
+    let rho0 = model.eos(p.phase[i]).rest_density_kg_m3;
+    if ((rho / rho0 - 1.0).abs() as f64) > limits.max_density_deviation {
+        return Some((
+            i,
+            "rho_kg_m3",
+            rho as f64,
+            "density outside the allowed band",
+        ));
+    }
+    None
+}
+
+/// Total mass of fluid-like particles [kg], summed in a fixed order.
+pub fn fluid_mass<const D: usize>(particles: &Particles<D>) -> f64 {
+    let mut total = 0.0;
+    for i in 0..particles.len() {
+        if particles.kind[i] != Kind::Wall as u8 {
+            total += particles.mass_kg[i] as f64;
+        }
+    }
+    total
+}
+
+/// Total momentum of fluid-like particles [kg m/s], summed in a fixed order.
+pub fn fluid_momentum<const D: usize>(particles: &Particles<D>) -> [f64; D] {
+    let mut m = [0.0; D];
+    for i in 0..particles.len() {
+        if particles.kind[i] != Kind::Wall as u8 {
+            for a in 0..D {
+                m[a] += particles.mass_kg[i] as f64 * particles.vel_m_s[a][i] as f64;
+            }
+        }
+    }
+    m
+}

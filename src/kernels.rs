@@ -1,0 +1,199 @@
+//! Wendland C2 smoothing kernel in 2D and 3D (METHOD A).
+//!
+//! With `q = r/h` and support radius `2h`:
+//!
+//! ```text
+//! W(r, h)  = α_d (1 − q/2)^4 (2q + 1)            0 ≤ q ≤ 2, 0 beyond
+//! α_2 = 7 / (4π h²),  α_3 = 21 / (16π h³)
+//! dW/dr    = (α_d / h) (−5q) (1 − q/2)^3
+//! F(r)     = (1/r) dW/dr = −5 α_d / h² · (1 − q/2)^3
+//! ∇_i W_ij = F(r_ij) · r_ij
+//! ```
+//!
+//! The gradient factor `F` has no division by `r`, is finite at `r = 0` and is exactly zero at
+//! and beyond the support once `1 − q/2` is clamped at zero: padded neighbour lanes (which
+//! point at the particle itself, `r_ij = 0`) contribute nothing to any gradient sum, and no
+//! branch is needed for the support cut-off. Each function is generic over
+//! [`Real`](crate::simd::Real), so the scalar reference and the lane version are one formula;
+//! `tests` compare them lane by lane.
+
+use crate::simd::Real;
+use std::f64::consts::PI;
+
+/// Wendland C2 kernel for a fixed smoothing length and dimension.
+#[derive(Clone, Copy, Debug)]
+pub struct WendlandC2 {
+    /// Smoothing length h [m].
+    pub h_m: f64,
+    /// Spatial dimension (2 or 3).
+    pub dimension: usize,
+    alpha: f32,
+    half_inv_h: f32,
+    neg5_alpha_inv_h2: f32,
+}
+
+impl WendlandC2 {
+    /// Ratio of the support radius to the smoothing length.
+    pub const SUPPORT_OVER_H: f64 = 2.0;
+
+    /// Kernel with smoothing length `h_m` in `dimension` (2 or 3) dimensions.
+    pub fn new(h_m: f64, dimension: usize) -> Self {
+        let alpha = Self::normalisation(h_m, dimension);
+        Self {
+            h_m,
+            dimension,
+            alpha: alpha as f32,
+            half_inv_h: (0.5 / h_m) as f32,
+            neg5_alpha_inv_h2: (-5.0 * alpha / (h_m * h_m)) as f32,
+        }
+    }
+
+    /// The normalisation α_d [m^-d].
+    pub fn normalisation(h_m: f64, dimension: usize) -> f64 {
+        match dimension {
+            2 => 7.0 / (4.0 * PI * h_m * h_m),
+            _ => 21.0 / (16.0 * PI * h_m * h_m * h_m),
+        }
+    }
+
+    /// Support radius 2h [m].
+    pub fn support_m(&self) -> f64 {
+        Self::SUPPORT_OVER_H * self.h_m
+    }
+
+    /// W(r) [m^-d]; `T` is `f32` (scalar reference) or a SIMD lane.
+    #[inline(always)]
+    pub fn w<T: Real>(&self, r: T) -> T {
+        let t = (T::splat(1.0) - r * T::splat(self.half_inv_h)).maximum(T::splat(0.0));
+        let q = T::splat(2.0) * r * T::splat(self.half_inv_h);
+        let t2 = t * t;
+        T::splat(self.alpha) * t2 * t2 * (T::splat(2.0) * q + T::splat(1.0))
+    }
+
+    /// dW/dr [m^-(d+1)].
+    #[inline(always)]
+    pub fn dw_dr<T: Real>(&self, r: T) -> T {
+        r * self.grad_factor(r)
+    }
+
+    /// F(r) = (1/r) dW/dr [m^-(d+2)], so that ∇_i W_ij = F r_ij.
+    #[inline(always)]
+    pub fn grad_factor<T: Real>(&self, r: T) -> T {
+        let t = (T::splat(1.0) - r * T::splat(self.half_inv_h)).maximum(T::splat(0.0));
+        T::splat(self.neg5_alpha_inv_h2) * t * t * t
+    }
+
+    /// W(Δx) for a lattice spacing `dx_m` (normalises the shifting term).
+    pub fn w_at(&self, dx_m: f64) -> f32 {
+        self.w(dx_m as f32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simd::{lane, LANES};
+
+    /// ∫ W dV over a fine midpoint quadrature of the support.
+    fn integral(k: &WendlandC2) -> f64 {
+        let n = 400;
+        let s = k.support_m();
+        let d = 2.0 * s / n as f64;
+        let mut sum = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let x = -s + (i as f64 + 0.5) * d;
+                let y = -s + (j as f64 + 0.5) * d;
+                if k.dimension == 2 {
+                    sum += k.w((x * x + y * y).sqrt() as f32) as f64 * d * d;
+                } else {
+                    for l in 0..n / 4 {
+                        let dz = 4.0 * d;
+                        let z = -s + (l as f64 + 0.5) * dz;
+                        sum += k.w((x * x + y * y + z * z).sqrt() as f32) as f64 * d * d * dz;
+                    }
+                }
+            }
+        }
+        sum
+    }
+
+    #[test]
+    fn integrates_to_one_in_2d_and_3d() {
+        let k2 = WendlandC2::new(1.3e-3, 2);
+        assert!(
+            (integral(&k2) - 1.0).abs() < 1e-4,
+            "2D integral {}",
+            integral(&k2)
+        );
+        let k3 = WendlandC2::new(1.3e-3, 3);
+        assert!(
+            (integral(&k3) - 1.0).abs() < 2e-3,
+            "3D integral {}",
+            integral(&k3)
+        );
+    }
+
+    #[test]
+    fn compact_support_is_exact() {
+        for dim in [2, 3] {
+            let k = WendlandC2::new(0.01, dim);
+            let s = k.support_m() as f32;
+            assert_eq!(k.w(s), 0.0);
+            assert_eq!(k.grad_factor(s), 0.0);
+            assert_eq!(k.w(s * 1.0001), 0.0);
+            assert_eq!(k.grad_factor(s * 1.5), 0.0);
+            assert!(k.w(s * 0.9999) > 0.0);
+            assert!(k.grad_factor(s * 0.9999) < 0.0);
+            assert!(k.grad_factor(0.0f32).is_finite());
+            assert_eq!(k.dw_dr(0.0f32), 0.0);
+        }
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        for dim in [2, 3] {
+            let h = 1.0;
+            let k = WendlandC2::new(h, dim);
+            for i in 1..40 {
+                let r = 0.05 * i as f64;
+                let e = 1e-3;
+                let fd = (k.w((r + e) as f32) as f64 - k.w((r - e) as f32) as f64) / (2.0 * e);
+                let exact = k.dw_dr(r as f32) as f64;
+                let scale = k.dw_dr(0.8f32).abs() as f64;
+                assert!(
+                    (fd - exact).abs() < 2e-3 * scale,
+                    "dim {dim} r {r}: fd {fd} vs {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_match_scalar() {
+        for dim in [2, 3] {
+            let k = WendlandC2::new(0.013, dim);
+            let mut seed = 0x2545_f491_u32;
+            for _ in 0..200 {
+                let mut r = [0.0f32; LANES];
+                for v in r.iter_mut() {
+                    seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    *v = (seed >> 8) as f32 / (1u32 << 24) as f32 * 0.03;
+                }
+                let w = k.w(lane(r)).to_array();
+                let f = k.grad_factor(lane(r)).to_array();
+                for l in 0..LANES {
+                    let ws = k.w(r[l]);
+                    let fs = k.grad_factor(r[l]);
+                    assert!(
+                        (w[l] - ws).abs() <= 1e-6 * ws.abs().max(1.0),
+                        "{} {}",
+                        w[l],
+                        ws
+                    );
+                    assert!((f[l] - fs).abs() <= 1e-5 * fs.abs().max(1e-3));
+                }
+            }
+        }
+    }
+}

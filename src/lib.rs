@@ -1,0 +1,39 @@
+//! # pipesph
+//!
+//! A weakly-compressible SPH solver for multiphase pipe flow (Zhan & Chen; the method is
+//! specified in `METHOD.md` of the project's shared notes).
+//!
+//! ## Model (single-phase core)
+//!
+//! ```text
+//! dρ_i/dt = ρ_i Σ_j u_ij·∇_iW_ij V_j + δ h c Σ_j 2(ρ_j − ρ_i) (r_ji·∇_iW_ij)/(r_ij² + 0.01h²) V_j
+//! du_i/dt = −(1/ρ_i) Σ_j (p_i + p_j) ∇_iW_ij V_j + (2/ρ_i) Σ_j μ̄_ij V_j (r_ij·∇_iW_ij)/(r_ij² + 0.01h²) u_ij + g
+//! p = c²(ρ − ρ0) + p_b   (or Tait)
+//! ```
+//!
+//! Wendland C2 kernel, Adami no-slip walls, symplectic time integration. SI units throughout;
+//! every dimensional key and field carries its unit in its name.
+//!
+//! ## Layout
+//!
+//! [`case`] (TOML schema and resolution) → [`setup`] (initial particles) → [`solver`] (the step
+//! pipeline over [`neighbours`], [`boundaries`], [`physics`], [`integrate`]) → [`run`] (time
+//! loop, output through [`io`], [`validation`]). Particle data live in one structure of arrays,
+//! [`particles::Particles`]; pair sums are SIMD ([`simd`]) with scalar references, threads by
+//! rayon with owner-computes loops (results are bit-identical for any thread count).
+
+pub mod boundaries;
+pub mod case;
+pub mod diagnostics;
+pub mod integrate;
+pub mod io;
+pub mod kernels;
+pub mod neighbours;
+pub mod particles;
+pub mod physics;
+pub mod report;
+pub mod run;
+pub mod setup;
+pub mod simd;
+pub mod solver;
+pub mod validation;

@@ -1,0 +1,259 @@
+//! The particle store: one structure of arrays, every field declared once.
+//!
+//! The field list is written once, in the `particle_store!` invocation below; the macro
+//! generates the store, a one-particle record, and every operation that touches all columns
+//! (push, permute, truncate, length check, byte image), so adding a field cannot leave one of
+//! them behind. Positions are `f64` (long pipes: at x = 10 m an `f32` ulp is about 1e-6 m,
+//! a large fraction of a per-step displacement); everything else is `f32`. Each particle has
+//! a stable `id`, independent of its array index, which changes whenever the store is
+//! re-sorted in Morton order.
+
+/// What a particle is (METHOD F.1). Stored as `u8` in the `kind` column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Kind {
+    /// Ordinary fluid particle: all equations integrated.
+    Fluid = 0,
+    /// Fixed ghost wall particle (Adami 2012).
+    Wall = 1,
+    /// Inflow particle with a prescribed state.
+    Inflow = 2,
+    /// Buffer particle: fluid with relaxation towards the inflow state.
+    Buffer = 3,
+    /// Outflow particle: frozen velocity and density, deleted at the outlet.
+    Outflow = 4,
+}
+
+/// Number of particle kinds.
+pub const KIND_COUNT: usize = 5;
+
+impl Kind {
+    /// All kinds, in code order.
+    pub const ALL: [Kind; KIND_COUNT] = [
+        Kind::Fluid,
+        Kind::Wall,
+        Kind::Inflow,
+        Kind::Buffer,
+        Kind::Outflow,
+    ];
+
+    /// The kind stored as `code`, if any.
+    pub fn from_code(code: u8) -> Option<Kind> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// Lower-case name used in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Fluid => "fluid",
+            Kind::Wall => "wall",
+            Kind::Inflow => "inflow",
+            Kind::Buffer => "buffer",
+            Kind::Outflow => "outflow",
+        }
+    }
+
+    /// Carries fluid (every kind but walls): wall particles extrapolate from these.
+    pub const fn is_fluid_like(self) -> bool {
+        !matches!(self, Kind::Wall)
+    }
+
+    /// Momentum and continuity are integrated (fluid and buffer).
+    pub const fn is_integrated(self) -> bool {
+        matches!(self, Kind::Fluid | Kind::Buffer)
+    }
+}
+
+/// A column type that can be written to a byte image (for determinism checks).
+pub trait ColumnBytes: Copy {
+    /// Appends the little-endian bytes of `self`.
+    fn append_le(self, out: &mut Vec<u8>);
+}
+
+macro_rules! column_bytes {
+    ($($t:ty),*) => {$(
+        impl ColumnBytes for $t {
+            #[inline]
+            fn append_le(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+        }
+    )*};
+}
+column_bytes!(f64, f32, u8, i64);
+
+macro_rules! particle_store {
+    (
+        vectors { $( $(#[$vdoc:meta])* $v:ident : $vt:ty ),* $(,)? }
+        scalars { $( $(#[$sdoc:meta])* $s:ident : $st:ty ),* $(,)? }
+    ) => {
+        /// Structure-of-arrays particle store in `D` dimensions.
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct Particles<const D: usize> {
+            $( $(#[$vdoc])* pub $v: [Vec<$vt>; D], )*
+            $( $(#[$sdoc])* pub $s: Vec<$st>, )*
+        }
+
+        /// One particle, as pushed into or read out of the store.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct ParticleRecord<const D: usize> {
+            $( $(#[$vdoc])* pub $v: [$vt; D], )*
+            $( $(#[$sdoc])* pub $s: $st, )*
+        }
+
+        impl<const D: usize> Default for Particles<D> {
+            fn default() -> Self {
+                Self {
+                    $( $v: std::array::from_fn(|_| Vec::new()), )*
+                    $( $s: Vec::new(), )*
+                }
+            }
+        }
+
+        impl<const D: usize> Particles<D> {
+            /// Appends one particle.
+            pub fn push(&mut self, r: ParticleRecord<D>) {
+                $( for a in 0..D { self.$v[a].push(r.$v[a]); } )*
+                $( self.$s.push(r.$s); )*
+            }
+
+            /// The particle at array index `i`.
+            pub fn record(&self, i: usize) -> ParticleRecord<D> {
+                ParticleRecord {
+                    $( $v: std::array::from_fn(|a| self.$v[a][i]), )*
+                    $( $s: self.$s[i], )*
+                }
+            }
+
+            /// Reorders every column so that new index `k` holds old index `order[k]`.
+            pub fn permute(&mut self, order: &[usize]) {
+                $( for a in 0..D { permute_column(&mut self.$v[a], order); } )*
+                $( permute_column(&mut self.$s, order); )*
+            }
+
+            /// Keeps the first `n` particles.
+            pub fn truncate(&mut self, n: usize) {
+                $( for a in 0..D { self.$v[a].truncate(n); } )*
+                $( self.$s.truncate(n); )*
+            }
+
+            /// True when every column has the same length.
+            pub fn lengths_agree(&self) -> bool {
+                let n = self.len();
+                true $( && self.$v.iter().all(|c| c.len() == n) )* $( && self.$s.len() == n )*
+            }
+
+            /// Little-endian byte image of every column, in declaration order.
+            pub fn state_bytes(&self) -> Vec<u8> {
+                let mut out = Vec::new();
+                $( for a in 0..D { for &x in &self.$v[a] { x.append_le(&mut out); } } )*
+                $( for &x in &self.$s { x.append_le(&mut out); } )*
+                out
+            }
+        }
+    };
+}
+
+particle_store! {
+    vectors {
+        /// Position [m].
+        pos_m: f64,
+        /// Velocity [m/s]. For walls: the prescribed wall velocity.
+        vel_m_s: f32,
+    }
+    scalars {
+        /// Density [kg/m^3].
+        rho_kg_m3: f32,
+        /// Pressure [Pa], from the equation of state (walls: Adami extrapolation).
+        p_pa: f32,
+        /// Mass [kg], fixed at creation.
+        mass_kg: f32,
+        /// Phase index into the case's phase table.
+        phase: u8,
+        /// [`Kind`] code.
+        kind: u8,
+        /// Stable particle id, independent of the array index.
+        id: i64,
+    }
+}
+
+impl<const D: usize> Particles<D> {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// True when the store holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Kind of particle `i`.
+    #[inline]
+    pub fn kind_of(&self, i: usize) -> Kind {
+        Kind::from_code(self.kind[i]).unwrap_or(Kind::Fluid)
+    }
+
+    /// Number of particles of each kind, indexed by kind code.
+    pub fn count_by_kind(&self) -> [usize; KIND_COUNT] {
+        let mut counts = [0; KIND_COUNT];
+        for &k in &self.kind {
+            if let Some(c) = counts.get_mut(k as usize) {
+                *c += 1;
+            }
+        }
+        counts
+    }
+}
+
+fn permute_column<T: Copy>(column: &mut Vec<T>, order: &[usize]) {
+    let permuted: Vec<T> = order.iter().map(|&i| column[i]).collect();
+    *column = permuted;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(id: i64, x: f64) -> ParticleRecord<2> {
+        ParticleRecord {
+            pos_m: [x, -x],
+            vel_m_s: [x as f32, 0.5],
+            rho_kg_m3: 1000.0 + x as f32,
+            p_pa: 0.0,
+            mass_kg: 1.0,
+            phase: 0,
+            kind: Kind::Fluid as u8,
+            id,
+        }
+    }
+
+    #[test]
+    fn permute_moves_every_column_together() {
+        let mut p = Particles::<2>::default();
+        for i in 0..5 {
+            p.push(record(10 + i, i as f64));
+        }
+        p.permute(&[4, 2, 0, 1, 3]);
+        assert!(p.lengths_agree());
+        for k in 0..5 {
+            let r = p.record(k);
+            let x = (r.id - 10) as f64;
+            assert_eq!(r, record(r.id, x));
+        }
+        assert_eq!(p.id, vec![14, 12, 10, 11, 13]);
+        p.truncate(2);
+        assert!(p.lengths_agree());
+        assert_eq!(p.len(), 2);
+    }
+
+    #[test]
+    fn kinds_round_trip_their_codes() {
+        for k in Kind::ALL {
+            assert_eq!(Kind::from_code(k as u8), Some(k));
+        }
+        assert_eq!(Kind::from_code(9), None);
+        assert!(!Kind::Wall.is_fluid_like() && Kind::Outflow.is_fluid_like());
+        assert!(Kind::Buffer.is_integrated() && !Kind::Outflow.is_integrated());
+    }
+}

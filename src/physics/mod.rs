@@ -1,0 +1,100 @@
+//! Physics of the weakly-compressible model: one file per term, composed in [`rates`].
+//!
+//! Every term is a pure pair function generic over [`Real`](crate::simd::Real), so the same
+//! formula runs in the scalar reference loop and in the SIMD loop. [`Model`] holds the
+//! resolved constants; phases are rows of a table, never copies of a loop.
+
+pub mod body_force;
+pub mod continuity;
+pub mod density_diffusion;
+pub mod eos;
+pub mod pressure;
+pub mod rates;
+pub mod viscosity;
+
+use crate::kernels::WendlandC2;
+use body_force::BodyForce;
+use eos::Eos;
+
+/// Material constants of one phase.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase {
+    /// Name from the case file.
+    pub name: String,
+    /// Equation of state (rest density, sound speed, background pressure).
+    pub eos: Eos,
+    /// Dynamic viscosity μ [Pa s].
+    pub dynamic_viscosity_pa_s: f32,
+}
+
+/// Density-diffusion choice.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DensityDiffusion {
+    /// No diffusion term.
+    None,
+    /// Molteni & Colagrossi δ-SPH with coefficient δ.
+    MolteniColagrossi {
+        /// δ (0.1 by default).
+        delta: f64,
+    },
+}
+
+/// The resolved model constants used by the rate and boundary kernels.
+#[derive(Clone, Debug)]
+pub struct Model<const D: usize> {
+    /// Smoothing kernel.
+    pub kernel: WendlandC2,
+    /// Initial particle spacing Δx [m].
+    pub dx_m: f64,
+    /// Phase table, indexed by the `phase` column.
+    pub phases: Vec<Phase>,
+    /// Body acceleration per phase.
+    pub body_force: BodyForce<D>,
+    /// Density diffusion.
+    pub density_diffusion: DensityDiffusion,
+    /// Fixed volume of a wall particle, Δx^D [m^D] (avoids phase-dependent wall mass).
+    pub wall_volume: f32,
+}
+
+impl<const D: usize> Model<D> {
+    /// Equation of state of `phase` (the first phase for an unknown index).
+    #[inline]
+    pub fn eos(&self, phase: u8) -> &Eos {
+        &self.phases[(phase as usize).min(self.phases.len() - 1)].eos
+    }
+
+    /// Dynamic viscosity of `phase` [Pa s].
+    #[inline]
+    pub fn viscosity(&self, phase: u8) -> f32 {
+        self.phases[(phase as usize).min(self.phases.len() - 1)].dynamic_viscosity_pa_s
+    }
+
+    /// Density-diffusion coefficient 2 δ h c of `phase` (zero without diffusion).
+    #[inline]
+    pub fn diffusion_coefficient(&self, phase: u8) -> f32 {
+        match self.density_diffusion {
+            DensityDiffusion::None => 0.0,
+            DensityDiffusion::MolteniColagrossi { delta } => density_diffusion::coefficient(
+                delta,
+                self.kernel.h_m,
+                self.eos(phase).sound_speed_m_s,
+            ),
+        }
+    }
+
+    /// Largest sound speed over all phases [m/s].
+    pub fn max_sound_speed(&self) -> f64 {
+        self.phases
+            .iter()
+            .map(|p| p.eos.sound_speed_m_s as f64)
+            .fold(0.0, f64::max)
+    }
+
+    /// Largest kinematic viscosity μ/ρ0 over all phases [m²/s].
+    pub fn max_kinematic_viscosity(&self) -> f64 {
+        self.phases
+            .iter()
+            .map(|p| p.dynamic_viscosity_pa_s as f64 / p.eos.rest_density_kg_m3 as f64)
+            .fold(0.0, f64::max)
+    }
+}

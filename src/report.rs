@@ -1,0 +1,281 @@
+//! What the user reads: the `check` report, the header of the resolved `case.toml`, progress
+//! on stderr, and validation charts.
+
+use crate::case::ResolvedCase;
+use crate::io::chart::{Chart, Panel, Scale, Series, Style};
+use crate::particles::Particles;
+use crate::run::counts_by_kind;
+use crate::setup;
+use crate::validation::poiseuille::Poiseuille;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Memory the solver needs per particle [bytes]: store, neighbour records, rates, integrator
+/// scratch, and a neighbour row of about the lattice neighbour count padded to the lanes.
+pub fn bytes_per_particle(dimension: usize, h_over_dx: f64) -> f64 {
+    let d = dimension as f64;
+    let store = d * 8.0 + d * 4.0 + 3.0 * 4.0 + 2.0 + 8.0;
+    let records = (2.0 * d + 5.0) * 4.0;
+    let rates = (d + 1.0) * 4.0;
+    let scratch = 4.0 + 4.0 * 3.0;
+    let r = 2.0 * h_over_dx;
+    let neighbours = if dimension == 2 {
+        std::f64::consts::PI * r * r
+    } else {
+        4.0 / 3.0 * std::f64::consts::PI * r * r * r
+    };
+    let row = ((neighbours / 8.0).ceil() * 8.0 + 4.0) * 4.0 + 8.0;
+    store + records + rates + scratch + row
+}
+
+fn counts(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
+    match case.dimension {
+        2 => counts_of::<2>(case),
+        _ => counts_of::<3>(case),
+    }
+}
+
+fn counts_of<const D: usize>(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
+    let p: Particles<D> = setup::build::<D>(case).particles;
+    counts_by_kind(&p)
+}
+
+/// The `pipesph check` report.
+pub fn describe(case: &ResolvedCase) -> String {
+    let mut s = String::new();
+    let counts = counts(case);
+    let total: usize = counts.values().sum();
+    let _ = writeln!(
+        s,
+        "case            {} ({}D) from {}",
+        case.file.name,
+        case.dimension,
+        case.source.display()
+    );
+    let _ = writeln!(
+        s,
+        "particles       {total} total: {}",
+        counts
+            .iter()
+            .map(|(k, n)| format!("{n} {k}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "spacing         dx = {:e} m, h = {:e} m (h/dx = {}), support 2h = {:e} m",
+        case.dx_m, case.h_m, case.file.particles.smoothing_length_ratio, case.support_m
+    );
+    for p in &case.phases {
+        let _ = writeln!(
+            s,
+            "phase {:<9} rho0 = {} kg/m^3, mu = {:e} Pa s, c0 = {:e} m/s, Mach = {:.4} (velocity scale {:e} m/s)",
+            p.name, p.rest_density_kg_m3, p.dynamic_viscosity_pa_s, p.sound_speed_m_s, p.mach, p.velocity_scale_m_s
+        );
+    }
+    let t = &case.time_step;
+    let _ = writeln!(
+        s,
+        "time step       dt = {:e} s ({} limit; acoustic {:e}, viscous {:e}, body force {:e})",
+        t.min(),
+        t.limiting(),
+        t.acoustic_s,
+        t.viscous_s,
+        t.force_s
+    );
+    let _ = writeln!(
+        s,
+        "steps           about {} to t = {} s, {} snapshots",
+        case.steps_estimate,
+        case.file.time.end_s,
+        (case.file.time.end_s / case.file.time.output_interval_s).ceil() as u64 + 1
+    );
+    let mem = total as f64
+        * bytes_per_particle(case.dimension, case.file.particles.smoothing_length_ratio);
+    let _ = writeln!(
+        s,
+        "memory          about {:.1} MiB",
+        mem / (1024.0 * 1024.0)
+    );
+    s
+}
+
+/// The resolved case as TOML, with the derived quantities as a comment header.
+pub fn resolved_case_toml(case: &ResolvedCase) -> String {
+    let mut s = String::from(
+        "# Resolved by pipesph: every default filled in and every override applied.\n",
+    );
+    for line in describe(case).lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    s.push('\n');
+    s.push_str(
+        &toml::to_string(&case.file)
+            .unwrap_or_else(|e| format!("# cannot serialise the case: {e}\n")),
+    );
+    s
+}
+
+/// Progress on stderr: a bar on a terminal, a log line every few seconds otherwise.
+pub struct ProgressReporter {
+    bar: Option<ProgressBar>,
+    quiet: bool,
+    end_s: f64,
+    started: Instant,
+    last_log: Instant,
+    first_step: u64,
+}
+
+/// Interval between plain log lines.
+const LOG_INTERVAL: Duration = Duration::from_secs(10);
+/// Resolution of the bar (ticks over the whole run).
+const BAR_TICKS: u64 = 10_000;
+
+impl ProgressReporter {
+    /// A reporter for a run to `end_s`; `terminal` selects the bar.
+    pub fn new(terminal: bool, quiet: bool, end_s: f64) -> Self {
+        let bar = (terminal && !quiet).then(|| {
+            let bar = ProgressBar::new(BAR_TICKS);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} ETA {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar
+        });
+        let now = Instant::now();
+        Self {
+            bar,
+            quiet,
+            end_s,
+            started: now,
+            last_log: now,
+            first_step: 0,
+        }
+    }
+
+    /// Reports the state after a step.
+    pub fn update(&mut self, time_s: f64, step: u64, dt_s: f64) {
+        if self.quiet {
+            return;
+        }
+        if self.first_step == 0 {
+            self.first_step = step.max(1);
+        }
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let rate = (step + 1 - self.first_step) as f64 / elapsed.max(1e-9);
+        let fraction = (time_s / self.end_s).clamp(0.0, 1.0);
+        if let Some(bar) = &self.bar {
+            bar.set_position((fraction * BAR_TICKS as f64) as u64);
+            bar.set_message(format!(
+                "t = {time_s:.4e} s, step {step}, {rate:.0} steps/s"
+            ));
+        } else if self.last_log.elapsed() >= LOG_INTERVAL {
+            self.last_log = Instant::now();
+            let eta = if fraction > 0.0 {
+                elapsed * (1.0 - fraction) / fraction
+            } else {
+                f64::NAN
+            };
+            eprintln!(
+                "pipesph: t = {time_s:.4e} s ({:.1}%), step {step}, dt = {dt_s:.3e} s, {rate:.0} steps/s, ETA {eta:.0} s",
+                100.0 * fraction
+            );
+        }
+    }
+
+    /// Clears the bar.
+    pub fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Chart of SPH velocity profiles against the analytic solution at up to six output times:
+/// `DIR/charts/poiseuille_profiles.{png,svg}`.
+pub fn poiseuille_chart(
+    dir: &Path,
+    case: &ResolvedCase,
+    reference: &Poiseuille,
+    profiles: &[(f64, Vec<(f64, f64)>)],
+) -> Result<(), String> {
+    let charts = dir.join("charts");
+    std::fs::create_dir_all(&charts).map_err(|e| format!("{}: {e}", charts.display()))?;
+    let picks = pick_times(profiles.len(), 6);
+    let mut series = Vec::new();
+    let palette: [[u8; 3]; 6] = [
+        [0, 114, 178],
+        [230, 159, 0],
+        [0, 158, 115],
+        [204, 121, 167],
+        [86, 180, 233],
+        [213, 94, 0],
+    ];
+    let umax = reference.max_velocity();
+    for (c, &k) in picks.iter().enumerate() {
+        let (t, profile) = &profiles[k];
+        let color = Some(palette[c % palette.len()]);
+        let samples = 101;
+        series.push(Series {
+            label: format!("analytic t = {t:.3} s"),
+            points: (0..samples)
+                .map(|m| {
+                    let y = reference.y0_m + reference.gap_m * m as f64 / (samples - 1) as f64;
+                    (
+                        (y - reference.y0_m) / reference.gap_m,
+                        reference.velocity(y, *t) / umax,
+                    )
+                })
+                .collect(),
+            style: Style::Line,
+            color,
+        });
+        series.push(Series {
+            label: format!("SPH t = {t:.3} s"),
+            points: profile
+                .iter()
+                .map(|&(y, u)| ((y - reference.y0_m) / reference.gap_m, u / umax))
+                .collect(),
+            style: Style::Markers,
+            color,
+        });
+    }
+    let panel = Panel {
+        title: format!(
+            "{}: {}D, {} particles across the gap",
+            case.file.name,
+            case.dimension,
+            (reference.gap_m / case.dx_m).round()
+        ),
+        x_label: "y / L".into(),
+        y_label: "u / u_max".into(),
+        x_scale: Scale::Linear,
+        y_scale: Scale::Linear,
+        x_range: Some((0.0, 1.0)),
+        y_range: None,
+        series,
+        annotations: Vec::new(),
+    };
+    Chart::single(panel)
+        .write_png_and_svg(&charts.join("poiseuille_profiles"))
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
+/// Up to `n` indices spread over `len` samples, always including the last.
+fn pick_times(len: usize, n: usize) -> Vec<usize> {
+    if len <= n {
+        return (0..len).collect();
+    }
+    // Early times change fastest: space the picks geometrically.
+    let mut out: Vec<usize> = (0..n)
+        .map(|k| {
+            let f = (k as f64 / (n - 1) as f64).powi(2);
+            ((len - 1) as f64 * f).round() as usize
+        })
+        .collect();
+    out.dedup();
+    out
+}

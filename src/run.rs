@@ -1,0 +1,377 @@
+//! Running a case: output directory, time loop with snapshots at output times, progress,
+//! validation, `summary.json`.
+//!
+//! Output layout (a contract; see README "Output"):
+//!
+//! ```text
+//! DIR/case.toml                              resolved case (derived quantities in the header)
+//! DIR/particles/particles_NNNNNN.h5part      one H5Part-compatible snapshot per output time
+//! DIR/particles.xmf                          XDMF temporal collection, rewritten after each snapshot
+//! DIR/summary.json                           status, counts, throughput, validation
+//! DIR/charts/*.png, *.svg                    validation charts
+//! ```
+
+use crate::case::schema::ValidationSpec;
+use crate::case::ResolvedCase;
+use crate::diagnostics::{HealthLimits, Unphysical};
+use crate::integrate::TimeStepFactors;
+use crate::io::snapshot::{self, SnapshotError, SnapshotMeta, SnapshotView};
+use crate::io::write_atomic;
+use crate::io::xdmf::{self, XdmfEntry};
+use crate::particles::{Kind, Particles, KIND_COUNT};
+use crate::report;
+use crate::setup;
+use crate::solver::{Solver, SolverOptions, StageTimes};
+use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
+use crate::validation::ValidationEntry;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Solver version written into every output file.
+pub const SOLVER_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// How progress is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// A bar on a terminal, periodic log lines otherwise.
+    Auto,
+    /// Nothing.
+    Quiet,
+}
+
+/// Options of one run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output directory.
+    pub out_dir: PathBuf,
+    /// Worker threads (None: all cores).
+    pub threads: Option<usize>,
+    /// Progress display.
+    pub progress: Progress,
+}
+
+/// Why a run did not complete.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// An output file could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A snapshot could not be written.
+    #[error(transparent)]
+    Snapshot(#[from] SnapshotError),
+    /// The thread pool could not be built.
+    #[error("cannot start {threads} worker threads: {message}")]
+    Threads {
+        /// Requested threads.
+        threads: usize,
+        /// Why not.
+        message: String,
+    },
+    /// The state went unphysical; a final snapshot and the summary were written.
+    #[error("the run diverged at {0}; final snapshot and summary.json written")]
+    Diverged(Box<Unphysical>),
+}
+
+/// The content of `summary.json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Summary {
+    /// `completed`, `diverged` or `failed`.
+    pub status: String,
+    /// Case name.
+    pub case: String,
+    /// 2 or 3.
+    pub dimension: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time reached [s].
+    pub simulated_time_s: f64,
+    /// Wall time of the run [s].
+    pub wall_time_s: f64,
+    /// Particles of each kind.
+    pub particles: BTreeMap<String, usize>,
+    /// Worker threads.
+    pub threads: usize,
+    /// Particles × steps / wall time of the time loop.
+    pub particle_steps_per_second: f64,
+    /// Wall time per stage [s].
+    pub stage_times_s: StageTimes,
+    /// Reference comparisons.
+    pub validation: Vec<ValidationEntry>,
+    /// Error of the reference comparison at each output time.
+    pub validation_series: Vec<ValidationSample>,
+    /// What failed, for a diverged run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<Unphysical>,
+}
+
+/// Error against the reference at one output time.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ValidationSample {
+    /// Output time [s].
+    pub time_s: f64,
+    /// Relative L2 error of the velocity profile.
+    pub relative_l2: f64,
+}
+
+/// Runs a resolved case, dispatching once on its dimension.
+pub fn run(case: &ResolvedCase, options: &RunOptions) -> Result<Summary, RunError> {
+    let threads = options
+        .threads
+        .unwrap_or_else(rayon::current_num_threads)
+        .max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| RunError::Threads {
+            threads,
+            message: e.to_string(),
+        })?;
+    pool.install(|| match case.dimension {
+        2 => run_dim::<2>(case, options, threads),
+        _ => run_dim::<3>(case, options, threads),
+    })
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The solver options of a resolved case.
+pub fn solver_options<const D: usize>(
+    case: &ResolvedCase,
+    s: &setup::Setup<D>,
+) -> SolverOptions<D> {
+    let t = &case.file.time;
+    SolverOptions {
+        time_step: TimeStepFactors {
+            acoustic: t.cfl_acoustic,
+            viscous: t.cfl_viscous,
+            force: t.cfl_force,
+        },
+        sort_interval_steps: case.file.numerics.sort_interval_steps as u64,
+        health: HealthLimits {
+            max_density_deviation: case.file.health.max_density_deviation,
+            lower_m: s.bounds_lower_m,
+            upper_m: s.bounds_upper_m,
+        },
+    }
+}
+
+/// The Poiseuille reference of a case, if it has one.
+pub fn poiseuille_reference(case: &ResolvedCase) -> Option<(Poiseuille, f64)> {
+    let Some(ValidationSpec::Poiseuille { steady_from_s }) = &case.file.validation else {
+        return None;
+    };
+    let phase = &case.phases[0];
+    Some((
+        Poiseuille {
+            force_m_s2: phase.body_acceleration_m_s2[0],
+            nu_m2_s: phase.dynamic_viscosity_pa_s / phase.rest_density_kg_m3,
+            gap_m: case.upper_m[1] - case.lower_m[1],
+            y0_m: case.lower_m[1],
+        },
+        *steady_from_s,
+    ))
+}
+
+struct Output<'a> {
+    dir: &'a Path,
+    case: &'a ResolvedCase,
+    entries: Vec<XdmfEntry>,
+}
+
+impl Output<'_> {
+    fn snapshot<const D: usize>(&mut self, solver: &Solver<D>) -> Result<(), RunError> {
+        if !self.case.file.output.snapshots {
+            return Ok(());
+        }
+        let p = &solver.particles;
+        let pos: Vec<&[f64]> = p.pos_m.iter().map(|c| c.as_slice()).collect();
+        let vel: Vec<&[f32]> = p.vel_m_s.iter().map(|c| c.as_slice()).collect();
+        let view = SnapshotView {
+            time_s: solver.time_s,
+            step: solver.step,
+            dt_s: solver.dt_s,
+            pos_m: &pos,
+            vel_m_s: &vel,
+            rho_kg_m3: &p.rho_kg_m3,
+            p_pa: &p.p_pa,
+            mass_kg: &p.mass_kg,
+            phase: &p.phase,
+            kind: &p.kind,
+            id: &p.id,
+        };
+        let meta = SnapshotMeta {
+            dimension: D as u32,
+            dx_m: self.case.dx_m,
+            h_m: self.case.h_m,
+            solver_version: SOLVER_VERSION,
+            case_name: &self.case.file.name,
+        };
+        let index = self.entries.len();
+        snapshot::write_snapshot(&self.dir.join("particles"), index, &meta, &view)?;
+        self.entries.push(XdmfEntry {
+            file: format!("particles/{}", snapshot::snapshot_file_name(index)),
+            time_s: solver.time_s,
+            n_particles: p.len(),
+            dimension: D as u32,
+        });
+        let xmf = self.dir.join("particles.xmf");
+        xdmf::write_xdmf(&xmf, &self.entries).map_err(io_error(&xmf))
+    }
+}
+
+/// Particle counts by kind name.
+pub fn counts_by_kind<const D: usize>(p: &Particles<D>) -> BTreeMap<String, usize> {
+    let counts = p.count_by_kind();
+    (0..KIND_COUNT)
+        .filter_map(|k| Kind::from_code(k as u8).map(|kind| (kind.name().to_string(), counts[k])))
+        .filter(|(_, n)| *n > 0)
+        .collect()
+}
+
+fn run_dim<const D: usize>(
+    case: &ResolvedCase,
+    options: &RunOptions,
+    threads: usize,
+) -> Result<Summary, RunError> {
+    let started = Instant::now();
+    let dir = options.out_dir.as_path();
+    std::fs::create_dir_all(dir.join("particles")).map_err(io_error(dir))?;
+    let case_path = dir.join("case.toml");
+    write_atomic(&case_path, report::resolved_case_toml(case).as_bytes())
+        .map_err(io_error(&case_path))?;
+
+    let s = setup::build::<D>(case);
+    let opts = solver_options(case, &s);
+    let mut solver = Solver::new(s, opts);
+    let mut output = Output {
+        dir,
+        case,
+        entries: Vec::new(),
+    };
+    let reference = poiseuille_reference(case);
+    let mut samples: Vec<ValidationSample> = Vec::new();
+    let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
+    output.snapshot(&solver)?;
+
+    let end = case.file.time.end_s;
+    let interval = case.file.time.output_interval_s;
+    let mut next_output = 1usize;
+    let mut progress = report::ProgressReporter::new(
+        options.progress == Progress::Auto && std::io::stderr().is_terminal(),
+        options.progress == Progress::Quiet,
+        end,
+    );
+    let loop_start = Instant::now();
+    let mut particle_steps = 0.0f64;
+    let mut failure = None;
+    while solver.time_s < end {
+        let target = (next_output as f64 * interval).min(end);
+        let n = solver.particles.len() as f64;
+        let stepped = solver.step(target);
+        particle_steps += n;
+        progress.update(solver.time_s, solver.step, solver.dt_s);
+        if let Err(u) = stepped {
+            failure = Some(u);
+            break;
+        }
+        if solver.time_s >= target {
+            output.snapshot(&solver)?;
+            if let Some((reference, _)) = &reference {
+                let profile = reference.profile(&solver.particles, case.dx_m);
+                samples.push(ValidationSample {
+                    time_s: solver.time_s,
+                    relative_l2: reference.relative_l2(&profile, solver.time_s),
+                });
+                profiles.push((solver.time_s, profile));
+            }
+            next_output += 1;
+        }
+    }
+    let loop_time = loop_start.elapsed().as_secs_f64();
+    progress.finish();
+
+    if failure.is_some() {
+        output.snapshot(&solver)?;
+    }
+    let mut validation = Vec::new();
+    if let Some((reference, steady_from)) = &reference {
+        let transient = samples
+            .iter()
+            .filter(|s| s.time_s < *steady_from)
+            .map(|s| s.relative_l2)
+            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))));
+        let steady = samples
+            .iter()
+            .filter(|s| s.time_s >= *steady_from)
+            .map(|s| s.relative_l2)
+            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))));
+        for (name, value, tolerance) in [
+            ("poiseuille_transient_max", transient, TRANSIENT_TOLERANCE),
+            ("poiseuille_steady_max", steady, STEADY_TOLERANCE),
+        ] {
+            if let Some(value) = value {
+                validation.push(ValidationEntry {
+                    name: name.into(),
+                    metric: "relative_l2_velocity_profile".into(),
+                    value,
+                    tolerance,
+                    passed: value <= tolerance,
+                });
+            }
+        }
+        if case.file.output.charts && !profiles.is_empty() {
+            report::poiseuille_chart(dir, case, reference, &profiles).map_err(|e| {
+                RunError::Io {
+                    path: dir.join("charts"),
+                    source: std::io::Error::other(e),
+                }
+            })?;
+        }
+    }
+    let summary = Summary {
+        status: if failure.is_some() {
+            "diverged"
+        } else {
+            "completed"
+        }
+        .into(),
+        case: case.file.name.clone(),
+        dimension: D,
+        steps: solver.step,
+        simulated_time_s: solver.time_s,
+        wall_time_s: started.elapsed().as_secs_f64(),
+        particles: counts_by_kind(&solver.particles),
+        threads,
+        particle_steps_per_second: if loop_time > 0.0 {
+            particle_steps / loop_time
+        } else {
+            0.0
+        },
+        stage_times_s: solver.stage_times,
+        validation,
+        validation_series: samples,
+        failure: failure.clone(),
+    };
+    let summary_path = dir.join("summary.json");
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Io {
+        path: summary_path.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
+    match failure {
+        Some(u) => Err(RunError::Diverged(Box::new(u))),
+        None => Ok(summary),
+    }
+}

@@ -1,0 +1,208 @@
+//! Initial particles and model constants from a resolved case.
+//!
+//! Fluid particles sit at lattice cell centres `lower + (i + ½)Δx` inside the domain (the
+//! first fill region containing a point decides its phase and velocity; without fills the
+//! first phase fills the domain). Walls are the lattice points of the domain box grown by
+//! each wall's layer count on its face that lie outside the domain, so corners between two
+//! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
+
+use crate::case::schema::RegionSpec;
+use crate::case::schema::{DiffusionSpec, EosSpec};
+use crate::case::ResolvedCase;
+use crate::kernels::WendlandC2;
+use crate::neighbours::Periodicity;
+use crate::particles::{Kind, ParticleRecord, Particles};
+use crate::physics::body_force::BodyForce;
+use crate::physics::eos::{Eos, EosKind};
+use crate::physics::{DensityDiffusion, Model, Phase};
+
+/// Everything a solver starts from.
+#[derive(Clone, Debug)]
+pub struct Setup<const D: usize> {
+    /// Initial particles.
+    pub particles: Particles<D>,
+    /// Model constants.
+    pub model: Model<D>,
+    /// Periodic axes.
+    pub periodicity: Periodicity<D>,
+    /// Box that every particle must stay in: the domain grown by the wall layers [m].
+    pub bounds_lower_m: [f64; D],
+    /// Upper corner of that box [m].
+    pub bounds_upper_m: [f64; D],
+}
+
+/// The model constants of a resolved case.
+pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
+    let pb = case.file.physics.background_pressure_pa as f32;
+    Model {
+        kernel: WendlandC2::new(case.h_m, D),
+        dx_m: case.dx_m,
+        phases: case
+            .phases
+            .iter()
+            .map(|p| Phase {
+                name: p.name.clone(),
+                eos: Eos {
+                    kind: match p.eos {
+                        EosSpec::Linear => EosKind::Linear,
+                        EosSpec::Tait { gamma } => EosKind::Tait {
+                            gamma: gamma as f32,
+                        },
+                    },
+                    rest_density_kg_m3: p.rest_density_kg_m3 as f32,
+                    sound_speed_m_s: p.sound_speed_m_s as f32,
+                    background_pressure_pa: pb,
+                },
+                dynamic_viscosity_pa_s: p.dynamic_viscosity_pa_s as f32,
+            })
+            .collect(),
+        body_force: BodyForce {
+            per_phase_m_s2: case
+                .phases
+                .iter()
+                .map(|p| std::array::from_fn(|a| p.body_acceleration_m_s2[a] as f32))
+                .collect(),
+        },
+        density_diffusion: match case.file.physics.density_diffusion {
+            DiffusionSpec::None => DensityDiffusion::None,
+            DiffusionSpec::MolteniColagrossi { delta } => {
+                DensityDiffusion::MolteniColagrossi { delta }
+            }
+        },
+        wall_volume: case.dx_m.powi(D as i32) as f32,
+    }
+}
+
+/// Builds the initial state of a resolved `D`-dimensional case.
+pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
+    let model = model::<D>(case);
+    let dx = case.dx_m;
+    let lower: [f64; D] = std::array::from_fn(|a| case.lower_m[a]);
+    let upper: [f64; D] = std::array::from_fn(|a| case.upper_m[a]);
+    // Grown box: walls add layers on their faces.
+    let mut grow_lo = [0usize; D];
+    let mut grow_hi = [0usize; D];
+    for (w, layers) in case.file.walls.iter().zip(&case.wall_layers) {
+        let a = w.face.axis();
+        if w.face.is_upper() {
+            grow_hi[a] = *layers;
+        } else {
+            grow_lo[a] = *layers;
+        }
+    }
+    let n_in: [usize; D] = std::array::from_fn(|a| ((upper[a] - lower[a]) / dx).round() as usize);
+    let lo_idx: [i64; D] = std::array::from_fn(|a| -(grow_lo[a] as i64));
+    let hi_idx: [i64; D] = std::array::from_fn(|a| (n_in[a] + grow_hi[a]) as i64);
+
+    let mut particles = Particles::<D>::default();
+    let mut next_id = 0i64;
+    let mut idx = lo_idx;
+    'lattice: loop {
+        let x: [f64; D] = std::array::from_fn(|a| lower[a] + (idx[a] as f64 + 0.5) * dx);
+        let inside = (0..D).all(|a| idx[a] >= 0 && (idx[a] as usize) < n_in[a]);
+        if inside {
+            if let Some((phase, vel)) = fill_at(case, &x) {
+                let rho0 = model.phases[phase as usize].eos.rest_density_kg_m3;
+                particles.push(ParticleRecord {
+                    pos_m: x,
+                    vel_m_s: vel,
+                    rho_kg_m3: rho0,
+                    p_pa: model.phases[phase as usize].eos.pressure(rho0),
+                    mass_kg: (rho0 as f64 * dx.powi(D as i32)) as f32,
+                    phase,
+                    kind: Kind::Fluid as u8,
+                    id: next_id,
+                });
+                next_id += 1;
+            }
+        } else if let Some(vel) = wall_velocity::<D>(case, &idx, &n_in) {
+            let eos = model.phases[0].eos;
+            particles.push(ParticleRecord {
+                pos_m: x,
+                vel_m_s: vel,
+                rho_kg_m3: eos.rest_density_kg_m3,
+                p_pa: eos.background_pressure_pa,
+                mass_kg: (eos.rest_density_kg_m3 as f64 * dx.powi(D as i32)) as f32,
+                phase: 0,
+                kind: Kind::Wall as u8,
+                id: next_id,
+            });
+            next_id += 1;
+        }
+        // Next lattice index (axis 0 fastest).
+        for a in 0..D {
+            idx[a] += 1;
+            if idx[a] < hi_idx[a] {
+                continue 'lattice;
+            }
+            idx[a] = lo_idx[a];
+        }
+        break;
+    }
+
+    let periodicity = Periodicity {
+        periodic: std::array::from_fn(|a| case.periodic[a]),
+        lower_m: lower,
+        length_m: std::array::from_fn(|a| upper[a] - lower[a]),
+    };
+    let margin = 0.5 * dx;
+    Setup {
+        particles,
+        model,
+        periodicity,
+        bounds_lower_m: std::array::from_fn(|a| lower[a] - grow_lo[a] as f64 * dx - margin),
+        bounds_upper_m: std::array::from_fn(|a| upper[a] + grow_hi[a] as f64 * dx + margin),
+    }
+}
+
+/// Phase and initial velocity of the fluid at `x`, if a fill region covers it.
+fn fill_at<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> Option<(u8, [f32; D])> {
+    if case.file.fills.is_empty() {
+        return Some((0, [0.0; D]));
+    }
+    for fill in &case.file.fills {
+        let covered = match &fill.region {
+            None => true,
+            Some(RegionSpec::Box { lower_m, upper_m }) => {
+                (0..D).all(|a| x[a] >= lower_m[a] && x[a] < upper_m[a])
+            }
+        };
+        if covered {
+            let phase = case.phases.iter().position(|p| p.name == fill.phase)? as u8;
+            let vel = fill
+                .velocity_m_s
+                .as_ref()
+                .map_or([0.0; D], |v| std::array::from_fn(|a| v[a] as f32));
+            return Some((phase, vel));
+        }
+    }
+    None
+}
+
+/// Velocity of the wall owning lattice index `idx` outside the domain, if any wall does.
+fn wall_velocity<const D: usize>(
+    case: &ResolvedCase,
+    idx: &[i64; D],
+    n_in: &[usize; D],
+) -> Option<[f32; D]> {
+    // The point must be outside the domain only across walled faces, within their layers.
+    let mut owner = None;
+    for a in 0..D {
+        let below = idx[a] < 0;
+        let above = idx[a] >= n_in[a] as i64;
+        if !(below || above) {
+            continue;
+        }
+        let wall = case
+            .file
+            .walls
+            .iter()
+            .find(|w| w.face.axis() == a && w.face.is_upper() == above)?;
+        owner.get_or_insert(wall);
+    }
+    let wall = owner?;
+    let v = wall.velocity_m_s.clone().unwrap_or_default();
+    Some(std::array::from_fn(|a| {
+        v.get(a).copied().unwrap_or(0.0) as f32
+    }))
+}

@@ -1,0 +1,71 @@
+//! SIMD lanes for the pair sums, and the [`Real`] trait that lets one formula serve both the
+//! scalar reference and the lane version.
+//!
+//! `wide` picks its instruction set at compile time: with AVX enabled (the workspace builds
+//! with `-C target-cpu=native`, see `.cargo/config.toml`) an [`f32x8`](wide::f32x8) is one
+//! 256-bit register, otherwise two SSE halves. `wide` has no gather, so neighbour data are
+//! loaded lane by lane into stack arrays and converted with [`lane`]. No `mul_add` or
+//! approximate reciprocal is used, so a lane and its scalar twin round the same way up to the
+//! order of the final reduction.
+
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+/// The lane type of every vectorised pair sum.
+pub type Lane = wide::f32x8;
+
+/// Number of `f32` lanes in [`Lane`]; neighbour rows are padded to a multiple of it.
+pub const LANES: usize = 8;
+
+/// Builds a lane from eight scalars.
+#[inline(always)]
+pub fn lane(values: [f32; LANES]) -> Lane {
+    Lane::new(values)
+}
+
+/// Arithmetic shared by `f32` (scalar references) and [`Lane`] (vector kernels).
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+{
+    /// The value `v` (in every lane).
+    fn splat(v: f32) -> Self;
+    /// Lane-wise maximum.
+    fn maximum(self, other: Self) -> Self;
+    /// Lane-wise square root.
+    fn square_root(self) -> Self;
+}
+
+impl Real for f32 {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn maximum(self, other: Self) -> Self {
+        self.max(other)
+    }
+    #[inline(always)]
+    fn square_root(self) -> Self {
+        self.sqrt()
+    }
+}
+
+impl Real for Lane {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        Lane::splat(v)
+    }
+    #[inline(always)]
+    fn maximum(self, other: Self) -> Self {
+        self.max(other)
+    }
+    #[inline(always)]
+    fn square_root(self) -> Self {
+        self.sqrt()
+    }
+}

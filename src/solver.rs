@@ -1,0 +1,241 @@
+//! The time step as one readable pipeline (METHOD H.2, single-phase part):
+//!
+//! ```text
+//! sort (every few steps) → neighbours → evaluate(state n) → Δt → predict
+//!   → evaluate(state n+½) → correct → health check
+//! evaluate = records → walls (Adami) → rates (continuity, diffusion, pressure, viscosity, body force)
+//! ```
+//!
+//! Each stage's wall time is accumulated in [`StageTimes`]. The solver owns all scratch, so
+//! the time loop allocates nothing once the buffers have grown.
+
+use crate::boundaries::walls::{self, WallInputs, WallState};
+use crate::diagnostics::{health_check, HealthLimits, Unphysical};
+use crate::integrate::{
+    max_speed_and_acceleration, refresh_pressure, time_step, Symplectic, TimeStepFactors,
+};
+use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
+use crate::particles::{Kind, Particles};
+use crate::physics::rates::{compute_rates, prepare_records, NeighbourRecord, Rate, RateInputs};
+use crate::physics::Model;
+use crate::setup::Setup;
+use std::time::{Duration, Instant};
+
+/// Wall time spent in each stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StageTimes {
+    /// Morton re-sorting of the store.
+    pub sort_s: f64,
+    /// Neighbour-list builds.
+    pub neighbours_s: f64,
+    /// Wall boundary passes.
+    pub walls_s: f64,
+    /// Rate passes.
+    pub rates_s: f64,
+    /// Integrator updates, EoS, health checks.
+    pub update_s: f64,
+}
+
+/// Solver options that are not physics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverOptions<const D: usize> {
+    /// Time-step factors.
+    pub time_step: TimeStepFactors,
+    /// Re-sort every this many steps.
+    pub sort_interval_steps: u64,
+    /// Health limits.
+    pub health: HealthLimits<D>,
+}
+
+/// A running simulation.
+pub struct Solver<const D: usize> {
+    /// Particle state.
+    pub particles: Particles<D>,
+    /// Model constants.
+    pub model: Model<D>,
+    /// Periodic axes.
+    pub periodicity: Periodicity<D>,
+    /// Options.
+    pub options: SolverOptions<D>,
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Last time step [s].
+    pub dt_s: f64,
+    /// Accumulated stage times.
+    pub stage_times: StageTimes,
+    search: NeighbourSearch<D>,
+    neighbours: NeighbourList,
+    records: Vec<NeighbourRecord<D>>,
+    rates: Vec<Rate<D>>,
+    wall_states: Vec<WallState<D>>,
+    walls: Vec<u32>,
+    integrator: Symplectic<D>,
+}
+
+fn seconds(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64()
+}
+
+impl<const D: usize> Solver<D> {
+    /// A solver at t = 0 from an initial setup.
+    pub fn new(setup: Setup<D>, options: SolverOptions<D>) -> Self {
+        let support = setup.model.kernel.support_m();
+        let mut solver = Self {
+            particles: setup.particles,
+            model: setup.model,
+            periodicity: setup.periodicity,
+            options,
+            time_s: 0.0,
+            step: 0,
+            dt_s: 0.0,
+            stage_times: StageTimes::default(),
+            search: NeighbourSearch::new(support, setup.periodicity),
+            neighbours: NeighbourList::default(),
+            records: Vec::new(),
+            rates: Vec::new(),
+            wall_states: Vec::new(),
+            walls: Vec::new(),
+            integrator: Symplectic::default(),
+        };
+        refresh_pressure(&mut solver.particles, &solver.model);
+        solver
+    }
+
+    /// Re-sorts the store by Morton code of the particles' cells.
+    pub fn sort(&mut self) {
+        let order = self.search.morton_order(&self.particles.pos_m);
+        self.particles.permute(&order);
+    }
+
+    /// Rebuilds neighbour rows: integrated particles see everything, walls see fluid-like
+    /// particles only, other kinds need no row.
+    pub fn build_neighbours(&mut self) {
+        let kind = &self.particles.kind;
+        self.search.build(
+            &self.particles.pos_m,
+            |i, j| {
+                let ki = Kind::from_code(kind[i]);
+                let kj = Kind::from_code(kind[j]);
+                match ki {
+                    Some(k) if k.is_integrated() => true,
+                    Some(Kind::Wall) => kj.is_some_and(Kind::is_fluid_like),
+                    _ => false,
+                }
+            },
+            &mut self.neighbours,
+        );
+        self.walls.clear();
+        self.walls.extend(
+            (0..self.particles.len() as u32)
+                .filter(|&i| self.particles.kind[i as usize] == Kind::Wall as u8),
+        );
+    }
+
+    /// Wall states and rates of the current state (neighbour rows must be current).
+    pub fn evaluate(&mut self) {
+        let t = Instant::now();
+        prepare_records(&self.particles, &self.model, &mut self.records);
+        let inputs = WallInputs {
+            particles: &self.particles,
+            records: &self.records,
+            neighbours: &self.neighbours,
+            periodicity: &self.periodicity,
+            model: &self.model,
+        };
+        walls::wall_states(&inputs, &self.walls, &mut self.wall_states);
+        walls::apply(
+            &mut self.particles,
+            &mut self.records,
+            &self.walls,
+            &self.wall_states,
+        );
+        self.stage_times.walls_s += seconds(t);
+        let t = Instant::now();
+        let inputs = RateInputs {
+            particles: &self.particles,
+            records: &self.records,
+            neighbours: &self.neighbours,
+            periodicity: &self.periodicity,
+            model: &self.model,
+        };
+        compute_rates(&inputs, &mut self.rates);
+        self.stage_times.rates_s += seconds(t);
+    }
+
+    /// Rates of the last evaluation.
+    pub fn rates(&self) -> &[Rate<D>] {
+        &self.rates
+    }
+
+    /// Neighbour rows of the last build.
+    pub fn neighbours(&self) -> &NeighbourList {
+        &self.neighbours
+    }
+
+    /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
+    /// unphysical (the state is kept for a final snapshot).
+    pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
+        if self.step.is_multiple_of(self.options.sort_interval_steps) {
+            let t = Instant::now();
+            self.sort();
+            self.stage_times.sort_s += seconds(t);
+        }
+        let t = Instant::now();
+        self.build_neighbours();
+        self.stage_times.neighbours_s += seconds(t);
+
+        self.evaluate();
+        let t = Instant::now();
+        let (u_max, a_max) = max_speed_and_acceleration(&self.particles, &self.rates);
+        let mut dt = time_step(&self.model, &self.options.time_step, u_max, a_max);
+        let remaining = t_limit_s - self.time_s;
+        if remaining > 0.0 && dt >= remaining {
+            dt = remaining;
+        }
+        self.integrator.predict(
+            &mut self.particles,
+            &self.rates,
+            dt,
+            &self.periodicity,
+            &self.model,
+        );
+        self.stage_times.update_s += seconds(t);
+
+        self.evaluate();
+        let t = Instant::now();
+        self.integrator.correct(
+            &mut self.particles,
+            &self.rates,
+            dt,
+            &self.periodicity,
+            &self.model,
+        );
+        self.time_s = if dt == remaining {
+            t_limit_s
+        } else {
+            self.time_s + dt
+        };
+        self.dt_s = dt;
+        self.step += 1;
+        let health = health_check(
+            &self.particles,
+            &self.model,
+            &self.options.health,
+            self.step,
+            self.time_s,
+        );
+        self.stage_times.update_s += seconds(t);
+        match health {
+            Some(u) => Err(u),
+            None => Ok(()),
+        }
+    }
+
+    /// Total stage time.
+    pub fn busy_time(&self) -> Duration {
+        let s = &self.stage_times;
+        Duration::from_secs_f64(s.sort_s + s.neighbours_s + s.walls_s + s.rates_s + s.update_s)
+    }
+}
