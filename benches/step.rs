@@ -1,2 +1,188 @@
-//! Benchmark of one full step (filled in below).
-fn main() {}
+//! Benchmark of one full time step (`Solver::step`: sort every `sort_interval_steps`,
+//! neighbours, two evaluations, predictor, corrector, health check).
+//!
+//! * `poiseuille_2d`: `cases/poiseuille_2d.toml` refined to Δx = 2.5 µm (400 particles
+//!   across the 1 mm gap, 250 spacings along the periodic x axis): 100 000 fluid + 1 500 wall
+//!   particles, on 1 and 2 threads.
+//! * `poiseuille_3d`: the same case turned 3D by overrides (periodic x and z, 33 × 40 × 33 at
+//!   Δx = 25 µm): 43 560 fluid + 6 534 wall particles, on 1 and 2 threads.
+//!
+//! Items = particles (walls included) per step, so the throughput is particle-steps per
+//! second; per core = total / threads. Each sample is one step; the sort runs one step in 20,
+//! so the median is a step without it and the mean includes it.
+//!
+//! After the benches, `cargo bench --bench step` also prints the share of each stage
+//! (`Solver::stage_times`) over `PIPESPH_STAGE_STEPS` steps (default 50; 0 skips it) per case
+//! and thread count.
+
+use divan::counter::ItemsCount;
+use divan::Bencher;
+use pipesph::solver::{Solver, StageTimes};
+use std::path::Path;
+use std::sync::{Mutex, OnceLock};
+use std::time::Instant;
+
+fn main() {
+    divan::main();
+    let args: Vec<String> = std::env::args().collect();
+    let benching =
+        args.iter().any(|a| a == "--bench") && !args.iter().any(|a| a == "--test" || a == "--list");
+    let steps = std::env::var("PIPESPH_STAGE_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(50usize);
+    if benching && steps > 0 {
+        stage_breakdown(steps);
+    }
+}
+
+/// The Poiseuille case the 2D and 3D benches start from.
+const POISEUILLE: &str = include_str!("../cases/poiseuille_2d.toml");
+
+/// Overrides for the 2D step: Δx = 2.5 µm, x = 250 Δx (periodic), y = the 1 mm gap.
+const OVERRIDES_2D: &[&str] = &[
+    "particles.spacing_m=2.5e-6",
+    "domain.upper_m=[6.25e-4, 1.0e-3]",
+];
+
+/// Overrides for the 3D step: Δx = 25 µm as in the case file, x and z periodic, 33 Δx each.
+const OVERRIDES_3D: &[&str] = &[
+    "dimension=3",
+    "domain.lower_m=[0.0, 0.0, 0.0]",
+    "domain.upper_m=[8.25e-4, 1.0e-3, 8.25e-4]",
+    "domain.periodic=[true, false, true]",
+    "phase.0.body_acceleration_m_s2=[2.0e-4, 0.0, 0.0]",
+];
+
+/// Steps taken when a fixture is built (grows every buffer; the first step also sorts).
+const WARM_STEPS: usize = 2;
+
+/// Thread counts benched.
+const THREADS: [usize; 2] = [1, 2];
+
+/// A rayon pool of `threads` workers (1 or 2), built once.
+fn pool(threads: usize) -> &'static rayon::ThreadPool {
+    static POOLS: OnceLock<Vec<rayon::ThreadPool>> = OnceLock::new();
+    let pools = POOLS.get_or_init(|| {
+        THREADS
+            .iter()
+            .map(|&n| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .expect("rayon thread pool")
+            })
+            .collect()
+    });
+    let k = THREADS
+        .iter()
+        .position(|&n| n == threads)
+        .expect("a benched thread count");
+    &pools[k]
+}
+
+fn solver<const D: usize>(overrides: &[&str]) -> Solver<D> {
+    let path = Path::new("cases/poiseuille_2d.toml");
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let file = pipesph::case::parse(POISEUILLE, path, &overrides).expect("the case parses");
+    let case = pipesph::case::resolve(file, path).expect("the case resolves");
+    assert_eq!(case.dimension, D);
+    let setup = pipesph::setup::build::<D>(&case);
+    let options = pipesph::run::solver_options(&case, &setup);
+    let mut solver = Solver::new(setup, options);
+    for _ in 0..WARM_STEPS {
+        solver.step(f64::INFINITY).expect("the state stays healthy");
+    }
+    solver
+}
+
+fn solver_2d() -> &'static Mutex<Solver<2>> {
+    static S: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    S.get_or_init(|| Mutex::new(solver(OVERRIDES_2D)))
+}
+
+fn solver_3d() -> &'static Mutex<Solver<3>> {
+    static S: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
+    S.get_or_init(|| Mutex::new(solver(OVERRIDES_3D)))
+}
+
+fn bench_step<const D: usize>(bencher: Bencher, solver: &Mutex<Solver<D>>, threads: usize) {
+    let mut guard = solver.lock().expect("fixture solver");
+    let solver = &mut *guard;
+    let pool = pool(threads);
+    let n = solver.particles.len();
+    bencher.counter(ItemsCount::new(n)).bench_local(|| {
+        pool.install(|| solver.step(f64::INFINITY))
+            .expect("the state stays healthy");
+    });
+}
+
+/// One step of the 2D Poiseuille case at ~100k particles.
+#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
+fn poiseuille_2d(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_2d(), threads);
+}
+
+/// One step of the 3D Poiseuille case at ~50k particles.
+#[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
+fn poiseuille_3d(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_3d(), threads);
+}
+
+/// Runs `steps` steps per case and thread count and prints each stage's share.
+fn stage_breakdown(steps: usize) {
+    println!();
+    println!("stage shares over {steps} steps (Solver::stage_times):");
+    println!(
+        "{:<16} {:>7} {:>9} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7} {:>12} {:>12}",
+        "case",
+        "threads",
+        "particles",
+        "ms/step",
+        "sort",
+        "neigh",
+        "walls",
+        "rates",
+        "update",
+        "p-steps/s",
+        "per core"
+    );
+    for threads in THREADS {
+        let mut s = solver_2d().lock().expect("fixture solver");
+        row("poiseuille_2d", &mut s, threads, steps);
+    }
+    for threads in THREADS {
+        let mut s = solver_3d().lock().expect("fixture solver");
+        row("poiseuille_3d", &mut s, threads, steps);
+    }
+}
+
+fn row<const D: usize>(name: &str, solver: &mut Solver<D>, threads: usize, steps: usize) {
+    solver.stage_times = StageTimes::default();
+    let n = solver.particles.len();
+    let start = Instant::now();
+    pool(threads).install(|| {
+        for _ in 0..steps {
+            solver.step(f64::INFINITY).expect("the state stays healthy");
+        }
+    });
+    let wall = start.elapsed().as_secs_f64();
+    let t = solver.stage_times;
+    let busy = solver.busy_time().as_secs_f64();
+    let pct = |x: f64| 100.0 * x / busy;
+    let rate = (n * steps) as f64 / wall;
+    println!(
+        "{:<16} {:>7} {:>9} {:>9.2} {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>12.3e} {:>12.3e}",
+        name,
+        threads,
+        n,
+        1e3 * wall / steps as f64,
+        pct(t.sort_s),
+        pct(t.neighbours_s),
+        pct(t.walls_s),
+        pct(t.rates_s),
+        pct(t.update_s),
+        rate,
+        rate / threads as f64
+    );
+}

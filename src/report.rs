@@ -65,20 +65,20 @@ pub fn describe(case: &ResolvedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "spacing         dx = {:e} m, h = {:e} m (h/dx = {}), support 2h = {:e} m",
+        "spacing         dx = {:.4e} m, h = {:.4e} m (h/dx = {}), support 2h = {:.4e} m",
         case.dx_m, case.h_m, case.file.particles.smoothing_length_ratio, case.support_m
     );
     for p in &case.phases {
         let _ = writeln!(
             s,
-            "phase {:<9} rho0 = {} kg/m^3, mu = {:e} Pa s, c0 = {:e} m/s, Mach = {:.4} (velocity scale {:e} m/s)",
+            "phase {:<9} rho0 = {} kg/m^3, mu = {:.4e} Pa s, c0 = {:.4e} m/s, Mach = {:.4} (velocity scale {:.4e} m/s)",
             p.name, p.rest_density_kg_m3, p.dynamic_viscosity_pa_s, p.sound_speed_m_s, p.mach, p.velocity_scale_m_s
         );
     }
     let t = &case.time_step;
     let _ = writeln!(
         s,
-        "time step       dt = {:e} s ({} limit; acoustic {:e}, viscous {:e}, body force {:e})",
+        "time step       dt = {:.4e} s ({} limit; acoustic {:.4e} s, viscous {:.4e} s, body force {:.4e} s)",
         t.min(),
         t.limiting(),
         t.acoustic_s,

@@ -1,0 +1,628 @@
+//! End-to-end tests of the `pipesph` command line: exit status, error messages, and the run
+//! output contract (`case.toml`, `particles.xmf`, `particles/*.h5part`, `summary.json`).
+//!
+//! Exit status: 0 success, 2 bad input, 3 the run went unphysical, 1 anything else. Every
+//! error is one paragraph on stderr starting with `error:` that names the file, the key and the
+//! problem, without a panic or a backtrace.
+//!
+//! The snapshot read-back with libhdf5 (`tests/py/check_snapshot.py`) needs python3 with h5py
+//! and numpy; without them that part is skipped with a note, unless `PIPESPH_REQUIRE_H5PY=1`
+//! (set in CI), which turns the skip into a failure.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
+
+const EXIT_OK: i32 = 0;
+const EXIT_BAD_INPUT: i32 = 2;
+const EXIT_DIVERGED: i32 = 3;
+
+/// Overrides of the short Poiseuille run: two output intervals.
+const SHORT_RUN: [&str; 2] = ["time.end_s=0.01", "time.output_interval_s=0.005"];
+/// A body force 5e6 times the case's: the density leaves its band within a few steps.
+const DIVERGING: &str = "phase.0.body_acceleration_m_s2=[1e3,0.0]";
+/// Fields a health-check failure can name (src/diagnostics.rs).
+const FAILURE_FIELDS: [&str; 4] = ["rho_kg_m3", "p_pa", "vel_m_s", "pos_m"];
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pipesph"))
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn poiseuille() -> PathBuf {
+    repo().join("cases").join("poiseuille_2d.toml")
+}
+
+fn fixture(name: &str) -> PathBuf {
+    repo().join("tests").join("fixtures").join(name)
+}
+
+/// A fresh, not yet existing folder under the system temp dir.
+fn unique_dir(tag: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!(
+        "pipesph-cli-{tag}-{}-{nanos}-{n}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// What one invocation did.
+struct Run {
+    what: String,
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+impl Run {
+    fn describe(&self) -> String {
+        format!(
+            "`{}` exited with {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.what, self.code, self.stdout, self.stderr
+        )
+    }
+
+    fn expect_code(&self, code: i32) -> &Self {
+        assert_eq!(
+            self.code,
+            Some(code),
+            "expected exit status {code}\n{}",
+            self.describe()
+        );
+        self
+    }
+
+    /// Asserts a clean error report: one paragraph on stderr starting with `error:`, no panic,
+    /// no backtrace, containing each of `needles` (case-sensitive).
+    fn expect_error(&self, needles: &[&str]) -> &Self {
+        let err = self.stderr.trim();
+        assert!(
+            err.starts_with("error:"),
+            "stderr must start with `error:`\n{}",
+            self.describe()
+        );
+        assert!(
+            !err.lines().any(|l| l.trim().is_empty()),
+            "the error must be one paragraph (no blank lines)\n{}",
+            self.describe()
+        );
+        for bad in ["panicked", "stack backtrace", "RUST_BACKTRACE"] {
+            assert!(
+                !self.stderr.contains(bad),
+                "stderr contains `{bad}`\n{}",
+                self.describe()
+            );
+        }
+        for needle in needles {
+            assert!(
+                err.contains(needle),
+                "the error message must contain `{needle}`\n{}",
+                self.describe()
+            );
+        }
+        self
+    }
+}
+
+fn invoke(args: &[&str], env: &[(&str, &str)]) -> Run {
+    let mut cmd = bin();
+    cmd.args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out: Output = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", env!("CARGO_BIN_EXE_pipesph")));
+    Run {
+        what: format!("pipesph {}", args.join(" ")),
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+fn pipesph(args: &[&str]) -> Run {
+    invoke(args, &[])
+}
+
+/// `pipesph check CASE --set ...`.
+fn check(case: &Path, sets: &[&str]) -> Run {
+    let case = case.to_string_lossy().into_owned();
+    let mut args = vec!["check", case.as_str()];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    pipesph(&args)
+}
+
+/// `pipesph run CASE --out OUT --quiet [--threads N] --set ...`.
+fn run(case: &Path, out: &Path, threads: Option<usize>, sets: &[&str]) -> Run {
+    let case = case.to_string_lossy().into_owned();
+    let out = out.to_string_lossy().into_owned();
+    let threads = threads.map(|n| n.to_string());
+    let mut args = vec!["run", case.as_str(), "--out", out.as_str(), "--quiet"];
+    if let Some(n) = &threads {
+        args.push("--threads");
+        args.push(n);
+    }
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    pipesph(&args)
+}
+
+fn read_json(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not JSON: {e}\n{text}", path.display()))
+}
+
+fn field<'a>(v: &'a Value, key: &str, ctx: &str) -> &'a Value {
+    v.get(key)
+        .unwrap_or_else(|| panic!("{ctx}: missing `{key}` in {v:#}"))
+}
+
+fn f64_field(v: &Value, key: &str, ctx: &str) -> f64 {
+    field(v, key, ctx)
+        .as_f64()
+        .unwrap_or_else(|| panic!("{ctx}: `{key}` is not a number in {v:#}"))
+}
+
+fn u64_field(v: &Value, key: &str, ctx: &str) -> u64 {
+    field(v, key, ctx)
+        .as_u64()
+        .unwrap_or_else(|| panic!("{ctx}: `{key}` is not a non-negative integer in {v:#}"))
+}
+
+fn str_field<'a>(v: &'a Value, key: &str, ctx: &str) -> &'a str {
+    field(v, key, ctx)
+        .as_str()
+        .unwrap_or_else(|| panic!("{ctx}: `{key}` is not a string in {v:#}"))
+}
+
+/// The snapshot files of a run folder, sorted.
+fn snapshots(dir: &Path) -> Vec<PathBuf> {
+    let pdir = dir.join("particles");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&pdir)
+        .unwrap_or_else(|e| panic!("cannot list {}: {e}", pdir.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "h5part"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Every snapshot starts with the HDF5 signature (a read-back without libhdf5).
+fn assert_hdf5_files(files: &[PathBuf]) {
+    const SIGNATURE: &[u8] = b"\x89HDF\r\n\x1a\n";
+    for f in files {
+        let bytes = std::fs::read(f).unwrap_or_else(|e| panic!("cannot read {}: {e}", f.display()));
+        assert!(
+            bytes.starts_with(SIGNATURE),
+            "{} is not an HDF5 file ({} bytes)",
+            f.display(),
+            bytes.len()
+        );
+    }
+}
+
+/// Runs `tests/py/check_snapshot.py DIR` if python3 has h5py and numpy. Returns false (after a
+/// note) when they are missing, unless `PIPESPH_REQUIRE_H5PY=1`, which makes that a failure.
+fn h5py_check(dir: &Path) -> bool {
+    let have = Command::new("python3")
+        .args(["-c", "import h5py, numpy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        let required = std::env::var("PIPESPH_REQUIRE_H5PY").is_ok_and(|v| v == "1");
+        assert!(
+            !required,
+            "PIPESPH_REQUIRE_H5PY=1 but `python3 -c \"import h5py, numpy\"` fails; pip install h5py numpy"
+        );
+        eprintln!(
+            "note: python3 with h5py and numpy not found; skipping the libhdf5 read-back of {} \
+             (set PIPESPH_REQUIRE_H5PY=1 to make this a failure)",
+            dir.display()
+        );
+        return false;
+    }
+    let script = repo().join("tests").join("py").join("check_snapshot.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
+    assert!(
+        out.status.success(),
+        "{} {} failed ({:?})\n--- stdout ---\n{}\n--- stderr ---\n{}",
+        script.display(),
+        dir.display(),
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stdout).starts_with("OK:"),
+        "check_snapshot.py printed no OK line: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    true
+}
+
+/// The short Poiseuille run, done once and shared by the tests that inspect it.
+fn short_run() -> &'static (PathBuf, Run) {
+    static RUN: OnceLock<(PathBuf, Run)> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = unique_dir("short");
+        let r = run(&poiseuille(), &out, Some(1), &SHORT_RUN);
+        (out, r)
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input: exit 2 and a clean message.
+
+#[test]
+fn missing_case_file_is_bad_input_and_names_the_path() {
+    let missing = unique_dir("missing").join("no_such_case.toml");
+    let shown = missing.display().to_string();
+    for r in [
+        check(&missing, &[]),
+        run(&missing, &unique_dir("missing-out"), None, &[]),
+    ] {
+        r.expect_code(EXIT_BAD_INPUT)
+            .expect_error(&[&shown, "cannot read"]);
+        assert!(r.stdout.is_empty(), "nothing on stdout\n{}", r.describe());
+    }
+}
+
+#[test]
+fn toml_syntax_error_names_file_and_line() {
+    let case = fixture("syntax_error.toml");
+    let shown = case.display().to_string();
+    check(&case, &[])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "syntax", "line 6"]);
+}
+
+#[test]
+fn unknown_key_names_the_key_and_file() {
+    let case = fixture("unknown_key.toml");
+    let shown = case.display().to_string();
+    check(&case, &[])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "physics.foo", "unknown"]);
+    // The same key added by an override is rejected the same way.
+    let base = poiseuille();
+    let shown = base.display().to_string();
+    check(&base, &["physics.foo=1"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "physics.foo", "unknown"]);
+}
+
+#[test]
+fn zero_or_negative_spacing_is_rejected() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    for set in [
+        "particles.spacing_m=0",
+        "particles.spacing_m=-1e-5",
+        "particles.spacing_m=nan",
+    ] {
+        check(&case, &[set])
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(&[&shown, "particles.spacing_m", "positive"]);
+    }
+    // `run` rejects it before writing anything.
+    let out = unique_dir("spacing");
+    run(&case, &out, None, &["particles.spacing_m=0"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["particles.spacing_m"]);
+    assert!(
+        !out.exists(),
+        "{} was created for a bad case",
+        out.display()
+    );
+}
+
+#[test]
+fn domain_smaller_than_kernel_support_is_rejected() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    // Bounded y extent 5e-5 m < 2h = 7.5e-5 m.
+    check(&case, &["domain.upper_m=[2.5e-4,5.0e-5]"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "domain.upper_m", "support"]);
+    // Periodic x extent 1e-4 m (4 spacings) < twice the support 1.5e-4 m.
+    check(&case, &["domain.upper_m=[1.0e-4,1.0e-3]"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "domain.upper_m", "periodic", "support"]);
+}
+
+#[test]
+fn periodic_axis_must_fit_the_lattice() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    // 2.6e-4 m = 10.4 spacings.
+    check(&case, &["domain.upper_m=[2.6e-4,1.0e-3]"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "domain.periodic", "spacing"]);
+}
+
+#[test]
+fn mach_number_above_limit_is_rejected() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    // 2.5e-5 m/s / 1e-4 m/s = Mach 0.25.
+    check(&case, &["phase.0.sound_speed_m_s=1e-4"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "sound_speed_m_s", "Mach"]);
+    // Exactly Mach 0.1 is allowed.
+    check(&case, &["phase.0.sound_speed_m_s=2.5e-4"]).expect_code(EXIT_OK);
+}
+
+#[test]
+fn bad_override_is_rejected() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    for (set, needle) in [
+        ("nothere.x=1", "nothere"),
+        ("time.end_s", "KEY=VALUE"),
+        ("phase.5.name=x", "phase.5"),
+        ("=3", "--set"),
+    ] {
+        check(&case, &[set])
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(&[&shown, needle]);
+    }
+    // A value of the wrong type names the key.
+    check(&case, &["time.end_s=abc"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "time.end_s"]);
+}
+
+#[test]
+fn zero_threads_is_bad_input() {
+    let out = unique_dir("threads0");
+    run(&poiseuille(), &out, Some(0), &SHORT_RUN)
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["--threads"]);
+    assert!(
+        !out.exists(),
+        "{} was created for --threads 0",
+        out.display()
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// check
+
+#[test]
+fn check_reports_counts_h_c0_dt_steps_memory() {
+    let r = check(&poiseuille(), &[]);
+    r.expect_code(EXIT_OK);
+    assert!(
+        r.stderr.trim().is_empty(),
+        "check wrote to stderr\n{}",
+        r.describe()
+    );
+    // 10 × 40 fluid particles; walls of ceil(2h/dx) = 3 layers on two faces of 10 columns.
+    for needle in [
+        "poiseuille_2d",
+        "460 total",
+        "400 fluid",
+        "60 wall",
+        "h = 3.75",
+        "c0 = 2.5e-4 m/s",
+        "dt = ",
+        "viscous limit",
+        "steps",
+        "memory",
+        "MiB",
+    ] {
+        assert!(
+            r.stdout.contains(needle),
+            "check output lacks `{needle}`\n{}",
+            r.describe()
+        );
+    }
+    // Overrides change what check reports.
+    let r = check(&poiseuille(), &SHORT_RUN);
+    r.expect_code(EXIT_OK);
+    assert!(
+        r.stdout.contains("3 snapshots"),
+        "t = 0.01 s at 0.005 s intervals is 3 snapshots\n{}",
+        r.describe()
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// run
+
+#[test]
+fn short_run_writes_the_output_contract() {
+    let (out, r) = short_run();
+    r.expect_code(EXIT_OK);
+    for bad in ["panicked", "error:"] {
+        assert!(
+            !r.stderr.contains(bad),
+            "stderr has `{bad}`\n{}",
+            r.describe()
+        );
+    }
+    assert!(
+        r.stderr.contains("completed"),
+        "no completion line\n{}",
+        r.describe()
+    );
+
+    // case.toml: resolved, and a valid case itself.
+    let case_toml = out.join("case.toml");
+    assert!(case_toml.is_file(), "{} missing", case_toml.display());
+    let again = check(&case_toml, &[]);
+    again.expect_code(EXIT_OK);
+    for needle in ["400 fluid", "60 wall", "3 snapshots"] {
+        assert!(
+            again.stdout.contains(needle),
+            "re-checking case.toml lacks `{needle}`\n{}",
+            again.describe()
+        );
+    }
+
+    // Snapshots at t = 0, 0.005, 0.01 s and the XDMF index.
+    let xmf = out.join("particles.xmf");
+    assert!(xmf.is_file(), "{} missing", xmf.display());
+    let files = snapshots(out);
+    let names: Vec<String> = files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "particles_000000.h5part",
+            "particles_000001.h5part",
+            "particles_000002.h5part"
+        ],
+        "snapshot files in {}",
+        out.display()
+    );
+    assert_hdf5_files(&files);
+    let xmf_text = std::fs::read_to_string(&xmf).unwrap_or_default();
+    for n in &names {
+        assert!(
+            xmf_text.contains(n.as_str()),
+            "particles.xmf does not list {n}"
+        );
+    }
+
+    // summary.json.
+    let s = read_json(&out.join("summary.json"));
+    let ctx = "summary.json";
+    assert_eq!(str_field(&s, "status", ctx), "completed");
+    assert_eq!(str_field(&s, "case", ctx), "poiseuille_2d");
+    assert_eq!(u64_field(&s, "dimension", ctx), 2);
+    assert!(u64_field(&s, "steps", ctx) > 0, "steps = 0 in {s:#}");
+    let t = f64_field(&s, "simulated_time_s", ctx);
+    assert!(
+        (t - 0.01).abs() <= 1e-9,
+        "simulated_time_s = {t}, expected 0.01"
+    );
+    let particles = field(&s, "particles", ctx);
+    assert_eq!(u64_field(particles, "fluid", "summary.json particles"), 400);
+    assert_eq!(u64_field(particles, "wall", "summary.json particles"), 60);
+    assert_eq!(
+        u64_field(&s, "threads", ctx),
+        1,
+        "--threads 1 must be recorded"
+    );
+    let rate = f64_field(&s, "particle_steps_per_second", ctx);
+    assert!(
+        rate.is_finite() && rate > 0.0,
+        "particle_steps_per_second = {rate}"
+    );
+    assert!(
+        s.get("failure").is_none(),
+        "a completed run has no failure: {s:#}"
+    );
+    let validation = field(&s, "validation", ctx)
+        .as_array()
+        .unwrap_or_else(|| panic!("validation is not an array: {s:#}"));
+    assert!(!validation.is_empty(), "no validation entries: {s:#}");
+    for v in validation {
+        let ctx = "summary.json validation entry";
+        assert!(!str_field(v, "name", ctx).is_empty());
+        assert!(!str_field(v, "metric", ctx).is_empty());
+        let value = f64_field(v, "value", ctx);
+        let tolerance = f64_field(v, "tolerance", ctx);
+        let passed = field(v, "passed", ctx)
+            .as_bool()
+            .unwrap_or_else(|| panic!("passed is not a bool: {v:#}"));
+        assert!(value.is_finite() && value >= 0.0, "value = {value}");
+        assert!(tolerance > 0.0, "tolerance = {tolerance}");
+        assert_eq!(passed, value <= tolerance, "passed disagrees: {v:#}");
+    }
+}
+
+#[test]
+fn short_run_snapshots_read_back_with_h5py() {
+    let (out, r) = short_run();
+    r.expect_code(EXIT_OK);
+    h5py_check(out);
+}
+
+#[test]
+fn unphysical_run_exits_3_with_failure_report_and_final_snapshot() {
+    let out = unique_dir("diverge");
+    let r = run(&poiseuille(), &out, Some(2), &[DIVERGING]);
+    r.expect_code(EXIT_DIVERGED).expect_error(&[
+        "diverged",
+        "particle",
+        &out.display().to_string(),
+    ]);
+
+    let s = read_json(&out.join("summary.json"));
+    let ctx = "summary.json";
+    assert_eq!(str_field(&s, "status", ctx), "diverged");
+    let f = field(&s, "failure", ctx);
+    let ctx = "summary.json failure";
+    let step = u64_field(f, "step", ctx);
+    assert!(step > 0, "failure.step = 0");
+    assert_eq!(step, u64_field(&s, "steps", "summary.json"), "failure step");
+    let time = f64_field(f, "time_s", ctx);
+    assert!(time.is_finite() && time > 0.0, "failure.time_s = {time}");
+    assert!(
+        field(f, "particle_id", ctx)
+            .as_i64()
+            .is_some_and(|id| id >= 0),
+        "failure.particle_id: {f:#}"
+    );
+    let name = str_field(f, "field", ctx);
+    assert!(
+        FAILURE_FIELDS.contains(&name),
+        "failure.field `{name}` is not one of {FAILURE_FIELDS:?}"
+    );
+    assert!(field(f, "value", ctx).is_number(), "failure.value: {f:#}");
+    assert!(!str_field(f, "reason", ctx).is_empty());
+    // It stopped early rather than running on (the default run takes 5689 steps).
+    assert!(step < 1000, "took {step} steps to diverge");
+
+    // Initial and final snapshots, readable.
+    assert!(out.join("particles.xmf").is_file(), "particles.xmf missing");
+    let files = snapshots(&out);
+    assert!(
+        files.len() >= 2,
+        "expected the initial and the final snapshot, found {files:?}"
+    );
+    assert_hdf5_files(&files);
+    if h5py_check(&out) {
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+#[test]
+fn failure_report_does_not_depend_on_thread_count() {
+    let failure = |threads: usize| {
+        let out = unique_dir(&format!("diverge-t{threads}"));
+        run(&poiseuille(), &out, Some(threads), &[DIVERGING]).expect_code(EXIT_DIVERGED);
+        let s = read_json(&out.join("summary.json"));
+        let f = field(&s, "failure", "summary.json").clone();
+        let _ = std::fs::remove_dir_all(&out);
+        f
+    };
+    assert_eq!(failure(1), failure(2));
+}
