@@ -4,8 +4,9 @@
 //! * `poiseuille_2d`: `cases/poiseuille_2d.toml` refined to Δx = 2.5 µm (400 particles
 //!   across the 1 mm gap, 250 spacings along the periodic x axis): 100 000 fluid + 1 500 wall
 //!   particles, on 1 and 2 threads.
-//! * `poiseuille_3d`: the same case turned 3D by overrides (periodic x and z, 33 × 40 × 33 at
-//!   Δx = 25 µm): 43 560 fluid + 6 534 wall particles, on 1 and 2 threads.
+//! * `poiseuille_3d`: `cases/poiseuille_3d.toml` widened to 33 spacings along the periodic x
+//!   and z axes (33 × 40 × 33 at Δx = 25 µm): 43 560 fluid + 6 534 wall particles, on 1 and
+//!   2 threads.
 //!
 //! Items = particles (walls included) per step, so the throughput is particle-steps per
 //! second; per core = total / threads. Each sample is one step; the sort runs one step in 20,
@@ -36,8 +37,8 @@ fn main() {
     }
 }
 
-/// The Poiseuille case the 2D and 3D benches start from.
-const POISEUILLE: &str = include_str!("../cases/poiseuille_2d.toml");
+/// The 2D Poiseuille case.
+const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
 
 /// Overrides for the 2D step: Δx = 2.5 µm, x = 250 Δx (periodic), y = the 1 mm gap.
 const OVERRIDES_2D: &[&str] = &[
@@ -45,14 +46,11 @@ const OVERRIDES_2D: &[&str] = &[
     "domain.upper_m=[6.25e-4, 1.0e-3]",
 ];
 
-/// Overrides for the 3D step: Δx = 25 µm as in the case file, x and z periodic, 33 Δx each.
-const OVERRIDES_3D: &[&str] = &[
-    "dimension=3",
-    "domain.lower_m=[0.0, 0.0, 0.0]",
-    "domain.upper_m=[8.25e-4, 1.0e-3, 8.25e-4]",
-    "domain.periodic=[true, false, true]",
-    "phase.0.body_acceleration_m_s2=[2.0e-4, 0.0, 0.0]",
-];
+/// The 3D Poiseuille case (periodic in x and z).
+const POISEUILLE_3D: &str = include_str!("../cases/poiseuille_3d.toml");
+
+/// Overrides for the 3D step: Δx = 25 µm as in the case file, x and z = 33 Δx (periodic).
+const OVERRIDES_3D: &[&str] = &["domain.upper_m=[8.25e-4, 1.0e-3, 8.25e-4]"];
 
 /// Steps taken when a fixture is built (grows every buffer; the first step also sorts).
 const WARM_STEPS: usize = 2;
@@ -81,10 +79,10 @@ fn pool(threads: usize) -> &'static rayon::ThreadPool {
     &pools[k]
 }
 
-fn solver<const D: usize>(overrides: &[&str]) -> Solver<D> {
-    let path = Path::new("cases/poiseuille_2d.toml");
+fn solver<const D: usize>(name: &str, text: &str, overrides: &[&str]) -> Solver<D> {
+    let path = Path::new(name);
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let file = pipesph::case::parse(POISEUILLE, path, &overrides).expect("the case parses");
+    let file = pipesph::case::parse(text, path, &overrides).expect("the case parses");
     let case = pipesph::case::resolve(file, path).expect("the case resolves");
     assert_eq!(case.dimension, D);
     let setup = pipesph::setup::build::<D>(&case);
@@ -98,12 +96,24 @@ fn solver<const D: usize>(overrides: &[&str]) -> Solver<D> {
 
 fn solver_2d() -> &'static Mutex<Solver<2>> {
     static S: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    S.get_or_init(|| Mutex::new(solver(OVERRIDES_2D)))
+    S.get_or_init(|| {
+        Mutex::new(solver(
+            "cases/poiseuille_2d.toml",
+            POISEUILLE_2D,
+            OVERRIDES_2D,
+        ))
+    })
 }
 
 fn solver_3d() -> &'static Mutex<Solver<3>> {
     static S: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
-    S.get_or_init(|| Mutex::new(solver(OVERRIDES_3D)))
+    S.get_or_init(|| {
+        Mutex::new(solver(
+            "cases/poiseuille_3d.toml",
+            POISEUILLE_3D,
+            OVERRIDES_3D,
+        ))
+    })
 }
 
 fn bench_step<const D: usize>(bencher: Bencher, solver: &Mutex<Solver<D>>, threads: usize) {

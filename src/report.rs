@@ -90,7 +90,7 @@ pub fn describe(case: &ResolvedCase) -> String {
         "steps           about {} to t = {} s, {} snapshots",
         case.steps_estimate,
         case.file.time.end_s,
-        (case.file.time.end_s / case.file.time.output_interval_s).ceil() as u64 + 1
+        ((case.file.time.end_s / case.file.time.output_interval_s).ceil() as u64).saturating_add(1)
     );
     let mem = total as f64
         * bytes_per_particle(case.dimension, case.file.particles.smoothing_length_ratio);

@@ -396,6 +396,21 @@ fn bad_override_is_rejected() {
 }
 
 #[test]
+fn enormous_runs_are_refused_with_the_estimate() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    check(&case, &["particles.spacing_m=2.5e-9"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "particles.spacing_m", "GiB"]);
+    check(&case, &["time.end_s=1e300"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "time.end_s", "time steps"]);
+    check(&case, &["time.output_interval_s=1e-9"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "time.output_interval_s", "snapshots"]);
+}
+
+#[test]
 fn zero_threads_is_bad_input() {
     let out = unique_dir("threads0");
     run(&poiseuille(), &out, Some(0), &SHORT_RUN)
@@ -427,7 +442,7 @@ fn check_reports_counts_h_c0_dt_steps_memory() {
         "400 fluid",
         "60 wall",
         "h = 3.75",
-        "c0 = 2.5e-4 m/s",
+        "c0 = 2.5000e-4 m/s",
         "dt = ",
         "viscous limit",
         "steps",

@@ -2,9 +2,9 @@
 //!
 //! The path walks tables by name and arrays of tables by index (`phase.0.dynamic_viscosity_pa_s`).
 //! VALUE is read as a TOML value (`1e-3`, `true`, `[0.0, 1.0]`, `"text"`, `{ kind = "tait", gamma = 7.0 }`);
-//! a bare word that is not valid TOML is taken as a string. A missing last key is created (so
-//! optional keys can be set); a missing intermediate table is an error, and the deserialiser
-//! rejects keys the schema does not know.
+//! a bare word that is not valid TOML is taken as a string. Missing tables and keys are created
+//! (so optional sections such as `health` can be set); the deserialiser then rejects any key the
+//! schema does not know, with its path.
 
 use toml::{Table, Value};
 
@@ -25,8 +25,8 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String>
         return Ok(());
     };
     let mut current = table
-        .get_mut(*first)
-        .ok_or_else(|| format!("no key `{first}` in the case"))?;
+        .entry((*first).to_string())
+        .or_insert_with(|| Value::Table(Table::new()));
     for (depth, part) in rest.iter().enumerate() {
         let here = parts[..depth + 2].join(".");
         current = step(current, part).ok_or_else(|| format!("no key `{here}` in the case"))?;
@@ -52,7 +52,10 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String>
 
 fn step<'a>(value: &'a mut Value, part: &str) -> Option<&'a mut Value> {
     match value {
-        Value::Table(t) => t.get_mut(part),
+        Value::Table(t) => Some(
+            t.entry(part.to_string())
+                .or_insert_with(|| Value::Table(Table::new())),
+        ),
         Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get_mut(i)),
         _ => None,
     }
@@ -83,7 +86,8 @@ mod tests {
         assert_eq!(t["time"]["end_s"].as_float(), Some(0.25));
         assert_eq!(t["phase"][0]["sound_speed_m_s"].as_float(), Some(3e-3));
         assert_eq!(t["name"].as_str(), Some("poiseuille"));
-        assert!(apply_override(&mut t, "nothere.x=1").is_err());
+        apply_override(&mut t, "health.max_density_deviation=0.5").unwrap_or_default();
+        assert_eq!(t["health"]["max_density_deviation"].as_float(), Some(0.5));
         assert!(apply_override(&mut t, "phase.3.name=x").is_err());
         assert!(apply_override(&mut t, "time.end_s").is_err());
     }

@@ -17,6 +17,12 @@ use std::path::{Path, PathBuf};
 
 /// Largest Mach number of a weakly-compressible phase.
 pub const MAX_MACH: f64 = 0.1;
+/// Largest memory a case may ask for [bytes] (the machines have 24 GiB).
+pub const MAX_MEMORY_BYTES: f64 = 20.0 * 1024.0 * 1024.0 * 1024.0;
+/// Largest number of time steps a case may need.
+pub const MAX_STEPS: f64 = 1e9;
+/// Largest number of snapshots a case may write.
+pub const MAX_SNAPSHOTS: f64 = 1e6;
 /// Relative tolerance for "an integer number of spacings".
 const LATTICE_FIT_TOLERANCE: f64 = 1e-6;
 
@@ -401,6 +407,32 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         wall_layers.push(layers);
     }
 
+    // Particle count of the lattice box grown by the wall layers (an upper bound).
+    let particles: f64 = (0..d)
+        .map(|a| {
+            let grow: usize = file
+                .walls
+                .iter()
+                .zip(&wall_layers)
+                .filter(|(w, _)| w.face.axis() == a)
+                .map(|(_, l)| *l)
+                .sum();
+            ((upper[a] - lower[a]) / dx).round() + grow as f64
+        })
+        .product();
+    let memory = particles * crate::report::bytes_per_particle(d, ratio);
+    if memory > MAX_MEMORY_BYTES {
+        return Err(invalid(
+            f,
+            "particles.spacing_m",
+            format!(
+                "about {particles:.3e} particles would need {:.1} GiB; the limit is {:.0} GiB: use a coarser spacing or a smaller domain",
+                memory / 1024f64.powi(3),
+                MAX_MEMORY_BYTES / 1024f64.powi(3)
+            ),
+        ));
+    }
+
     // Time.
     let t = &file.time;
     check_positive(f, "time.end_s", t.end_s)?;
@@ -474,7 +506,25 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             f64::INFINITY
         },
     };
-    let steps_estimate = (t.end_s / time_step.min()).ceil() as u64;
+    let steps = (t.end_s / time_step.min()).ceil();
+    if steps > MAX_STEPS {
+        return Err(invalid(
+            f,
+            "time.end_s",
+            format!("the run would need about {steps:.3e} time steps (Δt = {:.3e} s); the limit is {MAX_STEPS:e}", time_step.min()),
+        ));
+    }
+    let snapshots = t.end_s / t.output_interval_s;
+    if snapshots > MAX_SNAPSHOTS {
+        return Err(invalid(
+            f,
+            "time.output_interval_s",
+            format!(
+                "the run would write {snapshots:.3e} snapshots; the limit is {MAX_SNAPSHOTS:e}"
+            ),
+        ));
+    }
+    let steps_estimate = steps as u64;
 
     Ok(ResolvedCase {
         source: source.to_path_buf(),
