@@ -159,6 +159,7 @@ pub fn solver_options<const D: usize>(
             force: t.cfl_force,
         },
         sort_interval_steps: case.file.numerics.sort_interval_steps as u64,
+        skin_m: case.file.numerics.neighbour_skin_ratio * case.support_m,
         health: HealthLimits {
             max_density_deviation: case.file.health.max_density_deviation,
             lower_m: s.bounds_lower_m,

@@ -1,7 +1,7 @@
 //! The time step as one readable pipeline (METHOD H.2, single-phase part):
 //!
 //! ```text
-//! sort (every few steps) → neighbours → evaluate(state n) → Δt → predict
+//! [sort (every few steps) → neighbours] when the Verlet skin is used up → evaluate(state n) → Δt → predict
 //!   → evaluate(state n+½) → correct → health check
 //! evaluate = records → walls (Adami) → rates (continuity, diffusion, pressure, viscosity, body force)
 //! ```
@@ -19,6 +19,7 @@ use crate::particles::{Kind, Particles};
 use crate::physics::rates::{compute_rates, prepare_records, NeighbourRecord, Rate, RateInputs};
 use crate::physics::Model;
 use crate::setup::Setup;
+use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
 /// Wall time spent in each stage.
@@ -41,8 +42,10 @@ pub struct StageTimes {
 pub struct SolverOptions<const D: usize> {
     /// Time-step factors.
     pub time_step: TimeStepFactors,
-    /// Re-sort every this many steps.
+    /// Re-sort at the first rebuild after this many steps.
     pub sort_interval_steps: u64,
+    /// Verlet skin [m] added to the search radius (0: rebuild every step).
+    pub skin_m: f64,
     /// Health limits.
     pub health: HealthLimits<D>,
 }
@@ -72,6 +75,12 @@ pub struct Solver<const D: usize> {
     wall_states: Vec<WallState<D>>,
     walls: Vec<u32>,
     integrator: Symplectic<D>,
+    /// Positions at the last neighbour build (Verlet skin check).
+    built_at: [Vec<f64>; D],
+    /// Step of the last Morton sort.
+    sorted_at_step: Option<u64>,
+    /// Number of neighbour builds so far.
+    pub builds: u64,
 }
 
 fn seconds(t: Instant) -> f64 {
@@ -91,13 +100,16 @@ impl<const D: usize> Solver<D> {
             step: 0,
             dt_s: 0.0,
             stage_times: StageTimes::default(),
-            search: NeighbourSearch::new(support, setup.periodicity),
+            search: NeighbourSearch::new(support + options.skin_m, setup.periodicity),
             neighbours: NeighbourList::default(),
             records: Vec::new(),
             rates: Vec::new(),
             wall_states: Vec::new(),
             walls: Vec::new(),
             integrator: Symplectic::default(),
+            built_at: std::array::from_fn(|_| Vec::new()),
+            sorted_at_step: None,
+            builds: 0,
         };
         refresh_pressure(&mut solver.particles, &solver.model);
         solver
@@ -126,6 +138,10 @@ impl<const D: usize> Solver<D> {
             },
             &mut self.neighbours,
         );
+        for a in 0..D {
+            self.built_at[a].clone_from(&self.particles.pos_m[a]);
+        }
+        self.builds += 1;
         self.walls.clear();
         self.walls.extend(
             (0..self.particles.len() as u32)
@@ -174,17 +190,59 @@ impl<const D: usize> Solver<D> {
         &self.neighbours
     }
 
-    /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
-    /// unphysical (the state is kept for a final snapshot).
-    pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
-        if self.step.is_multiple_of(self.options.sort_interval_steps) {
+    /// Largest displacement of any particle since the last neighbour build [m] (exact max,
+    /// independent of the thread count).
+    pub fn max_displacement_since_build(&self) -> f64 {
+        let n = self.particles.len();
+        if self.built_at[0].len() != n {
+            return f64::INFINITY;
+        }
+        (0..n)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| {
+                let mut d2 = 0.0;
+                for a in 0..D {
+                    let d = self
+                        .periodicity
+                        .delta(self.particles.pos_m[a][i], self.built_at[a][i], a);
+                    d2 += d * d;
+                }
+                d2
+            })
+            .reduce(|| 0.0, f64::max)
+            .sqrt()
+    }
+
+    /// Rebuilds the neighbour rows (after a Morton sort when one is due) if a particle may
+    /// move farther than half the skin by the end of this step: two particles approaching each
+    /// other could then close a gap the rows do not cover.
+    fn refresh_neighbours(&mut self) {
+        let (u_max, _) = max_speed_and_acceleration(&self.particles, &self.rates);
+        let margin = 1.5 * u_max * self.dt_s;
+        let stale = self.options.skin_m <= 0.0
+            || self.max_displacement_since_build() + margin > 0.5 * self.options.skin_m;
+        if !stale {
+            return;
+        }
+        let sort_due = self
+            .sorted_at_step
+            .is_none_or(|s| self.step >= s + self.options.sort_interval_steps);
+        if sort_due {
             let t = Instant::now();
             self.sort();
+            self.sorted_at_step = Some(self.step);
             self.stage_times.sort_s += seconds(t);
         }
         let t = Instant::now();
         self.build_neighbours();
         self.stage_times.neighbours_s += seconds(t);
+    }
+
+    /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
+    /// unphysical (the state is kept for a final snapshot).
+    pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
+        self.refresh_neighbours();
 
         self.evaluate();
         let t = Instant::now();

@@ -287,21 +287,32 @@ fn default_cfl_force() -> f64 {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct NumericsSpec {
-    /// Re-sort the store in Morton order every this many steps (default 20).
+    /// Re-sort the store in Morton order at the first neighbour rebuild after this many steps
+    /// (default 20).
     #[serde(default = "default_sort_interval")]
     pub sort_interval_steps: u32,
+    /// Verlet skin as a fraction of the kernel support (default 0.1): rows hold pairs closer
+    /// than (1 + skin) · 2h and are rebuilt only when a particle may have moved half the skin
+    /// since the last build. 0 rebuilds every step.
+    #[serde(default = "default_skin")]
+    pub neighbour_skin_ratio: f64,
 }
 
 impl Default for NumericsSpec {
     fn default() -> Self {
         Self {
             sort_interval_steps: default_sort_interval(),
+            neighbour_skin_ratio: default_skin(),
         }
     }
 }
 
 fn default_sort_interval() -> u32 {
     20
+}
+
+fn default_skin() -> f64 {
+    0.1
 }
 
 /// Health checks run after every step.
