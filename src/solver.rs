@@ -203,9 +203,9 @@ impl<const D: usize> Solver<D> {
             .map(|i| {
                 let mut d2 = 0.0;
                 for a in 0..D {
-                    let d = self
-                        .periodicity
-                        .delta(self.particles.pos_m[a][i], self.built_at[a][i], a);
+                    let d =
+                        self.periodicity
+                            .delta(self.particles.pos_m[a][i], self.built_at[a][i], a);
                     d2 += d * d;
                 }
                 d2

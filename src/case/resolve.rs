@@ -455,7 +455,11 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     }
     let skin = file.numerics.neighbour_skin_ratio;
     if !(skin.is_finite() && (0.0..=1.0).contains(&skin)) {
-        return Err(invalid(f, "numerics.neighbour_skin_ratio", format!("must lie in [0, 1], got {skin}")));
+        return Err(invalid(
+            f,
+            "numerics.neighbour_skin_ratio",
+            format!("must lie in [0, 1], got {skin}"),
+        ));
     }
     let dev = file.health.max_density_deviation;
     if !(dev.is_finite() && dev > 0.0 && dev < 1.0) {
