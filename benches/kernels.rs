@@ -5,7 +5,8 @@
 //! * `rates`: the fused rate pass on a jittered lattice with walls, ~100k particles in 2D and
 //!   ~50k in 3D, SIMD ([`compute_rates`]) against the scalar reference
 //!   ([`compute_rates_scalar`]) on 1 and 2 threads (items = pair interactions the pass
-//!   evaluates: the true neighbours of the integrated particles; padding lanes not counted).
+//!   evaluates: the row entries of the integrated particles, Verlet-skin pairs included,
+//!   padding lanes not; the fixture prints the share within the support).
 //! * `walls`: the Adami wall pass, SIMD against scalar (items = wall–fluid pairs).
 //! * `evaluate`: `Solver::evaluate` (records + walls + rates, what a step does twice;
 //!   items = all neighbour pairs).
@@ -294,14 +295,36 @@ impl<const D: usize> Fixture<D> {
             .map(|&w| neighbours.counts[w as usize] as usize)
             .sum();
         let padded = neighbours.offsets.last().copied().unwrap_or(0);
+        // Rows may reach past the support by a Verlet skin: count the pairs inside it.
+        let support2 = model.kernel.support_m().powi(2);
+        let inside: usize = (0..particles.len())
+            .map(|i| {
+                neighbours
+                    .row(i)
+                    .iter()
+                    .filter(|&&j| {
+                        let d2: f64 = (0..D)
+                            .map(|a| {
+                                periodicity
+                                    .delta(particles.pos_m[a][i], particles.pos_m[a][j as usize], a)
+                                    .powi(2)
+                            })
+                            .sum();
+                        d2 < support2
+                    })
+                    .count()
+            })
+            .sum();
         eprintln!(
-            "fixture {D}D: {} particles ({} walls), {} pairs ({} in rate rows, {} in wall rows), \
-             {:.1} neighbours per fluid particle, lane occupancy {:.1} %",
+            "fixture {D}D: {} particles ({} walls), {} pairs in rows ({} in rate rows, {} in \
+             wall rows; {:.1} % within the support 2h), {:.1} row entries per fluid particle, \
+             lane occupancy {:.1} %",
             particles.len(),
             walls.len(),
             neighbours.pairs(),
             rate_pairs,
             wall_pairs,
+            100.0 * inside as f64 / neighbours.pairs() as f64,
             rate_pairs as f64 / (particles.len() - walls.len()) as f64,
             100.0 * neighbours.pairs() as f64 / padded as f64,
         );
