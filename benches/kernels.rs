@@ -413,13 +413,13 @@ mod rates {
     }
 
     /// `compute_rates` (f32x8 lanes over padded rows).
-    #[divan::bench(consts = [2, 3], args = THREADS, sample_count = 20, sample_size = 1)]
+    #[divan::bench(consts = [2, 3], args = THREADS, sample_count = 40, sample_size = 1)]
     fn simd<const D: usize>(bencher: Bencher, threads: usize) {
         run::<D>(bencher, threads, compute_rates);
     }
 
     /// `compute_rates_scalar` (the reference, unpadded rows).
-    #[divan::bench(consts = [2, 3], args = THREADS, sample_count = 20, sample_size = 1)]
+    #[divan::bench(consts = [2, 3], args = THREADS, sample_count = 40, sample_size = 1)]
     fn scalar<const D: usize>(bencher: Bencher, threads: usize) {
         run::<D>(bencher, threads, compute_rates_scalar);
     }

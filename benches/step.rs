@@ -1,5 +1,6 @@
-//! Benchmark of one full time step (`Solver::step`: sort every `sort_interval_steps`,
-//! neighbours, two evaluations, predictor, corrector, health check).
+//! Benchmark of one full time step (`Solver::step`: Verlet-skin check, [Morton sort +]
+//! neighbour rebuild when the skin is used up, two evaluations, predictor, corrector, health
+//! check).
 //!
 //! * `poiseuille_2d`: `cases/poiseuille_2d.toml` refined to Δx = 2.5 µm (400 particles
 //!   across the 1 mm gap, 250 spacings along the periodic x axis): 100 000 fluid + 1 500 wall
@@ -8,9 +9,13 @@
 //!   and z axes (33 × 40 × 33 at Δx = 25 µm): 43 560 fluid + 6 534 wall particles, on 1 and
 //!   2 threads.
 //!
+//! Each has a `_rebuild` twin with `numerics.neighbour_skin_ratio = 0`: rows rebuilt every
+//! step, the store re-sorted one step in 20 (the median is a step without the sort, the mean
+//! includes it). With the default skin these slow flows (u·Δt ~ 1e-5 Δx) never rebuild while
+//! benched, so the plain benches measure the step without the neighbour stage.
+//!
 //! Items = particles (walls included) per step, so the throughput is particle-steps per
-//! second; per core = total / threads. Each sample is one step; the sort runs one step in 20,
-//! so the median is a step without it and the mean includes it.
+//! second; per core = total / threads. Each sample is one step.
 //!
 //! After the benches, `cargo bench --bench step` also prints the share of each stage
 //! (`Solver::stage_times`) over `PIPESPH_STAGE_STEPS` steps (default 50; 0 skips it) per case
@@ -94,25 +99,36 @@ fn solver<const D: usize>(name: &str, text: &str, overrides: &[&str]) -> Solver<
     solver
 }
 
-fn solver_2d() -> &'static Mutex<Solver<2>> {
-    static S: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    S.get_or_init(|| {
-        Mutex::new(solver(
-            "cases/poiseuille_2d.toml",
-            POISEUILLE_2D,
-            OVERRIDES_2D,
-        ))
+/// Override that turns the Verlet skin off: neighbour rows are rebuilt every step.
+const NO_SKIN: &str = "numerics.neighbour_skin_ratio=0.0";
+
+fn with(overrides: &[&'static str], rebuild: bool) -> Vec<&'static str> {
+    let mut v = overrides.to_vec();
+    if rebuild {
+        v.push(NO_SKIN);
+    }
+    v
+}
+
+/// The 2D solver; `rebuild` turns the skin off.
+fn solver_2d(rebuild: bool) -> &'static Mutex<Solver<2>> {
+    static SKIN: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    static REBUILD: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    let cell = if rebuild { &REBUILD } else { &SKIN };
+    cell.get_or_init(|| {
+        let o = with(OVERRIDES_2D, rebuild);
+        Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
     })
 }
 
-fn solver_3d() -> &'static Mutex<Solver<3>> {
-    static S: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
-    S.get_or_init(|| {
-        Mutex::new(solver(
-            "cases/poiseuille_3d.toml",
-            POISEUILLE_3D,
-            OVERRIDES_3D,
-        ))
+/// The 3D solver; `rebuild` turns the skin off.
+fn solver_3d(rebuild: bool) -> &'static Mutex<Solver<3>> {
+    static SKIN: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
+    static REBUILD: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
+    let cell = if rebuild { &REBUILD } else { &SKIN };
+    cell.get_or_init(|| {
+        let o = with(OVERRIDES_3D, rebuild);
+        Mutex::new(solver("cases/poiseuille_3d.toml", POISEUILLE_3D, &o))
     })
 }
 
@@ -127,24 +143,37 @@ fn bench_step<const D: usize>(bencher: Bencher, solver: &Mutex<Solver<D>>, threa
     });
 }
 
-/// One step of the 2D Poiseuille case at ~100k particles.
+/// One step of the 2D Poiseuille case at ~100k particles (default Verlet skin).
 #[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
 fn poiseuille_2d(bencher: Bencher, threads: usize) {
-    bench_step(bencher, solver_2d(), threads);
+    bench_step(bencher, solver_2d(false), threads);
 }
 
-/// One step of the 3D Poiseuille case at ~50k particles.
+/// The same with the skin off: sort (1 step in 20) + neighbour rebuild every step.
+#[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
+fn poiseuille_2d_rebuild(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_2d(true), threads);
+}
+
+/// One step of the 3D Poiseuille case at ~50k particles (default Verlet skin).
 #[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
 fn poiseuille_3d(bencher: Bencher, threads: usize) {
-    bench_step(bencher, solver_3d(), threads);
+    bench_step(bencher, solver_3d(false), threads);
 }
 
-/// Runs `steps` steps per case and thread count and prints each stage's share.
+/// The same with the skin off.
+#[divan::bench(args = THREADS, sample_count = 10, sample_size = 1)]
+fn poiseuille_3d_rebuild(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_3d(true), threads);
+}
+
+/// Runs `steps` steps per case and thread count and prints each stage's share of the wall
+/// time (`other` is what no stage timer covers, e.g. the Verlet skin check).
 fn stage_breakdown(steps: usize) {
     println!();
-    println!("stage shares over {steps} steps (Solver::stage_times):");
+    println!("stage shares of the wall time over {steps} steps (Solver::stage_times):");
     println!(
-        "{:<16} {:>7} {:>9} {:>9} {:>7} {:>7} {:>7} {:>7} {:>7} {:>12} {:>12}",
+        "{:<22} {:>7} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>10} {:>10}",
         "case",
         "threads",
         "particles",
@@ -154,21 +183,38 @@ fn stage_breakdown(steps: usize) {
         "walls",
         "rates",
         "update",
+        "other",
+        "builds",
         "p-steps/s",
         "per core"
     );
-    for threads in THREADS {
-        let mut s = solver_2d().lock().expect("fixture solver");
-        row("poiseuille_2d", &mut s, threads, steps);
+    for rebuild in [false, true] {
+        let name = if rebuild {
+            "poiseuille_2d_rebuild"
+        } else {
+            "poiseuille_2d"
+        };
+        for threads in THREADS {
+            let mut s = solver_2d(rebuild).lock().expect("fixture solver");
+            row(name, &mut s, threads, steps);
+        }
     }
-    for threads in THREADS {
-        let mut s = solver_3d().lock().expect("fixture solver");
-        row("poiseuille_3d", &mut s, threads, steps);
+    for rebuild in [false, true] {
+        let name = if rebuild {
+            "poiseuille_3d_rebuild"
+        } else {
+            "poiseuille_3d"
+        };
+        for threads in THREADS {
+            let mut s = solver_3d(rebuild).lock().expect("fixture solver");
+            row(name, &mut s, threads, steps);
+        }
     }
 }
 
 fn row<const D: usize>(name: &str, solver: &mut Solver<D>, threads: usize, steps: usize) {
     solver.stage_times = StageTimes::default();
+    let builds = solver.builds;
     let n = solver.particles.len();
     let start = Instant::now();
     pool(threads).install(|| {
@@ -178,11 +224,11 @@ fn row<const D: usize>(name: &str, solver: &mut Solver<D>, threads: usize, steps
     });
     let wall = start.elapsed().as_secs_f64();
     let t = solver.stage_times;
-    let busy = solver.busy_time().as_secs_f64();
-    let pct = |x: f64| 100.0 * x / busy;
+    let other = wall - solver.busy_time().as_secs_f64();
+    let pct = |x: f64| 100.0 * x / wall;
     let rate = (n * steps) as f64 / wall;
     println!(
-        "{:<16} {:>7} {:>9} {:>9.2} {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>12.3e} {:>12.3e}",
+        "{:<22} {:>7} {:>9} {:>8.2} {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>7} {:>10.3e} {:>10.3e}",
         name,
         threads,
         n,
@@ -192,6 +238,8 @@ fn row<const D: usize>(name: &str, solver: &mut Solver<D>, threads: usize, steps
         pct(t.walls_s),
         pct(t.rates_s),
         pct(t.update_s),
+        pct(other),
+        solver.builds - builds,
         rate,
         rate / threads as f64
     );
