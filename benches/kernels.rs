@@ -33,6 +33,13 @@ use std::path::Path;
 use std::sync::{Mutex, OnceLock};
 
 fn main() {
+    // Build the lattice fixtures up front when benching, so their summary lines do not land
+    // inside divan's table (test and list modes build them lazily, if at all).
+    let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--bench") && !args.iter().any(|a| a == "--test" || a == "--list") {
+        fixture::<2>();
+        fixture::<3>();
+    }
     divan::main();
 }
 

@@ -38,6 +38,8 @@ pub trait Real:
     fn maximum(self, other: Self) -> Self;
     /// Lane-wise square root.
     fn square_root(self) -> Self;
+    /// Lane-wise `if self < 0 { if_negative } else { otherwise }`.
+    fn negative_select(self, if_negative: Self, otherwise: Self) -> Self;
 }
 
 impl Real for f32 {
@@ -53,6 +55,14 @@ impl Real for f32 {
     fn square_root(self) -> Self {
         self.sqrt()
     }
+    #[inline(always)]
+    fn negative_select(self, if_negative: Self, otherwise: Self) -> Self {
+        if self < 0.0 {
+            if_negative
+        } else {
+            otherwise
+        }
+    }
 }
 
 impl Real for Lane {
@@ -67,5 +77,9 @@ impl Real for Lane {
     #[inline(always)]
     fn square_root(self) -> Self {
         self.sqrt()
+    }
+    #[inline(always)]
+    fn negative_select(self, if_negative: Self, otherwise: Self) -> Self {
+        self.simd_lt(Lane::ZERO).bitselect(if_negative, otherwise)
     }
 }

@@ -12,11 +12,12 @@
 //! Walls are fixed (a_w = 0). A wall with no fluid neighbour is inactive: p_w = p_b, ρ_w = ρ0
 //! and its ghost velocity is its own velocity. Wall rows in the neighbour list hold fluid-like
 //! neighbours only; their padding lanes point at the wall itself and are weighted out by the
-//! wall flag, so the Shepard sum Σ W never sees the wall's own W(0).
+//! wall marker in the record's viscosity slot, so the Shepard sum Σ W never sees the wall's own
+//! W(0).
 
 use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::Particles;
-use crate::physics::rates::{NeighbourRecord, PARTICLE_CHUNK};
+use crate::physics::rates::{gather_records, NeighbourRecord, MU, P, PARTICLE_CHUNK, RHO};
 use crate::physics::Model;
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
@@ -49,7 +50,8 @@ struct FluidNeighbour<T, const D: usize> {
     g: [T; D],
     p: T,
     rho: T,
-    wall: T,
+    /// Record viscosity: negative for a wall (weighted out).
+    mu: T,
 }
 
 #[inline(always)]
@@ -63,7 +65,8 @@ fn accumulate<T: Real, const D: usize>(
     for a in 1..D {
         r2 += dx[a] * dx[a];
     }
-    let w = model.kernel.w(r2.square_root()) * (T::splat(1.0) - nb.wall);
+    let fluid = nb.mu.negative_select(T::splat(0.0), T::splat(1.0));
+    let w = model.kernel.w(r2.square_root()) * fluid;
     let mut g_dot_r = g[0] * dx[0];
     for a in 1..D {
         g_dot_r += g[a] * dx[a];
@@ -121,31 +124,23 @@ impl<const D: usize> WallInputs<'_, D> {
         };
         for js in self.neighbours.padded_row(w).chunks_exact(LANES) {
             let mut dx = [[0.0f32; LANES]; D];
-            let mut vel = [[0.0f32; LANES]; D];
             let mut g = [[0.0f32; LANES]; D];
-            let mut pj = [0.0f32; LANES];
-            let mut rho = [0.0f32; LANES];
-            let mut wall = [0.0f32; LANES];
             for l in 0..LANES {
                 let j = js[l] as usize;
-                let r = &self.records[j];
                 let gj = self.model.body_force.of(p.phase[j]);
                 for a in 0..D {
                     dx[a][l] = self.periodicity.delta(xw[a], p.pos_m[a][j], a) as f32;
-                    vel[a][l] = r.vel[a];
                     g[a][l] = gj[a];
                 }
-                pj[l] = r.p;
-                rho[l] = r.rho;
-                wall[l] = r.wall;
             }
+            let rec = gather_records(self.records, js);
             let nb = FluidNeighbour {
                 dx: dx.map(lane),
-                vel: vel.map(lane),
+                vel: rec.vel,
                 g: g.map(lane),
-                p: lane(pj),
-                rho: lane(rho),
-                wall: lane(wall),
+                p: rec.p,
+                rho: rec.rho,
+                mu: rec.mu,
             };
             accumulate(self.model, &nb, &mut sums);
         }
@@ -174,11 +169,11 @@ impl<const D: usize> WallInputs<'_, D> {
             });
             let nb = FluidNeighbour {
                 dx,
-                vel: r.vel,
+                vel: std::array::from_fn(|a| r.vel(a)),
                 g: self.model.body_force.of(p.phase[j]),
-                p: r.p,
-                rho: r.rho,
-                wall: r.wall,
+                p: r.head[P],
+                rho: r.head[RHO],
+                mu: r.head[MU],
             };
             accumulate(self.model, &nb, &mut sums);
         }
@@ -228,8 +223,8 @@ pub fn apply<const D: usize>(
         particles.p_pa[w] = s.p;
         particles.rho_kg_m3[w] = s.rho;
         let r = &mut records[w];
-        r.p = s.p;
-        r.rho = s.rho;
-        r.visc_vel = s.ghost_vel;
+        r.head[P] = s.p;
+        r.head[RHO] = s.rho;
+        r.set_visc_vel(s.ghost_vel);
     }
 }

@@ -3,9 +3,9 @@
 //! only its own rate, so no locks and no dependence on the thread count).
 //!
 //! Before the pass, [`prepare_records`] packs what a neighbour contributes (velocity, the
-//! velocity seen by the viscous term, density, pressure, volume, viscosity, wall flag) into
-//! one small record per particle: a neighbour then costs one cache line instead of a load from
-//! eight columns. Positions stay `f64` in the store; the pair difference is folded to the
+//! velocity seen by the viscous term, density, pressure, volume, viscosity) into one record
+//! per particle whose head is exactly one SIMD lane wide: eight neighbours are loaded as eight
+//! vectors and transposed ([`gather_records`]). Positions stay `f64` in the store; the pair difference is folded to the
 //! nearest periodic image and converted to `f32`.
 //!
 //! [`compute_rates`] is the SIMD version (rows padded to [`LANES`], padding lanes point at i
@@ -21,36 +21,106 @@ use rayon::prelude::*;
 /// Particles per rayon task (fixed: the split never depends on the thread count).
 pub const PARTICLE_CHUNK: usize = 256;
 
-/// What particle j contributes to its neighbours' sums.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Marker stored in the viscosity slot of a wall particle's record (real viscosities are ≥ 0).
+pub const WALL_MU_MARKER: f32 = -1.0;
+
+/// What particle j contributes to its neighbours' sums, laid out for SIMD gathers.
+///
+/// `head` is exactly one lane wide, `[u_x, u_y, ũ_x, ũ_y, ρ, p, V, μ]`, so eight neighbours
+/// are loaded as eight vectors and transposed into one lane per field (`f32x8::transpose`)
+/// instead of 64 scalar loads; `tail` holds the z components `[u_z, ũ_z]` in 3D. `u` is the
+/// velocity (walls: prescribed, used by continuity), `ũ` the velocity seen by the viscous
+/// term (walls: Adami ghost velocity 2u_w − ũ_w), `V` the volume (m/ρ; walls: Δx^D) and `μ`
+/// the dynamic viscosity ([`WALL_MU_MARKER`] for walls).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NeighbourRecord<const D: usize> {
-    /// Velocity [m/s] (walls: prescribed wall velocity; used by continuity).
-    pub vel: [f32; D],
-    /// Velocity seen by the viscous term [m/s] (walls: Adami ghost velocity 2u_w − ũ_w).
-    pub visc_vel: [f32; D],
-    /// Density [kg/m^3].
-    pub rho: f32,
-    /// Pressure [Pa].
-    pub p: f32,
-    /// Volume V_j [m^D] (m/ρ; walls: Δx^D).
-    pub vol: f32,
-    /// Dynamic viscosity [Pa s].
-    pub mu: f32,
-    /// 1 for a wall particle, 0 otherwise.
-    pub wall: f32,
+    /// `[u_x, u_y, ũ_x, ũ_y, ρ, p, V, μ]`.
+    pub head: [f32; LANES],
+    /// `[u_z, ũ_z]` (3D only).
+    pub tail: [f32; 2],
 }
 
-impl<const D: usize> Default for NeighbourRecord<D> {
-    fn default() -> Self {
-        Self {
-            vel: [0.0; D],
-            visc_vel: [0.0; D],
-            rho: 0.0,
-            p: 0.0,
-            vol: 0.0,
-            mu: 0.0,
-            wall: 0.0,
+/// Index of ρ in [`NeighbourRecord::head`].
+pub const RHO: usize = 4;
+/// Index of p.
+pub const P: usize = 5;
+/// Index of V.
+pub const VOL: usize = 6;
+/// Index of μ.
+pub const MU: usize = 7;
+
+impl<const D: usize> NeighbourRecord<D> {
+    /// Velocity component `a` [m/s].
+    #[inline(always)]
+    pub fn vel(&self, a: usize) -> f32 {
+        if a < 2 {
+            self.head[a]
+        } else {
+            self.tail[0]
         }
+    }
+
+    /// Viscous-term velocity component `a` [m/s].
+    #[inline(always)]
+    pub fn visc_vel(&self, a: usize) -> f32 {
+        if a < 2 {
+            self.head[2 + a]
+        } else {
+            self.tail[1]
+        }
+    }
+
+    /// Sets the viscous-term velocity.
+    #[inline]
+    pub fn set_visc_vel(&mut self, v: [f32; D]) {
+        for (a, &x) in v.iter().enumerate() {
+            if a < 2 {
+                self.head[2 + a] = x;
+            } else {
+                self.tail[1] = x;
+            }
+        }
+    }
+
+    /// True for a wall particle.
+    #[inline]
+    pub fn is_wall(&self) -> bool {
+        self.head[MU] < 0.0
+    }
+}
+
+/// Lanes of eight neighbours' records, one lane per field.
+pub struct RecordLanes<const D: usize> {
+    /// Velocity.
+    pub vel: [Lane; D],
+    /// Viscous-term velocity.
+    pub visc_vel: [Lane; D],
+    /// ρ, p, V, μ.
+    pub rho: Lane,
+    /// Pressure.
+    pub p: Lane,
+    /// Volume.
+    pub vol: Lane,
+    /// Viscosity (negative for walls).
+    pub mu: Lane,
+}
+
+/// Loads the records of the eight particles `js` as lanes.
+#[inline(always)]
+pub fn gather_records<const D: usize>(
+    records: &[NeighbourRecord<D>],
+    js: &[u32],
+) -> RecordLanes<D> {
+    let rows: [Lane; LANES] = std::array::from_fn(|l| Lane::new(records[js[l] as usize].head));
+    let f = Lane::transpose(rows);
+    let tail = |k: usize| lane(std::array::from_fn(|l| records[js[l] as usize].tail[k]));
+    RecordLanes {
+        vel: std::array::from_fn(|a| if a < 2 { f[a] } else { tail(0) }),
+        visc_vel: std::array::from_fn(|a| if a < 2 { f[2 + a] } else { tail(1) }),
+        rho: f[RHO],
+        p: f[P],
+        vol: f[VOL],
+        mu: f[MU],
     }
 }
 
@@ -88,21 +158,30 @@ pub fn prepare_records<const D: usize>(
             for (k, r) in chunk.iter_mut().enumerate() {
                 let i = c * PARTICLE_CHUNK + k;
                 let wall = particles.kind[i] == Kind::Wall as u8;
-                let vel = std::array::from_fn(|a| particles.vel_m_s[a][i]);
                 let rho = particles.rho_kg_m3[i];
-                *r = NeighbourRecord {
-                    vel,
-                    visc_vel: vel,
-                    rho,
-                    p: particles.p_pa[i],
-                    vol: if wall {
-                        model.wall_volume
+                let mut rec = NeighbourRecord::default();
+                for a in 0..D {
+                    let v = particles.vel_m_s[a][i];
+                    if a < 2 {
+                        rec.head[a] = v;
+                        rec.head[2 + a] = v;
                     } else {
-                        particles.mass_kg[i] / rho
-                    },
-                    mu: model.viscosity(particles.phase[i]),
-                    wall: if wall { 1.0 } else { 0.0 },
+                        rec.tail = [v, v];
+                    }
+                }
+                rec.head[RHO] = rho;
+                rec.head[P] = particles.p_pa[i];
+                rec.head[VOL] = if wall {
+                    model.wall_volume
+                } else {
+                    particles.mass_kg[i] / rho
                 };
+                rec.head[MU] = if wall {
+                    WALL_MU_MARKER
+                } else {
+                    model.viscosity(particles.phase[i])
+                };
+                *r = rec;
             }
         });
 }
@@ -130,8 +209,8 @@ struct Neighbour<T, const D: usize> {
     rho: T,
     p: T,
     vol: T,
+    /// Viscosity; negative marks a wall.
     mu: T,
-    wall: T,
 }
 
 /// One pair's contributions (generic: the scalar and the lane loop share it).
@@ -159,7 +238,7 @@ fn accumulate<T: Real, const D: usize>(
     sums.drho += density_diffusion::pair(own.diffusion, own.rho, nb.rho, nb.vol, s);
     let pf = pressure::pair(own.p, nb.p, nb.vol, f);
     // A wall neighbour takes the owner's viscosity (METHOD C.2).
-    let mu_j = nb.mu + nb.wall * (own.mu - nb.mu);
+    let mu_j = nb.mu.negative_select(own.mu, nb.mu);
     let vf = viscosity::pair(own.mu, mu_j, nb.vol, s);
     for a in 0..D {
         sums.force[a] += pf * dx[a] + vf * (own.vel[a] - nb.visc_vel[a]);
@@ -184,16 +263,16 @@ impl<const D: usize> RateInputs<'_, D> {
     fn owner<T: Real>(&self, i: usize) -> Owner<T, D> {
         let r = &self.records[i];
         Owner {
-            vel: std::array::from_fn(|a| T::splat(r.vel[a])),
-            rho: T::splat(r.rho),
-            p: T::splat(r.p),
-            mu: T::splat(r.mu),
+            vel: std::array::from_fn(|a| T::splat(r.vel(a))),
+            rho: T::splat(r.head[RHO]),
+            p: T::splat(r.head[P]),
+            mu: T::splat(r.head[MU]),
             diffusion: T::splat(self.model.diffusion_coefficient(self.particles.phase[i])),
         }
     }
 
     fn finish(&self, i: usize, force: [f32; D], drho: f32) -> Rate<D> {
-        let rho = self.records[i].rho;
+        let rho = self.records[i].head[RHO];
         let g = self.model.body_force.of(self.particles.phase[i]);
         Rate {
             acc: std::array::from_fn(|a| force[a] / rho + g[a]),
@@ -215,36 +294,21 @@ impl<const D: usize> RateInputs<'_, D> {
         };
         for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
             let mut dx = [[0.0f32; LANES]; D];
-            let mut vel = [[0.0f32; LANES]; D];
-            let mut visc = [[0.0f32; LANES]; D];
-            let mut rho = [0.0f32; LANES];
-            let mut pj = [0.0f32; LANES];
-            let mut vol = [0.0f32; LANES];
-            let mut mu = [0.0f32; LANES];
-            let mut wall = [0.0f32; LANES];
             for l in 0..LANES {
                 let j = js[l] as usize;
-                let r = &self.records[j];
                 for a in 0..D {
                     dx[a][l] = self.periodicity.delta(xi[a], p.pos_m[a][j], a) as f32;
-                    vel[a][l] = r.vel[a];
-                    visc[a][l] = r.visc_vel[a];
                 }
-                rho[l] = r.rho;
-                pj[l] = r.p;
-                vol[l] = r.vol;
-                mu[l] = r.mu;
-                wall[l] = r.wall;
             }
+            let rec = gather_records(self.records, js);
             let nb = Neighbour {
                 dx: dx.map(lane),
-                vel: vel.map(lane),
-                visc_vel: visc.map(lane),
-                rho: lane(rho),
-                p: lane(pj),
-                vol: lane(vol),
-                mu: lane(mu),
-                wall: lane(wall),
+                vel: rec.vel,
+                visc_vel: rec.visc_vel,
+                rho: rec.rho,
+                p: rec.p,
+                vol: rec.vol,
+                mu: rec.mu,
             };
             accumulate(self.model, eps_h2, &own, &nb, &mut sums);
         }
@@ -272,13 +336,12 @@ impl<const D: usize> RateInputs<'_, D> {
             });
             let nb = Neighbour {
                 dx,
-                vel: r.vel,
-                visc_vel: r.visc_vel,
-                rho: r.rho,
-                p: r.p,
-                vol: r.vol,
-                mu: r.mu,
-                wall: r.wall,
+                vel: std::array::from_fn(|a| r.vel(a)),
+                visc_vel: std::array::from_fn(|a| r.visc_vel(a)),
+                rho: r.head[RHO],
+                p: r.head[P],
+                vol: r.head[VOL],
+                mu: r.head[MU],
             };
             accumulate(self.model, eps_h2, &own, &nb, &mut sums);
         }
