@@ -88,15 +88,16 @@ impl<const D: usize> Symplectic<D> {
         self.rho_n.clear();
         self.rho_n.extend_from_slice(&particles.rho_kg_m3);
         let half = 0.5 * dt;
-        let kinds = particles.kind.clone();
-        update(particles, &kinds, |a, x, v, i| {
+        update(particles, |a, x, v, i| {
             let u_n = v;
             let v_half = u_n + half as f32 * rates[i].acc[a];
             (per.wrap(x + half * u_n as f64, a), v_half)
         });
-        let rho = &mut particles.rho_kg_m3;
-        rho.par_iter_mut().enumerate().for_each(|(i, r)| {
-            if is_integrated(kinds[i]) {
+        let Particles {
+            rho_kg_m3, kind, ..
+        } = particles;
+        rho_kg_m3.par_iter_mut().enumerate().for_each(|(i, r)| {
+            if is_integrated(kind[i]) {
                 *r += half as f32 * rates[i].drho;
             }
         });
@@ -113,22 +114,20 @@ impl<const D: usize> Symplectic<D> {
         model: &Model<D>,
     ) {
         let half = 0.5 * dt;
-        let kinds = particles.kind.clone();
-        update(particles, &kinds, |a, x, v, i| {
+        update(particles, |a, x, v, i| {
             let v_new = v + half as f32 * rates[i].acc[a];
             (per.wrap(x + half * v_new as f64, a), v_new)
         });
         let rho_n = &self.rho_n;
-        particles
-            .rho_kg_m3
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, r)| {
-                if is_integrated(kinds[i]) {
-                    let eps = -(rates[i].drho / *r) * dt as f32;
-                    *r = rho_n[i] * (2.0 - eps) / (2.0 + eps);
-                }
-            });
+        let Particles {
+            rho_kg_m3, kind, ..
+        } = particles;
+        rho_kg_m3.par_iter_mut().enumerate().for_each(|(i, r)| {
+            if is_integrated(kind[i]) {
+                let eps = -(rates[i].drho / *r) * dt as f32;
+                *r = rho_n[i] * (2.0 - eps) / (2.0 + eps);
+            }
+        });
         refresh_pressure(particles, model);
     }
 }
@@ -139,11 +138,16 @@ fn is_integrated(kind: u8) -> bool {
 }
 
 /// Applies `f(axis, x, v, i) -> (x', v')` to integrated particles, axis by axis.
-fn update<const D: usize, F>(particles: &mut Particles<D>, kinds: &[u8], f: F)
+fn update<const D: usize, F>(particles: &mut Particles<D>, f: F)
 where
     F: Fn(usize, f64, f32, usize) -> (f64, f32) + Sync,
 {
-    let Particles { pos_m, vel_m_s, .. } = particles;
+    let Particles {
+        pos_m,
+        vel_m_s,
+        kind: kinds,
+        ..
+    } = particles;
     for a in 0..D {
         pos_m[a]
             .par_iter_mut()

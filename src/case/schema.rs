@@ -291,9 +291,11 @@ pub struct NumericsSpec {
     /// (default 20).
     #[serde(default = "default_sort_interval")]
     pub sort_interval_steps: u32,
-    /// Verlet skin as a fraction of the kernel support (default 0.1): rows hold pairs closer
+    /// Verlet skin as a fraction of the kernel support (default 0.05): rows hold pairs closer
     /// than (1 + skin) · 2h and are rebuilt only when a particle may have moved half the skin
-    /// since the last build. 0 rebuilds every step.
+    /// since the last build. 0 rebuilds every step. A larger skin rebuilds less often but
+    /// makes every row longer: at h/Δx = 1.5 a skin of 0.1 takes the lattice rows from 28 to 36
+    /// neighbours (5 lanes of 8 instead of 4), which cost the 2D Poiseuille step 30 %.
     #[serde(default = "default_skin")]
     pub neighbour_skin_ratio: f64,
 }
@@ -312,7 +314,7 @@ fn default_sort_interval() -> u32 {
 }
 
 fn default_skin() -> f64 {
-    0.1
+    0.05
 }
 
 /// Health checks run after every step.
