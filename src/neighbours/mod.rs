@@ -171,6 +171,9 @@ pub struct NeighbourSearch<const D: usize> {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
+    /// Positions in cell order (`sorted_pos[a][k]` is particle `sorted[k]`), so candidate
+    /// loads walk memory contiguously.
+    sorted_pos: [Vec<f64>; D],
 }
 
 impl<const D: usize> NeighbourSearch<D> {
@@ -182,6 +185,7 @@ impl<const D: usize> NeighbourSearch<D> {
             cell_of: Vec::new(),
             cell_start: Vec::new(),
             sorted: Vec::new(),
+            sorted_pos: std::array::from_fn(|_| Vec::new()),
         }
     }
 
@@ -279,12 +283,23 @@ impl<const D: usize> NeighbourSearch<D> {
             *slot += 1;
         }
 
+        for a in 0..D {
+            let column = &pos[a];
+            self.sorted_pos[a].clear();
+            self.sorted_pos[a].extend(self.sorted.iter().map(|&j| column[j as usize]));
+        }
+
+        // Cells are numbered with x fastest, so the three cells of an x-run are consecutive
+        // and their particles one contiguous range of `sorted`: visit 3^(D−1) runs, not 3^D cells.
         let stencil = stencil::<D>(&grid);
+        let runs: Vec<[i64; D]> = stencil.into_iter().filter(|o| o[0] == 0).collect();
         let r2 = self.radius_m * self.radius_m;
         let per = &self.periodicity;
         let cell_of = &self.cell_of;
         let cell_start = &self.cell_start;
         let sorted = &self.sorted;
+        let sorted_pos = &self.sorted_pos;
+        let nx = grid.dims[0];
 
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(ROW_CHUNK))
             .into_par_iter()
@@ -297,23 +312,40 @@ impl<const D: usize> NeighbourSearch<D> {
                     let xi: [f64; D] = std::array::from_fn(|a| pos[a][i]);
                     let ci = unravel::<D>(&grid, cell_of[i] as usize);
                     let row_start = idx.len();
-                    for off in &stencil {
+                    for off in &runs {
                         let Some(cj) = offset_cell(&grid, ci, off) else {
                             continue;
                         };
-                        let c = grid.linear(cj);
-                        for &j in &sorted[cell_start[c] as usize..cell_start[c + 1] as usize] {
-                            let j = j as usize;
-                            if j == i {
-                                continue;
-                            }
-                            let mut d2 = 0.0;
-                            for a in 0..D {
-                                let d = per.delta(xi[a], pos[a][j], a);
-                                d2 += d * d;
-                            }
-                            if d2 < r2 && accept(i, j) {
-                                idx.push(j as u32);
+                        let x = cj[0];
+                        let base = grid.linear(cj) - x;
+                        // The run's x cells as at most two contiguous index ranges.
+                        let (first, second) = if nx == 1 {
+                            ((x, x), None)
+                        } else if x == 0 {
+                            (
+                                (0, 1.min(nx - 1)),
+                                grid.wraps[0].then_some((nx - 1, nx - 1)),
+                            )
+                        } else if x == nx - 1 {
+                            ((x - 1, x), grid.wraps[0].then_some((0, 0)))
+                        } else {
+                            ((x - 1, x + 1), None)
+                        };
+                        for (lo, hi) in std::iter::once(first).chain(second) {
+                            let k0 = cell_start[base + lo] as usize;
+                            let k1 = cell_start[base + hi + 1] as usize;
+                            for k in k0..k1 {
+                                let mut d2 = 0.0;
+                                for a in 0..D {
+                                    let d = per.delta(xi[a], sorted_pos[a][k], a);
+                                    d2 += d * d;
+                                }
+                                if d2 < r2 {
+                                    let j = sorted[k] as usize;
+                                    if j != i && accept(i, j) {
+                                        idx.push(j as u32);
+                                    }
+                                }
                             }
                         }
                     }
