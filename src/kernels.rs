@@ -21,6 +21,13 @@ use crate::simd::Real;
 use std::f64::consts::PI;
 
 /// Wendland C2 kernel for a fixed smoothing length and dimension.
+///
+/// ```
+/// use pipesph::kernels::WendlandC2;
+/// let k = WendlandC2::new(1.0, 2);
+/// assert_eq!(k.w(2.0f32), 0.0); // compact support 2h
+/// assert!(k.grad_factor(0.5f32) < 0.0); // ∇W points from i towards j
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct WendlandC2 {
     /// Smoothing length h [m].

@@ -69,7 +69,19 @@ pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
     parse(&text, path, overrides)
 }
 
-/// Parses case text (`path` is used in messages only).
+/// Parses case text (`path` is used in messages only), applying `--set` style overrides.
+///
+/// ```
+/// use std::path::Path;
+/// let text = std::fs::read_to_string("cases/poiseuille_2d.toml").unwrap();
+/// let file = pipesph::case::parse(&text, Path::new("p.toml"), &["time.end_s=0.5".into()]).unwrap();
+/// assert_eq!(file.time.end_s, 0.5);
+/// let case = pipesph::case::resolve(file, Path::new("p.toml")).unwrap();
+/// assert!(case.phases[0].mach <= 0.1);
+///
+/// let err = pipesph::case::parse(&text, Path::new("p.toml"), &["physics.foo=1".into()]).unwrap_err();
+/// assert!(err.to_string().contains("physics.foo"));
+/// ```
 pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
     let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let (line, column) = e
