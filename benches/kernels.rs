@@ -16,6 +16,9 @@
 //! use h = 1.5 Δx, as the Poiseuille case does (support 3Δx: ~28 neighbours in 2D, ~113 in
 //! 3D). Run with `cargo bench --bench kernels`.
 
+mod common;
+
+use common::{pool, THREADS};
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use pipesph::boundaries::walls::{self, WallInputs, WallState};
@@ -41,30 +44,6 @@ fn main() {
         fixture::<3>();
     }
     divan::main();
-}
-
-/// Thread counts of the parallel benches.
-const THREADS: [usize; 2] = [1, 2];
-
-/// A rayon pool of `threads` workers (1 or 2), built once.
-fn pool(threads: usize) -> &'static rayon::ThreadPool {
-    static POOLS: OnceLock<Vec<rayon::ThreadPool>> = OnceLock::new();
-    let pools = POOLS.get_or_init(|| {
-        THREADS
-            .iter()
-            .map(|&n| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build()
-                    .expect("rayon thread pool")
-            })
-            .collect()
-    });
-    let k = THREADS
-        .iter()
-        .position(|&n| n == threads)
-        .expect("a benched thread count");
-    &pools[k]
 }
 
 // ---------------------------------------------------------------------------------------------

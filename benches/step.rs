@@ -21,6 +21,9 @@
 //! (`Solver::stage_times`) over `PIPESPH_STAGE_STEPS` steps (default 50; 0 skips it) per case
 //! and thread count.
 
+mod common;
+
+use common::{pool, THREADS};
 use divan::counter::ItemsCount;
 use divan::Bencher;
 use pipesph::solver::{Solver, StageTimes};
@@ -59,30 +62,6 @@ const OVERRIDES_3D: &[&str] = &["domain.upper_m=[8.25e-4, 1.0e-3, 8.25e-4]"];
 
 /// Steps taken when a fixture is built (grows every buffer; the first step also sorts).
 const WARM_STEPS: usize = 2;
-
-/// Thread counts benched.
-const THREADS: [usize; 2] = [1, 2];
-
-/// A rayon pool of `threads` workers (1 or 2), built once.
-fn pool(threads: usize) -> &'static rayon::ThreadPool {
-    static POOLS: OnceLock<Vec<rayon::ThreadPool>> = OnceLock::new();
-    let pools = POOLS.get_or_init(|| {
-        THREADS
-            .iter()
-            .map(|&n| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n)
-                    .build()
-                    .expect("rayon thread pool")
-            })
-            .collect()
-    });
-    let k = THREADS
-        .iter()
-        .position(|&n| n == threads)
-        .expect("a benched thread count");
-    &pools[k]
-}
 
 fn solver<const D: usize>(name: &str, text: &str, overrides: &[&str]) -> Solver<D> {
     let path = Path::new(name);
