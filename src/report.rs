@@ -219,7 +219,12 @@ pub fn poiseuille_chart(
         let color = Some(palette[c % palette.len()]);
         let samples = 101;
         series.push(Series {
-            label: format!("analytic t = {t:.3} s"),
+            // One legend entry for all analytic lines; the markers carry the times.
+            label: if c == 0 {
+                "analytic (lines)".into()
+            } else {
+                String::new()
+            },
             points: (0..samples)
                 .map(|m| {
                     let y = reference.y0_m + reference.gap_m * m as f64 / (samples - 1) as f64;
@@ -233,7 +238,7 @@ pub fn poiseuille_chart(
             color,
         });
         series.push(Series {
-            label: format!("SPH t = {t:.3} s"),
+            label: format!("SPH, t = {t:.3} s"),
             points: profile
                 .iter()
                 .map(|&(y, u)| ((y - reference.y0_m) / reference.gap_m, u / umax))

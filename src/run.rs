@@ -109,6 +109,9 @@ pub struct Summary {
     /// What failed, for a diverged run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub failure: Option<Unphysical>,
+    /// Why a `failed` run stopped (an output file could not be written).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// Error against the reference at one output time.
@@ -277,6 +280,7 @@ fn run_dim<const D: usize>(
     let loop_start = Instant::now();
     let mut particle_steps = 0.0f64;
     let mut failure = None;
+    let mut error: Option<RunError> = None;
     while solver.time_s < end {
         let target = (next_output as f64 * interval).min(end);
         let n = solver.particles.len() as f64;
@@ -288,7 +292,10 @@ fn run_dim<const D: usize>(
             break;
         }
         if solver.time_s >= target {
-            output.snapshot(&solver)?;
+            if let Err(e) = output.snapshot(&solver) {
+                error = Some(e);
+                break;
+            }
             if let Some((reference, _)) = &reference {
                 let profile = reference.profile(&solver.particles, case.dx_m);
                 samples.push(ValidationSample {
@@ -303,8 +310,8 @@ fn run_dim<const D: usize>(
     let loop_time = loop_start.elapsed().as_secs_f64();
     progress.finish();
 
-    if failure.is_some() {
-        output.snapshot(&solver)?;
+    if failure.is_some() && error.is_none() {
+        error = output.snapshot(&solver).err();
     }
     let mut validation = Vec::new();
     if let Some((reference, steady_from)) = &reference {
@@ -332,17 +339,19 @@ fn run_dim<const D: usize>(
                 });
             }
         }
-        if case.file.output.charts && !profiles.is_empty() {
-            report::poiseuille_chart(dir, case, reference, &profiles).map_err(|e| {
-                RunError::Io {
+        if case.file.output.charts && !profiles.is_empty() && error.is_none() {
+            error = report::poiseuille_chart(dir, case, reference, &profiles)
+                .map_err(|e| RunError::Io {
                     path: dir.join("charts"),
                     source: std::io::Error::other(e),
-                }
-            })?;
+                })
+                .err();
         }
     }
     let summary = Summary {
-        status: if failure.is_some() {
+        status: if error.is_some() {
+            "failed"
+        } else if failure.is_some() {
             "diverged"
         } else {
             "completed"
@@ -364,6 +373,7 @@ fn run_dim<const D: usize>(
         validation,
         validation_series: samples,
         failure: failure.clone(),
+        error: error.as_ref().map(|e| e.to_string()),
     };
     let summary_path = dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Io {
@@ -371,8 +381,9 @@ fn run_dim<const D: usize>(
         source: std::io::Error::other(e),
     })?;
     write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
-    match failure {
-        Some(u) => Err(RunError::Diverged(Box::new(u))),
-        None => Ok(summary),
+    match (error, failure) {
+        (Some(e), _) => Err(e),
+        (None, Some(u)) => Err(RunError::Diverged(Box::new(u))),
+        (None, None) => Ok(summary),
     }
 }

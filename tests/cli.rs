@@ -641,3 +641,31 @@ fn failure_report_does_not_depend_on_thread_count() {
     };
     assert_eq!(failure(1), failure(2));
 }
+
+#[test]
+fn unwritable_snapshot_fails_the_run_but_keeps_what_was_written() {
+    let out = unique_dir("unwritable");
+    // A directory squatting on the second snapshot's name makes its rename fail mid-run.
+    let blocker = out.join("particles").join("particles_000001.h5part");
+    std::fs::create_dir_all(&blocker).expect("create blocker");
+    let r = run(&poiseuille(), &out, Some(1), &SHORT_RUN);
+    r.expect_code(1);
+    assert!(r.stderr.starts_with("error:"), "{}", r.describe());
+    assert!(!r.stderr.contains("panicked"), "{}", r.describe());
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json written");
+    let summary: serde_json::Value = serde_json::from_str(&text).expect("summary parses");
+    assert_eq!(summary["status"], "failed", "{text}");
+    assert!(
+        summary["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("particles_000001")),
+        "{text}"
+    );
+    // The first snapshot, written before the failure, is intact.
+    assert!(out
+        .join("particles")
+        .join("particles_000000.h5part")
+        .is_file());
+    assert!(out.join("particles.xmf").is_file());
+    let _ = std::fs::remove_dir_all(&out);
+}
