@@ -89,11 +89,6 @@ impl WendlandC2 {
         let t = (T::splat(1.0) - r * T::splat(self.half_inv_h)).maximum(T::splat(0.0));
         T::splat(self.neg5_alpha_inv_h2) * t * t * t
     }
-
-    /// W(Δx) for a lattice spacing `dx_m` (normalises the shifting term).
-    pub fn w_at(&self, dx_m: f64) -> f32 {
-        self.w(dx_m as f32)
-    }
 }
 
 #[cfg(test)]

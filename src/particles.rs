@@ -188,12 +188,6 @@ impl<const D: usize> Particles<D> {
         self.id.is_empty()
     }
 
-    /// Kind of particle `i`.
-    #[inline]
-    pub fn kind_of(&self, i: usize) -> Kind {
-        Kind::from_code(self.kind[i]).unwrap_or(Kind::Fluid)
-    }
-
     /// Number of particles of each kind, indexed by kind code.
     pub fn count_by_kind(&self) -> [usize; KIND_COUNT] {
         let mut counts = [0; KIND_COUNT];

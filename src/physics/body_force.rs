@@ -17,12 +17,4 @@ impl<const D: usize> BodyForce<D> {
             .copied()
             .unwrap_or([0.0; D])
     }
-
-    /// Largest magnitude over all phases [m/s²].
-    pub fn max_magnitude(&self) -> f64 {
-        self.per_phase_m_s2
-            .iter()
-            .map(|g| g.iter().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt())
-            .fold(0.0, f64::max)
-    }
 }

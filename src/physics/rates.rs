@@ -81,12 +81,6 @@ impl<const D: usize> NeighbourRecord<D> {
             }
         }
     }
-
-    /// True for a wall particle.
-    #[inline]
-    pub fn is_wall(&self) -> bool {
-        self.head[MU] < 0.0
-    }
 }
 
 /// Lanes of eight neighbours' records, one lane per field.
