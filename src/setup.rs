@@ -65,6 +65,7 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
         },
         density_diffusion: match case.file.physics.density_diffusion {
             DiffusionSpec::None => DensityDiffusion::None,
+            DiffusionSpec::ZhengChen { delta } => DensityDiffusion::ZhengChen { delta },
             DiffusionSpec::MolteniColagrossi { delta } => {
                 DensityDiffusion::MolteniColagrossi { delta }
             }

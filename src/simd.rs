@@ -40,6 +40,8 @@ pub trait Real:
     fn square_root(self) -> Self;
     /// Lane-wise `if self < 0 { if_negative } else { otherwise }`.
     fn negative_select(self, if_negative: Self, otherwise: Self) -> Self;
+    /// Lane-wise `self^e` for `self ≥ 0`.
+    fn power(self, e: f32) -> Self;
 }
 
 impl Real for f32 {
@@ -63,6 +65,10 @@ impl Real for f32 {
             otherwise
         }
     }
+    #[inline(always)]
+    fn power(self, e: f32) -> Self {
+        self.powf(e)
+    }
 }
 
 impl Real for Lane {
@@ -81,5 +87,9 @@ impl Real for Lane {
     #[inline(always)]
     fn negative_select(self, if_negative: Self, otherwise: Self) -> Self {
         self.simd_lt(Lane::ZERO).bitselect(if_negative, otherwise)
+    }
+    #[inline(always)]
+    fn power(self, e: f32) -> Self {
+        self.powf_simd(Lane::splat(e))
     }
 }

@@ -246,7 +246,9 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             "must be finite",
         ));
     }
-    if let DiffusionSpec::MolteniColagrossi { delta } = file.physics.density_diffusion {
+    if let DiffusionSpec::MolteniColagrossi { delta } | DiffusionSpec::ZhengChen { delta } =
+        file.physics.density_diffusion
+    {
         if !(delta.is_finite() && (0.0..=1.0).contains(&delta)) {
             return Err(invalid(
                 f,

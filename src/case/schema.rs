@@ -219,7 +219,7 @@ pub struct PhysicsSpec {
     /// Background pressure p_b shared by all phases [Pa] (default 0).
     #[serde(default)]
     pub background_pressure_pa: f64,
-    /// Density diffusion (default δ-SPH with δ = 0.1).
+    /// Density diffusion (default Zheng–Chen with δ = 0.1).
     #[serde(default)]
     pub density_diffusion: DiffusionSpec,
 }
@@ -234,8 +234,15 @@ fn default_sound_speed_factor() -> f64 {
 pub enum DiffusionSpec {
     /// No diffusion.
     None,
-    /// Molteni & Colagrossi δ-SPH.
+    /// Molteni & Colagrossi δ-SPH on the density, across phases too.
     MolteniColagrossi {
+        /// δ (default 0.1).
+        #[serde(default = "default_delta")]
+        delta: f64,
+    },
+    /// Zheng & Chen: δ-SPH on the EoS density increment (same phase: δ-SPH; across phases:
+    /// pressure), the paper's eq. 1.
+    ZhengChen {
         /// δ (default 0.1).
         #[serde(default = "default_delta")]
         delta: f64,
@@ -244,7 +251,7 @@ pub enum DiffusionSpec {
 
 impl Default for DiffusionSpec {
     fn default() -> Self {
-        DiffusionSpec::MolteniColagrossi {
+        DiffusionSpec::ZhengChen {
             delta: default_delta(),
         }
     }

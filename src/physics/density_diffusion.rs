@@ -5,15 +5,68 @@
 //!     = 2 δ h c_i Σ_j (ρ_j − ρ_i) (−s_ij) V_j,    s_ij = F r_ij² / (r_ij² + ε h²) ≤ 0
 //! ```
 //!
-//! This is δ h c ∇²ρ with the Brookshaw/Morris Laplacian. Single-phase form: the multiphase
-//! model replaces `ρ_j − ρ_i` by the difference of the EoS density increments (METHOD B.3),
-//! which is the same expression for same-phase pairs. Wall neighbours take part with the
-//! density of their extrapolated pressure (METHOD K.18).
+//! This is δ h c ∇²ρ with the Brookshaw/Morris Laplacian. Across an interface ρ jumps by up to
+//! a factor of 1000, so the multiphase model (Zheng & Chen 2019; the paper's eq. 1; METHOD B.3)
+//! diffuses the EoS density increment instead: `ρ_j − ρ_i` becomes
+//!
+//! ```text
+//! δρ_j^(i) − δρ_i = EoS_k(i)^{-1}(p_j) − ρ_i        (the neighbour's pressure seen through i's EoS)
+//!                 = (p_j − p_i) / c_i²              (linear EoS)
+//! ```
+//!
+//! For a same-phase neighbour `EoS_k(i)^{-1}(p_j) = ρ_j`, so the term is exactly δ-SPH; across
+//! phases it diffuses pressure, which is continuous at the interface, so the density jump is
+//! not smeared and no mass is pumped from one phase to the other at rest. Wall neighbours take
+//! part through their extrapolated pressure (METHOD K.18). [`Form`] selects, per owner, how the
+//! neighbour's target density is formed; `molteni_colagrossi` keeps ρ_j across phases (the
+//! simpler method that smears the interface).
 
 use crate::simd::Real;
 
 /// Default δ (Antuono 2010; Marrone 2011; DualSPHysics default).
 pub const DEFAULT_DELTA: f64 = 0.1;
+
+/// How the owner i turns a neighbour's state into the density it compares ρ_i with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Form {
+    /// ρ_j itself (Molteni & Colagrossi, also across phases).
+    Density,
+    /// ρ_i + (p_j − p_i)/c_i²: the Zheng–Chen increment with a linear EoS.
+    LinearPressure {
+        /// 1/c_i² [s²/m²].
+        inv_c2: f32,
+    },
+    /// ρ0_i [1 + (p_j − p_b)/B_i]^{1/γ_i}: the Zheng–Chen increment with a Tait EoS.
+    TaitPressure {
+        /// ρ0_i [kg/m^3].
+        rho0: f32,
+        /// Background pressure [Pa].
+        p_b: f32,
+        /// 1/B_i [1/Pa].
+        inv_b: f32,
+        /// 1/γ_i.
+        inv_gamma: f32,
+    },
+}
+
+/// The density particle i compares ρ_i with for a neighbour of density `rho_j` and pressure `p_j`.
+#[inline(always)]
+pub fn target<T: Real>(form: &Form, rho_i: T, p_i: T, rho_j: T, p_j: T) -> T {
+    match *form {
+        Form::Density => rho_j,
+        Form::LinearPressure { inv_c2 } => rho_i + (p_j - p_i) * T::splat(inv_c2),
+        Form::TaitPressure {
+            rho0,
+            p_b,
+            inv_b,
+            inv_gamma,
+        } => {
+            let base =
+                (T::splat(1.0) + (p_j - T::splat(p_b)) * T::splat(inv_b)).maximum(T::splat(0.0));
+            T::splat(rho0) * base.power(inv_gamma)
+        }
+    }
+}
 
 /// Diffusion coefficient 2 δ h c_i [m²/s] of particle i.
 #[inline]
@@ -21,8 +74,70 @@ pub fn coefficient(delta: f64, h_m: f64, sound_speed_m_s: f32) -> f32 {
     (2.0 * delta * h_m * sound_speed_m_s as f64) as f32
 }
 
-/// One pair's contribution to D_i [kg/(m^3 s)]: `coef_i` = 2 δ h c_i, `s_ij` as above.
+/// One pair's contribution to D_i [kg/(m^3 s)]: `coef_i` = 2 δ h c_i, `target_j` from
+/// [`target`], `s_ij` as above.
 #[inline(always)]
-pub fn pair<T: Real>(coef_i: T, rho_i: T, rho_j: T, vol_j: T, s_ij: T) -> T {
-    coef_i * (rho_j - rho_i) * vol_j * (-s_ij)
+pub fn pair<T: Real>(coef_i: T, rho_i: T, target_j: T, vol_j: T, s_ij: T) -> T {
+    coef_i * (target_j - rho_i) * vol_j * (-s_ij)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::eos::{Eos, EosKind};
+
+    #[test]
+    fn same_phase_target_is_the_neighbour_density() {
+        for kind in [EosKind::Linear, EosKind::Tait { gamma: 7.0 }] {
+            let eos = Eos {
+                kind,
+                rest_density_kg_m3: 1000.0,
+                sound_speed_m_s: 20.0,
+                background_pressure_pa: 1.0e4,
+            };
+            let form = match kind {
+                EosKind::Linear => Form::LinearPressure {
+                    inv_c2: 1.0 / 400.0,
+                },
+                EosKind::Tait { gamma } => Form::TaitPressure {
+                    rho0: 1000.0,
+                    p_b: 1.0e4,
+                    inv_b: gamma / (1000.0 * 400.0),
+                    inv_gamma: 1.0 / gamma,
+                },
+            };
+            for (rho_i, rho_j) in [(1000.0f32, 1001.0f32), (998.5, 1000.2), (1003.0, 997.0)] {
+                let t = target(
+                    &form,
+                    rho_i,
+                    eos.pressure(rho_i),
+                    rho_j,
+                    eos.pressure(rho_j),
+                );
+                assert!((t - rho_j).abs() < 2e-3, "{kind:?}: {t} vs {rho_j}");
+            }
+        }
+    }
+
+    #[test]
+    fn cross_phase_target_follows_pressure_not_density() {
+        // Water (i) next to air at the same pressure: no diffusion across the interface.
+        let p = 1.0e4;
+        let form = Form::LinearPressure {
+            inv_c2: 1.0 / 400.0,
+        };
+        let t = target(&form, 1000.0f32, p, 1.2f32, p);
+        assert_eq!(t, 1000.0);
+        assert_eq!(pair(1.0f32, 1000.0, t, 1.0, -1.0), 0.0);
+        // Plain δ-SPH would pull the water density towards the air's.
+        assert!(
+            pair(
+                1.0f32,
+                1000.0,
+                target(&Form::Density, 1000.0, p, 1.2, p),
+                1.0,
+                -1.0
+            ) < -900.0
+        );
+    }
 }

@@ -32,8 +32,13 @@ pub struct Phase {
 pub enum DensityDiffusion {
     /// No diffusion term.
     None,
-    /// Molteni & Colagrossi δ-SPH with coefficient δ.
+    /// Molteni & Colagrossi δ-SPH on ρ itself, across phases too.
     MolteniColagrossi {
+        /// δ (0.1 by default).
+        delta: f64,
+    },
+    /// Zheng & Chen: δ-SPH on the EoS density increment (the paper's eq. 1).
+    ZhengChen {
         /// δ (0.1 by default).
         delta: f64,
     },
@@ -74,11 +79,33 @@ impl<const D: usize> Model<D> {
     pub fn diffusion_coefficient(&self, phase: u8) -> f32 {
         match self.density_diffusion {
             DensityDiffusion::None => 0.0,
-            DensityDiffusion::MolteniColagrossi { delta } => density_diffusion::coefficient(
+            DensityDiffusion::MolteniColagrossi { delta }
+            | DensityDiffusion::ZhengChen { delta } => density_diffusion::coefficient(
                 delta,
                 self.kernel.h_m,
                 self.eos(phase).sound_speed_m_s,
             ),
+        }
+    }
+
+    /// How an owner of `phase` forms its neighbours' target densities.
+    pub fn diffusion_form(&self, phase: u8) -> density_diffusion::Form {
+        use density_diffusion::Form;
+        match self.density_diffusion {
+            DensityDiffusion::None | DensityDiffusion::MolteniColagrossi { .. } => Form::Density,
+            DensityDiffusion::ZhengChen { .. } => {
+                let eos = self.eos(phase);
+                let c2 = eos.sound_speed_m_s * eos.sound_speed_m_s;
+                match eos.kind {
+                    eos::EosKind::Linear => Form::LinearPressure { inv_c2: 1.0 / c2 },
+                    eos::EosKind::Tait { gamma } => Form::TaitPressure {
+                        rho0: eos.rest_density_kg_m3,
+                        p_b: eos.background_pressure_pa,
+                        inv_b: gamma / (eos.rest_density_kg_m3 * c2),
+                        inv_gamma: 1.0 / gamma,
+                    },
+                }
+            }
         }
     }
 

@@ -187,6 +187,7 @@ struct Owner<T, const D: usize> {
     p: T,
     mu: T,
     diffusion: T,
+    form: density_diffusion::Form,
 }
 
 /// Row sums of one particle: ρ_i a_i without body force, and dρ_i/dt.
@@ -229,7 +230,8 @@ fn accumulate<T: Real, const D: usize>(
         u_dot_r += (own.vel[a] - nb.vel[a]) * dx[a];
     }
     sums.drho += continuity::pair(own.rho, nb.vol, f, u_dot_r);
-    sums.drho += density_diffusion::pair(own.diffusion, own.rho, nb.rho, nb.vol, s);
+    let target = density_diffusion::target(&own.form, own.rho, own.p, nb.rho, nb.p);
+    sums.drho += density_diffusion::pair(own.diffusion, own.rho, target, nb.vol, s);
     let pf = pressure::pair(own.p, nb.p, nb.vol, f);
     // A wall neighbour takes the owner's viscosity (METHOD C.2).
     let mu_j = nb.mu.negative_select(own.mu, nb.mu);
@@ -262,6 +264,7 @@ impl<const D: usize> RateInputs<'_, D> {
             p: T::splat(r.head[P]),
             mu: T::splat(r.head[MU]),
             diffusion: T::splat(self.model.diffusion_coefficient(self.particles.phase[i])),
+            form: self.model.diffusion_form(self.particles.phase[i]),
         }
     }
 
