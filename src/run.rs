@@ -11,7 +11,7 @@
 //! DIR/charts/*.png, *.svg                    validation charts
 //! ```
 
-use crate::case::schema::ValidationSpec;
+use crate::case::schema::{CoCurrentLayout, ValidationSpec};
 use crate::case::ResolvedCase;
 use crate::diagnostics::{HealthLimits, Unphysical};
 use crate::integrate::TimeStepFactors;
@@ -22,6 +22,7 @@ use crate::particles::{Kind, Particles, KIND_COUNT};
 use crate::report;
 use crate::setup;
 use crate::solver::{Solver, SolverOptions, StageTimes};
+use crate::validation::co_current::{self, CoCurrent, Layout};
 use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
 use crate::validation::ValidationEntry;
 use std::collections::BTreeMap;
@@ -117,6 +118,8 @@ pub struct Summary {
 /// Error against the reference at one output time.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ValidationSample {
+    /// What is compared (`poiseuille`, or `co_current_<phase>`).
+    pub name: String,
     /// Output time [s].
     pub time_s: f64,
     /// Relative L2 error of the velocity profile.
@@ -186,6 +189,52 @@ pub fn poiseuille_reference(case: &ResolvedCase) -> Option<(Poiseuille, f64)> {
         },
         *steady_from_s,
     ))
+}
+
+/// The co-current reference of a case, if it has one, with its steady time and phase names.
+pub fn co_current_reference(case: &ResolvedCase) -> Option<(CoCurrent, f64, [String; 2])> {
+    let Some(ValidationSpec::CoCurrent {
+        steady_from_s,
+        layout,
+    }) = &case.file.validation
+    else {
+        return None;
+    };
+    let p = &case.phases;
+    Some((
+        CoCurrent {
+            layout: match layout {
+                CoCurrentLayout::Stacked { interface_height_m } => Layout::Stacked {
+                    interface_height_m: *interface_height_m,
+                },
+                CoCurrentLayout::CoreAnnular { core_half_width_m } => Layout::CoreAnnular {
+                    core_half_width_m: *core_half_width_m,
+                },
+            },
+            y0_m: case.lower_m[1],
+            gap_m: case.upper_m[1] - case.lower_m[1],
+            force_n_m3: std::array::from_fn(|k| {
+                p[k].rest_density_kg_m3 * p[k].body_acceleration_m_s2[0]
+            }),
+            mu_pa_s: std::array::from_fn(|k| p[k].dynamic_viscosity_pa_s),
+        },
+        *steady_from_s,
+        [p[0].name.clone(), p[1].name.clone()],
+    ))
+}
+
+/// Largest value of `name` over the samples at or after (`steady`) or before `steady_from_s`.
+fn max_error(
+    samples: &[ValidationSample],
+    name: &str,
+    steady_from_s: f64,
+    steady: bool,
+) -> Option<f64> {
+    samples
+        .iter()
+        .filter(|s| s.name == name && (s.time_s >= steady_from_s) == steady)
+        .map(|s| s.relative_l2)
+        .reduce(f64::max)
 }
 
 struct Output<'a> {
@@ -265,6 +314,7 @@ fn run_dim<const D: usize>(
         entries: Vec::new(),
     };
     let reference = poiseuille_reference(case);
+    let co_current = co_current_reference(case);
     let mut samples: Vec<ValidationSample> = Vec::new();
     let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
     output.snapshot(&solver)?;
@@ -299,10 +349,22 @@ fn run_dim<const D: usize>(
             if let Some((reference, _)) = &reference {
                 let profile = reference.profile(&solver.particles, case.dx_m);
                 samples.push(ValidationSample {
+                    name: "poiseuille".into(),
                     time_s: solver.time_s,
                     relative_l2: reference.relative_l2(&profile, solver.time_s),
                 });
                 profiles.push((solver.time_s, profile));
+            }
+            if let Some((reference, _, names)) = &co_current {
+                let errors =
+                    reference.relative_l2(&reference.profiles(&solver.particles, case.dx_m));
+                for (name, e) in names.iter().zip(errors) {
+                    samples.push(ValidationSample {
+                        name: format!("co_current_{name}"),
+                        time_s: solver.time_s,
+                        relative_l2: e,
+                    });
+                }
             }
             next_output += 1;
         }
@@ -315,16 +377,8 @@ fn run_dim<const D: usize>(
     }
     let mut validation = Vec::new();
     if let Some((reference, steady_from)) = &reference {
-        let transient = samples
-            .iter()
-            .filter(|s| s.time_s < *steady_from)
-            .map(|s| s.relative_l2)
-            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))));
-        let steady = samples
-            .iter()
-            .filter(|s| s.time_s >= *steady_from)
-            .map(|s| s.relative_l2)
-            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))));
+        let transient = max_error(&samples, "poiseuille", *steady_from, false);
+        let steady = max_error(&samples, "poiseuille", *steady_from, true);
         for (name, value, tolerance) in [
             ("poiseuille_transient_max", transient, TRANSIENT_TOLERANCE),
             ("poiseuille_steady_max", steady, STEADY_TOLERANCE),
@@ -346,6 +400,20 @@ fn run_dim<const D: usize>(
                     source: std::io::Error::other(e),
                 })
                 .err();
+        }
+    }
+    if let Some((_, steady_from, names)) = &co_current {
+        for name in names {
+            let key = format!("co_current_{name}");
+            if let Some(value) = max_error(&samples, &key, *steady_from, true) {
+                validation.push(ValidationEntry {
+                    name: format!("{key}_steady_max"),
+                    metric: "relative_l2_velocity_profile".into(),
+                    value,
+                    tolerance: co_current::STEADY_TOLERANCE,
+                    passed: value <= co_current::STEADY_TOLERANCE,
+                });
+            }
         }
     }
     let summary = Summary {

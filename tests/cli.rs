@@ -669,3 +669,35 @@ fn unwritable_snapshot_fails_the_run_but_keeps_what_was_written() {
     assert!(out.join("particles.xmf").is_file());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn bad_phase_regions_and_properties_are_rejected() {
+    let case = repo().join("cases/co_current/stacked_force1_ratio1000.toml");
+    let shown = case.display().to_string();
+    // The second region reaches down into the first.
+    check(
+        &case,
+        &["fill.1.region={shape=\"box\",lower_m=[0.0,4.0e-4],upper_m=[2.5e-4,1.0e-3]}"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&[&shown, "fill[1].region", "overlaps"]);
+    // The second region stops short of the top wall.
+    check(
+        &case,
+        &["fill.1.region={shape=\"box\",lower_m=[0.0,5.0e-4],upper_m=[2.5e-4,9.0e-4]}"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&[&shown, "fill", "gap"]);
+    check(&case, &["fill.0.phase=steam"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "fill[0].phase", "steam"]);
+    check(&case, &["phase.1.rest_density_kg_m3=0"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "phase[1].rest_density_kg_m3"]);
+    check(&case, &["phase.1.dynamic_viscosity_pa_s=-1e-5"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "phase[1].dynamic_viscosity_pa_s"]);
+    check(&case, &["phase.0.name=fluid2"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "phase[1].name", "twice"]);
+}

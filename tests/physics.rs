@@ -311,3 +311,58 @@ fn poiseuille_3d_coarse_converges() {
         "3D at 20 across: steady {s20}, transient {t20} (10 across: {t10})"
     );
 }
+
+const CO_CURRENT_1000: &str = include_str!("../cases/co_current/stacked_force1_ratio1000.toml");
+
+#[test]
+fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
+    let case = resolve(CO_CURRENT_1000, &[]);
+    let options = RunOptions {
+        out_dir: out_dir("cc1000"),
+        threads: None,
+        progress: Progress::Quiet,
+    };
+    let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::fs::remove_dir_all(&options.out_dir);
+    let entries: Vec<_> = summary
+        .validation
+        .iter()
+        .filter(|v| v.name.starts_with("co_current_"))
+        .collect();
+    assert_eq!(
+        entries.len(),
+        2,
+        "one entry per phase: {:?}",
+        summary.validation
+    );
+    for v in entries {
+        assert!(v.value <= 0.02, "{}: {}", v.name, v.value);
+    }
+}
+
+#[test]
+fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
+    // Where the simpler method fails: diffusing ρ itself across a 1000:1 interface pulls the
+    // light phase's density towards the heavy one's within a few steps.
+    let case = resolve(
+        CO_CURRENT_1000,
+        &[
+            "physics.density_diffusion={kind=\"molteni_colagrossi\"}",
+            "time.end_s=0.01",
+        ],
+    );
+    let options = RunOptions {
+        out_dir: out_dir("cc1000_mc"),
+        threads: None,
+        progress: Progress::Quiet,
+    };
+    let result = run::run(&case, &options);
+    let _ = std::fs::remove_dir_all(&options.out_dir);
+    match result {
+        Err(run::RunError::Diverged(u)) => {
+            assert_eq!(u.field, "rho_kg_m3");
+            assert!(u.step < 100, "diverged late: {u}");
+        }
+        other => panic!("expected a diverged run, got {other:?}"),
+    }
+}

@@ -10,7 +10,9 @@
 //!   two supports (minimum image) and an integer number of spacings (the lattice must tile the
 //!   period without a seam).
 
-use super::schema::{CaseFile, DiffusionSpec, EosSpec, Face, RegionSpec, ValidationSpec};
+use super::schema::{
+    CaseFile, CoCurrentLayout, DiffusionSpec, EosSpec, Face, RegionSpec, ValidationSpec,
+};
 use super::CaseError;
 use crate::kernels::WendlandC2;
 use std::path::{Path, PathBuf};
@@ -281,14 +283,9 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             ));
         }
         check_positive(f, &key("rest_density_kg_m3"), spec.rest_density_kg_m3)?;
+        // No artificial viscosity: an inviscid phase would have no dissipation at all.
         let mu = spec.dynamic_viscosity_pa_s;
-        if !(mu.is_finite() && mu >= 0.0) {
-            return Err(invalid(
-                f,
-                key("dynamic_viscosity_pa_s"),
-                format!("must be ≥ 0, got {mu}"),
-            ));
-        }
+        check_positive(f, &key("dynamic_viscosity_pa_s"), mu)?;
         if let EosSpec::Tait { gamma } = spec.equation_of_state {
             if !(gamma.is_finite() && gamma >= 1.0) {
                 return Err(invalid(
@@ -435,6 +432,8 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         ));
     }
 
+    check_fill_regions(f, &file, &lower, &upper, dx)?;
+
     // Time.
     let t = &file.time;
     check_positive(f, "time.end_s", t.end_s)?;
@@ -471,16 +470,55 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             format!("must lie in (0, 1), got {dev}"),
         ));
     }
-    if let Some(ValidationSpec::Poiseuille { steady_from_s }) = &file.validation {
-        if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
-            return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+    let channel = faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0];
+    match &file.validation {
+        None => {}
+        Some(ValidationSpec::Poiseuille { steady_from_s }) => {
+            if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
+                return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+            }
+            if !channel {
+                return Err(invalid(
+                    f,
+                    "validation.kind",
+                    "the Poiseuille reference needs walls on the y- and y+ faces and a periodic x axis",
+                ));
+            }
         }
-        if !(faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0]) {
-            return Err(invalid(
-                f,
-                "validation.kind",
-                "the Poiseuille reference needs walls on the y- and y+ faces and a periodic x axis",
-            ));
+        Some(ValidationSpec::CoCurrent {
+            steady_from_s,
+            layout,
+        }) => {
+            if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
+                return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+            }
+            if !channel || phases.len() < 2 {
+                return Err(invalid(
+                    f,
+                    "validation.kind",
+                    "the co-current reference needs two phases, walls on the y- and y+ faces and a periodic x axis",
+                ));
+            }
+            let gap = upper[1] - lower[1];
+            let (key, v, limit) = match layout {
+                CoCurrentLayout::Stacked { interface_height_m } => (
+                    "validation.layout.interface_height_m",
+                    *interface_height_m,
+                    gap,
+                ),
+                CoCurrentLayout::CoreAnnular { core_half_width_m } => (
+                    "validation.layout.core_half_width_m",
+                    *core_half_width_m,
+                    0.5 * gap,
+                ),
+            };
+            if !(v.is_finite() && v > 0.0 && v < limit) {
+                return Err(invalid(
+                    f,
+                    key,
+                    format!("must lie strictly between 0 and {limit:e} m, got {v}"),
+                ));
+            }
         }
     }
 
@@ -551,4 +589,68 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         steps_estimate,
         file,
     })
+}
+
+/// Fill regions may not overlap, and when there are any they must cover every lattice point
+/// of the domain (a gap would silently leave the domain partly empty).
+fn check_fill_regions(
+    f: &Path,
+    file: &CaseFile,
+    lower: &[f64],
+    upper: &[f64],
+    dx: f64,
+) -> Result<(), CaseError> {
+    let d = lower.len();
+    let boxes: Vec<(Vec<f64>, Vec<f64>)> = file
+        .fills
+        .iter()
+        .map(|fill| match &fill.region {
+            Some(RegionSpec::Box { lower_m, upper_m }) => (lower_m.clone(), upper_m.clone()),
+            None => (lower.to_vec(), upper.to_vec()),
+        })
+        .collect();
+    for k in 0..boxes.len() {
+        for j in 0..k {
+            let overlap = (0..d).all(|a| {
+                boxes[k].0[a].max(boxes[j].0[a]) < boxes[k].1[a].min(boxes[j].1[a]) - 1e-9 * dx
+            });
+            if overlap {
+                return Err(invalid(
+                    f,
+                    format!("fill[{k}].region"),
+                    format!("overlaps fill[{j}]: each point of the domain belongs to one phase"),
+                ));
+            }
+        }
+    }
+    if boxes.is_empty() {
+        return Ok(());
+    }
+    let n: Vec<usize> = (0..d)
+        .map(|a| ((upper[a] - lower[a]) / dx).round() as usize)
+        .collect();
+    let total: usize = n.iter().product();
+    for k in 0..total {
+        let mut rem = k;
+        let x: Vec<f64> = (0..d)
+            .map(|a| {
+                let c = rem % n[a];
+                rem /= n[a];
+                lower[a] + (c as f64 + 0.5) * dx
+            })
+            .collect();
+        let covered = boxes
+            .iter()
+            .any(|(lo, hi)| (0..d).all(|a| x[a] >= lo[a] && x[a] < hi[a]));
+        if !covered {
+            return Err(invalid(
+                f,
+                "fill",
+                format!(
+                    "the fill regions leave a gap: no region covers the lattice point {x:?} m; cover the whole domain"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -355,6 +355,30 @@ pub enum ValidationSpec {
         /// Output times at or after this are judged against the steady-state tolerance [s].
         steady_from_s: f64,
     },
+    /// Two-phase co-current flow between walls on the y faces, flow along x (the first two
+    /// phases; METHOD I.1), compared with the steady solution.
+    CoCurrent {
+        /// Output times at or after this are judged against the steady tolerance [s].
+        steady_from_s: f64,
+        /// Where the phases sit.
+        layout: CoCurrentLayout,
+    },
+}
+
+/// Layout of a co-current reference.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "geometry", rename_all = "snake_case", deny_unknown_fields)]
+pub enum CoCurrentLayout {
+    /// The first phase below `interface_height_m` (above the lower wall), the second above.
+    Stacked {
+        /// Interface height above the lower wall [m].
+        interface_height_m: f64,
+    },
+    /// The first phase in the core |y − centre| < `core_half_width_m`, the second in the films.
+    CoreAnnular {
+        /// Half width of the core [m].
+        core_half_width_m: f64,
+    },
 }
 
 /// Output options.

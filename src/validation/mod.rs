@@ -1,5 +1,6 @@
 //! Reference solutions and the metrics that compare a run against them.
 
+pub mod co_current;
 pub mod poiseuille;
 
 /// One entry of `summary.json`'s `validation` list.
