@@ -6,6 +6,7 @@ use crate::io::chart::{Chart, Panel, Scale, Series, Style};
 use crate::particles::Particles;
 use crate::run::counts_by_kind;
 use crate::setup;
+use crate::validation::co_current::CoCurrent;
 use crate::validation::poiseuille::Poiseuille;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt::Write as _;
@@ -265,6 +266,67 @@ pub fn poiseuille_chart(
     };
     Chart::single(panel)
         .write_png_and_svg(&charts.join("poiseuille_profiles"))
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
+/// Chart of each phase's final SPH profile against the steady analytic solution:
+/// `DIR/charts/co_current_profile.{png,svg}`. The velocity axis is logarithmic when the two
+/// phases' velocities differ by more than a factor of 100 (the paper's log-scale panel).
+pub fn co_current_chart<const D: usize>(
+    dir: &Path,
+    case: &ResolvedCase,
+    reference: &CoCurrent,
+    particles: &Particles<D>,
+    time_s: f64,
+) -> Result<(), String> {
+    let charts = dir.join("charts");
+    std::fs::create_dir_all(&charts).map_err(|e| format!("{}: {e}", charts.display()))?;
+    let profiles = reference.profiles(particles, case.dx_m);
+    let samples = 201;
+    let mut analytic: [Vec<(f64, f64)>; 2] = [Vec::new(), Vec::new()];
+    for m in 0..samples {
+        let y = reference.y0_m + reference.gap_m * m as f64 / (samples - 1) as f64;
+        let (u, phase) = reference.velocity(y);
+        analytic[phase].push(((y - reference.y0_m) / reference.gap_m, u));
+    }
+    let peak = |v: &[(f64, f64)]| v.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    let (p0, p1) = (peak(&analytic[0]), peak(&analytic[1]));
+    let log = p0.min(p1) > 0.0 && p0.max(p1) / p0.min(p1) > 100.0;
+    let palette: [[u8; 3]; 2] = [[0, 114, 178], [213, 94, 0]];
+    let mut series = Vec::new();
+    for k in 0..2 {
+        let name = &case.phases[k].name;
+        series.push(Series {
+            label: format!("{name}, analytic"),
+            points: analytic[k].clone(),
+            style: Style::Line,
+            color: Some(palette[k]),
+        });
+        series.push(Series {
+            label: format!("{name}, SPH"),
+            points: profiles[k]
+                .iter()
+                .map(|&(y, u)| ((y - reference.y0_m) / reference.gap_m, u))
+                .collect(),
+            style: Style::Markers,
+            color: Some(palette[k]),
+        });
+    }
+    let ratio = case.phases[0].rest_density_kg_m3 / case.phases[1].rest_density_kg_m3;
+    let panel = Panel {
+        title: format!("{}: rho1/rho2 = {ratio}, t = {time_s:.3} s", case.file.name),
+        x_label: "y / H".into(),
+        y_label: "u [m/s]".into(),
+        x_scale: Scale::Linear,
+        y_scale: if log { Scale::Log10 } else { Scale::Linear },
+        x_range: Some((0.0, 1.0)),
+        y_range: None,
+        series,
+        annotations: Vec::new(),
+    };
+    Chart::single(panel)
+        .write_png_and_svg(&charts.join("co_current_profile"))
         .map(|_| ())
         .map_err(|e| e.to_string())
 }

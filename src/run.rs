@@ -402,7 +402,16 @@ fn run_dim<const D: usize>(
                 .err();
         }
     }
-    if let Some((_, steady_from, names)) = &co_current {
+    if let Some((reference, steady_from, names)) = &co_current {
+        if case.file.output.charts && error.is_none() {
+            error =
+                report::co_current_chart(dir, case, reference, &solver.particles, solver.time_s)
+                    .map_err(|e| RunError::Io {
+                        path: dir.join("charts"),
+                        source: std::io::Error::other(e),
+                    })
+                    .err();
+        }
         for name in names {
             let key = format!("co_current_{name}");
             if let Some(value) = max_error(&samples, &key, *steady_from, true) {

@@ -15,7 +15,8 @@ HERE = Path(__file__).resolve().parent
 H = 1.0e-3          # channel height [m]
 DX = 2.5e-5         # 40 particles across
 WIDTH = 10 * DX     # periodic x extent
-G = 2.0e-4          # driving acceleration of the driven phase [m/s^2]
+G_MAX = 2.0e-4      # largest driving acceleration of the driven phase [m/s^2]
+U_TARGET = 2.5e-5   # the force is scaled down so that the analytic peak velocity stays at this
 NU2 = 1.0e-6        # kinematic viscosity of phase 2 [m^2/s]
 
 
@@ -32,9 +33,35 @@ def layout(geometry):
     return f'{{ geometry = "core_annular", core_half_width_m = {0.25 * H:.6e} }}'
 
 
+def peak_velocity(geometry, g, rho2, mu2):
+    """Largest steady |u| of the analytic solution (METHOD I.1) for accelerations g = (g1, g2)."""
+    g1, g2 = 1000.0 * g[0], rho2 * g[1]
+    m1 = 1.0e-3
+    ys = [H * k / 400 for k in range(401)]
+    if geometry == "stacked":
+        h = 0.5 * H
+        d = H - h
+        den = mu2 * h + m1 * d
+        a1 = (g1 * h * h * mu2 / (2 * m1) + g1 * h * d + g2 * d * d / 2) / den
+        a2 = (g2 * d * d * m1 / (2 * mu2) + g2 * h * d + g1 * h * h / 2) / den
+        u = [(-g1 * y * y / (2 * m1) + a1 * y) if y <= h else (-g2 * (H - y) ** 2 / (2 * mu2) + a2 * (H - y)) for y in ys]
+    else:
+        a, b = 0.25 * H, 0.5 * H
+        def vel(y):
+            yy = abs(y - b)
+            if yy <= a:
+                return g1 * (a * a - yy * yy) / (2 * m1) + g2 * (b * b - a * a) / (2 * mu2) + (g1 - g2) * a * (b - a) / mu2
+            return g2 * (b * b - yy * yy) / (2 * mu2) + (g1 - g2) * a * (b - yy) / mu2
+        u = [vel(y) for y in ys]
+    return max(abs(x) for x in u)
+
+
 def case(geometry, driven, ratio):
     rho2 = 1000.0 / ratio
     mu2 = NU2 * rho2
+    unit = (1.0, 0.0) if driven == 1 else (0.0, 1.0)
+    # peak_velocity is linear in g: scale the unit-acceleration peak to U_TARGET.
+    G = min(G_MAX, U_TARGET / peak_velocity(geometry, unit, rho2, mu2))
     g1 = f"[{G:.6e}, 0.0]" if driven == 1 else "[0.0, 0.0]"
     g2 = f"[{G:.6e}, 0.0]" if driven == 2 else "[0.0, 0.0]"
     fill = "\n".join(
