@@ -701,3 +701,30 @@ fn bad_phase_regions_and_properties_are_rejected() {
         .expect_code(EXIT_BAD_INPUT)
         .expect_error(&[&shown, "phase[1].name", "twice"]);
 }
+
+#[test]
+fn light_phase_sound_speed_covers_the_heavy_phase_pressure_unless_shared() {
+    let case = repo().join("cases/co_current/stacked_force1_ratio1000.toml");
+    // METHOD C.4: c_k ≥ 10 sqrt(Δp_max/ρ0_k); at 1000:1 the light phase needs sqrt(1000) ≈ 31.6×.
+    let r = check(&case, &["physics.shared_sound_speed=false"]);
+    r.expect_code(EXIT_OK);
+    assert!(r.stdout.contains("c0 = 1.5811e-2 m/s"), "{}", r.describe());
+    let r = check(&case, &[]);
+    r.expect_code(EXIT_OK);
+    assert_eq!(
+        r.stdout.matches("c0 = 5.0000e-4 m/s").count(),
+        2,
+        "{}",
+        r.describe()
+    );
+    // A light phase given the heavy phase's sound speed without sharing breaks the Mach rule.
+    check(
+        &case,
+        &[
+            "physics.shared_sound_speed=false",
+            "phase.1.sound_speed_m_s=5e-4",
+        ],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["phase[1].sound_speed_m_s", "Mach"]);
+}

@@ -97,7 +97,6 @@ name = "fluid2"
 rest_density_kg_m3 = {rho2!r}
 dynamic_viscosity_pa_s = {mu2:.6e}
 body_acceleration_m_s2 = {g2}
-sound_speed_m_s = 5.0e-4
 
 {fill}
 [[wall]]
@@ -108,6 +107,7 @@ face = "y+"
 
 [physics]
 reference_velocity_m_s = 5.0e-5
+shared_sound_speed = true   # the steady pressure is uniform: one sound speed, 10 x the velocity scale
 background_pressure_pa = 0.0
 
 """

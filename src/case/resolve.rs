@@ -269,6 +269,34 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     if file.phases.len() > u8::MAX as usize {
         return Err(invalid(f, "phase", "at most 255 phases"));
     }
+    // Velocity scale of each phase (METHOD C.4): the flow's, the hydrostatic sqrt(|g| H) along
+    // bounded axes, and — unless one sound speed is shared — the largest pressure variation
+    // anywhere, Δp_max = max_k ρ0_k max(U², |g_k| H), seen by phase k as sqrt(Δp_max/ρ0_k).
+    let hydro_of = |spec: &super::schema::PhaseSpec| {
+        let own = spec
+            .body_acceleration_m_s2
+            .clone()
+            .unwrap_or_else(|| vec![0.0; d]);
+        (0..d)
+            .filter(|&a| !periodic[a])
+            .map(|a| {
+                let g = gravity.get(a).copied().unwrap_or(0.0) + own.get(a).copied().unwrap_or(0.0);
+                (g.abs() * (upper[a] - lower[a])).sqrt()
+            })
+            .fold(0.0, f64::max)
+    };
+    let dp_max = file
+        .phases
+        .iter()
+        .filter(|p| p.rest_density_kg_m3.is_finite() && p.rest_density_kg_m3 > 0.0)
+        .map(|p| p.rest_density_kg_m3 * u_ref.max(hydro_of(p)).powi(2))
+        .fold(0.0, f64::max);
+    let shared = file.physics.shared_sound_speed;
+    let shared_scale = file
+        .phases
+        .iter()
+        .map(|p| u_ref.max(hydro_of(p)))
+        .fold(0.0, f64::max);
     let mut phases = Vec::new();
     for (k, spec) in file.phases.iter_mut().enumerate() {
         let key = |name: &str| format!("phase[{k}].{name}");
@@ -301,12 +329,13 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             .unwrap_or_else(|| vec![0.0; d]);
         check_vector(f, &key("body_acceleration_m_s2"), &own, d)?;
         let g: Vec<f64> = (0..d).map(|a| gravity[a] + own[a]).collect();
-        // Hydrostatic velocity scale along bounded axes.
-        let hydro = (0..d)
-            .filter(|&a| !periodic[a])
-            .map(|a| (g[a].abs() * (upper[a] - lower[a])).sqrt())
-            .fold(0.0, f64::max);
-        let scale = u_ref.max(hydro);
+        let scale = if shared {
+            shared_scale
+        } else {
+            u_ref
+                .max(hydro_of(spec))
+                .max((dp_max / spec.rest_density_kg_m3).sqrt())
+        };
         let c = match spec.sound_speed_m_s {
             Some(c) => {
                 check_positive(f, &key("sound_speed_m_s"), c)?;

@@ -216,6 +216,12 @@ pub struct PhysicsSpec {
     /// Gravity shared by all phases [m/s²] (default zero).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity_m_s2: Option<Vec<f64>>,
+    /// One sound speed for all phases, from the velocity scale alone (default false). Valid
+    /// only where the pressure stays nearly uniform (layered flow driven along the layers,
+    /// METHOD C.4); otherwise each phase's sound speed also covers the largest pressure
+    /// variation, `sqrt(Δp_max/ρ0_k)`.
+    #[serde(default)]
+    pub shared_sound_speed: bool,
     /// Background pressure p_b shared by all phases [Pa] (default 0).
     #[serde(default)]
     pub background_pressure_pa: f64,
