@@ -7,7 +7,7 @@
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
 use crate::case::schema::RegionSpec;
-use crate::case::schema::{DiffusionSpec, EosSpec};
+use crate::case::schema::{DiffusionSpec, EosSpec, InitialPressure};
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
 use crate::neighbours::Periodicity;
@@ -103,13 +103,15 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
         let inside = (0..D).all(|a| idx[a] >= 0 && (idx[a] as usize) < n_in[a]);
         if inside {
             if let Some((phase, vel)) = fill_at(case, &x) {
-                let rho0 = model.phases[phase as usize].eos.rest_density_kg_m3;
+                let eos = &model.phases[phase as usize].eos;
+                let p = eos.background_pressure_pa as f64 + initial_overpressure(case, &x);
+                let rho = eos.density(p as f32);
                 particles.push(ParticleRecord {
                     pos_m: x,
                     vel_m_s: vel,
-                    rho_kg_m3: rho0,
-                    p_pa: model.phases[phase as usize].eos.pressure(rho0),
-                    mass_kg: (rho0 as f64 * dx.powi(D as i32)) as f32,
+                    rho_kg_m3: rho,
+                    p_pa: eos.pressure(rho),
+                    mass_kg: (rho as f64 * dx.powi(D as i32)) as f32,
                     phase,
                     kind: Kind::Fluid as u8,
                     id: next_id,
@@ -154,6 +156,44 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
         bounds_lower_m: std::array::from_fn(|a| lower[a] - grow_lo[a] as f64 * dx - margin),
         bounds_upper_m: std::array::from_fn(|a| upper[a] + grow_hi[a] as f64 * dx + margin),
     }
+}
+
+/// Initial pressure above p_b at `x` [Pa]: zero, or for `initial_pressure = "hydrostatic"` the
+/// weight of the fluid between `x` and the domain boundary against gravity, summed over the
+/// bounded axes: half a cell of the particle's own phase, then whole cells of whatever phase
+/// fills them (midpoint rule on the lattice, exact for layers aligned with it).
+fn initial_overpressure<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> f64 {
+    if case.file.physics.initial_pressure != InitialPressure::Hydrostatic {
+        return 0.0;
+    }
+    let dx = case.dx_m;
+    let gravity = case.file.physics.gravity_m_s2.clone().unwrap_or_default();
+    let mut p = 0.0;
+    for a in 0..D {
+        let g = gravity.get(a).copied().unwrap_or(0.0);
+        if g == 0.0 || case.periodic[a] {
+            continue;
+        }
+        // "Up" is against gravity: the column from x to the boundary on that side is the upper
+        // half of x's own cell, then whole cells centred at x + m Δx.
+        let up = -g.signum();
+        let bound = if up > 0.0 {
+            case.upper_m[a]
+        } else {
+            case.lower_m[a]
+        };
+        let whole = ((bound - x[a]) * up / dx - 0.5).round().max(0.0) as usize;
+        let density_at = |offset: f64| {
+            let mut y = *x;
+            y[a] += up * offset;
+            fill_at(case, &y).map_or(0.0, |(k, _)| case.phases[k as usize].rest_density_kg_m3)
+        };
+        p += density_at(0.0) * g.abs() * 0.5 * dx;
+        for m in 1..=whole {
+            p += density_at(m as f64 * dx) * g.abs() * dx;
+        }
+    }
+    p
 }
 
 /// Phase and initial velocity of the fluid at `x`, if a fill region covers it.

@@ -366,3 +366,34 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
         other => panic!("expected a diverged run, got {other:?}"),
     }
 }
+
+#[test]
+fn hydrostatic_initial_pressure_matches_the_two_layer_solution() {
+    let text = include_str!("../cases/hydrostatic_two_layer.toml");
+    let case = resolve(text, &[]);
+    let s = setup::build::<2>(&case);
+    let (g, h, h1, pb) = (9.81, 0.1, 0.05, 2000.0);
+    let (rho1, rho2) = (1000.0, 1.0);
+    let mut checked = 0;
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] != 0 {
+            continue;
+        }
+        let y = s.particles.pos_m[1][i];
+        let exact = if y >= h1 {
+            pb + rho2 * g * (h - y)
+        } else {
+            pb + rho2 * g * (h - h1) + rho1 * g * (h1 - y)
+        };
+        let p = s.particles.p_pa[i] as f64;
+        assert!(
+            (p - exact).abs() < 1e-4 * rho1 * g * h1,
+            "y = {y}: p = {p}, exact {exact}"
+        );
+        // Density from each phase's own equation of state.
+        let eos = s.model.eos(s.particles.phase[i]);
+        assert!((eos.pressure(s.particles.rho_kg_m3[i]) - p as f32).abs() < 1e-3 * p as f32);
+        checked += 1;
+    }
+    assert_eq!(checked, 1600);
+}

@@ -222,6 +222,10 @@ pub struct PhysicsSpec {
     /// variation, `sqrt(Δp_max/ρ0_k)`.
     #[serde(default)]
     pub shared_sound_speed: bool,
+    /// Initial pressure: `uniform` (p_b everywhere, the default) or `hydrostatic` (the weight of
+    /// the fluid above each particle under `gravity_m_s2`, density from each phase's EoS).
+    #[serde(default)]
+    pub initial_pressure: InitialPressure,
     /// Background pressure p_b shared by all phases [Pa] (default 0).
     #[serde(default)]
     pub background_pressure_pa: f64,
@@ -232,6 +236,17 @@ pub struct PhysicsSpec {
 
 fn default_sound_speed_factor() -> f64 {
     10.0
+}
+
+/// Initial pressure field.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialPressure {
+    /// p = p_b.
+    #[default]
+    Uniform,
+    /// p = p_b + the weight of the fluid column above (along gravity, bounded axes only).
+    Hydrostatic,
 }
 
 /// Density diffusion options.
