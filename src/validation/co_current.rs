@@ -25,7 +25,7 @@
 //! analytic values, so a phase with tiny velocities (force on the light phase at ratio 1000) is
 //! judged on its own scale.
 
-use crate::particles::{Kind, Particles};
+use crate::particles::Particles;
 
 /// Steady-state tolerance on each phase's relative L2 error (issue #3).
 pub const STEADY_TOLERANCE: f64 = 0.02;
@@ -108,46 +108,16 @@ impl CoCurrent {
         particles: &Particles<D>,
         dx_m: f64,
     ) -> [Vec<(f64, f64)>; 2] {
-        let bins = (self.gap_m / dx_m).round().max(1.0) as usize;
-        let mut acc = vec![[(0.0f64, 0.0f64, 0usize); 2]; bins];
-        for i in 0..particles.len() {
-            let phase = particles.phase[i] as usize;
-            if particles.kind[i] != Kind::Fluid as u8 || phase > 1 {
-                continue;
-            }
-            let y = particles.pos_m[1][i];
-            let b = ((y - self.y0_m) / dx_m).floor();
-            if b < 0.0 || b >= bins as f64 {
-                continue;
-            }
-            let slot = &mut acc[b as usize][phase];
-            slot.0 += y;
-            slot.1 += particles.vel_m_s[0][i] as f64;
-            slot.2 += 1;
-        }
         std::array::from_fn(|k| {
-            acc.iter()
-                .filter(|s| s[k].2 > 0)
-                .map(|s| (s[k].0 / s[k].2 as f64, s[k].1 / s[k].2 as f64))
-                .collect()
+            super::binned_profile(particles, self.y0_m, self.gap_m, dx_m, |phase| {
+                phase as usize == k
+            })
         })
     }
 
     /// Relative L2 error of each phase's profile against its analytic values.
     pub fn relative_l2(&self, profiles: &[Vec<(f64, f64)>; 2]) -> [f64; 2] {
-        std::array::from_fn(|k| {
-            let (mut num, mut den) = (0.0, 0.0);
-            for &(y, u) in &profiles[k] {
-                let (exact, _) = self.velocity(y);
-                num += (u - exact).powi(2);
-                den += exact * exact;
-            }
-            if den > 0.0 {
-                (num / den).sqrt()
-            } else {
-                f64::INFINITY
-            }
-        })
+        std::array::from_fn(|k| super::relative_l2(&profiles[k], |y| self.velocity(y).0))
     }
 }
 

@@ -3,6 +3,8 @@
 pub mod co_current;
 pub mod poiseuille;
 
+use crate::particles::{Kind, Particles};
+
 /// One entry of `summary.json`'s `validation` list.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ValidationEntry {
@@ -16,4 +18,50 @@ pub struct ValidationEntry {
     pub tolerance: f64,
     /// `value <= tolerance`.
     pub passed: bool,
+}
+
+/// x-averaged profile of u_x over the fluid particles that `select` accepts (by phase), in bins
+/// of height `dx_m` between `y0_m` and `y0_m + gap_m`: (mean height, mean u_x) per non-empty bin.
+pub fn binned_profile<const D: usize>(
+    particles: &Particles<D>,
+    y0_m: f64,
+    gap_m: f64,
+    dx_m: f64,
+    select: impl Fn(u8) -> bool,
+) -> Vec<(f64, f64)> {
+    let bins = (gap_m / dx_m).round().max(1.0) as usize;
+    let mut acc = vec![(0.0f64, 0.0f64, 0usize); bins];
+    for i in 0..particles.len() {
+        if particles.kind[i] != Kind::Fluid as u8 || !select(particles.phase[i]) {
+            continue;
+        }
+        let y = particles.pos_m[1][i];
+        let b = ((y - y0_m) / dx_m).floor();
+        if b < 0.0 || b >= bins as f64 {
+            continue;
+        }
+        let slot = &mut acc[b as usize];
+        slot.0 += y;
+        slot.1 += particles.vel_m_s[0][i] as f64;
+        slot.2 += 1;
+    }
+    acc.iter()
+        .filter(|s| s.2 > 0)
+        .map(|s| (s.0 / s.2 as f64, s.1 / s.2 as f64))
+        .collect()
+}
+
+/// Relative L2 error `sqrt(Σ (u − exact(y))² / Σ exact(y)²)` of a binned profile.
+pub fn relative_l2(profile: &[(f64, f64)], exact: impl Fn(f64) -> f64) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for &(y, u) in profile {
+        let e = exact(y);
+        num += (u - e).powi(2);
+        den += e * e;
+    }
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        f64::INFINITY
+    }
 }

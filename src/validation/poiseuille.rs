@@ -10,7 +10,7 @@
 //! high; the metric is the relative L2 error over the bins,
 //! `sqrt(Σ_b (ū_b − u(ȳ_b, t))² / Σ_b u(ȳ_b, t)²)`, evaluated at the mean height ȳ_b of each bin.
 
-use crate::particles::{Kind, Particles};
+use crate::particles::Particles;
 
 /// Steady-state tolerance on the relative L2 error at 40 particles across the gap (issue #2).
 pub const STEADY_TOLERANCE: f64 = 0.01;
@@ -58,43 +58,12 @@ impl Poiseuille {
 
     /// SPH profile binned by height: (mean height, mean u_x) per non-empty bin of height `dx_m`.
     pub fn profile<const D: usize>(&self, particles: &Particles<D>, dx_m: f64) -> Vec<(f64, f64)> {
-        let bins = (self.gap_m / dx_m).round().max(1.0) as usize;
-        let mut sum_y = vec![0.0; bins];
-        let mut sum_u = vec![0.0; bins];
-        let mut count = vec![0usize; bins];
-        for i in 0..particles.len() {
-            if particles.kind[i] != Kind::Fluid as u8 {
-                continue;
-            }
-            let y = particles.pos_m[1][i];
-            let b = ((y - self.y0_m) / dx_m).floor();
-            if b < 0.0 || b >= bins as f64 {
-                continue;
-            }
-            let b = b as usize;
-            sum_y[b] += y;
-            sum_u[b] += particles.vel_m_s[0][i] as f64;
-            count[b] += 1;
-        }
-        (0..bins)
-            .filter(|&b| count[b] > 0)
-            .map(|b| (sum_y[b] / count[b] as f64, sum_u[b] / count[b] as f64))
-            .collect()
+        super::binned_profile(particles, self.y0_m, self.gap_m, dx_m, |_| true)
     }
 
     /// Relative L2 error of a binned profile against u(y, t).
     pub fn relative_l2(&self, profile: &[(f64, f64)], t_s: f64) -> f64 {
-        let (mut num, mut den) = (0.0, 0.0);
-        for &(y, u) in profile {
-            let exact = self.velocity(y, t_s);
-            num += (u - exact).powi(2);
-            den += exact * exact;
-        }
-        if den > 0.0 {
-            (num / den).sqrt()
-        } else {
-            f64::INFINITY
-        }
+        super::relative_l2(profile, |y| self.velocity(y, t_s))
     }
 }
 
