@@ -14,7 +14,7 @@
 //! and beyond the support once `1 − q/2` is clamped at zero: padded neighbour lanes (which
 //! point at the particle itself, `r_ij = 0`) contribute nothing to any gradient sum, and no
 //! branch is needed for the support cut-off. Each function is generic over
-//! [`Real`](crate::simd::Real), so the scalar reference and the lane version are one formula;
+//! [`crate::simd::Real`], so the scalar reference and the lane version are one formula;
 //! `tests` compare them lane by lane.
 
 use crate::simd::Real;

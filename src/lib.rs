@@ -3,13 +3,16 @@
 //! A weakly-compressible SPH solver for multiphase pipe flow (Zhan & Chen; the method is
 //! specified in `METHOD.md` of the project's shared notes).
 //!
-//! ## Model (single-phase core)
+//! ## Model
 //!
 //! ```text
-//! dρ_i/dt = ρ_i Σ_j u_ij·∇_iW_ij V_j + δ h c Σ_j 2(ρ_j − ρ_i) (r_ji·∇_iW_ij)/(r_ij² + 0.01h²) V_j
-//! du_i/dt = −(1/ρ_i) Σ_j (p_i + p_j) ∇_iW_ij V_j + (2/ρ_i) Σ_j μ̄_ij V_j (r_ij·∇_iW_ij)/(r_ij² + 0.01h²) u_ij + g
-//! p = c²(ρ − ρ0) + p_b   (or Tait)
+//! dρ_i/dt = ρ_i Σ_j u_ij·∇_iW_ij V_j + δ h c_i Σ_j 2(EoS_k(i)⁻¹(p_j) − ρ_i) (r_ji·∇_iW_ij)/r_ij² V_j
+//! du_i/dt = −(1/ρ_i) Σ_j (p_i + p_j) ∇_iW_ij V_j + (2/ρ_i) Σ_j μ̄_ij V_j (r_ij·∇_iW_ij)/r_ij² u_ij + g_k(i)
+//! p = c_k²(ρ − ρ0_k) + p_b   (or Tait), per phase k, one background pressure
 //! ```
+//!
+//! The density diffusion acts on the EoS density increment (Zheng & Chen 2019): δ-SPH within a
+//! phase, pressure diffusion across an interface. μ̄_ij is the harmonic mean.
 //!
 //! Wendland C2 kernel, Adami no-slip walls, symplectic time integration. SI units throughout;
 //! every dimensional key and field carries its unit in its name.
@@ -21,6 +24,9 @@
 //! loop, output through [`io`], [`validation`]). Particle data live in one structure of arrays,
 //! [`particles::Particles`]; pair sums are SIMD ([`simd`]) with scalar references, threads by
 //! rayon with owner-computes loops (results are bit-identical for any thread count).
+
+// Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod boundaries;
 pub mod case;
