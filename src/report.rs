@@ -202,8 +202,6 @@ pub fn poiseuille_chart(
     reference: &Poiseuille,
     profiles: &[(f64, Vec<(f64, f64)>)],
 ) -> Result<(), String> {
-    let charts = dir.join("charts");
-    std::fs::create_dir_all(&charts).map_err(|e| format!("{}: {e}", charts.display()))?;
     let picks = pick_times(profiles.len(), 6);
     let mut series = Vec::new();
     let palette: [[u8; 3]; 6] = [
@@ -264,10 +262,7 @@ pub fn poiseuille_chart(
         series,
         annotations: Vec::new(),
     };
-    Chart::single(panel)
-        .write_png_and_svg(&charts.join("poiseuille_profiles"))
-        .map(|_| ())
-        .map_err(|e| e.to_string())
+    write_chart(dir, "poiseuille_profiles", panel)
 }
 
 /// Chart of each phase's final SPH profile against the steady analytic solution:
@@ -280,8 +275,6 @@ pub fn co_current_chart<const D: usize>(
     particles: &Particles<D>,
     time_s: f64,
 ) -> Result<(), String> {
-    let charts = dir.join("charts");
-    std::fs::create_dir_all(&charts).map_err(|e| format!("{}: {e}", charts.display()))?;
     let profiles = reference.profiles(particles, case.dx_m);
     let samples = 201;
     let mut analytic: [Vec<(f64, f64)>; 2] = [Vec::new(), Vec::new()];
@@ -325,8 +318,15 @@ pub fn co_current_chart<const D: usize>(
         series,
         annotations: Vec::new(),
     };
+    write_chart(dir, "co_current_profile", panel)
+}
+
+/// Writes a one-panel chart as `DIR/charts/<stem>.{png,svg}`.
+fn write_chart(dir: &Path, stem: &str, panel: Panel) -> Result<(), String> {
+    let charts = dir.join("charts");
+    std::fs::create_dir_all(&charts).map_err(|e| format!("{}: {e}", charts.display()))?;
     Chart::single(panel)
-        .write_png_and_svg(&charts.join("co_current_profile"))
+        .write_png_and_svg(&charts.join(stem))
         .map(|_| ())
         .map_err(|e| e.to_string())
 }

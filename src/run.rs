@@ -152,6 +152,13 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
     }
 }
 
+fn chart_error(dir: &Path) -> impl FnOnce(String) -> RunError + '_ {
+    move |e| RunError::Io {
+        path: dir.join("charts"),
+        source: std::io::Error::other(e),
+    }
+}
+
 /// The solver options of a resolved case.
 pub fn solver_options<const D: usize>(
     case: &ResolvedCase,
@@ -395,10 +402,7 @@ fn run_dim<const D: usize>(
         }
         if case.file.output.charts && !profiles.is_empty() && error.is_none() {
             error = report::poiseuille_chart(dir, case, reference, &profiles)
-                .map_err(|e| RunError::Io {
-                    path: dir.join("charts"),
-                    source: std::io::Error::other(e),
-                })
+                .map_err(chart_error(dir))
                 .err();
         }
     }
@@ -406,10 +410,7 @@ fn run_dim<const D: usize>(
         if case.file.output.charts && error.is_none() {
             error =
                 report::co_current_chart(dir, case, reference, &solver.particles, solver.time_s)
-                    .map_err(|e| RunError::Io {
-                        path: dir.join("charts"),
-                        source: std::io::Error::other(e),
-                    })
+                    .map_err(chart_error(dir))
                     .err();
         }
         for name in names {

@@ -21,6 +21,7 @@
 //! neighbour's target density is formed; `molteni_colagrossi` keeps ρ_j across phases (the
 //! simpler method that smears the interface).
 
+use super::eos::{Eos, EosKind};
 use crate::simd::Real;
 
 /// Default δ (Antuono 2010; Marrone 2011; DualSPHysics default).
@@ -47,6 +48,22 @@ pub enum Form {
         /// 1/γ_i.
         inv_gamma: f32,
     },
+}
+
+impl Form {
+    /// The Zheng–Chen form for an owner whose phase has equation of state `eos`.
+    pub fn zheng_chen(eos: &Eos) -> Form {
+        let c2 = eos.sound_speed_m_s * eos.sound_speed_m_s;
+        match eos.kind {
+            EosKind::Linear => Form::LinearPressure { inv_c2: 1.0 / c2 },
+            EosKind::Tait { gamma } => Form::TaitPressure {
+                rho0: eos.rest_density_kg_m3,
+                p_b: eos.background_pressure_pa,
+                inv_b: gamma / (eos.rest_density_kg_m3 * c2),
+                inv_gamma: 1.0 / gamma,
+            },
+        }
+    }
 }
 
 /// The density particle i compares ρ_i with for a neighbour of density `rho_j` and pressure `p_j`.
@@ -84,7 +101,6 @@ pub fn pair<T: Real>(coef_i: T, rho_i: T, target_j: T, vol_j: T, s_ij: T) -> T {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::eos::{Eos, EosKind};
 
     #[test]
     fn same_phase_target_is_the_neighbour_density() {
@@ -95,17 +111,7 @@ mod tests {
                 sound_speed_m_s: 20.0,
                 background_pressure_pa: 1.0e4,
             };
-            let form = match kind {
-                EosKind::Linear => Form::LinearPressure {
-                    inv_c2: 1.0 / 400.0,
-                },
-                EosKind::Tait { gamma } => Form::TaitPressure {
-                    rho0: 1000.0,
-                    p_b: 1.0e4,
-                    inv_b: gamma / (1000.0 * 400.0),
-                    inv_gamma: 1.0 / gamma,
-                },
-            };
+            let form = Form::zheng_chen(&eos);
             for (rho_i, rho_j) in [(1000.0f32, 1001.0f32), (998.5, 1000.2), (1003.0, 997.0)] {
                 let t = target(
                     &form,

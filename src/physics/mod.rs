@@ -93,19 +93,7 @@ impl<const D: usize> Model<D> {
         use density_diffusion::Form;
         match self.density_diffusion {
             DensityDiffusion::None | DensityDiffusion::MolteniColagrossi { .. } => Form::Density,
-            DensityDiffusion::ZhengChen { .. } => {
-                let eos = self.eos(phase);
-                let c2 = eos.sound_speed_m_s * eos.sound_speed_m_s;
-                match eos.kind {
-                    eos::EosKind::Linear => Form::LinearPressure { inv_c2: 1.0 / c2 },
-                    eos::EosKind::Tait { gamma } => Form::TaitPressure {
-                        rho0: eos.rest_density_kg_m3,
-                        p_b: eos.background_pressure_pa,
-                        inv_b: gamma / (eos.rest_density_kg_m3 * c2),
-                        inv_gamma: 1.0 / gamma,
-                    },
-                }
-            }
+            DensityDiffusion::ZhengChen { .. } => Form::zheng_chen(self.eos(phase)),
         }
     }
 
