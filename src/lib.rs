@@ -24,6 +24,8 @@
 //! loop, output through [`io`], [`validation`]). Particle data live in one structure of arrays,
 //! [`particles::Particles`]; pair sums are SIMD ([`simd`]) with scalar references, threads by
 //! rayon with owner-computes loops (results are bit-identical for any thread count).
+//! [`sweep`] runs one case over a grid of overrides (parameter studies) and tabulates the
+//! outcomes.
 
 // Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
 #![allow(rustdoc::broken_intra_doc_links)]
@@ -42,4 +44,5 @@ pub mod run;
 pub mod setup;
 pub mod simd;
 pub mod solver;
+pub mod sweep;
 pub mod validation;

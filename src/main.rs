@@ -2,11 +2,16 @@
 //!
 //! Exit status: 0 success, 2 bad input (case file, key or override), 3 the run went
 //! unphysical (final snapshot and summary written), 1 any other failure (I/O).
+//!
+//! `sweep` exits 0 when every grid point was attempted, whatever its outcome (completed,
+//! diverged, failed or invalid: all recorded in `sweep.csv`), 2 for a bad study file or
+//! option, 1 when the sweep's own files cannot be written.
 
 use clap::{Parser, Subcommand};
 use pipesph::case::{self, CaseError};
 use pipesph::report;
 use pipesph::run::{self, Progress, RunError, RunOptions};
+use pipesph::sweep::{self, RunRecord, Status, SweepOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,6 +50,26 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run a parameter study: every point of a grid of overrides of one base case.
+    Sweep {
+        /// The study file (TOML).
+        study: PathBuf,
+        /// Output directory (default: runs/<study name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Total worker threads (default: all cores), split between the parallel runs.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Runs at a time; each gets max(1, threads / jobs) threads.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// No log line per finished run.
+        #[arg(long)]
+        quiet: bool,
+        /// Resolve every grid point and print its counts, without running.
+        #[arg(long)]
+        dry_run: bool,
+    },
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
@@ -56,9 +81,94 @@ fn load(path: &std::path::Path, overrides: &[String]) -> Result<case::ResolvedCa
     case::resolve(file, path)
 }
 
+/// The options of `pipesph sweep`.
+struct SweepArgs {
+    study: PathBuf,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    jobs: usize,
+    quiet: bool,
+    dry_run: bool,
+}
+
+fn sweep_command(args: SweepArgs) -> ExitCode {
+    let study = match sweep::load(&args.study) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if args.dry_run {
+        print!("{}", sweep::dry_run(&study));
+        return ExitCode::SUCCESS;
+    }
+    if args.threads == Some(0) || args.jobs == 0 {
+        eprintln!("error: --threads and --jobs must be at least 1");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    let out_dir = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs").join(sweep::sanitise_label(&study.name)));
+    let options = SweepOptions {
+        out_dir: out_dir.clone(),
+        threads,
+        jobs: args.jobs,
+    };
+    let quiet = args.quiet;
+    let log = move |r: &RunRecord, done: usize, total: usize| {
+        if !quiet {
+            eprintln!("pipesph: [{done}/{total}] {}", r.log_line());
+        }
+    };
+    let started = std::time::Instant::now();
+    match sweep::run(&study, &options, &log) {
+        Ok(records) => {
+            if !quiet {
+                let count = |s: Status| records.iter().filter(|r| r.status == s).count();
+                eprintln!(
+                    "pipesph: sweep {}: {} runs ({} completed, {} diverged, {} failed, {} invalid) in {:.2} s on {} threads per run; results in {}",
+                    study.name,
+                    records.len(),
+                    count(Status::Completed),
+                    count(Status::Diverged),
+                    count(Status::Failed),
+                    count(Status::Invalid),
+                    started.elapsed().as_secs_f64(),
+                    options.threads_per_run(),
+                    out_dir.join("sweep.csv").display()
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Sweep {
+            study,
+            out,
+            threads,
+            jobs,
+            quiet,
+            dry_run,
+        } => sweep_command(SweepArgs {
+            study,
+            out,
+            threads,
+            jobs,
+            quiet,
+            dry_run,
+        }),
         Command::Check { case, overrides } => match load(&case, &overrides) {
             Ok(resolved) => {
                 print!("{}", report::describe(&resolved));

@@ -31,7 +31,8 @@ pub fn bytes_per_particle(dimension: usize, h_over_dx: f64) -> f64 {
     store + records + rates + scratch + row
 }
 
-fn counts(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
+/// Initial particle counts of a case, by kind name (builds the setup).
+pub fn counts(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
     match case.dimension {
         2 => counts_of::<2>(case),
         _ => counts_of::<3>(case),

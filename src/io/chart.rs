@@ -21,6 +21,10 @@
 //! * point annotations `(x, y, text)` (e.g. the resolution next to a convergence point),
 //!   placed beside the point where they collide least with other labels and the legend.
 //!
+//! A [`GridChart`] is a table instead: one coloured [`GridCell`] with a short text per
+//! (column, row) pair, column labels above, row labels on the left and a colour legend below
+//! (the outcome of each run of a parameter sweep, `pipesph sweep`).
+//!
 //! The PNG is rasterised here: lines of any width are anti-aliased by exact per-pixel
 //! coverage of a round-capped stroke, markers by coverage of their outline, and text uses a
 //! 5×9 bitmap font embedded in this file (printable ASCII 32…126; any other character is
@@ -293,13 +297,7 @@ impl Chart {
 
     /// [`Chart::write_png`] with explicit drawing sizes.
     pub fn write_png_with(&self, path: &Path, opts: &RenderOptions) -> Result<(), ChartError> {
-        let scene = self.scene(path, opts)?;
-        let rgb = rasterize(&scene);
-        let bytes = encode_png(scene.width, scene.height, &rgb).map_err(|e| ChartError::Png {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        write_atomic(path, &bytes)
+        write_scene_png(&self.scene(path, opts)?, path)
     }
 
     /// Writes the chart as SVG text (atomically, via `path.tmp`).
@@ -315,12 +313,7 @@ impl Chart {
 
     /// Writes `stem.png` and `stem.svg` (stem has no extension); returns both paths.
     pub fn write_png_and_svg(&self, stem: &Path) -> Result<(PathBuf, PathBuf), ChartError> {
-        let with_ext = |ext: &str| {
-            let mut s = stem.as_os_str().to_owned();
-            s.push(ext);
-            PathBuf::from(s)
-        };
-        let (png_path, svg_path) = (with_ext(".png"), with_ext(".svg"));
+        let (png_path, svg_path) = (with_ext(stem, ".png"), with_ext(stem, ".svg"));
         self.write_png(&png_path)?;
         self.write_svg(&svg_path)?;
         Ok((png_path, svg_path))
@@ -334,6 +327,23 @@ impl Chart {
             height,
         })
     }
+}
+
+/// `stem` with `ext` (including its dot) appended.
+fn with_ext(stem: &Path, ext: &str) -> PathBuf {
+    let mut s = stem.as_os_str().to_owned();
+    s.push(ext);
+    PathBuf::from(s)
+}
+
+/// Rasterises `scene` and writes it as an RGB PNG (atomically).
+fn write_scene_png(scene: &Scene, path: &Path) -> Result<(), ChartError> {
+    let rgb = rasterize(scene);
+    let bytes = encode_png(scene.width, scene.height, &rgb).map_err(|e| ChartError::Png {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &bytes)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1675,6 +1685,189 @@ fn text_width(text: &str, scale: u32, bold: bool) -> f64 {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Grid charts (a table of coloured cells)
+// ---------------------------------------------------------------------------------------------
+
+/// One cell of a [`GridChart`]: its fill colour and a short text drawn in its middle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridCell {
+    /// Fill colour (pick light colours: the text is dark).
+    pub color: [u8; 3],
+    /// Text in the middle of the cell (may be empty).
+    pub text: String,
+}
+
+/// A table of coloured cells, one column per x label and one row per y label (first row on
+/// top), with the x label and the column labels above, the y label heading the row labels on
+/// the left, and a colour legend below: e.g. the outcome of every run of a parameter sweep.
+///
+/// Every column is as wide as the widest column label or cell text (at least
+/// [`GRID_MIN_CELL_W`]); the image grows with the table and is refused
+/// ([`ChartError::Size`]) beyond [`MAX_SIDE_PX`] on a side.
+#[derive(Clone, Debug, Default)]
+pub struct GridChart {
+    /// Title above the table (may be empty).
+    pub title: String,
+    /// What the columns are, drawn above the column labels (may be empty).
+    pub x_label: String,
+    /// What the rows are, drawn in bold above the row labels (may be empty).
+    pub y_label: String,
+    /// Column labels, left to right.
+    pub columns: Vec<String>,
+    /// Row labels, top to bottom.
+    pub rows: Vec<String>,
+    /// Cells row by row, `rows.len() × columns.len()`; a missing cell is left blank and extra
+    /// cells are ignored.
+    pub cells: Vec<GridCell>,
+    /// Legend entries (text, colour), drawn one per line under the table.
+    pub legend: Vec<(String, [u8; 3])>,
+}
+
+/// Smallest column width of a [`GridChart`] [px].
+pub const GRID_MIN_CELL_W: f64 = 96.0;
+/// Padding between a cell's text and its edges [px].
+const GRID_CELL_PAD: f64 = 10.0;
+/// White gap between neighbouring cells [px].
+const GRID_GAP: f64 = 2.0;
+/// Side of a legend swatch, in text line heights.
+const GRID_SWATCH_LINES: f64 = 1.0;
+
+impl GridChart {
+    /// Writes `stem.png` and `stem.svg` (stem has no extension); returns both paths.
+    pub fn write_png_and_svg(&self, stem: &Path) -> Result<(PathBuf, PathBuf), ChartError> {
+        let (png_path, svg_path) = (with_ext(stem, ".png"), with_ext(stem, ".svg"));
+        let scene = self.scene().map_err(|(width, height)| ChartError::Size {
+            path: png_path.clone(),
+            width,
+            height,
+        })?;
+        write_scene_png(&scene, &png_path)?;
+        write_atomic(&svg_path, svg_document(&scene).as_bytes())?;
+        Ok((png_path, svg_path))
+    }
+
+    /// Lays the table out; `Err((width, height))` if the image size is unusable.
+    fn scene(&self) -> Result<Scene, (u64, u64)> {
+        let m = Metrics::new(RenderOptions::default().text_scale);
+        let title_m = Metrics::new(m.scale + 1);
+        let has = |s: &str| !s.trim().is_empty();
+        let cell_h = (m.line + 2.0 * GRID_CELL_PAD).round();
+        let widest = |texts: &mut dyn Iterator<Item = &str>| {
+            texts.map(|t| m.width(t.trim())).fold(0.0, f64::max)
+        };
+        let cell_w = (widest(
+            &mut self
+                .columns
+                .iter()
+                .map(String::as_str)
+                .chain(self.cells.iter().map(|c| c.text.as_str())),
+        ) + 2.0 * GRID_CELL_PAD)
+            .max(GRID_MIN_CELL_W)
+            .round();
+        // The y label heads the row-label column, level with the column labels.
+        let row_label_w = widest(
+            &mut self
+                .rows
+                .iter()
+                .map(String::as_str)
+                .chain(std::iter::once(self.y_label.as_str())),
+        );
+        let left = (PAD + row_label_w + GRID_CELL_PAD).round();
+        let mut top = PAD;
+        let title_y = top;
+        if has(&self.title) {
+            top += title_m.line + 8.0;
+        }
+        let x_label_y = top;
+        if has(&self.x_label) {
+            top += m.line + 6.0;
+        }
+        let column_label_y = top;
+        top = (top + m.line + 6.0).round();
+        let (n_cols, n_rows) = (self.columns.len(), self.rows.len());
+        let grid = Rect::new(left, top, n_cols as f64 * cell_w, n_rows as f64 * cell_h);
+        let swatch = (GRID_SWATCH_LINES * m.line).round();
+        let row_h = m.line + 6.0;
+        let legend_top = grid.y1 + 2.0 * GRID_CELL_PAD;
+        let legend_w = self
+            .legend
+            .iter()
+            .map(|(t, _)| swatch + 8.0 + m.width(t.trim()))
+            .fold(0.0, f64::max);
+        let width = (grid.x1.max(PAD + legend_w)).max(if has(&self.title) {
+            2.0 * PAD + title_m.width(self.title.trim())
+        } else {
+            0.0
+        }) + PAD;
+        let height = legend_top + self.legend.len() as f64 * row_h + PAD;
+        let (w, h) = (width.ceil() as u64, height.ceil() as u64);
+        if w == 0 || h == 0 || w > MAX_SIDE_PX || h > MAX_SIDE_PX {
+            return Err((w, h));
+        }
+        let mut scene = Scene {
+            width: w as u32,
+            height: h as u32,
+            clips: Vec::new(),
+            prims: Vec::new(),
+        };
+        if has(&self.title) {
+            scene.text(Text {
+                bold: true,
+                ..title_m.label(width / 2.0, title_y, self.title.trim(), Anchor::Middle)
+            });
+        }
+        let grid_mid_x = (grid.x0 + grid.x1) / 2.0;
+        scene.text(Text {
+            bold: true,
+            ..m.label(grid_mid_x, x_label_y, self.x_label.trim(), Anchor::Middle)
+        });
+        for (c, label) in self.columns.iter().enumerate() {
+            let x = grid.x0 + (c as f64 + 0.5) * cell_w;
+            scene.text(m.label(x, column_label_y, label.trim(), Anchor::Middle));
+        }
+        for (r, label) in self.rows.iter().enumerate() {
+            let y = grid.y0 + (r as f64 + 0.5) * cell_h - m.cap / 2.0;
+            scene.text(m.label(grid.x0 - GRID_CELL_PAD, y, label.trim(), Anchor::End));
+        }
+        scene.text(Text {
+            bold: true,
+            ..m.label(
+                grid.x0 - GRID_CELL_PAD,
+                column_label_y,
+                self.y_label.trim(),
+                Anchor::End,
+            )
+        });
+        for (k, cell) in self.cells.iter().take(n_cols * n_rows).enumerate() {
+            let (r, c) = (k / n_cols.max(1), k % n_cols.max(1));
+            let rect = Rect::new(
+                grid.x0 + c as f64 * cell_w,
+                grid.y0 + r as f64 * cell_h,
+                cell_w,
+                cell_h,
+            )
+            .inflate(-GRID_GAP / 2.0);
+            scene.prims.push(Prim::Fill {
+                rect,
+                color: cell.color,
+            });
+            let (cx, cy) = ((rect.x0 + rect.x1) / 2.0, (rect.y0 + rect.y1) / 2.0);
+            scene.text(m.label(cx, cy - m.cap / 2.0, cell.text.trim(), Anchor::Middle));
+        }
+        for (k, (text, color)) in self.legend.iter().enumerate() {
+            let y = legend_top + k as f64 * row_h;
+            scene.prims.push(Prim::Fill {
+                rect: Rect::new(PAD, y, swatch, swatch),
+                color: *color,
+            });
+            let ty = y + (swatch - m.cap) / 2.0;
+            scene.text(m.label(PAD + swatch + 8.0, ty, text.trim(), Anchor::Start));
+        }
+        Ok(scene)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // PNG back end
 // ---------------------------------------------------------------------------------------------
 
@@ -2660,5 +2853,83 @@ mod tests {
         });
         assert_eq!(markers.count(), 0);
         assert!(legend.x1 <= plot.x1 + m.digit * 20.0);
+    }
+
+    fn sample_grid() -> GridChart {
+        let colors = [[0x9B, 0xD8, 0xA4], [0xEE, 0x8E, 0x80], [0xD0, 0xD0, 0xD0]];
+        GridChart {
+            title: "Sweep <&>".into(),
+            x_label: "density_ratio".into(),
+            y_label: "diffusion".into(),
+            columns: vec!["1".into(), "10".into(), "1000".into()],
+            rows: vec!["zheng_chen".into(), "none".into()],
+            cells: (0..6)
+                .map(|k| GridCell {
+                    color: colors[k % 3],
+                    text: format!("{:.2e}", 1e-3 * k as f64),
+                })
+                .collect(),
+            legend: vec![("passed".into(), colors[0]), ("diverged".into(), colors[1])],
+        }
+    }
+
+    #[test]
+    fn grid_cells_are_filled_with_their_colours() {
+        let grid = sample_grid();
+        let scene = grid.scene().unwrap();
+        let fills: Vec<(Rect, Rgb)> = scene
+            .prims
+            .iter()
+            .filter_map(|p| match p {
+                Prim::Fill { rect, color } => Some((*rect, *color)),
+                _ => None,
+            })
+            .collect();
+        // Six cells, then two legend swatches.
+        assert_eq!(fills.len(), grid.cells.len() + grid.legend.len());
+        // Row-major: cell 1 is right of cell 0, cell 3 below it; cells do not overlap.
+        assert!(fills[1].0.x0 > fills[0].0.x1 && fills[3].0.y0 > fills[0].0.y1);
+        assert!(fills[0].0.w() >= GRID_MIN_CELL_W - GRID_GAP);
+        let dir = scratch("grid");
+        let (png_path, svg_path) = grid.write_png_and_svg(&dir.join("sweep")).unwrap();
+        let img = decode(&png_path);
+        assert_eq!((img.0, img.1), (scene.width, scene.height));
+        for (k, (rect, color)) in fills.iter().enumerate().take(grid.cells.len()) {
+            // Inside the cell, away from its centred text.
+            let at = pixel(&img, rect.x0 + 3.0, rect.y0 + 3.0);
+            assert!(close(at, *color, 2), "cell {k}: {at:?} != {color:?}");
+        }
+        let svg = fs::read_to_string(&svg_path).unwrap();
+        assert_xmlish(&svg);
+        for text in [
+            "Sweep &lt;&amp;&gt;",
+            "zheng_chen",
+            "1000",
+            "5.00e-3",
+            "passed",
+        ] {
+            assert!(svg.contains(text), "SVG lacks {text}");
+        }
+    }
+
+    #[test]
+    fn grid_too_large_is_refused_and_empty_grid_renders() {
+        let mut grid = sample_grid();
+        grid.rows = (0..1000).map(|r| r.to_string()).collect();
+        let dir = scratch("grid_big");
+        match grid.write_png_and_svg(&dir.join("big")) {
+            Err(ChartError::Size { height, .. }) => assert!(height > MAX_SIDE_PX),
+            other => panic!("expected a size error, got {other:?}"),
+        }
+        let empty = GridChart {
+            title: "nothing".into(),
+            ..GridChart::default()
+        };
+        let scene = empty.scene().unwrap();
+        assert!(scene.width > 0 && scene.height > 0);
+        // Fewer cells than rows × columns: the rest stay blank, no panic.
+        let mut partial = sample_grid();
+        partial.cells.truncate(2);
+        assert!(partial.scene().is_ok());
     }
 }
