@@ -268,7 +268,15 @@ impl<const D: usize> Fixture<D> {
             &walls,
             &mut states,
         );
-        walls::apply(&mut particles, &mut records, &walls, &states);
+        // The bench cases have one phase: no per-phase wall states.
+        walls::apply(
+            &mut particles,
+            &mut records,
+            &walls,
+            &states,
+            1,
+            &mut Vec::new(),
+        );
 
         let integrated =
             |i: usize| Kind::from_code(particles.kind[i]).is_some_and(Kind::is_integrated);
@@ -334,6 +342,7 @@ impl<const D: usize> Fixture<D> {
             neighbours: &self.neighbours,
             periodicity: &self.periodicity,
             model: &self.model,
+            wall_by_phase: &[],
         }
     }
 

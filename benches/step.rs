@@ -9,7 +9,13 @@
 //!   and z axes (33 × 40 × 33 at Δx = 25 µm): 43 560 fluid + 6 534 wall particles, on 1 and
 //!   2 threads.
 //!
-//! Each has a `_rebuild` twin with `numerics.neighbour_skin_ratio = 0`: rows rebuilt every
+//! * `co_current_2d`: the two-phase 1:1000 stacked case
+//!   (`cases/co_current/stacked_force1_ratio1000.toml`) at the 2D Poiseuille bench's
+//!   resolution and size, for the cost of a multiphase step against `poiseuille_2d`.
+//! * `poiseuille_2d_no_shifting`: `poiseuille_2d` with `physics.shifting.kind = "none"`, for
+//!   the cost of particle shifting (its sums ride in the first rate pass of each step).
+//!
+//! Each Poiseuille case has a `_rebuild` twin with `numerics.neighbour_skin_ratio = 0`: rows rebuilt every
 //! step, the store re-sorted one step in 20 (the median is a step without the sort, the mean
 //! includes it). With the default skin these slow flows (u·Δt ~ 1e-5 Δx) never rebuild while
 //! benched, so the plain benches measure the step without the neighbour stage.
@@ -78,6 +84,18 @@ fn solver<const D: usize>(name: &str, text: &str, overrides: &[&str]) -> Solver<
     solver
 }
 
+/// The two-phase 1:1000 stacked co-current case.
+const CO_CURRENT_2D: &str = include_str!("../cases/co_current/stacked_force1_ratio1000.toml");
+
+/// The two layers over the widened domain (phase 1 below y = 0.5 mm).
+const CO_CURRENT_FILLS: &[&str] = &[
+    "fill.0.region={ shape = \"box\", lower_m = [0.0, 0.0], upper_m = [6.25e-4, 5.0e-4] }",
+    "fill.1.region={ shape = \"box\", lower_m = [0.0, 5.0e-4], upper_m = [6.25e-4, 1.0e-3] }",
+];
+
+/// Override that switches particle shifting off.
+const NO_SHIFTING: &str = "physics.shifting.kind=none";
+
 /// Override that turns the Verlet skin off: neighbour rows are rebuilt every step.
 const NO_SKIN: &str = "numerics.neighbour_skin_ratio=0.0";
 
@@ -96,6 +114,30 @@ fn solver_2d(rebuild: bool) -> &'static Mutex<Solver<2>> {
     let cell = if rebuild { &REBUILD } else { &SKIN };
     cell.get_or_init(|| {
         let o = with(OVERRIDES_2D, rebuild);
+        Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
+    })
+}
+
+/// The 2D two-phase solver at the 2D Poiseuille bench's resolution and size.
+fn solver_co_current() -> &'static Mutex<Solver<2>> {
+    static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let mut o = with(OVERRIDES_2D, false);
+        o.extend(CO_CURRENT_FILLS);
+        Mutex::new(solver(
+            "cases/co_current/stacked_force1_ratio1000.toml",
+            CO_CURRENT_2D,
+            &o,
+        ))
+    })
+}
+
+/// The 2D Poiseuille solver without particle shifting.
+fn solver_2d_no_shifting() -> &'static Mutex<Solver<2>> {
+    static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let mut o = with(OVERRIDES_2D, false);
+        o.push(NO_SHIFTING);
         Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
     })
 }
@@ -132,6 +174,18 @@ fn poiseuille_2d(bencher: Bencher, threads: usize) {
 #[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
 fn poiseuille_2d_rebuild(bencher: Bencher, threads: usize) {
     bench_step(bencher, solver_2d(true), threads);
+}
+
+/// One step of the two-phase 1:1000 case at the same resolution as `poiseuille_2d`.
+#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
+fn co_current_2d(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_co_current(), threads);
+}
+
+/// `poiseuille_2d` without particle shifting.
+#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
+fn poiseuille_2d_no_shifting(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_2d_no_shifting(), threads);
 }
 
 /// One step of the 3D Poiseuille case at ~50k particles (default Verlet skin).
@@ -177,6 +231,12 @@ fn stage_breakdown(steps: usize) {
             let mut s = solver_2d(rebuild).lock().expect("fixture solver");
             row(name, &mut s, threads, steps);
         }
+    }
+    for threads in THREADS {
+        let mut s = solver_co_current().lock().expect("fixture solver");
+        row("co_current_2d", &mut s, threads, steps);
+        let mut s = solver_2d_no_shifting().lock().expect("fixture solver");
+        row("poiseuille_2d_no_shift", &mut s, threads, steps);
     }
     for rebuild in [false, true] {
         let name = if rebuild {

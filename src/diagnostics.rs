@@ -83,7 +83,7 @@ fn check_particle<const D: usize>(
     }
     let rho = p.rho_kg_m3[i];
     if !rho.is_finite() {
-        return Some((i, "rho_kg_m3", rho as f64, "not finite"));
+        return Some((i, "rho_kg_m3", rho, "not finite"));
     }
     if !p.p_pa[i].is_finite() {
         return Some((i, "p_pa", p.p_pa[i] as f64, "not finite"));
@@ -102,13 +102,8 @@ fn check_particle<const D: usize>(
         }
     }
     let rho0 = model.eos(p.phase[i]).rest_density_kg_m3;
-    if ((rho / rho0 - 1.0).abs() as f64) > limits.max_density_deviation {
-        return Some((
-            i,
-            "rho_kg_m3",
-            rho as f64,
-            "density outside the allowed band",
-        ));
+    if (rho / rho0 as f64 - 1.0).abs() > limits.max_density_deviation {
+        return Some((i, "rho_kg_m3", rho, "density outside the allowed band"));
     }
     None
 }

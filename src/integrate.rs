@@ -72,7 +72,7 @@ pub fn max_speed_and_acceleration<const D: usize>(
 /// Symplectic integrator with its saved state at tⁿ.
 #[derive(Clone, Debug, Default)]
 pub struct Symplectic<const D: usize> {
-    rho_n: Vec<f32>,
+    rho_n: Vec<f64>,
 }
 
 impl<const D: usize> Symplectic<D> {
@@ -98,7 +98,7 @@ impl<const D: usize> Symplectic<D> {
         } = particles;
         rho_kg_m3.par_iter_mut().enumerate().for_each(|(i, r)| {
             if is_integrated(kind[i]) {
-                *r += half as f32 * rates[i].drho;
+                *r += half * rates[i].drho as f64;
             }
         });
         refresh_pressure(particles, model);
@@ -124,7 +124,7 @@ impl<const D: usize> Symplectic<D> {
         } = particles;
         rho_kg_m3.par_iter_mut().enumerate().for_each(|(i, r)| {
             if is_integrated(kind[i]) {
-                let eps = -(rates[i].drho / *r) * dt as f32;
+                let eps = -(rates[i].drho as f64 / *r) * dt;
                 *r = rho_n[i] * (2.0 - eps) / (2.0 + eps);
             }
         });
@@ -174,7 +174,7 @@ pub fn refresh_pressure<const D: usize>(particles: &mut Particles<D>, model: &Mo
     } = particles;
     p_pa.par_iter_mut().enumerate().for_each(|(i, p)| {
         if kind[i] != Kind::Wall as u8 {
-            *p = model.eos(phase[i]).pressure(rho_kg_m3[i]);
+            *p = model.eos(phase[i]).pressure(rho_kg_m3[i]) as f32;
         }
     });
 }

@@ -163,7 +163,7 @@ particle_store! {
     }
     scalars {
         /// Density [kg/m^3].
-        rho_kg_m3: f32,
+        rho_kg_m3: f64,
         /// Pressure [Pa], from the equation of state (walls: Adami extrapolation).
         p_pa: f32,
         /// Mass [kg], fixed at creation.
@@ -213,7 +213,7 @@ mod tests {
         ParticleRecord {
             pos_m: [x, -x],
             vel_m_s: [x as f32, 0.5],
-            rho_kg_m3: 1000.0 + x as f32,
+            rho_kg_m3: 1000.0 + x,
             p_pa: 0.0,
             mass_kg: 1.0,
             phase: 0,

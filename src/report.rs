@@ -3,10 +3,11 @@
 
 use crate::case::ResolvedCase;
 use crate::io::chart::{Chart, Panel, Scale, Series, Style};
-use crate::particles::Particles;
+use crate::particles::{Kind, Particles};
 use crate::run::counts_by_kind;
 use crate::setup;
 use crate::validation::co_current::CoCurrent;
+use crate::validation::hydrostatic::{Hydrostatic, HydrostaticErrors};
 use crate::validation::poiseuille::Poiseuille;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt::Write as _;
@@ -323,6 +324,68 @@ pub fn co_current_chart<const D: usize>(
 }
 
 /// Writes a one-panel chart as `DIR/charts/<stem>.{png,svg}`.
+/// Chart of the final gauge pressure of every fluid particle against METHOD I.3:
+/// `DIR/charts/hydrostatic_pressure.{png,svg}`, height against (p − p_top)/(ρ_1 g H_1).
+pub fn hydrostatic_chart<const D: usize>(
+    dir: &Path,
+    case: &ResolvedCase,
+    reference: &Hydrostatic,
+    particles: &Particles<D>,
+    errors: &HydrostaticErrors,
+) -> Result<(), String> {
+    let scale = reference.scale_pa();
+    let samples = 201;
+    let analytic = (0..samples)
+        .map(|m| {
+            let y = reference.y0_m + reference.height_m * m as f64 / (samples - 1) as f64;
+            (
+                reference.gauge_pa(y) / scale,
+                (y - reference.y0_m) / reference.height_m,
+            )
+        })
+        .collect();
+    let mut series = vec![Series {
+        label: "analytic".into(),
+        points: analytic,
+        style: Style::Line,
+        color: Some([0, 0, 0]),
+    }];
+    let colours: [[u8; 3]; 2] = [[0, 114, 178], [213, 94, 0]];
+    for (k, phase) in [reference.heavy, reference.light].into_iter().enumerate() {
+        series.push(Series {
+            label: format!("SPH, {}", case.phases[phase as usize].name),
+            points: (0..particles.len())
+                .filter(|&i| particles.kind[i] == Kind::Fluid as u8 && particles.phase[i] == phase)
+                .map(|i| {
+                    (
+                        (particles.p_pa[i] as f64 - errors.p_top_pa) / scale,
+                        (particles.pos_m[1][i] - reference.y0_m) / reference.height_m,
+                    )
+                })
+                .collect(),
+            style: Style::Markers,
+            color: Some(colours[k]),
+        });
+    }
+    let panel = Panel {
+        title: format!(
+            "{}: binned error {:.2} %, worst particle {:.2} %",
+            case.file.name,
+            100.0 * errors.pressure_profile,
+            100.0 * errors.pressure_particle_max
+        ),
+        x_label: "(p - p_top) / (rho_1 g H_1)".into(),
+        y_label: "y / H".into(),
+        x_scale: Scale::Linear,
+        y_scale: Scale::Linear,
+        x_range: None,
+        y_range: Some((0.0, 1.0)),
+        series,
+        annotations: Vec::new(),
+    };
+    write_chart(dir, "hydrostatic_pressure", panel)
+}
+
 fn write_chart(dir: &Path, stem: &str, panel: Panel) -> Result<(), String> {
     let charts = dir.join("charts");
     std::fs::create_dir_all(&charts).map_err(|e| format!("{}: {e}", charts.display()))?;

@@ -21,8 +21,9 @@ use crate::io::xdmf::{self, XdmfEntry};
 use crate::particles::{Kind, Particles, KIND_COUNT};
 use crate::report;
 use crate::setup;
-use crate::solver::{Solver, SolverOptions, StageTimes};
+use crate::solver::{Damping, Solver, SolverOptions, StageTimes};
 use crate::validation::co_current::{self, CoCurrent, Layout};
+use crate::validation::hydrostatic::Hydrostatic;
 use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
 use crate::validation::ValidationEntry;
 use std::collections::BTreeMap;
@@ -171,6 +172,12 @@ pub fn solver_options<const D: usize>(
             viscous: t.cfl_viscous,
             force: t.cfl_force,
         },
+        damping: t.damping_until_s.zip(t.damping_time_constant_s).map(
+            |(until_s, time_constant_s)| Damping {
+                until_s,
+                time_constant_s,
+            },
+        ),
         sort_interval_steps: case.file.numerics.sort_interval_steps as u64,
         skin_m: case.file.numerics.neighbour_skin_ratio * case.support_m,
         health: HealthLimits {
@@ -228,6 +235,41 @@ pub fn co_current_reference(case: &ResolvedCase) -> Option<(CoCurrent, f64, [Str
         *steady_from_s,
         [p[0].name.clone(), p[1].name.clone()],
     ))
+}
+
+/// The hydrostatic two-layer reference of a case, if it has one.
+pub fn hydrostatic_reference(case: &ResolvedCase) -> Option<Hydrostatic> {
+    let Some(ValidationSpec::Hydrostatic { interface_height_m }) = &case.file.validation else {
+        return None;
+    };
+    let p = &case.phases;
+    let (heavy, light) = if p[0].rest_density_kg_m3 >= p[1].rest_density_kg_m3 {
+        (0u8, 1u8)
+    } else {
+        (1, 0)
+    };
+    let g = case.file.physics.gravity_m_s2.as_ref()?;
+    Some(Hydrostatic {
+        heavy,
+        light,
+        rho_heavy_kg_m3: p[heavy as usize].rest_density_kg_m3,
+        rho_light_kg_m3: p[light as usize].rest_density_kg_m3,
+        g_m_s2: -g[1],
+        y0_m: case.lower_m[1],
+        height_m: case.upper_m[1] - case.lower_m[1],
+        interface_height_m: *interface_height_m,
+    })
+}
+
+/// Mass of each phase's fluid particles [kg], summed in f64.
+fn phase_masses<const D: usize>(p: &Particles<D>, phases: usize) -> Vec<f64> {
+    let mut m = vec![0.0; phases];
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Fluid as u8 {
+            m[p.phase[i] as usize] += p.mass_kg[i] as f64;
+        }
+    }
+    m
 }
 
 /// Largest value of `name` over the samples at or after (`steady`) or before `steady_from_s`.
@@ -322,6 +364,8 @@ fn run_dim<const D: usize>(
     };
     let reference = poiseuille_reference(case);
     let co_current = co_current_reference(case);
+    let hydrostatic = hydrostatic_reference(case);
+    let masses_start = phase_masses(&solver.particles, case.phases.len());
     let mut samples: Vec<ValidationSample> = Vec::new();
     let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
     output.snapshot(&solver)?;
@@ -361,6 +405,15 @@ fn run_dim<const D: usize>(
                     relative_l2: reference.relative_l2(&profile, solver.time_s),
                 });
                 profiles.push((solver.time_s, profile));
+            }
+            if let Some(reference) = &hydrostatic {
+                samples.push(ValidationSample {
+                    name: "hydrostatic_pressure_profile".into(),
+                    time_s: solver.time_s,
+                    relative_l2: reference
+                        .errors(&solver.particles, case.dx_m)
+                        .pressure_profile,
+                });
             }
             if let Some((reference, _, names)) = &co_current {
                 let errors =
@@ -424,6 +477,57 @@ fn run_dim<const D: usize>(
                     passed: value <= co_current::STEADY_TOLERANCE,
                 });
             }
+        }
+    }
+    if let Some(reference) = &hydrostatic {
+        let e = reference.errors(&solver.particles, case.dx_m);
+        let masses_end = phase_masses(&solver.particles, case.phases.len());
+        let mut entry = |name: &str, metric: &str, value: f64, tolerance: f64| {
+            validation.push(ValidationEntry {
+                name: name.into(),
+                metric: metric.into(),
+                value,
+                tolerance,
+                passed: value <= tolerance,
+            })
+        };
+        use crate::validation::hydrostatic as hs;
+        entry(
+            "hydrostatic_pressure_profile",
+            "max_binned_pressure_error_over_rho1_g_h1",
+            e.pressure_profile,
+            hs::PRESSURE_TOLERANCE,
+        );
+        entry(
+            "hydrostatic_pressure_particle_max",
+            "max_particle_pressure_error_over_rho1_g_h1",
+            e.pressure_particle_max,
+            hs::PRESSURE_TOLERANCE,
+        );
+        entry(
+            "hydrostatic_interface_flatness",
+            "interface_height_spread_over_dx",
+            e.interface_flatness_dx,
+            hs::FLATNESS_TOLERANCE_DX,
+        );
+        entry(
+            "hydrostatic_mixed_particles",
+            "particles_on_the_wrong_side",
+            e.mixed_particles as f64,
+            0.0,
+        );
+        for (k, (m0, m1)) in masses_start.iter().zip(&masses_end).enumerate() {
+            entry(
+                &format!("mass_{}", case.phases[k].name),
+                "relative_mass_change",
+                ((m1 - m0) / m0.max(f64::MIN_POSITIVE)).abs(),
+                0.0,
+            );
+        }
+        if case.file.output.charts && error.is_none() {
+            error = report::hydrostatic_chart(dir, case, reference, &solver.particles, &e)
+                .map_err(chart_error(dir))
+                .err();
         }
     }
     let summary = Summary {

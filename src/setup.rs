@@ -7,13 +7,17 @@
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
 use crate::case::schema::RegionSpec;
-use crate::case::schema::{DiffusionSpec, EosSpec, InitialPressure};
+use crate::case::schema::{
+    DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec,
+};
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
 use crate::neighbours::Periodicity;
 use crate::particles::{Kind, ParticleRecord, Particles};
 use crate::physics::body_force::BodyForce;
 use crate::physics::eos::{Eos, EosKind};
+use crate::physics::pressure::PressureGradient;
+use crate::physics::shifting::{Shifting, ShiftingKind};
 use crate::physics::{DensityDiffusion, Model, Phase};
 
 /// Everything a solver starts from.
@@ -65,14 +69,65 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
         },
         density_diffusion: match case.file.physics.density_diffusion {
             DiffusionSpec::None => DensityDiffusion::None,
-            DiffusionSpec::ZhengChen { delta } => DensityDiffusion::ZhengChen { delta },
+            DiffusionSpec::ZhengChen {
+                delta,
+                hydrostatic_correction,
+            } => DensityDiffusion::ZhengChen {
+                delta,
+                hydrostatic_correction,
+            },
             DiffusionSpec::MolteniColagrossi { delta } => {
                 DensityDiffusion::MolteniColagrossi { delta }
             }
         },
         wall_volume: case.dx_m.powi(D as i32) as f32,
+        pressure_gradient: match case.file.physics.pressure_gradient {
+            PressureGradientSpec::Sum => PressureGradient::Sum,
+            PressureGradientSpec::HuAdams => PressureGradient::HuAdams,
+        },
+        tensile_instability_control: case.file.physics.tensile_instability_control,
+        shifting: shifting(case),
+        hydrostatic_interface: case.file.physics.hydrostatic_interface,
+        gravity_m_s2: std::array::from_fn(|a| {
+            case.file
+                .physics
+                .gravity_m_s2
+                .as_ref()
+                .and_then(|g| g.get(a))
+                .copied()
+                .unwrap_or(0.0) as f32
+        }),
     }
 }
+
+/// Shifting constants of a resolved case.
+fn shifting(case: &ResolvedCase) -> Shifting {
+    let spec = &case.file.physics.shifting;
+    let kernel = WendlandC2::new(case.h_m, case.dimension);
+    Shifting {
+        kind: match spec.kind {
+            ShiftingKindSpec::None => ShiftingKind::None,
+            ShiftingKindSpec::Lind => ShiftingKind::Lind,
+            ShiftingKindSpec::DeltaPlus => ShiftingKind::DeltaPlus,
+            ShiftingKindSpec::Adaptive => ShiftingKind::Adaptive,
+        },
+        r: spec.r as f32,
+        n: spec.exponent,
+        inv_w_dx: 1.0 / kernel.w(case.dx_m as f32),
+        velocity_factor: spec.velocity_factor as f32,
+        velocity_floor_m_s: (spec.velocity_floor_ratio * case.file.physics.reference_velocity_m_s)
+            as f32,
+        interface_exponent: spec.interface_exponent as i32,
+        interface_treatment: spec.interface_treatment,
+        interface_threshold_1_m: (INTERFACE_COLOUR_THRESHOLD / case.h_m) as f32,
+        max_displacement_m: (spec.max_displacement_ratio * case.dx_m) as f32,
+        correct_velocity: spec.correct_velocity,
+        correct_pressure: spec.correct_pressure,
+    }
+}
+
+/// |∇c| h above which a particle counts as an interface particle (METHOD D.4).
+const INTERFACE_COLOUR_THRESHOLD: f64 = 0.1;
 
 /// Builds the initial state of a resolved `D`-dimensional case.
 pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
@@ -105,12 +160,12 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
             if let Some((phase, vel)) = fill_at(case, &x) {
                 let eos = &model.phases[phase as usize].eos;
                 let p = eos.background_pressure_pa as f64 + initial_overpressure(case, &x);
-                let rho = eos.density(p as f32);
+                let rho = eos.density(p);
                 particles.push(ParticleRecord {
                     pos_m: x,
                     vel_m_s: vel,
                     rho_kg_m3: rho,
-                    p_pa: eos.pressure(rho),
+                    p_pa: eos.pressure(rho) as f32,
                     mass_kg: (rho as f64 * dx.powi(D as i32)) as f32,
                     phase,
                     kind: Kind::Fluid as u8,
@@ -123,7 +178,7 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
             particles.push(ParticleRecord {
                 pos_m: x,
                 vel_m_s: vel,
-                rho_kg_m3: eos.rest_density_kg_m3,
+                rho_kg_m3: eos.rest_density_kg_m3 as f64,
                 p_pa: eos.background_pressure_pa,
                 mass_kg: (eos.rest_density_kg_m3 as f64 * dx.powi(D as i32)) as f32,
                 phase: 0,

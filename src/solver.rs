@@ -1,22 +1,30 @@
-//! The time step as one readable pipeline (METHOD H.2, single-phase part):
+//! The time step as one readable pipeline (METHOD H.2):
 //!
 //! ```text
-//! [sort (every few steps) → neighbours] when the Verlet skin is used up → evaluate(state n) → Δt → predict
-//!   → evaluate(state n+½) → correct → health check
-//! evaluate = records → walls (Adami) → rates (continuity, diffusion, pressure, viscosity, body force)
+//! [sort (every few steps) → neighbours] when the Verlet skin is used up
+//!   → evaluate(state n) [+ shifting sums in the same pass] → Δt
+//!   → shift state n (δr, Taylor-corrected u and p → ρ; rows refreshed if the skin is used up)
+//!   → predict → evaluate(state n+½) → correct → [damped start] → health check
+//! evaluate = records → walls (Adami, per phase) → rates (continuity, diffusion, pressure,
+//!            viscosity, body force)
 //! ```
 //!
-//! Each stage's wall time is accumulated in [`StageTimes`]. The solver owns all scratch, so
-//! the time loop allocates nothing once the buffers have grown.
+//! Shifting uses the sums of the step's first rate pass (the state it shifts), so it costs no
+//! neighbour pass of its own; with `physics.shifting.kind = "none"` that pass is the plain
+//! rate loop. Each stage's wall time is accumulated in [`StageTimes`]. The solver owns all
+//! scratch, so the time loop allocates nothing once the buffers have grown.
 
-use crate::boundaries::walls::{self, WallInputs, WallState};
+use crate::boundaries::walls::{self, WallInputs, WallPhaseState, WallState};
 use crate::diagnostics::{health_check, HealthLimits, Unphysical};
 use crate::integrate::{
     max_speed_and_acceleration, refresh_pressure, time_step, Symplectic, TimeStepFactors,
 };
 use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
 use crate::particles::{Kind, Particles};
-use crate::physics::rates::{compute_rates, prepare_records, NeighbourRecord, Rate, RateInputs};
+use crate::physics::rates::{
+    compute_rates, compute_rates_and_shift_sums, prepare_records, NeighbourRecord, Rate, RateInputs,
+};
+use crate::physics::shifting::{self, Shift, ShiftSums, StepState};
 use crate::physics::Model;
 use crate::setup::Setup;
 use rayon::prelude::*;
@@ -42,12 +50,23 @@ pub struct StageTimes {
 pub struct SolverOptions<const D: usize> {
     /// Time-step factors.
     pub time_step: TimeStepFactors,
+    /// Damped start, if any.
+    pub damping: Option<Damping>,
     /// Re-sort at the first rebuild after this many steps.
     pub sort_interval_steps: u64,
     /// Verlet skin [m] added to the search radius (0: rebuild every step).
     pub skin_m: f64,
     /// Health limits.
     pub health: HealthLimits<D>,
+}
+
+/// Damped start: fluid velocities decay as exp(−Δt/τ) per step until `until_s`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Damping {
+    /// End of the damped start [s].
+    pub until_s: f64,
+    /// τ [s].
+    pub time_constant_s: f64,
 }
 
 /// A running simulation.
@@ -73,7 +92,10 @@ pub struct Solver<const D: usize> {
     records: Vec<NeighbourRecord<D>>,
     rates: Vec<Rate<D>>,
     wall_states: Vec<WallState<D>>,
+    wall_by_phase: Vec<WallPhaseState>,
     walls: Vec<u32>,
+    shift_sums: Vec<ShiftSums<f32, D>>,
+    shifts: Vec<Shift<D>>,
     integrator: Symplectic<D>,
     /// Positions at the last neighbour build (Verlet skin check).
     built_at: [Vec<f64>; D],
@@ -105,7 +127,10 @@ impl<const D: usize> Solver<D> {
             records: Vec::new(),
             rates: Vec::new(),
             wall_states: Vec::new(),
+            wall_by_phase: Vec::new(),
             walls: Vec::new(),
+            shift_sums: Vec::new(),
+            shifts: Vec::new(),
             integrator: Symplectic::default(),
             built_at: std::array::from_fn(|_| Vec::new()),
             sorted_at_step: None,
@@ -151,6 +176,11 @@ impl<const D: usize> Solver<D> {
 
     /// Wall states and rates of the current state (neighbour rows must be current).
     pub fn evaluate(&mut self) {
+        self.evaluate_with(false);
+    }
+
+    /// [`Self::evaluate`], with `shift_sums` also the shifting sums (same pass).
+    fn evaluate_with(&mut self, shift_sums: bool) {
         let t = Instant::now();
         prepare_records(&self.particles, &self.model, &mut self.records);
         let inputs = WallInputs {
@@ -166,6 +196,8 @@ impl<const D: usize> Solver<D> {
             &mut self.records,
             &self.walls,
             &self.wall_states,
+            self.model.phases.len(),
+            &mut self.wall_by_phase,
         );
         self.stage_times.walls_s += seconds(t);
         let t = Instant::now();
@@ -175,8 +207,13 @@ impl<const D: usize> Solver<D> {
             neighbours: &self.neighbours,
             periodicity: &self.periodicity,
             model: &self.model,
+            wall_by_phase: &self.wall_by_phase,
         };
-        compute_rates(&inputs, &mut self.rates);
+        if shift_sums {
+            compute_rates_and_shift_sums(&inputs, &mut self.rates, &mut self.shift_sums);
+        } else {
+            compute_rates(&inputs, &mut self.rates);
+        }
         self.stage_times.rates_s += seconds(t);
     }
 
@@ -214,10 +251,11 @@ impl<const D: usize> Solver<D> {
             .sqrt()
     }
 
-    /// Rebuilds the neighbour rows (after a Morton sort when one is due) if a particle may
-    /// move farther than half the skin by the end of this step: two particles approaching each
-    /// other could then close a gap the rows do not cover.
-    fn refresh_neighbours(&mut self) {
+    /// Rebuilds the neighbour rows (after a Morton sort when one is due and `may_sort`) if a
+    /// particle may move farther than half the skin by the end of this step: two particles
+    /// approaching each other could then close a gap the rows do not cover. Mid-step the store
+    /// must not be re-sorted (the rates are indexed like it), so `may_sort` is false there.
+    fn refresh_neighbours(&mut self, may_sort: bool) {
         let (u_max, _) = max_speed_and_acceleration(&self.particles, &self.rates);
         let margin = 1.5 * u_max * self.dt_s;
         let stale = self.options.skin_m <= 0.0
@@ -228,7 +266,7 @@ impl<const D: usize> Solver<D> {
         let sort_due = self
             .sorted_at_step
             .is_none_or(|s| self.step >= s + self.options.sort_interval_steps);
-        if sort_due {
+        if sort_due && may_sort {
             let t = Instant::now();
             self.sort();
             self.sorted_at_step = Some(self.step);
@@ -242,15 +280,39 @@ impl<const D: usize> Solver<D> {
     /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
     /// unphysical (the state is kept for a final snapshot).
     pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
-        self.refresh_neighbours();
+        self.refresh_neighbours(true);
 
-        self.evaluate();
+        let shifting_on = self.model.shifting.is_on();
+        self.evaluate_with(shifting_on);
         let t = Instant::now();
         let (u_max, a_max) = max_speed_and_acceleration(&self.particles, &self.rates);
         let mut dt = time_step(&self.model, &self.options.time_step, u_max, a_max);
         let remaining = t_limit_s - self.time_s;
         if remaining > 0.0 && dt >= remaining {
             dt = remaining;
+        }
+        if shifting_on {
+            // Shift state n with the sums of its own rate pass, then integrate from there.
+            let step = StepState {
+                dt_s: dt as f32,
+                u_max_m_s: u_max as f32,
+                h_m: self.model.kernel.h_m as f32,
+            };
+            shifting::compute(
+                &self.particles,
+                &self.model,
+                &self.shift_sums,
+                &step,
+                &mut self.shifts,
+            );
+            shifting::apply(
+                &mut self.particles,
+                &self.model,
+                &self.periodicity,
+                &self.shifts,
+            );
+            // The rows must still cover the shifted positions through the rest of the step.
+            self.refresh_neighbours(false);
         }
         self.integrator.predict(
             &mut self.particles,
@@ -270,6 +332,17 @@ impl<const D: usize> Solver<D> {
             &self.periodicity,
             &self.model,
         );
+        if let Some(d) = self.options.damping.filter(|d| self.time_s < d.until_s) {
+            let factor = (-dt / d.time_constant_s).exp() as f32;
+            let kind = &self.particles.kind;
+            for v in self.particles.vel_m_s.iter_mut() {
+                v.par_iter_mut().enumerate().for_each(|(i, v)| {
+                    if kind[i] == Kind::Fluid as u8 {
+                        *v *= factor;
+                    }
+                });
+            }
+        }
         self.time_s = if dt == remaining {
             t_limit_s
         } else {

@@ -728,3 +728,41 @@ fn light_phase_sound_speed_covers_the_heavy_phase_pressure_unless_shared() {
     .expect_code(EXIT_BAD_INPUT)
     .expect_error(&["phase[1].sound_speed_m_s", "Mach"]);
 }
+
+#[test]
+fn bad_shifting_pressure_and_damping_keys_are_rejected() {
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    for (set, needles) in [
+        (
+            "physics.shifting.kind=bogus",
+            vec!["physics.shifting.kind", "bogus"],
+        ),
+        (
+            "physics.shifting.max_displacement_ratio=2",
+            vec!["physics.shifting.max_displacement_ratio", "[0, 0.5]"],
+        ),
+        (
+            "physics.shifting.exponent=0",
+            vec!["physics.shifting.exponent", "1..=8"],
+        ),
+        (
+            "physics.shifting.velocity_factor=-1",
+            vec!["physics.shifting.velocity_factor"],
+        ),
+        (
+            "physics.pressure_gradient=nonsense",
+            vec!["physics.pressure_gradient", "nonsense"],
+        ),
+        (
+            "time.damping_until_s=0.5",
+            vec!["time.damping_time_constant_s", "required"],
+        ),
+    ] {
+        let mut want = vec![shown.as_str()];
+        want.extend(needles);
+        check(&case, &[set])
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(&want);
+    }
+}

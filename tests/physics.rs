@@ -4,7 +4,10 @@
 use pipesph::boundaries::walls::{self, WallInputs};
 use pipesph::case::{self, ResolvedCase};
 use pipesph::diagnostics::{fluid_mass, fluid_momentum};
-use pipesph::physics::rates::{compute_rates, compute_rates_scalar, prepare_records, RateInputs};
+use pipesph::physics::rates::{
+    compute_rates, compute_rates_and_shift_sums, compute_rates_and_shift_sums_scalar,
+    compute_rates_scalar, prepare_records, RateInputs,
+};
 use pipesph::run::{self, poiseuille_reference, Progress, RunOptions};
 use pipesph::setup;
 use pipesph::solver::Solver;
@@ -12,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
 const POISEUILLE_3D: &str = include_str!("../cases/poiseuille_3d.toml");
+const HYDROSTATIC: &str = include_str!("../cases/hydrostatic_two_layer.toml");
 
 fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -49,33 +53,94 @@ fn perturb<const D: usize>(s: &mut Solver<D>, seed: u64, dx: f64, u: f64) {
             p.pos_m[a][i] += 0.2 * dx * rng.next();
             p.vel_m_s[a][i] += (u * rng.next()) as f32;
         }
-        p.rho_kg_m3[i] *= 1.0 + 0.002 * rng.next() as f32;
+        p.rho_kg_m3[i] *= 1.0 + 0.002 * rng.next();
     }
     pipesph::integrate::refresh_pressure(&mut s.particles, &s.model);
 }
 
-fn simd_matches_scalar<const D: usize>(text: &str, overrides: &[&str]) {
-    let case = resolve(text, overrides);
-    let mut s = solver::<D>(&case);
-    perturb(&mut s, 42, case.dx_m, 1e-5);
+/// The shifting sums as lists: ∇C, ∇c, kernel sums, ∇u, ∇p.
+fn shift_fields<const D: usize>(
+    x: &pipesph::physics::shifting::ShiftSums<f32, D>,
+) -> [Vec<f32>; 5] {
+    [
+        x.grad_c.to_vec(),
+        x.grad_colour.to_vec(),
+        vec![x.w_own, x.w_all],
+        x.grad_u.iter().flatten().copied().collect(),
+        x.grad_p.to_vec(),
+    ]
+}
+
+/// Neighbour records with the walls' states applied, as a step's evaluation prepares them.
+struct WallPass<const D: usize> {
+    records: Vec<pipesph::physics::rates::NeighbourRecord<D>>,
+    wall_ids: Vec<u32>,
+    /// SIMD wall states.
+    states: Vec<pipesph::boundaries::walls::WallState<D>>,
+    by_phase: Vec<pipesph::boundaries::walls::WallPhaseState>,
+}
+
+/// Builds the rows, the records and the (SIMD) wall states of the current state.
+fn wall_pass<const D: usize>(s: &mut Solver<D>) -> WallPass<D> {
     s.build_neighbours();
     let mut records = Vec::new();
     prepare_records(&s.particles, &s.model, &mut records);
     let wall_ids: Vec<u32> = (0..s.particles.len() as u32)
         .filter(|&i| s.particles.kind[i as usize] == 1)
         .collect();
-    let (mut lanes, mut scalar) = (Vec::new(), Vec::new());
-    {
-        let inputs = WallInputs {
-            particles: &s.particles,
-            records: &records,
-            neighbours: s.neighbours(),
-            periodicity: &s.periodicity,
-            model: &s.model,
-        };
-        walls::wall_states(&inputs, &wall_ids, &mut lanes);
-        walls::wall_states_scalar(&inputs, &wall_ids, &mut scalar);
+    let mut states = Vec::new();
+    walls::wall_states(&wall_inputs(s, &records), &wall_ids, &mut states);
+    let mut by_phase = Vec::new();
+    let phases = s.model.phases.len();
+    walls::apply(
+        &mut s.particles,
+        &mut records,
+        &wall_ids,
+        &states,
+        phases,
+        &mut by_phase,
+    );
+    WallPass {
+        records,
+        wall_ids,
+        states,
+        by_phase,
     }
+}
+
+fn wall_inputs<'a, const D: usize>(
+    s: &'a Solver<D>,
+    records: &'a [pipesph::physics::rates::NeighbourRecord<D>],
+) -> WallInputs<'a, D> {
+    WallInputs {
+        particles: &s.particles,
+        records,
+        neighbours: s.neighbours(),
+        periodicity: &s.periodicity,
+        model: &s.model,
+    }
+}
+
+fn rate_inputs<'a, const D: usize>(s: &'a Solver<D>, w: &'a WallPass<D>) -> RateInputs<'a, D> {
+    RateInputs {
+        particles: &s.particles,
+        records: &w.records,
+        neighbours: s.neighbours(),
+        periodicity: &s.periodicity,
+        model: &s.model,
+        wall_by_phase: &w.by_phase,
+    }
+}
+
+fn simd_matches_scalar<const D: usize>(text: &str, overrides: &[&str]) {
+    let case = resolve(text, overrides);
+    let mut s = solver::<D>(&case);
+    perturb(&mut s, 42, case.dx_m, 1e-5);
+    let w = wall_pass(&mut s);
+    // Wall rows hold fluid neighbours only, so the applied wall states do not change them.
+    let lanes = &w.states;
+    let mut scalar = Vec::new();
+    walls::wall_states_scalar(&wall_inputs(&s, &w.records), &w.wall_ids, &mut scalar);
     assert!(!lanes.is_empty());
     // Sums of f32 terms in a different order: compare against the largest magnitude.
     let p_scale = scalar.iter().map(|w| w.p.abs()).fold(0.0, f32::max);
@@ -90,18 +155,39 @@ fn simd_matches_scalar<const D: usize>(text: &str, overrides: &[&str]) {
             );
         }
     }
-    let neighbours = s.neighbours().clone();
-    walls::apply(&mut s.particles, &mut records, &wall_ids, &lanes);
-    let inputs = RateInputs {
-        particles: &s.particles,
-        records: &records,
-        neighbours: &neighbours,
-        periodicity: &s.periodicity,
-        model: &s.model,
-    };
+    for (a, b) in lanes.iter().zip(&scalar) {
+        for k in 0..s.model.phases.len() {
+            let (pa, pb) = (a.by_phase[k][0], b.by_phase[k][0]);
+            assert!((pa - pb).abs() <= 1e-4 * p_scale, "phase {k}: {pa} vs {pb}");
+        }
+    }
+    assert_eq!(w.by_phase.is_empty(), s.model.phases.len() == 1);
+    let inputs = rate_inputs(&s, &w);
     let (mut fast, mut reference) = (Vec::new(), Vec::new());
     compute_rates(&inputs, &mut fast);
     compute_rates_scalar(&inputs, &mut reference);
+    // The fused rate + shifting pass gives the same rates and matching shift sums.
+    let (mut fused, mut fused_ref, mut sums, mut sums_ref) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    compute_rates_and_shift_sums(&inputs, &mut fused, &mut sums);
+    compute_rates_and_shift_sums_scalar(&inputs, &mut fused_ref, &mut sums_ref);
+    assert_eq!(fused, fast);
+    assert_eq!(fused_ref, reference);
+    let fields_ref: Vec<[Vec<f32>; 5]> = sums_ref.iter().map(shift_fields).collect();
+    for k in 0..5 {
+        let s = fields_ref
+            .iter()
+            .flat_map(|f| f[k].iter().map(|x| x.abs()))
+            .fold(f32::MIN_POSITIVE, f32::max);
+        for (a, b) in sums.iter().map(shift_fields).zip(&fields_ref) {
+            for (x, y) in a[k].iter().zip(&b[k]) {
+                assert!(
+                    (x - y).abs() <= 1e-4 * s,
+                    "field {k}: {x} vs {y} (scale {s})"
+                );
+            }
+        }
+    }
     let acc_scale = reference
         .iter()
         .flat_map(|r| r.acc)
@@ -127,6 +213,9 @@ fn simd_matches_scalar<const D: usize>(text: &str, overrides: &[&str]) {
 fn simd_rates_and_walls_match_scalar_reference_2d() {
     simd_matches_scalar::<2>(POISEUILLE_2D, &["particles.smoothing_length_ratio=1.3"]);
     simd_matches_scalar::<2>(POISEUILLE_2D, &["particles.smoothing_length_ratio=2.0"]);
+    // Two phases at 1:1000 under gravity: per-phase walls and the hydrostatic terms.
+    simd_matches_scalar::<2>(HYDROSTATIC, &["physics.pressure_gradient=hu_adams"]);
+    simd_matches_scalar::<2>(HYDROSTATIC, &[]);
 }
 
 #[test]
@@ -164,7 +253,9 @@ output_interval_s = 1.0
 
 #[test]
 fn mass_is_exact_and_momentum_is_conserved_in_a_periodic_box() {
-    let case = resolve(PERIODIC_BOX, &[]);
+    // The scheme itself conserves momentum; the Taylor correction of shifting does not (it
+    // re-interpolates velocities), so it is off here.
+    let case = resolve(PERIODIC_BOX, &["physics.shifting.kind=none"]);
     let mut s = solver::<2>(&case);
     perturb(&mut s, 7, case.dx_m, 0.01);
     let mass0 = fluid_mass(&s.particles);
@@ -341,6 +432,45 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
 }
 
 #[test]
+fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
+    // The first 0.1 s of cases/hydrostatic_two_layer.toml (about 33,000 steps; the full second
+    // is a documented command): the layers stay unmixed and flat, each phase's mass is exact.
+    let case = resolve(
+        HYDROSTATIC,
+        &["time.end_s=0.1", "time.output_interval_s=0.1"],
+    );
+    let options = RunOptions {
+        out_dir: out_dir("hydrostatic_short"),
+        threads: None,
+        progress: Progress::Quiet,
+    };
+    let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::fs::remove_dir_all(&options.out_dir);
+    let entry = |name: &str| {
+        summary
+            .validation
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation))
+    };
+    for name in [
+        "hydrostatic_mixed_particles",
+        "hydrostatic_interface_flatness",
+        "mass_water",
+        "mass_light",
+    ] {
+        let v = entry(name);
+        assert!(v.passed, "{name}: {} (tolerance {})", v.value, v.tolerance);
+    }
+    // Not judged at 0.1 s (the acoustic start-up has not died out), but bounded.
+    let p = entry("hydrostatic_pressure_profile").value;
+    assert!(
+        p < 0.05,
+        "binned pressure error {p} of rho_1 g H_1 at 0.1 s"
+    );
+}
+
+#[test]
 fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
     // Where the simpler method fails: diffusing ρ itself across a 1000:1 interface pulls the
     // light phase's density towards the heavy one's within a few steps.
@@ -392,8 +522,207 @@ fn hydrostatic_initial_pressure_matches_the_two_layer_solution() {
         );
         // Density from each phase's own equation of state.
         let eos = s.model.eos(s.particles.phase[i]);
-        assert!((eos.pressure(s.particles.rho_kg_m3[i]) - p as f32).abs() < 1e-3 * p as f32);
+        assert!((eos.pressure(s.particles.rho_kg_m3[i]) - p).abs() < 1e-3 * p);
         checked += 1;
     }
     assert_eq!(checked, 1600);
+}
+
+/// Two phases at 1000:1, stacked at y = 1 mm in a periodic-x channel, at rest, no body force.
+const TWO_LAYERS_AT_REST: &str = r#"
+name = "two_layers_at_rest"
+dimension = 2
+[domain]
+lower_m = [0.0, 0.0]
+upper_m = [2.0e-3, 2.0e-3]
+periodic = [true, false]
+[particles]
+spacing_m = 1.0e-4
+smoothing_length_ratio = 1.5
+[[phase]]
+name = "heavy"
+rest_density_kg_m3 = 1000.0
+dynamic_viscosity_pa_s = 1.0e-3
+[[phase]]
+name = "light"
+rest_density_kg_m3 = 1.0
+dynamic_viscosity_pa_s = 1.0e-5
+[[fill]]
+phase = "heavy"
+region = { shape = "box", lower_m = [0.0, 0.0], upper_m = [2.0e-3, 1.0e-3] }
+[[fill]]
+phase = "light"
+region = { shape = "box", lower_m = [0.0, 1.0e-3], upper_m = [2.0e-3, 2.0e-3] }
+[[wall]]
+face = "y-"
+[[wall]]
+face = "y+"
+[physics]
+reference_velocity_m_s = 1.0e-2
+background_pressure_pa = 0.05
+[time]
+end_s = 1.0
+output_interval_s = 1.0
+"#;
+
+/// Jitters fluid positions only (the state stays at rest).
+fn jitter_positions<const D: usize>(s: &mut Solver<D>, seed: u64, amplitude_m: f64) {
+    let mut rng = Lcg(seed);
+    let p = &mut s.particles;
+    for i in 0..p.len() {
+        if p.kind[i] == 0 {
+            for a in 0..D {
+                p.pos_m[a][i] += amplitude_m * rng.next();
+            }
+        }
+    }
+}
+
+/// The shifts of the current state, as the solver computes them in a step's first pass.
+fn shifts_of(s: &mut Solver<2>, dt_s: f32) -> Vec<pipesph::physics::shifting::Shift<2>> {
+    let w = wall_pass(s);
+    let inputs = rate_inputs(s, &w);
+    let (mut rates, mut sums, mut shifts) = (Vec::new(), Vec::new(), Vec::new());
+    compute_rates_and_shift_sums(&inputs, &mut rates, &mut sums);
+    let step = pipesph::physics::shifting::StepState {
+        dt_s,
+        u_max_m_s: 1.0e-2,
+        h_m: s.model.kernel.h_m as f32,
+    };
+    pipesph::physics::shifting::compute(&s.particles, &s.model, &sums, &step, &mut shifts);
+    shifts
+}
+
+#[test]
+fn shifting_removes_the_interface_normal_component() {
+    // A jittered flat interface: the interface particles' shifts along the normal (y) vanish
+    // with the D.4 treatment and are of the same size as the tangential ones without it.
+    let mut y_with = 0.0f64;
+    let mut y_without = 0.0f64;
+    let mut tangential = 0.0f64;
+    let mut interface_count = 0;
+    for treatment in [true, false] {
+        let case = resolve(
+            TWO_LAYERS_AT_REST,
+            &[
+                "physics.shifting.kind=lind",
+                &format!("physics.shifting.interface_treatment={treatment}"),
+            ],
+        );
+        let mut s = solver::<2>(&case);
+        jitter_positions(&mut s, 11, 0.2 * case.dx_m);
+        let shifts = shifts_of(&mut s, 1e-5);
+        let p = &s.particles;
+        for (i, sh) in shifts.iter().enumerate() {
+            let near_interface = p.kind[i] == 0 && (p.pos_m[1][i] - 1.0e-3).abs() < 0.6 * case.dx_m;
+            if !near_interface {
+                continue;
+            }
+            if treatment {
+                assert!(
+                    sh.interface,
+                    "particle at y = {} not flagged",
+                    p.pos_m[1][i]
+                );
+                y_with += sh.dr[1].abs() as f64;
+                tangential += sh.dr[0].abs() as f64;
+                interface_count += 1;
+            } else {
+                y_without += sh.dr[1].abs() as f64;
+            }
+        }
+    }
+    assert!(
+        interface_count >= 40,
+        "{interface_count} interface particles"
+    );
+    assert!(tangential > 0.0 && y_without > 0.0);
+    assert!(
+        y_with < 0.1 * y_without,
+        "normal shift with the treatment {y_with:e} m vs without {y_without:e} m"
+    );
+}
+
+#[test]
+fn flat_interface_at_1000_to_1_stays_at_rest_with_shifting() {
+    // Jittered two-layer state at rest: shifting re-orders the particles, the interface stays
+    // flat and unmixed, and no spurious current grows.
+    let case = resolve(TWO_LAYERS_AT_REST, &[]);
+    let mut s = solver::<2>(&case);
+    jitter_positions(&mut s, 5, 0.05 * case.dx_m);
+    let interface = 1.0e-3;
+    let side = |s: &Solver<2>| -> Vec<bool> {
+        (0..s.particles.len())
+            .map(|i| s.particles.pos_m[1][i] < interface)
+            .collect()
+    };
+    let before = side(&s);
+    let c = s.model.max_sound_speed();
+    for _ in 0..400 {
+        s.step(f64::INFINITY).unwrap_or_else(|u| panic!("{u}"));
+    }
+    let p = &s.particles;
+    let mut top_heavy = f64::NEG_INFINITY;
+    let mut bottom_light = f64::INFINITY;
+    let mut max_speed = 0.0f32;
+    for i in 0..p.len() {
+        if p.kind[i] != 0 {
+            continue;
+        }
+        let y = p.pos_m[1][i];
+        if p.phase[i] == 0 {
+            top_heavy = top_heavy.max(y);
+        } else {
+            bottom_light = bottom_light.min(y);
+        }
+        max_speed = max_speed.max(p.vel_m_s[0][i].hypot(p.vel_m_s[1][i]));
+    }
+    assert_eq!(side(&s), before, "a particle crossed the interface");
+    assert!(
+        top_heavy < interface && bottom_light > interface,
+        "mixed: heavy up to {top_heavy}, light down to {bottom_light}"
+    );
+    assert!(
+        (max_speed as f64) < 1e-3 * c,
+        "spurious current {max_speed} m/s (c = {c} m/s)"
+    );
+}
+
+#[test]
+fn damped_start_removes_kinetic_energy_at_its_rate() {
+    let kinetic = |s: &Solver<2>| -> f64 {
+        let p = &s.particles;
+        (0..p.len())
+            .filter(|&i| p.kind[i] == 0)
+            .map(|i| {
+                let (u, v) = (p.vel_m_s[0][i] as f64, p.vel_m_s[1][i] as f64);
+                0.5 * p.mass_kg[i] as f64 * (u * u + v * v)
+            })
+            .sum()
+    };
+    let tau = 0.3;
+    let mut energies = Vec::new();
+    let mut elapsed = 0.0;
+    for damped in [false, true] {
+        let tau_set = format!("time.damping_time_constant_s={tau}");
+        let sets: Vec<&str> = if damped {
+            vec!["time.damping_until_s=0.9", &tau_set]
+        } else {
+            vec![]
+        };
+        let case = resolve(PERIODIC_BOX, &sets);
+        let mut s = solver::<2>(&case);
+        perturb(&mut s, 3, case.dx_m, 0.01);
+        for _ in 0..100 {
+            s.step(f64::INFINITY).unwrap_or_else(|u| panic!("{u}"));
+        }
+        elapsed = s.time_s;
+        energies.push(kinetic(&s));
+    }
+    let expected = (-2.0 * elapsed / tau).exp();
+    let ratio = energies[1] / energies[0];
+    assert!(
+        ratio > 0.2 * expected && ratio < 5.0 * expected,
+        "damped/undamped kinetic energy {ratio:e}, exp(-2t/τ) = {expected:e} at t = {elapsed:e} s"
+    );
 }

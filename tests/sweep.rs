@@ -326,3 +326,32 @@ fn invalid_and_diverged_points_are_recorded_and_the_sweep_goes_on() {
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(study.parent().unwrap_or(&study));
 }
+
+#[test]
+fn stability_smoke_study_shows_where_plain_delta_sph_fails() {
+    let study = repo()
+        .join("cases")
+        .join("studies")
+        .join("stability_smoke.toml");
+    let out = unique_dir("stability");
+    sweep(&study, &out, &["--jobs", "2", "--threads", "2"]).expect_code(EXIT_OK);
+    let (header, rows) = read_csv(&out.join("sweep.csv"));
+    assert_eq!(rows.len(), 4, "{header:?}\n{rows:?}");
+    let (method, status, time) = (
+        column(&header, "method"),
+        column(&header, "status"),
+        column(&header, "failure_time_s"),
+    );
+    for r in &rows {
+        match r[method].as_str() {
+            "default" => assert_eq!(r[status], "completed", "{r:?}"),
+            "molteni" => {
+                assert_eq!(r[status], "diverged", "{r:?}");
+                let t: f64 = r[time].parse().unwrap_or(f64::NAN);
+                assert!(t > 0.0 && t < 0.05, "failure time {t}: {r:?}");
+            }
+            other => panic!("unexpected method {other}"),
+        }
+    }
+    assert!(out.join("sweep.png").is_file() && out.join("sweep.svg").is_file());
+}

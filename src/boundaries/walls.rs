@@ -9,6 +9,19 @@
 //! ρ_w  = EoS_k(w)^{-1}(p_w)
 //! ```
 //!
+//! With several phases the pressure is also extrapolated from each phase k on its own,
+//!
+//! ```text
+//! p_w^(k) = Σ_{f∈k} [p_f + ρ_f (g_k − a_w)·r_wf] W_wf / Σ_{f∈k} W_wf,   ρ_w^(k) = EoS_k^{-1}(p_w^(k))
+//! ```
+//!
+//! and a fluid particle of phase k sees (p_w^(k), ρ_w^(k)) ([`WallPhaseState`]). Why: the
+//! mixed formula carries a water neighbour's ρ g·r over the whole distance to the wall, so near
+//! the interface of a 1000:1 stratification it misplaces the light phase's wall pressure by
+//! about ρ_water g Δx, a force of order (ρ_water/ρ_light) g on the light particles. Within one
+//! phase the extrapolation is exact for a hydrostatic field. The mixed p_w is kept for output
+//! and for single-phase cases, which skip the per-phase pass.
+//!
 //! Walls are fixed (a_w = 0). A wall with no fluid neighbour is inactive: p_w = p_b, ρ_w = ρ0
 //! and its ghost velocity is its own velocity. Wall rows in the neighbour list hold fluid-like
 //! neighbours only; their padding lanes point at the wall itself and are weighted out by the
@@ -18,7 +31,7 @@
 use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::Particles;
 use crate::physics::rates::{gather_records, NeighbourRecord, MU, P, PARTICLE_CHUNK, RHO};
-use crate::physics::Model;
+use crate::physics::{Model, MAX_PHASES};
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
 
@@ -34,13 +47,33 @@ pub struct WallState<const D: usize> {
     pub rho: f32,
     /// Ghost velocity 2u_w − ũ_w [m/s].
     pub ghost_vel: [f32; D],
+    /// What a fluid particle of each phase sees (used with more than one phase).
+    pub by_phase: WallPhaseState,
 }
+
+/// `[p_w^(k), ρ_w^(k)]` for each phase k [Pa, kg/m^3]; phases without neighbours of the wall
+/// take the mixed state.
+pub type WallPhaseState = [[f32; 2]; MAX_PHASES];
 
 struct WallSums<T, const D: usize> {
     w: T,
     wu: [T; D],
-    wp: T,
-    w_rho_g_r: T,
+    /// Σ_{f∈k} W_wf per phase.
+    w_k: [T; MAX_PHASES],
+    /// Σ_{f∈k} (p_f + ρ_f g·r_wf) W_wf per phase.
+    wp_k: [T; MAX_PHASES],
+}
+
+impl<T: Real, const D: usize> WallSums<T, D> {
+    fn zero() -> Self {
+        let z = T::splat(0.0);
+        Self {
+            w: z,
+            wu: [z; D],
+            w_k: [z; MAX_PHASES],
+            wp_k: [z; MAX_PHASES],
+        }
+    }
 }
 
 /// What fluid neighbour f brings, with r_wf = r_w − r_f.
@@ -52,6 +85,8 @@ struct FluidNeighbour<T, const D: usize> {
     rho: T,
     /// Record viscosity: negative for a wall (weighted out).
     mu: T,
+    /// 1 where the neighbour belongs to phase k, else 0 (first `phases` entries).
+    in_phase: [T; MAX_PHASES],
 }
 
 #[inline(always)]
@@ -75,8 +110,11 @@ fn accumulate<T: Real, const D: usize>(
     for a in 0..D {
         sums.wu[a] += w * nb.vel[a];
     }
-    sums.wp += w * nb.p;
-    sums.w_rho_g_r += w * nb.rho * g_dot_r;
+    let wp = w * (nb.p + nb.rho * g_dot_r);
+    for k in 0..model.phases.len() {
+        sums.w_k[k] += w * nb.in_phase[k];
+        sums.wp_k[k] += wp * nb.in_phase[k];
+    }
 }
 
 /// Inputs of the wall pass.
@@ -94,43 +132,60 @@ pub struct WallInputs<'a, const D: usize> {
 }
 
 impl<const D: usize> WallInputs<'_, D> {
-    fn finish(&self, w: usize, sw: f32, swu: [f32; D], swp: f32, swg: f32) -> WallState<D> {
+    fn finish(&self, w: usize, sw: f32, swu: [f32; D], w_k: &[f32], wp_k: &[f32]) -> WallState<D> {
         let p = self.particles;
         let eos = self.model.eos(p.phase[w]);
         let u_w: [f32; D] = std::array::from_fn(|a| p.vel_m_s[a][w]);
-        if sw <= INACTIVE_WEIGHT_FRACTION * self.model.kernel.w(0.0f32) {
+        let floor = INACTIVE_WEIGHT_FRACTION * self.model.kernel.w(0.0f32);
+        if sw <= floor {
+            let rest = [eos.background_pressure_pa, eos.rest_density_kg_m3];
             return WallState {
-                p: eos.background_pressure_pa,
-                rho: eos.rest_density_kg_m3,
+                p: rest[0],
+                rho: rest[1],
                 ghost_vel: u_w,
+                by_phase: std::array::from_fn(|k| {
+                    self.model.phases.get(k).map_or(rest, |ph| {
+                        [ph.eos.background_pressure_pa, ph.eos.rest_density_kg_m3]
+                    })
+                }),
             };
         }
-        let p_w = (swp + swg) / sw;
+        let p_w = wp_k.iter().sum::<f32>() / sw;
         WallState {
             p: p_w,
-            rho: eos.density(p_w),
+            rho: eos.density(p_w as f64) as f32,
             ghost_vel: std::array::from_fn(|a| 2.0 * u_w[a] - swu[a] / sw),
+            by_phase: std::array::from_fn(|k| match self.model.phases.get(k) {
+                Some(ph) => {
+                    let p_k = if w_k[k] > floor {
+                        wp_k[k] / w_k[k]
+                    } else {
+                        p_w
+                    };
+                    [p_k, ph.eos.density(p_k as f64) as f32]
+                }
+                None => [p_w, eos.density(p_w as f64) as f32],
+            }),
         }
     }
 
     fn state_lanes(&self, w: usize) -> WallState<D> {
         let p = self.particles;
         let xw: [f64; D] = std::array::from_fn(|a| p.pos_m[a][w]);
-        let mut sums = WallSums {
-            w: Lane::ZERO,
-            wu: [Lane::ZERO; D],
-            wp: Lane::ZERO,
-            w_rho_g_r: Lane::ZERO,
-        };
+        let mut sums = WallSums::<Lane, D>::zero();
         for js in self.neighbours.padded_row(w).chunks_exact(LANES) {
             let mut dx = [[0.0f32; LANES]; D];
             let mut g = [[0.0f32; LANES]; D];
+            let mut in_phase = [[0.0f32; LANES]; MAX_PHASES];
             for l in 0..LANES {
                 let j = js[l] as usize;
                 let gj = self.model.body_force.of(p.phase[j]);
                 for a in 0..D {
                     dx[a][l] = self.periodicity.delta(xw[a], p.pos_m[a][j], a) as f32;
                     g[a][l] = gj[a];
+                }
+                if let Some(slot) = in_phase.get_mut(p.phase[j] as usize) {
+                    slot[l] = 1.0;
                 }
             }
             let rec = gather_records(self.records, js);
@@ -141,6 +196,7 @@ impl<const D: usize> WallInputs<'_, D> {
                 p: rec.p,
                 rho: rec.rho,
                 mu: rec.mu,
+                in_phase: in_phase.map(lane),
             };
             accumulate(self.model, &nb, &mut sums);
         }
@@ -148,19 +204,14 @@ impl<const D: usize> WallInputs<'_, D> {
             w,
             sums.w.reduce_add(),
             sums.wu.map(|x| x.reduce_add()),
-            sums.wp.reduce_add(),
-            sums.w_rho_g_r.reduce_add(),
+            &sums.w_k.map(|x| x.reduce_add()),
+            &sums.wp_k.map(|x| x.reduce_add()),
         )
     }
 
     fn state_scalar(&self, w: usize) -> WallState<D> {
         let p = self.particles;
-        let mut sums = WallSums {
-            w: 0.0f32,
-            wu: [0.0f32; D],
-            wp: 0.0f32,
-            w_rho_g_r: 0.0f32,
-        };
+        let mut sums = WallSums::<f32, D>::zero();
         for &j in self.neighbours.row(w) {
             let j = j as usize;
             let r = &self.records[j];
@@ -174,10 +225,11 @@ impl<const D: usize> WallInputs<'_, D> {
                 p: r.head[P],
                 rho: r.head[RHO],
                 mu: r.head[MU],
+                in_phase: std::array::from_fn(|k| f32::from(u8::from(p.phase[j] as usize == k))),
             };
             accumulate(self.model, &nb, &mut sums);
         }
-        self.finish(w, sums.w, sums.wu, sums.wp, sums.w_rho_g_r)
+        self.finish(w, sums.w, sums.wu, &sums.w_k, &sums.wp_k)
     }
 }
 
@@ -211,17 +263,30 @@ pub fn wall_states_scalar<const D: usize>(
     states(walls, out, |w| inputs.state_scalar(w));
 }
 
-/// Writes wall states into the store (p, ρ) and the neighbour records (p, ρ, ghost velocity).
+/// Writes wall states into the store (p, ρ) and the neighbour records (p, ρ, ghost velocity),
+/// and, with more than one phase, the per-phase states into `by_phase` (indexed by particle;
+/// left empty for a single phase).
 pub fn apply<const D: usize>(
     particles: &mut Particles<D>,
     records: &mut [NeighbourRecord<D>],
     walls: &[u32],
     states: &[WallState<D>],
+    phases: usize,
+    by_phase: &mut Vec<WallPhaseState>,
 ) {
+    // Entries of non-wall particles are never read, so the buffer is only grown.
+    if phases > 1 {
+        by_phase.resize(particles.len(), [[0.0; 2]; MAX_PHASES]);
+    } else {
+        by_phase.clear();
+    }
     for (&w, s) in walls.iter().zip(states) {
         let w = w as usize;
+        if let Some(slot) = by_phase.get_mut(w) {
+            *slot = s.by_phase;
+        }
         particles.p_pa[w] = s.p;
-        particles.rho_kg_m3[w] = s.rho;
+        particles.rho_kg_m3[w] = s.rho as f64;
         let r = &mut records[w];
         r.head[P] = s.p;
         r.head[RHO] = s.rho;

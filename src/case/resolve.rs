@@ -118,6 +118,63 @@ fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> C
     }
 }
 
+/// Ranges of the shifting constants (METHOD D): each must keep the shift a small, bounded
+/// regularisation.
+fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
+    let ranges: [(&str, f64, f64, f64); 4] = [
+        ("physics.shifting.r", s.r, 0.0, 10.0),
+        (
+            "physics.shifting.velocity_factor",
+            s.velocity_factor,
+            0.0,
+            100.0,
+        ),
+        (
+            "physics.shifting.velocity_floor_ratio",
+            s.velocity_floor_ratio,
+            0.0,
+            10.0,
+        ),
+        (
+            "physics.shifting.max_displacement_ratio",
+            s.max_displacement_ratio,
+            0.0,
+            0.5,
+        ),
+    ];
+    for (key, v, lo, hi) in ranges {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return Err(invalid(
+                f,
+                key,
+                format!("must lie in [{lo}, {hi}], got {v}"),
+            ));
+        }
+    }
+    if s.max_displacement_ratio == 0.0 {
+        return Err(invalid(
+            f,
+            "physics.shifting.max_displacement_ratio",
+            "must be positive (use kind = \"none\" to switch shifting off)",
+        ));
+    }
+    if !(1..=8).contains(&s.exponent) {
+        return Err(invalid(
+            f,
+            "physics.shifting.exponent",
+            format!("must be an integer in 1..=8, got {}", s.exponent),
+        ));
+    }
+    if s.interface_exponent > 4 {
+        return Err(invalid(
+            f,
+            "physics.shifting.interface_exponent",
+            format!("must be an integer in 0..=4, got {}", s.interface_exponent),
+        ));
+    }
+    Ok(())
+}
+
 fn check_positive(file: &Path, key: &str, v: f64) -> Result<(), CaseError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -248,7 +305,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             "must be finite",
         ));
     }
-    if let DiffusionSpec::MolteniColagrossi { delta } | DiffusionSpec::ZhengChen { delta } =
+    if let DiffusionSpec::MolteniColagrossi { delta } | DiffusionSpec::ZhengChen { delta, .. } =
         file.physics.density_diffusion
     {
         if !(delta.is_finite() && (0.0..=1.0).contains(&delta)) {
@@ -259,6 +316,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             ));
         }
     }
+    check_shifting(f, &file.physics.shifting)?;
     if file.phases.is_empty() {
         return Err(invalid(
             f,
@@ -266,8 +324,16 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             "at least one [[phase]] table is required",
         ));
     }
-    if file.phases.len() > u8::MAX as usize {
-        return Err(invalid(f, "phase", "at most 255 phases"));
+    if file.phases.len() > crate::physics::MAX_PHASES {
+        return Err(invalid(
+            f,
+            "phase",
+            format!(
+                "at most {} phases, got {}",
+                crate::physics::MAX_PHASES,
+                file.phases.len()
+            ),
+        ));
     }
     // Velocity scale of each phase (METHOD C.4): the flow's, the hydrostatic sqrt(|g| H) along
     // bounded axes, and — unless one sound speed is shared — the largest pressure variation
@@ -476,6 +542,33 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             return Err(invalid(f, key, format!("must lie in (0, 1], got {v}")));
         }
     }
+    match (t.damping_until_s, t.damping_time_constant_s) {
+        (None, None) => {}
+        (Some(until), Some(tau)) => {
+            if !(until.is_finite() && until > 0.0 && until < t.end_s) {
+                return Err(invalid(
+                    f,
+                    "time.damping_until_s",
+                    format!("must lie in (0, time.end_s = {}), got {until}", t.end_s),
+                ));
+            }
+            check_positive(f, "time.damping_time_constant_s", tau)?;
+        }
+        (Some(_), None) => {
+            return Err(invalid(
+                f,
+                "time.damping_time_constant_s",
+                "is required with time.damping_until_s",
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(invalid(
+                f,
+                "time.damping_until_s",
+                "is required with time.damping_time_constant_s",
+            ))
+        }
+    }
     if file.numerics.sort_interval_steps == 0 {
         return Err(invalid(
             f,
@@ -501,7 +594,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     }
     let channel = faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0];
     match &file.validation {
-        None => {}
+        None | Some(ValidationSpec::Hydrostatic { .. }) => {}
         Some(ValidationSpec::Poiseuille { steady_from_s }) => {
             if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
                 return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
@@ -548,6 +641,29 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                     format!("must lie strictly between 0 and {limit:e} m, got {v}"),
                 ));
             }
+        }
+    }
+
+    if let Some(ValidationSpec::Hydrostatic { interface_height_m }) = &file.validation {
+        let closed = faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus);
+        let g = file.physics.gravity_m_s2.clone().unwrap_or_default();
+        let downwards = g.get(1).is_some_and(|&gy| gy < 0.0)
+            && g.iter().enumerate().all(|(a, &v)| a == 1 || v == 0.0);
+        if !closed || phases.len() < 2 || !downwards {
+            return Err(invalid(
+                f,
+                "validation.kind",
+                "the hydrostatic reference needs two phases, walls on the y- and y+ faces and gravity along -y only",
+            ));
+        }
+        let gap = upper[1] - lower[1];
+        let v = *interface_height_m;
+        if !(v.is_finite() && v > 0.0 && v < gap) {
+            return Err(invalid(
+                f,
+                "validation.interface_height_m",
+                format!("must lie strictly between 0 and {gap:e} m, got {v}"),
+            ));
         }
     }
 

@@ -232,6 +232,122 @@ pub struct PhysicsSpec {
     /// Density diffusion (default Zheng–Chen with δ = 0.1).
     #[serde(default)]
     pub density_diffusion: DiffusionSpec,
+    /// Pressure-gradient form: `sum`, −(1/ρ_i) Σ (p_i + p_j) ∇W V_j (the default), or
+    /// `hu_adams`, the density-weighted pair pressure of Hu & Adams 2006 (METHOD C.1).
+    #[serde(default)]
+    pub pressure_gradient: PressureGradientSpec,
+    /// Tensile-instability control (Sun et al. 2018): a particle with p < 0 uses (p_j − p_i)
+    /// instead of (p_i + p_j) (default false).
+    #[serde(default)]
+    pub tensile_instability_control: bool,
+    /// Particle shifting (default: adaptive, METHOD D).
+    #[serde(default)]
+    pub shifting: ShiftingSpec,
+    /// In the pressure gradient, continue a cross-phase neighbour's pressure through the
+    /// owner's phase to the pair midpoint under gravity, p_j − ½(ρ_i − ρ_j) g·r_ij (default
+    /// true; no effect without gravity or with one phase).
+    #[serde(default = "default_true")]
+    pub hydrostatic_interface: bool,
+}
+
+/// Particle shifting, the paper's eq. (2): δr_i = −ξ_i (h²/2) Σ_j [1 + R (W_ij/W(Δx))^n] ∇W_ij V_j.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ShiftingSpec {
+    /// `none`, `lind` (ξ = 1), `delta_plus` (ξ = 8 U_max Δt/h) or `adaptive` (the default,
+    /// ξ_i = 2A max(|u_i|, ε_u U_ref) Δt/h · f_i^m).
+    #[serde(default)]
+    pub kind: ShiftingKindSpec,
+    /// R (default 0.2).
+    #[serde(default = "default_shift_r")]
+    pub r: f64,
+    /// n, an integer 1..=8 (default 2 as the paper prints; the literature uses 4).
+    #[serde(default = "default_shift_exponent")]
+    pub exponent: u32,
+    /// A of the adaptive coefficient (default 2).
+    #[serde(default = "default_shift_velocity_factor")]
+    pub velocity_factor: f64,
+    /// ε_u: the adaptive coefficient's speed floor as a fraction of the reference velocity
+    /// (default 0.1).
+    #[serde(default = "default_shift_floor")]
+    pub velocity_floor_ratio: f64,
+    /// m: exponent of the own-phase kernel fraction f_i (default 1; 0 switches it off).
+    #[serde(default = "default_shift_interface_exponent")]
+    pub interface_exponent: u32,
+    /// Remove the interface-normal component at phase interfaces (default true, METHOD D.4).
+    #[serde(default = "default_true")]
+    pub interface_treatment: bool,
+    /// β: the largest shift per step as a fraction of Δx (default 0.1).
+    #[serde(default = "default_shift_cap")]
+    pub max_displacement_ratio: f64,
+    /// Taylor-correct the velocity after the shift (default true).
+    #[serde(default = "default_true")]
+    pub correct_velocity: bool,
+    /// Taylor-correct the pressure, and the density through the EoS (default true).
+    #[serde(default = "default_true")]
+    pub correct_pressure: bool,
+}
+
+impl Default for ShiftingSpec {
+    fn default() -> Self {
+        Self {
+            kind: ShiftingKindSpec::default(),
+            r: default_shift_r(),
+            exponent: default_shift_exponent(),
+            velocity_factor: default_shift_velocity_factor(),
+            velocity_floor_ratio: default_shift_floor(),
+            interface_exponent: default_shift_interface_exponent(),
+            interface_treatment: true,
+            max_displacement_ratio: default_shift_cap(),
+            correct_velocity: true,
+            correct_pressure: true,
+        }
+    }
+}
+
+fn default_shift_r() -> f64 {
+    0.2
+}
+fn default_shift_exponent() -> u32 {
+    2
+}
+fn default_shift_velocity_factor() -> f64 {
+    2.0
+}
+fn default_shift_floor() -> f64 {
+    0.1
+}
+fn default_shift_interface_exponent() -> u32 {
+    1
+}
+fn default_shift_cap() -> f64 {
+    0.1
+}
+
+/// Shifting coefficient.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ShiftingKindSpec {
+    /// No shifting.
+    None,
+    /// ξ = 1 (Lind et al. 2012).
+    Lind,
+    /// ξ = 8 U_max Δt/h (Sun et al. 2017).
+    DeltaPlus,
+    /// ξ_i = 2A max(|u_i|, ε_u U_ref) Δt/h · f_i^m (METHOD D.2).
+    #[default]
+    Adaptive,
+}
+
+/// Pressure-gradient form.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureGradientSpec {
+    /// −(1/ρ_i) Σ (p_i + p_j) ∇W V_j.
+    #[default]
+    Sum,
+    /// −(1/m_i) Σ (V_i² + V_j²) p̃_ij ∇W, p̃_ij = (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j).
+    HuAdams,
 }
 
 fn default_sound_speed_factor() -> f64 {
@@ -267,6 +383,10 @@ pub enum DiffusionSpec {
         /// δ (default 0.1).
         #[serde(default = "default_delta")]
         delta: f64,
+        /// Subtract the hydrostatic pressure difference ρ̄_ij g·r_ji of each pair before
+        /// diffusing (default true; no effect without gravity).
+        #[serde(default = "default_true")]
+        hydrostatic_correction: bool,
     },
 }
 
@@ -274,8 +394,13 @@ impl Default for DiffusionSpec {
     fn default() -> Self {
         DiffusionSpec::ZhengChen {
             delta: default_delta(),
+            hydrostatic_correction: true,
         }
     }
+}
+
+fn default_true() -> bool {
+    true
 }
 
 fn default_delta() -> f64 {
@@ -299,6 +424,14 @@ pub struct TimeSpec {
     /// Body-force factor: Δt ≤ factor · sqrt(h / |a|max) (default 0.25).
     #[serde(default = "default_cfl_force")]
     pub cfl_force: f64,
+    /// Damped start (dynamic relaxation): until this time [s] every fluid velocity decays as
+    /// exp(−Δt/τ) each step, so the particles settle into the discrete equilibrium without
+    /// the acoustic transient of a continuum initial state (default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_until_s: Option<f64>,
+    /// τ of the damped start [s] (required with `damping_until_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_time_constant_s: Option<f64>,
 }
 
 fn default_cfl_acoustic() -> f64 {
@@ -383,6 +516,12 @@ pub enum ValidationSpec {
         steady_from_s: f64,
         /// Where the phases sit.
         layout: CoCurrentLayout,
+    },
+    /// Two layers at rest in a closed box under gravity along −y (METHOD I.3): the heavier of
+    /// the first two phases below `interface_height_m`, the lighter above. Judged at the end.
+    Hydrostatic {
+        /// Interface height above the lower wall [m].
+        interface_height_m: f64,
     },
 }
 

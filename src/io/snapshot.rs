@@ -14,7 +14,7 @@
 //!                               dt (f64), n_particles (u64)
 //! /Step#0/x, y[, z]      f64  [n]   units "m"
 //! /Step#0/vel_0..vel_d-1 f32  [n]   units "m/s"
-//! /Step#0/rho            f32  [n]   units "kg/m^3"
+//! /Step#0/rho            f64  [n]   units "kg/m^3"
 //! /Step#0/p              f32  [n]   units "Pa"
 //! /Step#0/mass           f32  [n]   units "kg"
 //! /Step#0/phase, kind    u8   [n]   units "1"
@@ -109,7 +109,7 @@ pub struct SnapshotView<'a> {
     /// velocity per axis, f32, length = dimension
     pub vel_m_s: &'a [&'a [f32]],
     /// Density, kg/m^3.
-    pub rho_kg_m3: &'a [f32],
+    pub rho_kg_m3: &'a [f64],
     /// Pressure, Pa.
     pub p_pa: &'a [f32],
     /// Particle mass, kg.
@@ -191,7 +191,7 @@ pub struct Snapshot {
     /// Velocity per axis, m/s (`dimension` vectors of length n).
     pub vel_m_s: Vec<Vec<f32>>,
     /// Density, kg/m^3.
-    pub rho_kg_m3: Vec<f32>,
+    pub rho_kg_m3: Vec<f64>,
     /// Pressure, Pa.
     pub p_pa: Vec<f32>,
     /// Particle mass, kg.
@@ -358,7 +358,7 @@ fn encode(
     for (name, col) in VEL_NAMES.iter().zip(view.vel_m_s) {
         put_f32(&mut g, name, col, "m/s", storage);
     }
-    put_f32(&mut g, "rho", view.rho_kg_m3, "kg/m^3", storage);
+    put_f64(&mut g, "rho", view.rho_kg_m3, "kg/m^3", storage);
     put_f32(&mut g, "p", view.p_pa, "Pa", storage);
     put_f32(&mut g, "mass", view.mass_kg, "kg", storage);
     put_u8(&mut g, "phase", view.phase, "1", storage);
@@ -487,7 +487,7 @@ pub fn read_snapshot(path: &Path) -> Result<Snapshot, SnapshotError> {
         dimension,
         pos_m,
         vel_m_s,
-        rho_kg_m3: col.read("rho", &DType::F32, Dataset::read_f32)?,
+        rho_kg_m3: col.read("rho", &DType::F64, Dataset::read_f64)?,
         p_pa: col.read("p", &DType::F32, Dataset::read_f32)?,
         mass_kg: col.read("mass", &DType::F32, Dataset::read_f32)?,
         phase: col.read("phase", &DType::U8, Dataset::read_u8)?,
@@ -580,7 +580,7 @@ mod tests {
     struct Data {
         pos: Vec<Vec<f64>>,
         vel: Vec<Vec<f32>>,
-        rho: Vec<f32>,
+        rho: Vec<f64>,
         p: Vec<f32>,
         mass: Vec<f32>,
         phase: Vec<u8>,
@@ -598,7 +598,7 @@ mod tests {
                 vel: (0..dim)
                     .map(|k| (0..n).map(|i| (f(i, k + 3) as f32) - 0.5).collect())
                     .collect(),
-                rho: (0..n).map(|i| 1000.0 + (i % 13) as f32 * 0.01).collect(),
+                rho: (0..n).map(|i| 1000.0 + (i % 13) as f64 * 0.01).collect(),
                 p: (0..n).map(|i| (i % 101) as f32 * 12.5 - 3.0).collect(),
                 mass: vec![1.0e-6; n],
                 phase: (0..n).map(|i| (i % 2) as u8).collect(),
@@ -910,7 +910,7 @@ mod tests {
         let vel: Vec<Vec<f32>> = (0..3)
             .map(|_| (0..n).map(|_| rnd() as f32).collect())
             .collect();
-        let rho: Vec<f32> = (0..n).map(|_| 1000.0 + rnd() as f32).collect();
+        let rho: Vec<f64> = (0..n).map(|_| 1000.0 + rnd()).collect();
         let p: Vec<f32> = (0..n).map(|_| rnd() as f32 * 1.0e4).collect();
         let pos_r: Vec<&[f64]> = pos.iter().map(Vec::as_slice).collect();
         let vel_r: Vec<&[f32]> = vel.iter().map(Vec::as_slice).collect();

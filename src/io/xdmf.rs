@@ -17,7 +17,8 @@
 //!     <Topology TopologyType="Polyvertex" NumberOfElements="N" NodesPerElement="1"/>
 //!     <Geometry GeometryType="X_Y_Z">                   x, y, z (f64)
 //!     <Attribute Name="velocity" AttributeType="Vector"> JOIN($0, $1, $2) of vel_*
-//!     <Attribute Name="rho|p|mass">                     Float/4
+//!     <Attribute Name="rho">                            Float/8
+//!     <Attribute Name="p|mass">                         Float/4
 //!     <Attribute Name="phase|kind">                     UChar/1
 //!     <Attribute Name="id">                             Int/8
 //! ```
@@ -166,7 +167,7 @@ fn render_grid(out: &mut String, e: &XdmfEntry) -> Result<(), String> {
     }
     out.push_str("     </DataItem>\n    </Attribute>\n");
 
-    scalar(out, "rho", "Float", 4);
+    scalar(out, "rho", "Float", 8);
     scalar(out, "p", "Float", 4);
     scalar(out, "mass", "Float", 4);
     scalar(out, "phase", "UChar", 1);

@@ -66,12 +66,14 @@ impl Form {
     }
 }
 
-/// The density particle i compares ρ_i with for a neighbour of density `rho_j` and pressure `p_j`.
+/// The difference between the density particle i compares ρ_i with, for a neighbour of
+/// density `rho_j` and pressure `p_j`, and ρ_i. The linear form never forms ρ_i + Δ: for a
+/// light phase Δ/ρ_i is below f32 resolution.
 #[inline(always)]
-pub fn target<T: Real>(form: &Form, rho_i: T, p_i: T, rho_j: T, p_j: T) -> T {
+pub fn difference<T: Real>(form: &Form, rho_i: T, p_i: T, rho_j: T, p_j: T) -> T {
     match *form {
-        Form::Density => rho_j,
-        Form::LinearPressure { inv_c2 } => rho_i + (p_j - p_i) * T::splat(inv_c2),
+        Form::Density => rho_j - rho_i,
+        Form::LinearPressure { inv_c2 } => (p_j - p_i) * T::splat(inv_c2),
         Form::TaitPressure {
             rho0,
             p_b,
@@ -80,7 +82,7 @@ pub fn target<T: Real>(form: &Form, rho_i: T, p_i: T, rho_j: T, p_j: T) -> T {
         } => {
             let base =
                 (T::splat(1.0) + (p_j - T::splat(p_b)) * T::splat(inv_b)).maximum(T::splat(0.0));
-            T::splat(rho0) * base.power(inv_gamma)
+            T::splat(rho0) * base.power(inv_gamma) - rho_i
         }
     }
 }
@@ -91,11 +93,11 @@ pub fn coefficient(delta: f64, h_m: f64, sound_speed_m_s: f32) -> f32 {
     (2.0 * delta * h_m * sound_speed_m_s as f64) as f32
 }
 
-/// One pair's contribution to D_i [kg/(m^3 s)]: `coef_i` = 2 δ h c_i, `target_j` from
-/// [`target`], `s_ij` as above.
+/// One pair's contribution to D_i [kg/(m^3 s)]: `coef_i` = 2 δ h c_i, `difference` from
+/// [`difference`], `s_ij` as above.
 #[inline(always)]
-pub fn pair<T: Real>(coef_i: T, rho_i: T, target_j: T, vol_j: T, s_ij: T) -> T {
-    coef_i * (target_j - rho_i) * vol_j * (-s_ij)
+pub fn pair<T: Real>(coef_i: T, difference: T, vol_j: T, s_ij: T) -> T {
+    coef_i * difference * vol_j * (-s_ij)
 }
 
 #[cfg(test)]
@@ -103,7 +105,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn same_phase_target_is_the_neighbour_density() {
+    fn same_phase_difference_is_the_density_difference() {
         for kind in [EosKind::Linear, EosKind::Tait { gamma: 7.0 }] {
             let eos = Eos {
                 kind,
@@ -112,38 +114,40 @@ mod tests {
                 background_pressure_pa: 1.0e4,
             };
             let form = Form::zheng_chen(&eos);
-            for (rho_i, rho_j) in [(1000.0f32, 1001.0f32), (998.5, 1000.2), (1003.0, 997.0)] {
-                let t = target(
+            for (rho_i, rho_j) in [(1000.0f64, 1001.0f64), (998.5, 1000.2), (1003.0, 997.0)] {
+                let d = difference(
                     &form,
-                    rho_i,
-                    eos.pressure(rho_i),
-                    rho_j,
-                    eos.pressure(rho_j),
+                    rho_i as f32,
+                    eos.pressure(rho_i) as f32,
+                    rho_j as f32,
+                    eos.pressure(rho_j) as f32,
                 );
-                assert!((t - rho_j).abs() < 2e-3, "{kind:?}: {t} vs {rho_j}");
+                let want = (rho_j - rho_i) as f32;
+                assert!((d - want).abs() < 2e-3, "{kind:?}: {d} vs {want}");
             }
         }
     }
 
     #[test]
-    fn cross_phase_target_follows_pressure_not_density() {
+    fn light_phase_difference_keeps_its_precision() {
+        // Air (ρ0 = 1, c² = 10⁵) one row above another in hydrostatic equilibrium: Δp = 0.0245 Pa.
+        let form = Form::LinearPressure { inv_c2: 1.0e-5 };
+        let d = difference(&form, 1.0f32, 2049.0, 1.0, 2049.0 - 0.0245);
+        assert!((d / -2.45e-7 - 1.0).abs() < 2e-2, "{d}");
+    }
+
+    #[test]
+    fn cross_phase_difference_follows_pressure_not_density() {
         // Water (i) next to air at the same pressure: no diffusion across the interface.
         let p = 1.0e4;
         let form = Form::LinearPressure {
             inv_c2: 1.0 / 400.0,
         };
-        let t = target(&form, 1000.0f32, p, 1.2f32, p);
-        assert_eq!(t, 1000.0);
-        assert_eq!(pair(1.0f32, 1000.0, t, 1.0, -1.0), 0.0);
+        let d = difference(&form, 1000.0f32, p, 1.2f32, p);
+        assert_eq!(d, 0.0);
+        assert_eq!(pair(1.0f32, d, 1.0, -1.0), 0.0);
         // Plain δ-SPH would pull the water density towards the air's.
-        assert!(
-            pair(
-                1.0f32,
-                1000.0,
-                target(&Form::Density, 1000.0, p, 1.2, p),
-                1.0,
-                -1.0
-            ) < -900.0
-        );
+        let plain = difference(&Form::Density, 1000.0f32, p, 1.2, p);
+        assert!(pair(1.0f32, plain, 1.0, -1.0) < -900.0);
     }
 }

@@ -35,30 +35,34 @@ pub struct Eos {
 }
 
 impl Eos {
-    /// Pressure [Pa] at density `rho` [kg/m^3].
+    /// Pressure [Pa] at density `rho` [kg/m^3]. Evaluated in f64: a light phase's density
+    /// increments (10⁻⁵ ρ0 for air over a 5 cm water column) are below f32 resolution.
     #[inline]
-    pub fn pressure(&self, rho: f32) -> f32 {
-        let c2 = self.sound_speed_m_s * self.sound_speed_m_s;
-        let rho0 = self.rest_density_kg_m3;
+    pub fn pressure(&self, rho: f64) -> f64 {
+        let c = self.sound_speed_m_s as f64;
+        let rho0 = self.rest_density_kg_m3 as f64;
+        let p_b = self.background_pressure_pa as f64;
         match self.kind {
-            EosKind::Linear => c2 * (rho - rho0) + self.background_pressure_pa,
+            EosKind::Linear => c * c * (rho - rho0) + p_b,
             EosKind::Tait { gamma } => {
-                let b = rho0 * c2 / gamma;
-                b * ((rho / rho0).powf(gamma) - 1.0) + self.background_pressure_pa
+                let gamma = gamma as f64;
+                let b = rho0 * c * c / gamma;
+                b * ((rho / rho0).powf(gamma) - 1.0) + p_b
             }
         }
     }
 
     /// Density [kg/m^3] at pressure `p` [Pa] (the exact inverse of [`Eos::pressure`]).
     #[inline]
-    pub fn density(&self, p: f32) -> f32 {
-        let c2 = self.sound_speed_m_s * self.sound_speed_m_s;
-        let rho0 = self.rest_density_kg_m3;
-        let dp = p - self.background_pressure_pa;
+    pub fn density(&self, p: f64) -> f64 {
+        let c = self.sound_speed_m_s as f64;
+        let rho0 = self.rest_density_kg_m3 as f64;
+        let dp = p - self.background_pressure_pa as f64;
         match self.kind {
-            EosKind::Linear => rho0 + dp / c2,
+            EosKind::Linear => rho0 + dp / (c * c),
             EosKind::Tait { gamma } => {
-                let b = rho0 * c2 / gamma;
+                let gamma = gamma as f64;
+                let b = rho0 * c * c / gamma;
                 rho0 * (1.0 + dp / b).max(0.0).powf(1.0 / gamma)
             }
         }
@@ -79,13 +83,20 @@ mod tests {
                 background_pressure_pa: 1.0e4,
             };
             assert_eq!(eos.pressure(1000.0), 1.0e4);
-            for rho in [990.0f32, 999.0, 1000.5, 1010.0] {
+            for rho in [990.0f64, 999.0, 1000.5, 1010.0] {
                 let back = eos.density(eos.pressure(rho));
-                assert!((back - rho).abs() < 1e-3, "{kind:?}: {rho} -> {back}");
+                assert!((back - rho).abs() < 1e-9, "{kind:?}: {rho} -> {back}");
             }
             // Near rest both forms have dp/dρ = c².
             let slope = (eos.pressure(1000.01) - eos.pressure(999.99)) / 0.02;
             assert!((slope / 400.0 - 1.0).abs() < 1e-2, "{kind:?} slope {slope}");
+            // A density increment of 10⁻⁶ ρ0 still resolves (f32 would round it away).
+            let light = Eos {
+                rest_density_kg_m3: 1.0,
+                ..eos
+            };
+            let dp = light.pressure(1.0 + 1e-9) - light.pressure(1.0);
+            assert!((dp / (400.0 * 1e-9) - 1.0).abs() < 1e-3, "{kind:?} dp {dp}");
         }
     }
 }

@@ -10,11 +10,15 @@ pub mod density_diffusion;
 pub mod eos;
 pub mod pressure;
 pub mod rates;
+pub mod shifting;
 pub mod viscosity;
 
 use crate::kernels::WendlandC2;
 use body_force::BodyForce;
 use eos::Eos;
+
+/// Most phases a case may define (the per-phase wall states are fixed-size arrays).
+pub const MAX_PHASES: usize = 4;
 
 /// Material constants of one phase.
 #[derive(Clone, Debug, PartialEq)]
@@ -41,6 +45,8 @@ pub enum DensityDiffusion {
     ZhengChen {
         /// δ (0.1 by default).
         delta: f64,
+        /// Subtract each pair's hydrostatic pressure difference ρ̄_ij g·r_ji first.
+        hydrostatic_correction: bool,
     },
 }
 
@@ -59,6 +65,16 @@ pub struct Model<const D: usize> {
     pub density_diffusion: DensityDiffusion,
     /// Fixed volume of a wall particle, Δx^D [m^D] (avoids phase-dependent wall mass).
     pub wall_volume: f32,
+    /// Pressure-gradient form.
+    pub pressure_gradient: pressure::PressureGradient,
+    /// Tensile-instability control: owners with p < 0 use (p_j − p_i).
+    pub tensile_instability_control: bool,
+    /// Gravity shared by all phases [m/s²] (the hydrostatic correction of the diffusion).
+    pub gravity_m_s2: [f32; D],
+    /// Particle shifting.
+    pub shifting: shifting::Shifting,
+    /// Continue a cross-phase neighbour's pressure hydrostatically in the pressure gradient.
+    pub hydrostatic_interface: bool,
 }
 
 impl<const D: usize> Model<D> {
@@ -80,7 +96,7 @@ impl<const D: usize> Model<D> {
         match self.density_diffusion {
             DensityDiffusion::None => 0.0,
             DensityDiffusion::MolteniColagrossi { delta }
-            | DensityDiffusion::ZhengChen { delta } => density_diffusion::coefficient(
+            | DensityDiffusion::ZhengChen { delta, .. } => density_diffusion::coefficient(
                 delta,
                 self.kernel.h_m,
                 self.eos(phase).sound_speed_m_s,
@@ -95,6 +111,32 @@ impl<const D: usize> Model<D> {
             DensityDiffusion::None | DensityDiffusion::MolteniColagrossi { .. } => Form::Density,
             DensityDiffusion::ZhengChen { .. } => Form::zheng_chen(self.eos(phase)),
         }
+    }
+
+    /// Gravity, if it is not zero and a hydrostatic correction uses it.
+    pub fn hydrostatic_gravity(&self) -> Option<[f32; D]> {
+        let any = self.gravity_m_s2.iter().any(|&g| g != 0.0);
+        (any && (self.diffusion_hydrostatic() || self.interface_hydrostatic()))
+            .then_some(self.gravity_m_s2)
+    }
+
+    /// Whether the Zheng–Chen diffusion subtracts each pair's hydrostatic difference.
+    pub fn diffusion_hydrostatic(&self) -> bool {
+        matches!(
+            self.density_diffusion,
+            DensityDiffusion::ZhengChen {
+                hydrostatic_correction: true,
+                ..
+            }
+        ) && self.gravity_m_s2.iter().any(|&g| g != 0.0)
+    }
+
+    /// Whether the pressure gradient continues cross-phase pressures hydrostatically (only
+    /// with gravity and more than one phase).
+    pub fn interface_hydrostatic(&self) -> bool {
+        self.hydrostatic_interface
+            && self.phases.len() > 1
+            && self.gravity_m_s2.iter().any(|&g| g != 0.0)
     }
 
     /// Largest sound speed over all phases [m/s].

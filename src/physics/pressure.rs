@@ -1,18 +1,144 @@
-//! Pressure gradient, (p_i + p_j) form (METHOD C.1):
+//! Pressure gradient (METHOD C.1), two forms selectable by `physics.pressure_gradient`.
+//!
+//! `sum`, the δ-SPH / Colagrossi–Landrini form:
 //!
 //! ```text
 //! (du_i/dt)^p = −(1/ρ_i) Σ_j (p_i + p_j) ∇_i W_ij V_j = −(1/ρ_i) Σ_j (p_i + p_j) F r_ij V_j
 //! ```
 //!
-//! Only neighbour volumes enter, so no ρ_j appears (suited to high density ratios), and
-//! m_i a_i = −Σ_j V_i V_j (p_i + p_j) ∇_i W_ij is antisymmetric: momentum is conserved.
-//! There is no artificial viscosity.
+//! `hu_adams` (Hu & Adams 2006), with the density-weighted inter-particle pressure:
+//!
+//! ```text
+//! (du_i/dt)^p = −(1/m_i) Σ_j (V_i² + V_j²) p̃_ij ∇_i W_ij,   p̃_ij = (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j)
+//! ```
+//!
+//! Both are antisymmetric in i and j, so momentum is conserved, and neither has artificial
+//! viscosity. Why `hu_adams` at a density jump: for V_i = V_j, p̃_ij − p_i = ρ_i (p_j − p_i)/(ρ_i + ρ_j),
+//! so a pair contributes `−2 (p_j − p_i)/(ρ_i + ρ_j) ∇W V_j`: the pressure difference is divided
+//! by the pair's mean density, not by ρ_i. In a stratified fluid at rest `∇p/ρ = g` is continuous
+//! while `∇p` jumps by (ρ_1 − ρ_2) g, so a light particle next to the heavy phase sees a gradient
+//! of order g instead of (ρ_1/ρ_2) g. For a wall neighbour, ρ_j is taken as ρ_i (the wall acts as
+//! the owner's own phase), which recovers the `sum` form against walls.
+//!
+//! Tensile-instability control (Sun et al. 2018, `physics.tensile_instability_control`): an owner
+//! with p_i < 0 uses (p_j − p_i) in place of (p_i + p_j), i.e. its own pressure enters with the
+//! opposite sign; with a sufficient background pressure it never triggers.
 
 use crate::simd::Real;
 
-/// Scalar factor of r_ij in one pair's contribution to ρ_i (du_i/dt)^p:
-/// `−(p_i + p_j) F V_j`; multiply by the components of r_ij and divide the row sum by ρ_i.
+/// Pressure-gradient form.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PressureGradient {
+    /// −(1/ρ_i) Σ (p_i + p_j) ∇W V_j.
+    #[default]
+    Sum,
+    /// −(1/m_i) Σ (V_i² + V_j²) p̃_ij ∇W.
+    HuAdams,
+}
+
+/// The owner's pressure as it enters its pairs: −p_i when tensile-instability control applies
+/// (`tic` and p_i < 0), p_i otherwise.
+#[inline]
+pub fn owner_pressure(p_i: f32, tic: bool) -> f32 {
+    if tic && p_i < 0.0 {
+        -p_i
+    } else {
+        p_i
+    }
+}
+
+/// Scalar factor of r_ij in one pair's contribution to ρ_i (du_i/dt)^p; multiply by the
+/// components of r_ij and divide the row sum by ρ_i. `p_i` comes from [`owner_pressure`];
+/// `wall` is negative for a wall neighbour (the record's viscosity marker).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn pair<T: Real>(p_i: T, p_j: T, vol_j: T, grad_factor: T) -> T {
-    -(p_i + p_j) * vol_j * grad_factor
+pub fn pair<T: Real>(
+    form: PressureGradient,
+    p_i: T,
+    p_j: T,
+    rho_i: T,
+    rho_j: T,
+    vol_i: T,
+    vol_j: T,
+    wall: T,
+    grad_factor: T,
+) -> T {
+    match form {
+        PressureGradient::Sum => -(p_i + p_j) * vol_j * grad_factor,
+        PressureGradient::HuAdams => {
+            let rho_j = wall.negative_select(rho_i, rho_j);
+            let p_pair = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+            // ρ_i/m_i = 1/V_i: the row is divided by ρ_i afterwards.
+            -(vol_i * vol_i + vol_j * vol_j) / vol_i * p_pair * grad_factor
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hu_adams_equals_sum_for_equal_densities_and_volumes() {
+        for (p_i, p_j) in [(1.0e4f32, 1.2e4f32), (-50.0, 300.0)] {
+            let a = pair(
+                PressureGradient::Sum,
+                p_i,
+                p_j,
+                1000.0,
+                1000.0,
+                1e-6,
+                1e-6,
+                1.0,
+                -3.0,
+            );
+            let b = pair(
+                PressureGradient::HuAdams,
+                p_i,
+                p_j,
+                1000.0,
+                1000.0,
+                1e-6,
+                1e-6,
+                1.0,
+                -3.0,
+            );
+            assert!((a - b).abs() <= 1e-6 * a.abs(), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn hu_adams_divides_a_cross_phase_difference_by_the_mean_density() {
+        // Light owner (ρ = 1) above water (ρ = 1000): the water's extra pressure reaches the
+        // owner weighted by 2ρ_i/(ρ_i + ρ_j), not in full.
+        let (p_i, dp) = (2000.0f32, 10.0f32);
+        let diff = |form| {
+            pair(form, p_i, p_i + dp, 1.0, 1000.0, 1.0, 1.0, 1.0, -1.0)
+                - pair(form, p_i, p_i, 1.0, 1000.0, 1.0, 1.0, 1.0, -1.0)
+        };
+        let sum = diff(PressureGradient::Sum);
+        let hu = diff(PressureGradient::HuAdams);
+        assert!((sum - dp).abs() < 1e-3);
+        assert!((hu - 2.0 * dp / 1001.0).abs() < 1e-3, "{hu}");
+        // A wall neighbour acts as the owner's own phase.
+        let wall = pair(
+            PressureGradient::HuAdams,
+            p_i,
+            p_i + dp,
+            1.0,
+            1000.0,
+            1.0,
+            1.0,
+            -1.0,
+            -1.0,
+        );
+        assert!((wall - (2.0 * p_i + dp)).abs() < 1e-2, "{wall}");
+    }
+
+    #[test]
+    fn tensile_control_flips_only_negative_owner_pressure() {
+        assert_eq!(owner_pressure(-5.0, true), 5.0);
+        assert_eq!(owner_pressure(-5.0, false), -5.0);
+        assert_eq!(owner_pressure(5.0, true), 5.0);
+    }
 }

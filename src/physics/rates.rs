@@ -12,7 +12,9 @@
 //! itself and contribute exactly zero); [`compute_rates_scalar`] is the reference with the
 //! same pair functions over the unpadded rows.
 
+use super::shifting::{self, ShiftPair, ShiftSums};
 use super::{continuity, density_diffusion, pressure, viscosity, Model};
+use crate::boundaries::walls::WallPhaseState;
 use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::{Kind, Particles};
 use crate::simd::{lane, Lane, Real, LANES};
@@ -152,7 +154,7 @@ pub fn prepare_records<const D: usize>(
             for (k, r) in chunk.iter_mut().enumerate() {
                 let i = c * PARTICLE_CHUNK + k;
                 let wall = particles.kind[i] == Kind::Wall as u8;
-                let rho = particles.rho_kg_m3[i];
+                let rho = particles.rho_kg_m3[i] as f32;
                 let mut rec = NeighbourRecord::default();
                 for a in 0..D {
                     let v = particles.vel_m_s[a][i];
@@ -185,9 +187,18 @@ struct Owner<T, const D: usize> {
     vel: [T; D],
     rho: T,
     p: T,
+    /// p_i as it enters the pressure gradient (sign flipped by tensile-instability control).
+    p_momentum: T,
+    vol: T,
     mu: T,
     diffusion: T,
     form: density_diffusion::Form,
+    /// Gravity, when a hydrostatic correction uses it.
+    gravity: Option<[T; D]>,
+    /// The diffusion subtracts each pair's hydrostatic difference.
+    diffusion_hydrostatic: bool,
+    /// The pressure gradient continues cross-phase pressures hydrostatically.
+    interface_hydrostatic: bool,
 }
 
 /// Row sums of one particle: ρ_i a_i without body force, and dρ_i/dt.
@@ -206,23 +217,41 @@ struct Neighbour<T, const D: usize> {
     vol: T,
     /// Viscosity; negative marks a wall.
     mu: T,
+    /// Shifting only: 1 for a real neighbour, 0 for a padding lane.
+    real: T,
+    /// Shifting only: 1 for a neighbour of the owner's phase or a wall, 0 otherwise.
+    own_side: T,
 }
 
 /// One pair's contributions (generic: the scalar and the lane loop share it).
+/// With `SHIFT`, also the shifting sums of the step's first evaluation.
 #[inline(always)]
-fn accumulate<T: Real, const D: usize>(
+fn accumulate<T: Real, const D: usize, const SHIFT: bool>(
     model: &Model<D>,
     eps_h2: T,
     own: &Owner<T, D>,
     nb: &Neighbour<T, D>,
     sums: &mut Sums<T, D>,
+    shift: &mut ShiftSums<T, D>,
 ) {
     let dx = &nb.dx;
     let mut r2 = dx[0] * dx[0];
     for a in 1..D {
         r2 += dx[a] * dx[a];
     }
-    let f = model.kernel.grad_factor(r2.square_root());
+    let r = r2.square_root();
+    let f = model.kernel.grad_factor(r);
+    if SHIFT {
+        let pair = ShiftPair {
+            w: model.kernel.w(r) * nb.real,
+            grad_w: std::array::from_fn(|a| f * dx[a]),
+            vol: nb.vol,
+            own_side: nb.own_side,
+            du: std::array::from_fn(|a| nb.visc_vel[a] - own.vel[a]),
+            dp: nb.p - own.p,
+        };
+        shifting::accumulate(&model.shifting, &pair, shift);
+    }
     // Padding lanes have r = 0: the floor keeps s = 0 there when ε = 0.
     let s = f * r2 / (r2 + eps_h2).maximum(T::splat(f32::MIN_POSITIVE));
     let mut u_dot_r = (own.vel[0] - nb.vel[0]) * dx[0];
@@ -230,9 +259,44 @@ fn accumulate<T: Real, const D: usize>(
         u_dot_r += (own.vel[a] - nb.vel[a]) * dx[a];
     }
     sums.drho += continuity::pair(own.rho, nb.vol, f, u_dot_r);
-    let target = density_diffusion::target(&own.form, own.rho, own.p, nb.rho, nb.p);
-    sums.drho += density_diffusion::pair(own.diffusion, own.rho, target, nb.vol, s);
-    let pf = pressure::pair(own.p, nb.p, nb.vol, f);
+    // Hydrostatic terms (gravity only; walls count as the owner's phase): g·r_ij and ρ_j.
+    let (g_dot_r, rho_j) = match &own.gravity {
+        None => (T::splat(0.0), nb.rho),
+        Some(g) => {
+            let mut g_dot_r = g[0] * dx[0];
+            for a in 1..D {
+                g_dot_r += g[a] * dx[a];
+            }
+            (g_dot_r, nb.mu.negative_select(own.rho, nb.rho))
+        }
+    };
+    // Diffusion: the neighbour's pressure less the pair's hydrostatic difference
+    // ρ̄_ij g·(r_j − r_i).
+    let p_j = if own.diffusion_hydrostatic {
+        nb.p + (own.rho + rho_j) * T::splat(0.5) * g_dot_r
+    } else {
+        nb.p
+    };
+    let difference = density_diffusion::difference(&own.form, own.rho, own.p, nb.rho, p_j);
+    sums.drho += density_diffusion::pair(own.diffusion, difference, nb.vol, s);
+    // Momentum: a cross-phase neighbour's pressure continued through the owner's phase to
+    // the pair midpoint (see `pressure`); zero for a same-phase pair at rest density.
+    let p_j = if own.interface_hydrostatic {
+        nb.p - (own.rho - rho_j) * T::splat(0.5) * g_dot_r
+    } else {
+        nb.p
+    };
+    let pf = pressure::pair(
+        model.pressure_gradient,
+        own.p_momentum,
+        p_j,
+        own.rho,
+        nb.rho,
+        own.vol,
+        nb.vol,
+        nb.mu,
+        f,
+    );
     // A wall neighbour takes the owner's viscosity (METHOD C.2).
     let mu_j = nb.mu.negative_select(own.mu, nb.mu);
     let vf = viscosity::pair(own.mu, mu_j, nb.vol, s);
@@ -253,18 +317,41 @@ pub struct RateInputs<'a, const D: usize> {
     pub periodicity: &'a Periodicity<D>,
     /// Model constants.
     pub model: &'a Model<D>,
+    /// Per-phase wall states by particle index (empty for a single phase): a wall neighbour
+    /// shows the owner's phase its own extrapolation (see [`crate::boundaries::walls`]).
+    pub wall_by_phase: &'a [WallPhaseState],
 }
 
 impl<const D: usize> RateInputs<'_, D> {
+    /// (p, ρ) of neighbour j as the owner of `phase` sees it.
+    #[inline(always)]
+    fn seen(&self, j: usize, phase: u8, rec: &NeighbourRecord<D>) -> [f32; 2] {
+        if rec.head[MU] < 0.0 {
+            if let Some(s) = self.wall_by_phase.get(j) {
+                return s[phase as usize];
+            }
+        }
+        [rec.head[P], rec.head[RHO]]
+    }
+
     fn owner<T: Real>(&self, i: usize) -> Owner<T, D> {
         let r = &self.records[i];
+        let phase = self.particles.phase[i];
         Owner {
             vel: std::array::from_fn(|a| T::splat(r.vel(a))),
             rho: T::splat(r.head[RHO]),
             p: T::splat(r.head[P]),
+            p_momentum: T::splat(pressure::owner_pressure(
+                r.head[P],
+                self.model.tensile_instability_control,
+            )),
+            vol: T::splat(r.head[VOL]),
             mu: T::splat(r.head[MU]),
-            diffusion: T::splat(self.model.diffusion_coefficient(self.particles.phase[i])),
-            form: self.model.diffusion_form(self.particles.phase[i]),
+            diffusion: T::splat(self.model.diffusion_coefficient(phase)),
+            form: self.model.diffusion_form(phase),
+            gravity: self.model.hydrostatic_gravity().map(|g| g.map(T::splat)),
+            diffusion_hydrostatic: self.model.diffusion_hydrostatic(),
+            interface_hydrostatic: self.model.interface_hydrostatic(),
         }
     }
 
@@ -277,10 +364,11 @@ impl<const D: usize> RateInputs<'_, D> {
         }
     }
 
-    /// SIMD rate of particle i.
+    /// SIMD rate of particle i; with `SHIFT` also its shifting sums.
     #[inline]
-    fn rate_lanes(&self, i: usize) -> Rate<D> {
+    fn rate_lanes<const SHIFT: bool>(&self, i: usize) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
+        let phase = p.phase[i];
         let own = self.owner::<Lane>(i);
         let eps_h2 =
             Lane::splat(viscosity::SINGULARITY_EPS * (self.model.kernel.h_m as f32).powi(2));
@@ -289,6 +377,7 @@ impl<const D: usize> RateInputs<'_, D> {
             force: [Lane::ZERO; D],
             drho: Lane::ZERO,
         };
+        let mut shift = ShiftSums::<Lane, D>::zero();
         for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
             let mut dx = [[0.0f32; LANES]; D];
             for l in 0..LANES {
@@ -297,7 +386,22 @@ impl<const D: usize> RateInputs<'_, D> {
                     dx[a][l] = self.periodicity.delta(xi[a], p.pos_m[a][j], a) as f32;
                 }
             }
-            let rec = gather_records(self.records, js);
+            let mut rec = gather_records(self.records, js);
+            if !self.wall_by_phase.is_empty() && rec.mu.simd_lt(Lane::ZERO).any() {
+                let (mut pj, mut rhoj) = (rec.p.to_array(), rec.rho.to_array());
+                for l in 0..LANES {
+                    let j = js[l] as usize;
+                    [pj[l], rhoj[l]] = self.seen(j, phase, &self.records[j]);
+                }
+                (rec.p, rec.rho) = (lane(pj), lane(rhoj));
+            }
+            let (real, own_side) = if SHIFT {
+                let real = std::array::from_fn(|l| f32::from(u8::from(js[l] as usize != i)));
+                let own_side = std::array::from_fn(|l| self.own_side(phase, js[l] as usize));
+                (lane(real), lane(own_side))
+            } else {
+                (Lane::ZERO, Lane::ZERO)
+            };
             let nb = Neighbour {
                 dx: dx.map(lane),
                 vel: rec.vel,
@@ -306,18 +410,30 @@ impl<const D: usize> RateInputs<'_, D> {
                 p: rec.p,
                 vol: rec.vol,
                 mu: rec.mu,
+                real,
+                own_side,
             };
-            accumulate(self.model, eps_h2, &own, &nb, &mut sums);
+            accumulate::<Lane, D, SHIFT>(self.model, eps_h2, &own, &nb, &mut sums, &mut shift);
         }
-        self.finish(
+        let rate = self.finish(
             i,
             sums.force.map(|f| f.reduce_add()),
             sums.drho.reduce_add(),
-        )
+        );
+        (rate, shift.reduce())
     }
 
-    /// Scalar reference rate of particle i (unpadded row, same pair functions).
-    fn rate_scalar(&self, i: usize) -> Rate<D> {
+    /// 1 if neighbour j is of the owner's phase or a wall, else 0.
+    #[inline(always)]
+    fn own_side(&self, phase: u8, j: usize) -> f32 {
+        let p = self.particles;
+        f32::from(u8::from(
+            p.phase[j] == phase || p.kind[j] == Kind::Wall as u8,
+        ))
+    }
+
+    /// Scalar reference of [`Self::rate_lanes`] (unpadded row, same pair functions).
+    fn rate_scalar<const SHIFT: bool>(&self, i: usize) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
         let own = self.owner::<f32>(i);
         let eps_h2 = viscosity::SINGULARITY_EPS * (self.model.kernel.h_m as f32).powi(2);
@@ -325,51 +441,100 @@ impl<const D: usize> RateInputs<'_, D> {
             force: [0.0f32; D],
             drho: 0.0f32,
         };
+        let mut shift = ShiftSums::<f32, D>::zero();
         for &j in self.neighbours.row(i) {
             let j = j as usize;
             let r = &self.records[j];
             let dx: [f32; D] = std::array::from_fn(|a| {
                 self.periodicity.delta(p.pos_m[a][i], p.pos_m[a][j], a) as f32
             });
+            let [p_j, rho_j] = self.seen(j, p.phase[i], r);
             let nb = Neighbour {
                 dx,
                 vel: std::array::from_fn(|a| r.vel(a)),
                 visc_vel: std::array::from_fn(|a| r.visc_vel(a)),
-                rho: r.head[RHO],
-                p: r.head[P],
+                rho: rho_j,
+                p: p_j,
                 vol: r.head[VOL],
                 mu: r.head[MU],
+                real: 1.0,
+                own_side: self.own_side(p.phase[i], j),
             };
-            accumulate(self.model, eps_h2, &own, &nb, &mut sums);
+            accumulate::<f32, D, SHIFT>(self.model, eps_h2, &own, &nb, &mut sums, &mut shift);
         }
-        self.finish(i, sums.force, sums.drho)
+        (self.finish(i, sums.force, sums.drho), shift)
     }
 }
 
-fn for_integrated<const D: usize, F>(inputs: &RateInputs<'_, D>, out: &mut Vec<Rate<D>>, rate: F)
-where
-    F: Fn(usize) -> Rate<D> + Sync,
+fn for_integrated<const D: usize, F>(
+    inputs: &RateInputs<'_, D>,
+    out: &mut Vec<Rate<D>>,
+    shift_out: Option<&mut Vec<ShiftSums<f32, D>>>,
+    rate: F,
+) where
+    F: Fn(usize) -> (Rate<D>, ShiftSums<f32, D>) + Sync,
 {
     let n = inputs.particles.len();
     out.resize(n, Rate::default());
     let kind = &inputs.particles.kind;
-    out.par_chunks_mut(PARTICLE_CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            for (k, o) in chunk.iter_mut().enumerate() {
-                let i = c * PARTICLE_CHUNK + k;
-                let integrated = Kind::from_code(kind[i]).is_some_and(Kind::is_integrated);
-                *o = if integrated { rate(i) } else { Rate::default() };
-            }
-        });
+    let integrated = |i: usize| Kind::from_code(kind[i]).is_some_and(Kind::is_integrated);
+    match shift_out {
+        None => out
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                for (k, o) in chunk.iter_mut().enumerate() {
+                    let i = c * PARTICLE_CHUNK + k;
+                    *o = if integrated(i) {
+                        rate(i).0
+                    } else {
+                        Rate::default()
+                    };
+                }
+            }),
+        Some(shift) => {
+            shift.resize(n, ShiftSums::zero());
+            out.par_chunks_mut(PARTICLE_CHUNK)
+                .zip(shift.par_chunks_mut(PARTICLE_CHUNK))
+                .enumerate()
+                .for_each(|(c, (chunk, shift_chunk))| {
+                    for (k, (o, s)) in chunk.iter_mut().zip(shift_chunk).enumerate() {
+                        let i = c * PARTICLE_CHUNK + k;
+                        (*o, *s) = if integrated(i) {
+                            rate(i)
+                        } else {
+                            (Rate::default(), ShiftSums::zero())
+                        };
+                    }
+                });
+        }
+    }
 }
 
 /// du/dt and dρ/dt of every integrated particle (SIMD). Others get zero rates.
 pub fn compute_rates<const D: usize>(inputs: &RateInputs<'_, D>, out: &mut Vec<Rate<D>>) {
-    for_integrated(inputs, out, |i| inputs.rate_lanes(i));
+    for_integrated(inputs, out, None, |i| inputs.rate_lanes::<false>(i));
 }
 
 /// Scalar reference of [`compute_rates`].
 pub fn compute_rates_scalar<const D: usize>(inputs: &RateInputs<'_, D>, out: &mut Vec<Rate<D>>) {
-    for_integrated(inputs, out, |i| inputs.rate_scalar(i));
+    for_integrated(inputs, out, None, |i| inputs.rate_scalar::<false>(i));
+}
+
+/// [`compute_rates`] plus the shifting sums of every integrated particle, in the same pass.
+pub fn compute_rates_and_shift_sums<const D: usize>(
+    inputs: &RateInputs<'_, D>,
+    out: &mut Vec<Rate<D>>,
+    shift: &mut Vec<ShiftSums<f32, D>>,
+) {
+    for_integrated(inputs, out, Some(shift), |i| inputs.rate_lanes::<true>(i));
+}
+
+/// Scalar reference of [`compute_rates_and_shift_sums`].
+pub fn compute_rates_and_shift_sums_scalar<const D: usize>(
+    inputs: &RateInputs<'_, D>,
+    out: &mut Vec<Rate<D>>,
+    shift: &mut Vec<ShiftSums<f32, D>>,
+) {
+    for_integrated(inputs, out, Some(shift), |i| inputs.rate_scalar::<true>(i));
 }

@@ -1,6 +1,7 @@
 //! Reference solutions and the metrics that compare a run against them.
 
 pub mod co_current;
+pub mod hydrostatic;
 pub mod poiseuille;
 
 use crate::particles::{Kind, Particles};

@@ -35,7 +35,7 @@ FILE_RE = re.compile(r"^particles_(\d{6,})\.h5part$")
 
 # dataset -> (numpy kind, itemsize, units); positions/velocities added per dimension.
 COMMON = {
-    "rho": ("f", 4, "kg/m^3"),
+    "rho": ("f", 8, "kg/m^3"),
     "p": ("f", 4, "Pa"),
     "mass": ("f", 4, "kg"),
     "phase": ("u", 1, "1"),
