@@ -6,7 +6,6 @@
 //! each wall's layer count on its face that lie outside the domain, so corners between two
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
-use crate::case::schema::RegionSpec;
 use crate::case::schema::{
     DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec,
 };
@@ -257,12 +256,7 @@ fn fill_at<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> Option<(u8, [f3
         return Some((0, [0.0; D]));
     }
     for fill in &case.file.fills {
-        let covered = match &fill.region {
-            None => true,
-            Some(RegionSpec::Box { lower_m, upper_m }) => {
-                (0..D).all(|a| x[a] >= lower_m[a] && x[a] < upper_m[a])
-            }
-        };
+        let covered = fill.region.as_ref().is_none_or(|r| r.contains(x));
         if covered {
             let phase = case.phases.iter().position(|p| p.name == fill.phase)? as u8;
             let vel = fill

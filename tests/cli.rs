@@ -688,6 +688,13 @@ fn bad_phase_regions_and_properties_are_rejected() {
     )
     .expect_code(EXIT_BAD_INPUT)
     .expect_error(&[&shown, "fill", "gap"]);
+    // Cylinders are 3D regions.
+    check(
+        &case,
+        &["fill.1.region={shape=\"cylinder\",axis=\"x\",centre_m=[5e-4,0.0],radius_m=1e-4}"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&[&shown, "fill[1].region.shape", "3D"]);
     check(&case, &["fill.0.phase=steam"])
         .expect_code(EXIT_BAD_INPUT)
         .expect_error(&[&shown, "fill[0].phase", "steam"]);

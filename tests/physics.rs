@@ -726,3 +726,39 @@ fn damped_start_removes_kinetic_energy_at_its_rate() {
         "damped/undamped kinetic energy {ratio:e}, exp(-2t/τ) = {expected:e} at t = {elapsed:e} s"
     );
 }
+
+#[test]
+fn cylinder_and_shell_regions_fill_a_3d_core_annular_layout() {
+    // A core of radius 0.3 mm around the line (y, z) = (0.5 mm, 0.1 mm) along x, the rest of
+    // the box in a shell around it: each particle's phase follows its distance from the axis.
+    let text = format!(
+        "{POISEUILLE_3D}\n{}",
+        r#"
+[[phase]]
+name = "core"
+rest_density_kg_m3 = 800.0
+dynamic_viscosity_pa_s = 1.0e-3
+[[fill]]
+phase = "core"
+region = { shape = "cylinder", axis = "x", centre_m = [5.0e-4, 1.0e-4], radius_m = 3.0e-4 }
+[[fill]]
+phase = "water"
+region = { shape = "cylinder", axis = "x", centre_m = [5.0e-4, 1.0e-4], radius_m = 1.0, inner_radius_m = 3.0e-4 }
+"#
+    );
+    let case = resolve(&text, &[]);
+    let s = setup::build::<3>(&case);
+    let p = &s.particles;
+    let (mut core, mut water) = (0, 0);
+    for i in (0..p.len()).filter(|&i| p.kind[i] == 0) {
+        let r = (p.pos_m[1][i] - 5.0e-4).hypot(p.pos_m[2][i] - 1.0e-4);
+        let want = if r < 3.0e-4 { 1 } else { 0 };
+        assert_eq!(p.phase[i], want, "particle at r = {r} m");
+        if want == 1 {
+            core += 1;
+        } else {
+            water += 1;
+        }
+    }
+    assert!(core > 0 && water > 0, "core {core}, water {water}");
+}

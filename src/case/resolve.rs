@@ -444,9 +444,38 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 format!("no phase named `{}`", fill.phase),
             ));
         }
-        if let Some(RegionSpec::Box { lower_m, upper_m }) = &fill.region {
-            check_vector(f, &format!("fill[{k}].region.lower_m"), lower_m, d)?;
-            check_vector(f, &format!("fill[{k}].region.upper_m"), upper_m, d)?;
+        match &fill.region {
+            None => {}
+            Some(RegionSpec::Box { lower_m, upper_m }) => {
+                check_vector(f, &format!("fill[{k}].region.lower_m"), lower_m, d)?;
+                check_vector(f, &format!("fill[{k}].region.upper_m"), upper_m, d)?;
+            }
+            Some(RegionSpec::Cylinder {
+                centre_m,
+                radius_m,
+                inner_radius_m,
+                ..
+            }) => {
+                if d != 3 {
+                    return Err(invalid(
+                        f,
+                        format!("fill[{k}].region.shape"),
+                        "a cylinder needs a 3D case (in 2D a band is a box)",
+                    ));
+                }
+                check_vector(f, &format!("fill[{k}].region.centre_m"), centre_m, 2)?;
+                check_positive(f, &format!("fill[{k}].region.radius_m"), *radius_m)?;
+                if !(inner_radius_m.is_finite()
+                    && *inner_radius_m >= 0.0
+                    && inner_radius_m < radius_m)
+                {
+                    return Err(invalid(
+                        f,
+                        format!("fill[{k}].region.inner_radius_m"),
+                        format!("must lie in [0, radius_m = {radius_m}), got {inner_radius_m}"),
+                    ));
+                }
+            }
         }
         if let Some(v) = &fill.velocity_m_s {
             check_vector(f, &format!("fill[{k}].velocity_m_s"), v, d)?;
@@ -745,32 +774,11 @@ fn check_fill_regions(
     upper: &[f64],
     dx: f64,
 ) -> Result<(), CaseError> {
-    let d = lower.len();
-    let boxes: Vec<(Vec<f64>, Vec<f64>)> = file
-        .fills
-        .iter()
-        .map(|fill| match &fill.region {
-            Some(RegionSpec::Box { lower_m, upper_m }) => (lower_m.clone(), upper_m.clone()),
-            None => (lower.to_vec(), upper.to_vec()),
-        })
-        .collect();
-    for k in 0..boxes.len() {
-        for j in 0..k {
-            let overlap = (0..d).all(|a| {
-                boxes[k].0[a].max(boxes[j].0[a]) < boxes[k].1[a].min(boxes[j].1[a]) - 1e-9 * dx
-            });
-            if overlap {
-                return Err(invalid(
-                    f,
-                    format!("fill[{k}].region"),
-                    format!("overlaps fill[{j}]: each point of the domain belongs to one phase"),
-                ));
-            }
-        }
-    }
-    if boxes.is_empty() {
+    if file.fills.is_empty() {
         return Ok(());
     }
+    // Every lattice point (the initial particle positions) must lie in exactly one region.
+    let d = lower.len();
     let n: Vec<usize> = (0..d)
         .map(|a| ((upper[a] - lower[a]) / dx).round() as usize)
         .collect();
@@ -784,17 +792,33 @@ fn check_fill_regions(
                 lower[a] + (c as f64 + 0.5) * dx
             })
             .collect();
-        let covered = boxes
+        let covering: Vec<usize> = file
+            .fills
             .iter()
-            .any(|(lo, hi)| (0..d).all(|a| x[a] >= lo[a] && x[a] < hi[a]));
-        if !covered {
-            return Err(invalid(
-                f,
-                "fill",
-                format!(
-                    "the fill regions leave a gap: no region covers the lattice point {x:?} m; cover the whole domain"
-                ),
-            ));
+            .enumerate()
+            .filter(|(_, fill)| fill.region.as_ref().is_none_or(|r| r.contains(&x)))
+            .map(|(i, _)| i)
+            .collect();
+        match covering.as_slice() {
+            [] => {
+                return Err(invalid(
+                    f,
+                    "fill",
+                    format!(
+                        "the fill regions leave a gap: no region covers the lattice point {x:?} m; cover the whole domain"
+                    ),
+                ))
+            }
+            [_] => {}
+            [j, k, ..] => {
+                return Err(invalid(
+                    f,
+                    format!("fill[{k}].region"),
+                    format!(
+                        "overlaps fill[{j}] at the lattice point {x:?} m: each point of the domain belongs to one phase"
+                    ),
+                ))
+            }
         }
     }
     Ok(())

@@ -130,13 +130,74 @@ pub struct FillSpec {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RegionSpec {
-    /// Axis-aligned box.
+    /// Axis-aligned box, `lower ≤ x < upper` (in 2D a band in y is a box across x).
     Box {
         /// Lower corner [m].
         lower_m: Vec<f64>,
         /// Upper corner [m].
         upper_m: Vec<f64>,
     },
+    /// 3D only: the points whose distance r from a line along `axis` through `centre_m` (the
+    /// two other coordinates, in axis order) has `inner_radius_m ≤ r < radius_m`: a cylinder
+    /// (the core of a pipe) or, with an inner radius, a shell (its annulus).
+    Cylinder {
+        /// `x`, `y` or `z`.
+        axis: AxisSpec,
+        /// The line's other two coordinates [m].
+        centre_m: Vec<f64>,
+        /// Outer radius [m].
+        radius_m: f64,
+        /// Inner radius [m] (default 0).
+        #[serde(default)]
+        inner_radius_m: f64,
+    },
+}
+
+/// A coordinate axis.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AxisSpec {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z.
+    Z,
+}
+
+impl AxisSpec {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            AxisSpec::X => 0,
+            AxisSpec::Y => 1,
+            AxisSpec::Z => 2,
+        }
+    }
+}
+
+impl RegionSpec {
+    /// Whether the point `x` [m] lies in the region.
+    pub fn contains(&self, x: &[f64]) -> bool {
+        match self {
+            RegionSpec::Box { lower_m, upper_m } => {
+                (0..x.len()).all(|a| x[a] >= lower_m[a] && x[a] < upper_m[a])
+            }
+            RegionSpec::Cylinder {
+                axis,
+                centre_m,
+                radius_m,
+                inner_radius_m,
+            } => {
+                let r2: f64 = (0..x.len())
+                    .filter(|&a| a != axis.index())
+                    .zip(centre_m)
+                    .map(|(a, c)| (x[a] - c).powi(2))
+                    .sum();
+                r2 >= inner_radius_m * inner_radius_m && r2 < radius_m * radius_m
+            }
+        }
+    }
 }
 
 /// A face of the domain box.
