@@ -103,6 +103,8 @@ pub struct Solver<const D: usize> {
     sorted_at_step: Option<u64>,
     /// Number of neighbour builds so far.
     pub builds: u64,
+    /// Share of the half skin the current step may use [m] (see `refresh_neighbours`).
+    skin_used_m: f64,
 }
 
 fn seconds(t: Instant) -> f64 {
@@ -135,6 +137,7 @@ impl<const D: usize> Solver<D> {
             built_at: std::array::from_fn(|_| Vec::new()),
             sorted_at_step: None,
             builds: 0,
+            skin_used_m: 0.0,
         };
         refresh_pressure(&mut solver.particles, &solver.model);
         solver
@@ -251,22 +254,24 @@ impl<const D: usize> Solver<D> {
             .sqrt()
     }
 
-    /// Rebuilds the neighbour rows (after a Morton sort when one is due and `may_sort`) if a
-    /// particle may move farther than half the skin by the end of this step: two particles
-    /// approaching each other could then close a gap the rows do not cover. Mid-step the store
-    /// must not be re-sorted (the rates are indexed like it), so `may_sort` is false there.
-    fn refresh_neighbours(&mut self, may_sort: bool) {
+    /// Rebuilds the neighbour rows (after a Morton sort when one is due) if a particle may
+    /// move farther than half the skin by the end of this step: two particles approaching each
+    /// other could then close a gap the rows do not cover. Records in `skin_used_m` how much
+    /// of the half skin this step may use (displacement since the build plus the step's
+    /// motion margin).
+    fn refresh_neighbours(&mut self) {
         let (u_max, _) = max_speed_and_acceleration(&self.particles, &self.rates);
         let margin = 1.5 * u_max * self.dt_s;
-        let stale = self.options.skin_m <= 0.0
-            || self.max_displacement_since_build() + margin > 0.5 * self.options.skin_m;
+        let used = self.max_displacement_since_build() + margin;
+        let stale = self.options.skin_m <= 0.0 || used > 0.5 * self.options.skin_m;
+        self.skin_used_m = used;
         if !stale {
             return;
         }
         let sort_due = self
             .sorted_at_step
             .is_none_or(|s| self.step >= s + self.options.sort_interval_steps);
-        if sort_due && may_sort {
+        if sort_due {
             let t = Instant::now();
             self.sort();
             self.sorted_at_step = Some(self.step);
@@ -274,17 +279,18 @@ impl<const D: usize> Solver<D> {
         }
         let t = Instant::now();
         self.build_neighbours();
+        self.skin_used_m = margin;
         self.stage_times.neighbours_s += seconds(t);
     }
 
     /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
     /// unphysical (the state is kept for a final snapshot).
     pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
-        self.refresh_neighbours(true);
+        self.refresh_neighbours();
 
         let shifting_on = self.model.shifting.is_on();
         self.evaluate_with(shifting_on);
-        let t = Instant::now();
+        let mut t = Instant::now();
         let (u_max, a_max) = max_speed_and_acceleration(&self.particles, &self.rates);
         let mut dt = time_step(&self.model, &self.options.time_step, u_max, a_max);
         let remaining = t_limit_s - self.time_s;
@@ -298,7 +304,7 @@ impl<const D: usize> Solver<D> {
                 u_max_m_s: u_max as f32,
                 h_m: self.model.kernel.h_m as f32,
             };
-            shifting::compute(
+            let max_shift_m = shifting::compute(
                 &self.particles,
                 &self.model,
                 &self.shift_sums,
@@ -311,8 +317,19 @@ impl<const D: usize> Solver<D> {
                 &self.periodicity,
                 &self.shifts,
             );
-            // The rows must still cover the shifted positions through the rest of the step.
-            self.refresh_neighbours(false);
+            // The rows must still cover the shifted positions through the rest of the step
+            // (a bound: no particle moved more than the largest shift). Without a skin they
+            // are rebuilt once per step anyway; mid-step the store is not re-sorted (the rates
+            // are indexed like it).
+            let skin = self.options.skin_m;
+            if skin > 0.0 && self.skin_used_m + max_shift_m > 0.5 * skin {
+                self.stage_times.update_s += seconds(t);
+                t = Instant::now();
+                self.build_neighbours();
+                self.skin_used_m = 0.0;
+                self.stage_times.neighbours_s += seconds(t);
+                t = Instant::now();
+            }
         }
         self.integrator.predict(
             &mut self.particles,

@@ -21,6 +21,8 @@
 //!
 //! [chart]                                        # optional
 //! x_axis = "smoothing_length_ratio"              # default: the last axis
+//! cell_entry = "poiseuille_steady_max"           # value in a completed run's cell (default:
+//!                                                # the run's largest validation value)
 //! ```
 //!
 //! Unknown keys are rejected. Every override uses the `--set KEY=VALUE` syntax
@@ -182,6 +184,9 @@ pub struct Study {
     pub axes: Vec<Axis>,
     /// Axis drawn along the chart's x (index into `axes`).
     pub chart_x_axis: usize,
+    /// Validation entry whose value a completed run's cell shows (`chart.cell_entry`; default:
+    /// the largest validation value of the run, whatever its metric).
+    pub chart_cell_entry: Option<String>,
 }
 
 /// One point of the grid.
@@ -339,9 +344,18 @@ impl RunRecord {
         }
     }
 
-    /// The text of this run's chart cell.
-    pub fn cell_text(&self) -> String {
-        match (self.status, &self.failure, self.max_validation_error) {
+    /// The text of this run's chart cell: for a completed run the value of validation entry
+    /// `entry` (or the largest validation value without one).
+    pub fn cell_text(&self, entry: Option<&str>) -> String {
+        let value = match entry {
+            Some(name) => self
+                .validation
+                .iter()
+                .find(|v| v.name == name)
+                .map(|v| v.value),
+            None => self.max_validation_error,
+        };
+        match (self.status, &self.failure, value) {
             (Status::Completed, _, Some(e)) => format!("{e:.2e}"),
             (Status::Diverged, Some(u), _) => format!("t = {:.2e} s", u.time_s),
             (status, _, _) => status.name().to_string(),
@@ -396,7 +410,7 @@ impl SweepOptions {
 /// Keys of a study file.
 const STUDY_KEYS: [&str; 6] = ["name", "description", "base_case", "set", "axis", "chart"];
 /// Keys of its `[chart]` table.
-const CHART_KEYS: [&str; 1] = ["x_axis"];
+const CHART_KEYS: [&str; 2] = ["x_axis", "cell_entry"];
 
 #[derive(Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -468,11 +482,14 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             ))
         }
     };
-    let x_axis = match table.get("chart") {
-        None => None,
+    let (x_axis, chart_cell_entry) = match table.get("chart") {
+        None => (None, None),
         Some(toml::Value::Table(chart)) => {
             expect_keys(path, Some("chart"), chart, &CHART_KEYS)?;
-            string(path, "chart.x_axis", chart.get("x_axis"))?
+            (
+                string(path, "chart.x_axis", chart.get("x_axis"))?,
+                string(path, "chart.cell_entry", chart.get("cell_entry"))?,
+            )
         }
         Some(_) => return Err(invalid(path, "chart", "expected a table: [chart]")),
     };
@@ -564,6 +581,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
         set,
         axes,
         chart_x_axis,
+        chart_cell_entry,
     };
     let mut seen = HashSet::new();
     if let Some(p) = study
@@ -1167,7 +1185,7 @@ pub fn outcome_chart(study: &Study, records: &[RunRecord]) -> GridChart {
         if let Some(cell) = cells.get_mut(row * columns.len() + column) {
             *cell = GridCell {
                 color: r.outcome().color(),
-                text: r.cell_text(),
+                text: r.cell_text(study.chart_cell_entry.as_deref()),
             };
         }
     }
@@ -1188,7 +1206,13 @@ pub fn outcome_chart(study: &Study, records: &[RunRecord]) -> GridChart {
         cells,
         legend: Outcome::ALL
             .iter()
-            .map(|o| (o.legend().to_string(), o.color()))
+            .map(|o| {
+                let text = match &study.chart_cell_entry {
+                    Some(entry) => o.legend().replace("max validation error", entry),
+                    None => o.legend().to_string(),
+                };
+                (text, o.color())
+            })
             .collect(),
     }
 }
@@ -1358,8 +1382,9 @@ mod tests {
         assert!(lines[1].contains(",0.05,true,0.2,false,0.2,"));
         assert!(lines[2].contains(",\"bad, \"\"really\"\"\","));
         assert_eq!(records[0].outcome(), Outcome::OutOfTolerance);
-        assert_eq!(records[0].cell_text(), "2.00e-1");
-        assert_eq!(records[1].cell_text(), "invalid");
+        assert_eq!(records[0].cell_text(None), "2.00e-1");
+        assert_eq!(records[0].cell_text(Some("v0")), "5.00e-2");
+        assert_eq!(records[1].cell_text(None), "invalid");
     }
 
     #[test]

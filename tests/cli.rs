@@ -695,6 +695,10 @@ fn bad_phase_regions_and_properties_are_rejected() {
     )
     .expect_code(EXIT_BAD_INPUT)
     .expect_error(&[&shown, "fill[1].region.shape", "3D"]);
+    // A driving force on a phase that does not exist (the case has two).
+    check(&case, &["phase.2.body_acceleration_m_s2=[1.0,0.0]"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["phase.2.body_acceleration_m_s2", "past the end"]);
     check(&case, &["fill.0.phase=steam"])
         .expect_code(EXIT_BAD_INPUT)
         .expect_error(&[&shown, "fill[0].phase", "steam"]);

@@ -29,7 +29,17 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String>
         .or_insert_with(|| Value::Table(Table::new()));
     for (depth, part) in rest.iter().enumerate() {
         let here = parts[..depth + 2].join(".");
-        current = step(current, part).ok_or_else(|| format!("no key `{here}` in the case"))?;
+        let parent = parts[..depth + 1].join(".");
+        let entries = match &*current {
+            Value::Array(a) => Some(a.len()),
+            _ => None,
+        };
+        current = step(current, part).ok_or_else(|| match entries {
+            Some(n) => format!(
+                "no key `{here}` in the case: index {part} is past the end of `{parent}` ({n} entries, counted from 0)"
+            ),
+            None => format!("no key `{here}` in the case"),
+        })?;
     }
     match current {
         Value::Table(t) => {

@@ -20,6 +20,11 @@
 //! part through their extrapolated pressure (METHOD K.18). [`Form`] selects, per owner, how the
 //! neighbour's target density is formed; `molteni_colagrossi` keeps ρ_j across phases (the
 //! simpler method that smears the interface).
+//!
+//! Hydrostatic correction (`hydrostatic_correction`, default on, only with gravity; Fourtakas
+//! et al. 2019's idea in pressure form): p_j is replaced by `p_j + ρ̄_ij g·r_ij` (ρ̄_ij the pair's
+//! mean density, walls counted as the owner's phase), so a fluid at hydrostatic rest has no
+//! diffusion flux even across the kinked pressure profile of an interface.
 
 use super::eos::{Eos, EosKind};
 use crate::simd::Real;

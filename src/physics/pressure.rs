@@ -20,6 +20,13 @@
 //! of order g instead of (ρ_1/ρ_2) g. For a wall neighbour, ρ_j is taken as ρ_i (the wall acts as
 //! the owner's own phase), which recovers the `sum` form against walls.
 //!
+//! Hydrostatic continuation across an interface (`physics.hydrostatic_interface`, with gravity
+//! and several phases; applied where the rate loop forms the pair): the neighbour's pressure
+//! enters as `p_j − ½(ρ_i − ρ_j) g·r_ij`, its pressure continued through the owner's phase to
+//! the pair midpoint. At rest under gravity a heavy particle then sees a light neighbour as
+//! heavy fluid would weigh there, and vice versa; for a same-phase pair the term vanishes to
+//! first order. It is symmetric in i and j, so the pair force stays antisymmetric.
+//!
 //! Tensile-instability control (Sun et al. 2018, `physics.tensile_instability_control`): an owner
 //! with p_i < 0 uses (p_j − p_i) in place of (p_i + p_j), i.e. its own pressure enters with the
 //! opposite sign; with a sufficient background pressure it never triggers.

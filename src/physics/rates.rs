@@ -8,6 +8,11 @@
 //! vectors and transposed ([`gather_records`]). Positions stay `f64` in the store; the pair difference is folded to the
 //! nearest periodic image and converted to `f32`.
 //!
+//! [`compute_rates_and_shift_sums`] is the same pass with the particle-shifting sums of
+//! [`super::shifting`] (∇C, the colour gradient, the own-phase kernel fraction, ∇u, ∇p)
+//! accumulated alongside (a const generic: the plain pass carries none of it). With several
+//! phases a wall neighbour's (p, ρ) is replaced by its per-phase state for the owner's phase.
+//!
 //! [`compute_rates`] is the SIMD version (rows padded to [`LANES`], padding lanes point at i
 //! itself and contribute exactly zero); [`compute_rates_scalar`] is the reference with the
 //! same pair functions over the unpadded rows.
@@ -397,8 +402,15 @@ impl<const D: usize> RateInputs<'_, D> {
             }
             let (real, own_side) = if SHIFT {
                 let real = std::array::from_fn(|l| f32::from(u8::from(js[l] as usize != i)));
-                let own_side = std::array::from_fn(|l| self.own_side(phase, js[l] as usize));
-                (lane(real), lane(own_side))
+                // One phase: every neighbour is on the owner's side (no per-lane lookups).
+                let own_side = if self.model.phases.len() == 1 {
+                    Lane::splat(1.0)
+                } else {
+                    lane(std::array::from_fn(|l| {
+                        self.own_side(phase, js[l] as usize)
+                    }))
+                };
+                (lane(real), own_side)
             } else {
                 (Lane::ZERO, Lane::ZERO)
             };

@@ -271,19 +271,19 @@ pub fn shift<const D: usize>(
 }
 
 /// δr_i and the corrections of every fluid particle (others get none) into `out`; `sums` come
-/// from the step's first rate pass.
+/// from the step's first rate pass. Returns the largest |δr_i| [m].
 pub fn compute<const D: usize>(
     particles: &Particles<D>,
     model: &Model<D>,
     sums: &[ShiftSums<f32, D>],
     step: &StepState,
     out: &mut Vec<Shift<D>>,
-) {
+) -> f64 {
     let n = particles.len();
     out.clear();
     if !model.shifting.is_on() || sums.len() != n {
         out.resize(n, Shift::default());
-        return;
+        return 0.0;
     }
     let self_w = model.kernel.w(0.0f32);
     let fluid = Kind::Fluid as u8;
@@ -299,6 +299,9 @@ pub fn compute<const D: usize>(
         let vol = p.mass_kg[i] / p.rho_kg_m3[i] as f32;
         shift(&model.shifting, &sums[i], speed, self_w * vol, step)
     }));
+    out.par_iter()
+        .map(|s| norm(&s.dr) as f64)
+        .reduce(|| 0.0, f64::max)
 }
 
 /// Moves the particles by their shifts and applies the Taylor corrections: velocity; pressure,
