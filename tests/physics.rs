@@ -502,7 +502,8 @@ fn hydrostatic_initial_pressure_matches_the_two_layer_solution() {
     let text = include_str!("../cases/hydrostatic_two_layer.toml");
     let case = resolve(text, &[]);
     let s = setup::build::<2>(&case);
-    let (g, h, h1, pb) = (9.81, 0.1, 0.05, 2000.0);
+    let (g, h, h1) = (9.81, 0.1, 0.05);
+    let pb = case.file.physics.background_pressure_pa;
     let (rho1, rho2) = (1000.0, 1.0);
     let mut checked = 0;
     for i in 0..s.particles.len() {
