@@ -113,11 +113,9 @@ impl<const D: usize> Model<D> {
         }
     }
 
-    /// Gravity, if it is not zero and a hydrostatic correction uses it.
+    /// Gravity, if a hydrostatic correction uses it (both require non-zero gravity).
     pub fn hydrostatic_gravity(&self) -> Option<[f32; D]> {
-        let any = self.gravity_m_s2.iter().any(|&g| g != 0.0);
-        (any && (self.diffusion_hydrostatic() || self.interface_hydrostatic()))
-            .then_some(self.gravity_m_s2)
+        (self.diffusion_hydrostatic() || self.interface_hydrostatic()).then_some(self.gravity_m_s2)
     }
 
     /// Whether the Zheng–Chen diffusion subtracts each pair's hydrostatic difference.
