@@ -9,10 +9,12 @@
 //! and numpy; without them that part is skipped with a note, unless `PIPESPH_REQUIRE_H5PY=1`
 //! (set in CI), which turns the skip into a failure.
 
+mod common;
+
+use common::{pipesph, repo, Run};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::process::Command;
 use std::sync::OnceLock;
 
 const EXIT_OK: i32 = 0;
@@ -26,14 +28,6 @@ const DIVERGING: &str = "phase.0.body_acceleration_m_s2=[1e3,0.0]";
 /// Fields a health-check failure can name (src/diagnostics.rs).
 const FAILURE_FIELDS: [&str; 4] = ["rho_kg_m3", "p_pa", "vel_m_s", "pos_m"];
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pipesph"))
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn poiseuille() -> PathBuf {
     repo().join("cases").join("poiseuille_2d.toml")
 }
@@ -42,98 +36,8 @@ fn fixture(name: &str) -> PathBuf {
     repo().join("tests").join("fixtures").join(name)
 }
 
-/// A fresh, not yet existing folder under the system temp dir.
 fn unique_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos());
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "pipesph-cli-{tag}-{}-{nanos}-{n}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-/// What one invocation did.
-struct Run {
-    what: String,
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-impl Run {
-    fn describe(&self) -> String {
-        format!(
-            "`{}` exited with {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.what, self.code, self.stdout, self.stderr
-        )
-    }
-
-    fn expect_code(&self, code: i32) -> &Self {
-        assert_eq!(
-            self.code,
-            Some(code),
-            "expected exit status {code}\n{}",
-            self.describe()
-        );
-        self
-    }
-
-    /// Asserts a clean error report: one paragraph on stderr starting with `error:`, no panic,
-    /// no backtrace, containing each of `needles` (case-sensitive).
-    fn expect_error(&self, needles: &[&str]) -> &Self {
-        let err = self.stderr.trim();
-        assert!(
-            err.starts_with("error:"),
-            "stderr must start with `error:`\n{}",
-            self.describe()
-        );
-        assert!(
-            !err.lines().any(|l| l.trim().is_empty()),
-            "the error must be one paragraph (no blank lines)\n{}",
-            self.describe()
-        );
-        for bad in ["panicked", "stack backtrace", "RUST_BACKTRACE"] {
-            assert!(
-                !self.stderr.contains(bad),
-                "stderr contains `{bad}`\n{}",
-                self.describe()
-            );
-        }
-        for needle in needles {
-            assert!(
-                err.contains(needle),
-                "the error message must contain `{needle}`\n{}",
-                self.describe()
-            );
-        }
-        self
-    }
-}
-
-fn invoke(args: &[&str], env: &[(&str, &str)]) -> Run {
-    let mut cmd = bin();
-    cmd.args(args);
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    let out: Output = cmd
-        .output()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", env!("CARGO_BIN_EXE_pipesph")));
-    Run {
-        what: format!("pipesph {}", args.join(" ")),
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
-
-fn pipesph(args: &[&str]) -> Run {
-    invoke(args, &[])
+    common::unique_dir("cli", tag)
 }
 
 /// `pipesph check CASE --set ...`.

@@ -4,10 +4,11 @@
 //!
 //! Run in release (`cargo test --release --test sweep`): the smoke study is four short runs.
 
+mod common;
+
+use common::{pipesph, repo, Run};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 const EXIT_OK: i32 = 0;
 const EXIT_BAD_INPUT: i32 = 2;
@@ -22,83 +23,8 @@ const FAILURE_FIELDS: [&str; 4] = ["rho_kg_m3", "p_pa", "vel_m_s", "pos_m"];
 /// Coarse overrides of the Poiseuille case (as in cases/studies/smoke.toml), short end time.
 const COARSE: &str = r#"["particles.spacing_m=1e-4", "domain.upper_m=[8e-4, 1e-3]", "time.end_s=0.05", "time.output_interval_s=0.025"]"#;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// A fresh, not yet existing folder under the system temp dir.
 fn unique_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos());
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "pipesph-sweep-{tag}-{}-{nanos}-{n}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-/// What one invocation did.
-struct Run {
-    what: String,
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-impl Run {
-    fn describe(&self) -> String {
-        format!(
-            "`{}` exited with {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.what, self.code, self.stdout, self.stderr
-        )
-    }
-
-    fn expect_code(&self, code: i32) -> &Self {
-        assert_eq!(
-            self.code,
-            Some(code),
-            "expected exit status {code}\n{}",
-            self.describe()
-        );
-        self
-    }
-
-    /// A clean one-paragraph error starting with `error:`, no panic, containing `needles`.
-    fn expect_error(&self, needles: &[&str]) -> &Self {
-        let err = self.stderr.trim();
-        assert!(err.starts_with("error:"), "{}", self.describe());
-        assert!(
-            !err.lines().any(|l| l.trim().is_empty()),
-            "the error must be one paragraph\n{}",
-            self.describe()
-        );
-        assert!(!self.stderr.contains("panicked"), "{}", self.describe());
-        for needle in needles {
-            assert!(
-                err.contains(needle),
-                "the error must contain `{needle}`\n{}",
-                self.describe()
-            );
-        }
-        self
-    }
-}
-
-fn pipesph(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_pipesph"))
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", env!("CARGO_BIN_EXE_pipesph")));
-    Run {
-        what: format!("pipesph {}", args.join(" ")),
-        code: out.status.code(),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
+    common::unique_dir("sweep", tag)
 }
 
 fn sweep(study: &Path, out: &Path, extra: &[&str]) -> Run {

@@ -1,0 +1,109 @@
+//! Helpers shared by the end-to-end tests (`tests/cli.rs`, `tests/sweep.rs`): fresh output
+//! folders, running the binary, and the checks of its exit status and error report.
+// Each test crate uses a subset of these.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh, not yet existing folder under the system temp dir, named after the suite and tag.
+pub fn unique_dir(suite: &str, tag: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!(
+        "pipesph-{suite}-{tag}-{}-{nanos}-{n}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// What one invocation did.
+pub struct Run {
+    pub what: String,
+    pub code: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Run {
+    pub fn describe(&self) -> String {
+        format!(
+            "`{}` exited with {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+            self.what, self.code, self.stdout, self.stderr
+        )
+    }
+
+    pub fn expect_code(&self, code: i32) -> &Self {
+        assert_eq!(
+            self.code,
+            Some(code),
+            "expected exit status {code}\n{}",
+            self.describe()
+        );
+        self
+    }
+
+    /// Asserts a clean error report: one paragraph on stderr starting with `error:`, no panic,
+    /// no backtrace, containing each of `needles` (case-sensitive).
+    pub fn expect_error(&self, needles: &[&str]) -> &Self {
+        let err = self.stderr.trim();
+        assert!(
+            err.starts_with("error:"),
+            "stderr must start with `error:`\n{}",
+            self.describe()
+        );
+        assert!(
+            !err.lines().any(|l| l.trim().is_empty()),
+            "the error must be one paragraph (no blank lines)\n{}",
+            self.describe()
+        );
+        for bad in ["panicked", "stack backtrace", "RUST_BACKTRACE"] {
+            assert!(
+                !self.stderr.contains(bad),
+                "stderr contains `{bad}`\n{}",
+                self.describe()
+            );
+        }
+        for needle in needles {
+            assert!(
+                err.contains(needle),
+                "the error message must contain `{needle}`\n{}",
+                self.describe()
+            );
+        }
+        self
+    }
+}
+
+/// Runs `pipesph ARGS` with extra environment variables.
+pub fn invoke(args: &[&str], env: &[(&str, &str)]) -> Run {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_pipesph"));
+    cmd.args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out: Output = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", env!("CARGO_BIN_EXE_pipesph")));
+    Run {
+        what: format!("pipesph {}", args.join(" ")),
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// Runs `pipesph ARGS`.
+pub fn pipesph(args: &[&str]) -> Run {
+    invoke(args, &[])
+}
