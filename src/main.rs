@@ -7,7 +7,7 @@
 //! diverged, failed or invalid: all recorded in `sweep.csv`), 2 for a bad study file or
 //! option, 1 when the sweep's own files cannot be written.
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use pipesph::case::{self, CaseError};
 use pipesph::report;
 use pipesph::run::{self, Progress, RunError, RunOptions};
@@ -51,25 +51,7 @@ enum Command {
         quiet: bool,
     },
     /// Run a parameter study: every point of a grid of overrides of one base case.
-    Sweep {
-        /// The study file (TOML).
-        study: PathBuf,
-        /// Output directory (default: runs/<study name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Total worker threads (default: all cores), split between the parallel runs.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Runs at a time; each gets max(1, threads / jobs) threads.
-        #[arg(long, default_value_t = 1)]
-        jobs: usize,
-        /// No log line per finished run.
-        #[arg(long)]
-        quiet: bool,
-        /// Resolve every grid point and print its counts, without running.
-        #[arg(long)]
-        dry_run: bool,
-    },
+    Sweep(SweepArgs),
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
@@ -82,12 +64,24 @@ fn load(path: &std::path::Path, overrides: &[String]) -> Result<case::ResolvedCa
 }
 
 /// The options of `pipesph sweep`.
+#[derive(Args, Debug)]
 struct SweepArgs {
+    /// The study file (TOML).
     study: PathBuf,
+    /// Output directory (default: runs/<study name>).
+    #[arg(long)]
     out: Option<PathBuf>,
+    /// Total worker threads (default: all cores), split between the parallel runs.
+    #[arg(long)]
     threads: Option<usize>,
+    /// Runs at a time; each gets max(1, threads / jobs) threads.
+    #[arg(long, default_value_t = 1)]
     jobs: usize,
+    /// No log line per finished run.
+    #[arg(long)]
     quiet: bool,
+    /// Resolve every grid point and print its counts, without running.
+    #[arg(long)]
     dry_run: bool,
 }
 
@@ -154,21 +148,7 @@ fn sweep_command(args: SweepArgs) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Sweep {
-            study,
-            out,
-            threads,
-            jobs,
-            quiet,
-            dry_run,
-        } => sweep_command(SweepArgs {
-            study,
-            out,
-            threads,
-            jobs,
-            quiet,
-            dry_run,
-        }),
+        Command::Sweep(args) => sweep_command(args),
         Command::Check { case, overrides } => match load(&case, &overrides) {
             Ok(resolved) => {
                 print!("{}", report::describe(&resolved));

@@ -88,28 +88,8 @@ mod tests {
     #[test]
     fn hu_adams_equals_sum_for_equal_densities_and_volumes() {
         for (p_i, p_j) in [(1.0e4f32, 1.2e4f32), (-50.0, 300.0)] {
-            let a = pair(
-                PressureGradient::Sum,
-                p_i,
-                p_j,
-                1000.0,
-                1000.0,
-                1e-6,
-                1e-6,
-                1.0,
-                -3.0,
-            );
-            let b = pair(
-                PressureGradient::HuAdams,
-                p_i,
-                p_j,
-                1000.0,
-                1000.0,
-                1e-6,
-                1e-6,
-                1.0,
-                -3.0,
-            );
+            let at = |form| pair(form, p_i, p_j, 1000.0, 1000.0, 1e-6, 1e-6, 1.0, -3.0);
+            let (a, b) = (at(PressureGradient::Sum), at(PressureGradient::HuAdams));
             assert!((a - b).abs() <= 1e-6 * a.abs(), "{a} vs {b}");
         }
     }
