@@ -1,10 +1,13 @@
-//! Output: HDF5 particle snapshots (every HDF5 call lives in [`snapshot`]), the XDMF index
-//! ParaView opens, `summary.json`, and charts.
+//! Output: HDF5 particle snapshots ([`snapshot`]) and the HDF5 time series `series.h5`
+//! ([`series`]) (every HDF5 call lives in those two modules), the XDMF index ParaView opens,
+//! `summary.json`, and charts.
 //!
 //! Every file is written to a temporary name in its final folder and renamed, so a crash never
-//! leaves a torn file where a reader would pick it up.
+//! leaves a torn file where a reader would pick it up. The one exception is `series.h5`, which is
+//! created that way and then grown in place by crash-atomic appends (see [`series`]).
 
 pub mod chart;
+pub mod series;
 pub mod snapshot;
 pub mod xdmf;
 
