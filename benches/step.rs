@@ -15,6 +15,13 @@
 //! * `poiseuille_2d_no_shifting`: `poiseuille_2d` with `physics.shifting.kind = "none"`, for
 //!   the cost of particle shifting (its sums ride in the first rate pass of each step).
 //!
+//! * `channel_open_2d`: `cases/channel_inflow_outflow.toml` (inflow, buffer, outflow, uniform
+//!   inflow) refined to Δx = 62.5 µm (160 across, 596 spacings along x, zones kept at 4, 20
+//!   and 5 spacings): 95 360 fluid-like + 3 576 wall particles; `channel_periodic_2d` is the
+//!   same channel with a periodic x axis and no open boundary, for the cost of the open
+//!   boundaries per particle (target: at most 15 % more). Both are warmed up for 200 steps
+//!   so the inflow has spawned and the outlet deleted particles.
+//!
 //! Each Poiseuille case has a `_rebuild` twin with `numerics.neighbour_skin_ratio = 0`: rows rebuilt every
 //! step, the store re-sorted one step in 20 (the median is a step without the sort, the mean
 //! includes it). With the default skin these slow flows (u·Δt ~ 1e-5 Δx) never rebuild while
@@ -93,6 +100,32 @@ const CO_CURRENT_FILLS: &[&str] = &[
     "fill.1.region={ shape = \"box\", lower_m = [0.0, 5.0e-4], upper_m = [6.25e-4, 1.0e-3] }",
 ];
 
+/// The laminar open channel.
+const CHANNEL_2D: &str = include_str!("../cases/channel_inflow_outflow.toml");
+
+/// The channel at Δx = 62.5 µm with the zones kept at 4, 20 and 5 spacings.
+const CHANNEL_OVERRIDES: &[&str] = &[
+    "particles.spacing_m=6.25e-5",
+    "open_boundary.buffer_length_m=1.25e-3",
+    "open_boundary.outflow_length_m=3.125e-4",
+];
+
+/// The same channel periodic in x: the case without its `[open_boundary]` tables and
+/// validation.
+fn periodic_channel_text() -> String {
+    let head = CHANNEL_2D
+        .split("[open_boundary]")
+        .next()
+        .expect("case head");
+    let physics = CHANNEL_2D.find("[physics]").expect("a [physics] table");
+    let tail = &CHANNEL_2D[physics..];
+    let tail = tail.split("[validation]").next().expect("case tail");
+    format!("{head}{tail}")
+}
+
+/// Steps taken before the channel benches (the zones exchange particles).
+const CHANNEL_WARM_STEPS: usize = 200;
+
 /// Override that switches particle shifting off.
 const NO_SHIFTING: &str = "physics.shifting.kind=none";
 
@@ -153,6 +186,32 @@ fn solver_3d(rebuild: bool) -> &'static Mutex<Solver<3>> {
     })
 }
 
+/// The open channel (`periodic = false`) or its periodic twin.
+fn solver_channel(periodic: bool) -> &'static Mutex<Solver<2>> {
+    static OPEN: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    static PERIODIC: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    let cell = if periodic { &PERIODIC } else { &OPEN };
+    cell.get_or_init(|| {
+        let mut s = if periodic {
+            let o = [
+                "particles.spacing_m=6.25e-5",
+                "domain.periodic=[true,false]",
+            ];
+            solver("channel_periodic.toml", &periodic_channel_text(), &o)
+        } else {
+            solver(
+                "cases/channel_inflow_outflow.toml",
+                CHANNEL_2D,
+                CHANNEL_OVERRIDES,
+            )
+        };
+        for _ in 0..CHANNEL_WARM_STEPS {
+            s.step(f64::INFINITY).expect("the state stays healthy");
+        }
+        Mutex::new(s)
+    })
+}
+
 fn bench_step<const D: usize>(bencher: Bencher, solver: &Mutex<Solver<D>>, threads: usize) {
     let mut guard = solver.lock().expect("fixture solver");
     let solver = &mut *guard;
@@ -188,6 +247,18 @@ fn poiseuille_2d_no_shifting(bencher: Bencher, threads: usize) {
     bench_step(bencher, solver_2d_no_shifting(), threads);
 }
 
+/// One step of the open-boundary channel (inflow, buffer, outflow).
+#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
+fn channel_open_2d(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_channel(false), threads);
+}
+
+/// The same channel, periodic in x.
+#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
+fn channel_periodic_2d(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_channel(true), threads);
+}
+
 /// One step of the 3D Poiseuille case at ~50k particles (default Verlet skin).
 #[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
 fn poiseuille_3d(bencher: Bencher, threads: usize) {
@@ -206,7 +277,7 @@ fn stage_breakdown(steps: usize) {
     println!();
     println!("stage shares of the wall time over {steps} steps (Solver::stage_times):");
     println!(
-        "{:<22} {:>7} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>10} {:>10}",
+        "{:<22} {:>7} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>10} {:>10}",
         "case",
         "threads",
         "particles",
@@ -216,6 +287,7 @@ fn stage_breakdown(steps: usize) {
         "walls",
         "rates",
         "update",
+        "open",
         "other",
         "builds",
         "p-steps/s",
@@ -237,6 +309,10 @@ fn stage_breakdown(steps: usize) {
         row("co_current_2d", &mut s, threads, steps);
         let mut s = solver_2d_no_shifting().lock().expect("fixture solver");
         row("poiseuille_2d_no_shift", &mut s, threads, steps);
+        let mut s = solver_channel(false).lock().expect("fixture solver");
+        row("channel_open_2d", &mut s, threads, steps);
+        let mut s = solver_channel(true).lock().expect("fixture solver");
+        row("channel_periodic_2d", &mut s, threads, steps);
     }
     for rebuild in [false, true] {
         let name = if rebuild {
@@ -267,7 +343,7 @@ fn row<const D: usize>(name: &str, solver: &mut Solver<D>, threads: usize, steps
     let pct = |x: f64| 100.0 * x / wall;
     let rate = (n * steps) as f64 / wall;
     println!(
-        "{:<22} {:>7} {:>9} {:>8.2} {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>7} {:>10.3e} {:>10.3e}",
+        "{:<22} {:>7} {:>9} {:>8.2} {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>6.1}% {:>7} {:>10.3e} {:>10.3e}",
         name,
         threads,
         n,
@@ -277,6 +353,7 @@ fn row<const D: usize>(name: &str, solver: &mut Solver<D>, threads: usize, steps
         pct(t.walls_s),
         pct(t.rates_s),
         pct(t.update_s),
+        pct(t.open_s),
         pct(other),
         solver.builds - builds,
         rate,

@@ -8,7 +8,9 @@
 //! ```
 //!
 //! The integrator owns its scratch (the state at tⁿ); the particle store stays
-//! integrator-agnostic. Only fluid and buffer particles are integrated; walls stay put.
+//! integrator-agnostic. Only fluid and buffer particles are integrated; walls stay put; inflow
+//! particles drift along x with their prescribed velocity (their lattice rows stay rows) and
+//! outflow particles with their frozen one, half a step per half step.
 
 use crate::neighbours::Periodicity;
 use crate::particles::{Kind, Particles};
@@ -50,7 +52,8 @@ pub fn time_step<const D: usize>(
     acoustic.min(viscous).min(force)
 }
 
-/// Largest |u| and |du/dt| over integrated particles (exact max: independent of threads).
+/// Largest |u| over fluid-like particles (prescribed inflow and frozen outflow particles move
+/// too) and |du/dt| over integrated ones (exact max: independent of threads).
 pub fn max_speed_and_acceleration<const D: usize>(
     particles: &Particles<D>,
     rates: &[Rate<D>],
@@ -58,7 +61,7 @@ pub fn max_speed_and_acceleration<const D: usize>(
     (0..particles.len())
         .into_par_iter()
         .with_min_len(1024)
-        .filter(|&i| Kind::from_code(particles.kind[i]).is_some_and(Kind::is_integrated))
+        .filter(|&i| Kind::from_code(particles.kind[i]).is_some_and(Kind::is_fluid_like))
         .map(|i| {
             let u2: f32 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
             let a2: f32 = rates
@@ -88,7 +91,7 @@ impl<const D: usize> Symplectic<D> {
         self.rho_n.clear();
         self.rho_n.extend_from_slice(&particles.rho_kg_m3);
         let half = 0.5 * dt;
-        update(particles, |a, x, v, i| {
+        update(particles, half, |a, x, v, i| {
             let u_n = v;
             let v_half = u_n + half as f32 * rates[i].acc[a];
             (per.wrap(x + half * u_n as f64, a), v_half)
@@ -114,7 +117,7 @@ impl<const D: usize> Symplectic<D> {
         model: &Model<D>,
     ) {
         let half = 0.5 * dt;
-        update(particles, |a, x, v, i| {
+        update(particles, half, |a, x, v, i| {
             let v_new = v + half as f32 * rates[i].acc[a];
             (per.wrap(x + half * v_new as f64, a), v_new)
         });
@@ -137,8 +140,9 @@ fn is_integrated(kind: u8) -> bool {
     Kind::from_code(kind).is_some_and(Kind::is_integrated)
 }
 
-/// Applies `f(axis, x, v, i) -> (x', v')` to integrated particles, axis by axis.
-fn update<const D: usize, F>(particles: &mut Particles<D>, f: F)
+/// Applies `f(axis, x, v, i) -> (x', v')` to integrated particles, axis by axis, and drifts
+/// inflow (along x only) and outflow particles by `half_dt` with their own velocity.
+fn update<const D: usize, F>(particles: &mut Particles<D>, half_dt: f64, f: F)
 where
     F: Fn(usize, f64, f32, usize) -> (f64, f32) + Sync,
 {
@@ -148,16 +152,20 @@ where
         kind: kinds,
         ..
     } = particles;
+    let (inflow, outflow) = (Kind::Inflow as u8, Kind::Outflow as u8);
     for a in 0..D {
         pos_m[a]
             .par_iter_mut()
             .zip(vel_m_s[a].par_iter_mut())
             .enumerate()
             .for_each(|(i, (x, v))| {
-                if is_integrated(kinds[i]) {
+                let k = kinds[i];
+                if is_integrated(k) {
                     let (x1, v1) = f(a, *x, *v, i);
                     *x = x1;
                     *v = v1;
+                } else if k == outflow || (k == inflow && a == 0) {
+                    *x += half_dt * *v as f64;
                 }
             });
     }

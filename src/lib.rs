@@ -14,7 +14,9 @@
 //! The density diffusion acts on the EoS density increment (Zheng & Chen 2019): δ-SPH within a
 //! phase, pressure diffusion across an interface. μ̄_ij is the harmonic mean.
 //!
-//! Wendland C2 kernel, Adami no-slip walls, symplectic time integration. SI units throughout;
+//! Wendland C2 kernel, Adami no-slip walls, open boundaries along x (inflow with prescribed
+//! profiles and recycling, a buffer with velocity and density relaxation, an outflow that
+//! freezes and deletes; [`boundaries::open`]), symplectic time integration. SI units throughout;
 //! every dimensional key and field carries its unit in its name.
 //!
 //! ## Layout

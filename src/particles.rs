@@ -62,6 +62,11 @@ impl Kind {
     pub const fn is_integrated(self) -> bool {
         matches!(self, Kind::Fluid | Kind::Buffer)
     }
+
+    /// Particle shifting applies (fluid, buffer, and outflow with its axial damping).
+    pub const fn is_shifted(self) -> bool {
+        matches!(self, Kind::Fluid | Kind::Buffer | Kind::Outflow)
+    }
 }
 
 /// A column type that can be written to a byte image (for determinism checks).
@@ -129,6 +134,31 @@ macro_rules! particle_store {
             pub fn permute(&mut self, order: &[usize]) {
                 $( for a in 0..D { permute_column(&mut self.$v[a], order); } )*
                 $( permute_column(&mut self.$s, order); )*
+            }
+
+            /// Overwrites the particle at array index `i`.
+            pub fn set(&mut self, i: usize, r: ParticleRecord<D>) {
+                $( for a in 0..D { self.$v[a][i] = r.$v[a]; } )*
+                $( self.$s[i] = r.$s; )*
+            }
+
+            /// Removes the particle at `i`, moving the last particle into its slot.
+            pub fn swap_remove(&mut self, i: usize) {
+                $( for a in 0..D { self.$v[a].swap_remove(i); } )*
+                $( self.$s.swap_remove(i); )*
+            }
+
+            /// Reserves room for `extra` more particles in every column (the pool of an
+            /// open-boundary case: spawning then never reallocates).
+            pub fn reserve(&mut self, extra: usize) {
+                $( for a in 0..D { self.$v[a].reserve(extra); } )*
+                $( self.$s.reserve(extra); )*
+            }
+
+            /// Particles the columns hold without reallocating (the smallest column's).
+            pub fn capacity(&self) -> usize {
+                usize::MAX $( .min(self.$v.iter().map(Vec::capacity).min().unwrap_or(usize::MAX)) )*
+                    $( .min(self.$s.capacity()) )*
             }
 
             /// Keeps the first `n` particles.
@@ -200,9 +230,11 @@ impl<const D: usize> Particles<D> {
     }
 }
 
+/// Reorders a column in place of its allocation (the pool's reserved capacity survives).
 fn permute_column<T: Copy>(column: &mut Vec<T>, order: &[usize]) {
     let permuted: Vec<T> = order.iter().map(|&i| column[i]).collect();
-    *column = permuted;
+    column.clear();
+    column.extend_from_slice(&permuted);
 }
 
 #[cfg(test)]

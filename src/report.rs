@@ -78,6 +78,23 @@ pub fn describe(case: &ResolvedCase) -> String {
             p.name, p.rest_density_kg_m3, p.dynamic_viscosity_pa_s, p.sound_speed_m_s, p.mach, p.velocity_scale_m_s
         );
     }
+    if let Some(open) = &case.open {
+        let l = open.layout;
+        let dx = case.dx_m;
+        let _ = writeln!(
+            s,
+            "open boundary   inflow [{:.4e}, {:.4e}) m ({} layers) | buffer to {:.4e} m ({:.1} dx) | fluid to {:.4e} m ({:.1} dx) | outflow to outlet {:.4e} m ({:.1} dx)",
+            l.x_in0_m,
+            l.x_in1_m,
+            (l.inflow_length_m() / dx).round(),
+            l.x_b1_m,
+            l.buffer_length_m() / dx,
+            l.x_o0_m,
+            l.fluid_length_m() / dx,
+            l.x_max_m,
+            l.outflow_length_m() / dx
+        );
+    }
     let t = &case.time_step;
     let _ = writeln!(
         s,

@@ -8,13 +8,16 @@
 //! DIR/particles/particles_NNNNNN.h5part      one H5Part-compatible snapshot per output time
 //! DIR/particles.xmf                          XDMF temporal collection, rewritten after each snapshot
 //! DIR/summary.json                           status, counts, throughput, validation
+//! DIR/series.h5                              open boundaries: per-step time series (flushed at
+//!                                            every output time and every 1000 steps)
 //! DIR/charts/*.png, *.svg                    validation charts
 //! ```
 
-use crate::case::schema::{CoCurrentLayout, ValidationSpec};
+use crate::case::schema::{CoCurrentLayout, OpenReferenceSpec, ValidationSpec};
 use crate::case::ResolvedCase;
 use crate::diagnostics::{HealthLimits, Unphysical};
 use crate::integrate::TimeStepFactors;
+use crate::io::series::{SeriesColumn, SeriesWriter};
 use crate::io::snapshot::{self, SnapshotError, SnapshotMeta, SnapshotView};
 use crate::io::write_atomic;
 use crate::io::xdmf::{self, XdmfEntry};
@@ -24,12 +27,16 @@ use crate::setup;
 use crate::solver::{Damping, Solver, SolverOptions, StageTimes};
 use crate::validation::co_current::{self, CoCurrent, Layout};
 use crate::validation::hydrostatic::Hydrostatic;
+use crate::validation::open_channel::{self, OpenMonitor};
 use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
 use crate::validation::ValidationEntry;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Rows of `series.h5` buffered at most between two flushes (besides every output time).
+const SERIES_FLUSH_ROWS: usize = 1000;
 
 /// Solver version written into every output file.
 pub const SOLVER_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -68,6 +75,9 @@ pub enum RunError {
     /// A snapshot could not be written.
     #[error(transparent)]
     Snapshot(#[from] SnapshotError),
+    /// The time series could not be written.
+    #[error(transparent)]
+    Series(#[from] crate::io::series::SeriesError),
     /// The thread pool could not be built.
     #[error("cannot start {threads} worker threads: {message}")]
     Threads {
@@ -114,6 +124,34 @@ pub struct Summary {
     /// Why a `failed` run stopped (an output file could not be written).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// Open-boundary crossings and ablation metrics, for a case with open boundaries.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub open_boundary: Option<OpenSummary>,
+}
+
+/// The open-boundary part of `summary.json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct OpenSummary {
+    /// Zone boundaries along x [m]: x_in0, x_in1 (inflow threshold), x_b1 (buffer
+    /// threshold), x_o0 (outflow threshold), x_max (outlet).
+    pub zones_m: [f64; 5],
+    /// Flow-through time L/U_in [s].
+    pub flow_through_s: f64,
+    /// Cumulative crossings.
+    pub totals: crate::boundaries::open::BoundaryTotals,
+    /// RMS pressure fluctuation over the inflow, buffer and first channel height, per
+    /// Eulerian cell of 2Δx, over the steady window [Pa] (NaN without a steady window).
+    pub pressure_fluctuation_rms_pa: f64,
+    /// The same over ½ ρ0 U_in² of the first phase.
+    pub pressure_fluctuation_rms_over_dynamic: f64,
+    /// Largest |u|/U_in of an outflow particle over the run.
+    pub outflow_speed_ratio_max: f64,
+    /// Largest relative drift of the non-wall particle count from the initial count.
+    pub particle_count_drift_max: f64,
+    /// Largest relative drift of the count over the steady window.
+    pub particle_count_steady_drift_max: f64,
+    /// Largest number of particles beyond a wall surface at one step.
+    pub wall_crossings_max: usize,
 }
 
 /// Error against the reference at one output time.
@@ -234,6 +272,48 @@ pub fn co_current_reference(case: &ResolvedCase) -> Option<(CoCurrent, f64, [Str
         },
         *steady_from_s,
         [p[0].name.clone(), p[1].name.clone()],
+    ))
+}
+
+/// The open-channel monitor of a case with open boundaries.
+pub fn open_monitor<const D: usize>(
+    case: &ResolvedCase,
+    solver: &Solver<D>,
+) -> Option<OpenMonitor> {
+    let open = case.open.as_ref()?;
+    let reference = match &case.file.validation {
+        Some(ValidationSpec::InflowOutflow {
+            steady_from_s,
+            reference,
+        }) => Some((
+            match reference {
+                OpenReferenceSpec::Poiseuille => open_channel::Reference::Poiseuille,
+                OpenReferenceSpec::Stacked { interface_height_m } => {
+                    let p = &case.phases;
+                    open_channel::Reference::Stacked(CoCurrent {
+                        layout: Layout::Stacked {
+                            interface_height_m: *interface_height_m,
+                        },
+                        y0_m: case.lower_m[1],
+                        gap_m: case.upper_m[1] - case.lower_m[1],
+                        force_n_m3: std::array::from_fn(|k| {
+                            p[k].rest_density_kg_m3 * p[k].body_acceleration_m_s2[0]
+                        }),
+                        mu_pa_s: std::array::from_fn(|k| p[k].dynamic_viscosity_pa_s),
+                    })
+                }
+            },
+            *steady_from_s,
+        )),
+        _ => None,
+    };
+    let section: f64 = (1..D).map(|a| case.upper_m[a] - case.lower_m[a]).product();
+    Some(OpenMonitor::new(
+        open,
+        reference,
+        section,
+        &solver.particles,
+        case.phases.len(),
     ))
 }
 
@@ -366,6 +446,23 @@ fn run_dim<const D: usize>(
     let co_current = co_current_reference(case);
     let hydrostatic = hydrostatic_reference(case);
     let masses_start = phase_masses(&solver.particles, case.phases.len());
+    let mut open_monitor = open_monitor(case, &solver);
+    let phase_names: Vec<String> = case.phases.iter().map(|p| p.name.clone()).collect();
+    let mut series = match &open_monitor {
+        Some(m) => Some(SeriesWriter::create(
+            &dir.join("series.h5"),
+            &case.file.name,
+            SOLVER_VERSION,
+            m.columns(&phase_names)
+                .into_iter()
+                .map(|(name, unit)| SeriesColumn {
+                    path: format!("open_boundary/{name}"),
+                    unit,
+                })
+                .collect(),
+        )?),
+        None => None,
+    };
     let mut samples: Vec<ValidationSample> = Vec::new();
     let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
     output.snapshot(&solver)?;
@@ -388,6 +485,22 @@ fn run_dim<const D: usize>(
         let stepped = solver.step(target);
         particle_steps += n;
         progress.update(solver.time_s, solver.step, solver.dt_s);
+        if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
+            m.observe(&solver.particles, open, solver.time_s, solver.dt_s);
+            if let Some(w) = series.as_mut() {
+                let flushed = w.push(m.row()).and_then(|()| {
+                    if w.rows() % SERIES_FLUSH_ROWS == 0 {
+                        w.flush()
+                    } else {
+                        Ok(())
+                    }
+                });
+                if let Err(e) = flushed {
+                    error = Some(e.into());
+                    break;
+                }
+            }
+        }
         if let Err(u) = stepped {
             failure = Some(u);
             break;
@@ -426,11 +539,27 @@ fn run_dim<const D: usize>(
                     });
                 }
             }
+            if let Some(Err(e)) = series.as_mut().map(SeriesWriter::flush) {
+                error = Some(e.into());
+                break;
+            }
+            if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
+                for (name, e) in m.interval_errors(solver.time_s, &open.totals) {
+                    samples.push(ValidationSample {
+                        name,
+                        time_s: solver.time_s,
+                        relative_l2: e,
+                    });
+                }
+            }
             next_output += 1;
         }
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     progress.finish();
+    if let Some(Err(e)) = series.take().map(|mut w| w.flush()) {
+        error.get_or_insert(e.into());
+    }
 
     if failure.is_some() && error.is_none() {
         error = output.snapshot(&solver).err();
@@ -530,7 +659,27 @@ fn run_dim<const D: usize>(
                 .err();
         }
     }
+    let mut open_summary = None;
+    if let (Some(m), Some(open)) = (open_monitor.as_ref(), solver.open.as_ref()) {
+        validation.extend(m.entries(solver.time_s, &open.totals, &phase_names));
+        let (rms, speed) = m.ablation();
+        let l = open.boundary.layout;
+        let u_in = m.bulk_inflow_m_s();
+        let rho0 = case.phases[0].rest_density_kg_m3;
+        open_summary = Some(OpenSummary {
+            zones_m: [l.x_in0_m, l.x_in1_m, l.x_b1_m, l.x_o0_m, l.x_max_m],
+            flow_through_s: m.flow_through_s(),
+            totals: open.totals.clone(),
+            pressure_fluctuation_rms_pa: rms,
+            pressure_fluctuation_rms_over_dynamic: rms / (0.5 * rho0 * u_in * u_in),
+            outflow_speed_ratio_max: speed,
+            particle_count_drift_max: m.count_drift_max,
+            particle_count_steady_drift_max: m.count_steady_drift_max,
+            wall_crossings_max: m.wall_crossings_max,
+        });
+    }
     let summary = Summary {
+        open_boundary: open_summary,
         status: if error.is_some() {
             "failed"
         } else if failure.is_some() {

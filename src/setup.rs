@@ -32,6 +32,8 @@ pub struct Setup<const D: usize> {
     pub bounds_lower_m: [f64; D],
     /// Upper corner of that box [m].
     pub bounds_upper_m: [f64; D],
+    /// Open boundaries, if any.
+    pub open: Option<crate::boundaries::open::OpenBoundary>,
 }
 
 /// The model constants of a resolved case.
@@ -197,6 +199,10 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
         break;
     }
 
+    if let Some(open) = &case.open {
+        open_zones(case, open, &mut particles);
+    }
+
     let periodicity = Periodicity {
         periodic: std::array::from_fn(|a| case.periodic[a]),
         lower_m: lower,
@@ -209,7 +215,44 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
         periodicity,
         bounds_lower_m: std::array::from_fn(|a| lower[a] - grow_lo[a] as f64 * dx - margin),
         bounds_upper_m: std::array::from_fn(|a| upper[a] + grow_hi[a] as f64 * dx + margin),
+        open: case.open.clone(),
     }
+}
+
+/// Spare slots reserved per inflow particle: a step spawns at most one buffer particle per
+/// inflow particle while deleting about as many at the outlet, so two generations of spawns
+/// cover the churn between compactions without a reallocation.
+const POOL_SLOTS_PER_INFLOW_PARTICLE: usize = 2;
+
+/// Assigns the zone kinds of an open-boundary case along x, optionally starts the fluid
+/// from the inflow profile, and reserves the particle pool.
+fn open_zones<const D: usize>(
+    case: &ResolvedCase,
+    open: &crate::boundaries::open::OpenBoundary,
+    particles: &mut Particles<D>,
+) {
+    use crate::case::schema::InitialVelocitySpec;
+    let from_profile = case
+        .file
+        .open_boundary
+        .as_ref()
+        .is_some_and(|o| o.initial_velocity == InitialVelocitySpec::InflowProfile);
+    let mut inflow = 0;
+    for i in 0..particles.len() {
+        if particles.kind[i] != Kind::Fluid as u8 {
+            continue;
+        }
+        let kind = open.layout.kind_at(particles.pos_m[0][i]);
+        particles.kind[i] = kind as u8;
+        inflow += usize::from(kind == Kind::Inflow);
+        if from_profile {
+            particles.vel_m_s[0][i] = open.inflow_velocity(particles.pos_m[1][i], 0.0) as f32;
+            for a in 1..D {
+                particles.vel_m_s[a][i] = 0.0;
+            }
+        }
+    }
+    particles.reserve(POOL_SLOTS_PER_INFLOW_PARTICLE * inflow);
 }
 
 /// Initial pressure above p_b at `x` [Pa]: zero, or for `initial_pressure = "hydrostatic"` the

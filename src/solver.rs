@@ -1,10 +1,15 @@
 //! The time step as one readable pipeline (METHOD H.2):
 //!
 //! ```text
-//! [sort (every few steps) → neighbours] when the Verlet skin is used up
+//! [sort (every few steps) → neighbours] when the Verlet skin is used up or the open
+//!   boundaries changed the store
+//!   → [open: inflow state at tⁿ (profile; pressure prescribed or mirrored from the fluid)]
 //!   → evaluate(state n) [+ shifting sums in the same pass] → Δt
-//!   → shift state n (δr, Taylor-corrected u and p → ρ; rows refreshed if the skin is used up)
-//!   → predict → evaluate(state n+½) → correct → [damped start] → health check
+//!   → shift state n (δr, [open: outflow axial damping, eq. 4], Taylor-corrected u and p → ρ;
+//!     rows refreshed if the skin is used up)
+//!   → predict → evaluate(state n+½) → correct → [damped start]
+//!   → [open: buffer relaxation (velocity, density eq. 3) → kind transitions and the pool
+//!     (METHOD F.7) → outflow state] → health check
 //! evaluate = records → walls (Adami, per phase) → rates (continuity, diffusion, pressure,
 //!            viscosity, body force)
 //! ```
@@ -14,6 +19,7 @@
 //! rate loop. Each stage's wall time is accumulated in [`StageTimes`]. The solver owns all
 //! scratch, so the time loop allocates nothing once the buffers have grown.
 
+use crate::boundaries::open::OpenState;
 use crate::boundaries::walls::{self, WallInputs, WallPhaseState, WallState};
 use crate::diagnostics::{health_check, HealthLimits, Unphysical};
 use crate::integrate::{
@@ -30,6 +36,11 @@ use crate::setup::Setup;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
+/// How far (in spacings) a pending open-boundary exchange may overshoot its threshold before
+/// it forces a rebuild of its own (with the default skin, half the skin is smaller: the
+/// exchanges ride on the skin's rebuilds).
+const MAX_EXCHANGE_OVERSHOOT_DX: f64 = 0.1;
+
 /// Wall time spent in each stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct StageTimes {
@@ -43,6 +54,8 @@ pub struct StageTimes {
     pub rates_s: f64,
     /// Integrator updates, EoS, health checks.
     pub update_s: f64,
+    /// Open boundaries: inflow state, buffer relaxation, transitions, outflow state.
+    pub open_s: f64,
 }
 
 /// Solver options that are not physics.
@@ -105,6 +118,10 @@ pub struct Solver<const D: usize> {
     pub builds: u64,
     /// Share of the half skin the current step may use [m] (see `refresh_neighbours`).
     skin_used_m: f64,
+    /// Open boundaries, if any.
+    pub open: Option<OpenState<D>>,
+    /// The rows no longer match the store (particles spawned, deleted or recycled).
+    rows_stale: bool,
 }
 
 fn seconds(t: Instant) -> f64 {
@@ -115,6 +132,10 @@ impl<const D: usize> Solver<D> {
     /// A solver at t = 0 from an initial setup.
     pub fn new(setup: Setup<D>, options: SolverOptions<D>) -> Self {
         let support = setup.model.kernel.support_m();
+        let next_id = setup.particles.id.iter().max().map_or(0, |m| m + 1);
+        let open = setup
+            .open
+            .map(|b| OpenState::new(b, next_id, support, setup.model.phases.len()));
         let mut solver = Self {
             particles: setup.particles,
             model: setup.model,
@@ -138,6 +159,8 @@ impl<const D: usize> Solver<D> {
             sorted_at_step: None,
             builds: 0,
             skin_used_m: 0.0,
+            open,
+            rows_stale: true,
         };
         refresh_pressure(&mut solver.particles, &solver.model);
         solver
@@ -149,8 +172,8 @@ impl<const D: usize> Solver<D> {
         self.particles.permute(&order);
     }
 
-    /// Rebuilds neighbour rows: integrated particles see everything, walls see fluid-like
-    /// particles only, other kinds need no row.
+    /// Rebuilds neighbour rows: integrated and outflow particles (whose shift needs ∇C) see
+    /// everything, walls see fluid-like particles only, inflow particles need no row.
     pub fn build_neighbours(&mut self) {
         let kind = &self.particles.kind;
         self.search.build(
@@ -159,7 +182,7 @@ impl<const D: usize> Solver<D> {
                 let ki = Kind::from_code(kind[i]);
                 let kj = Kind::from_code(kind[j]);
                 match ki {
-                    Some(k) if k.is_integrated() => true,
+                    Some(k) if k.is_shifted() => true,
                     Some(Kind::Wall) => kj.is_some_and(Kind::is_fluid_like),
                     _ => false,
                 }
@@ -170,6 +193,7 @@ impl<const D: usize> Solver<D> {
             self.built_at[a].clone_from(&self.particles.pos_m[a]);
         }
         self.builds += 1;
+        self.rows_stale = false;
         self.walls.clear();
         self.walls.extend(
             (0..self.particles.len() as u32)
@@ -263,10 +287,17 @@ impl<const D: usize> Solver<D> {
         let (u_max, _) = max_speed_and_acceleration(&self.particles, &self.rates);
         let margin = 1.5 * u_max * self.dt_s;
         let used = self.max_displacement_since_build() + margin;
-        let stale = self.options.skin_m <= 0.0 || used > 0.5 * self.options.skin_m;
+        let stale =
+            self.rows_stale || self.options.skin_m <= 0.0 || used > 0.5 * self.options.skin_m;
         self.skin_used_m = used;
         if !stale {
             return;
+        }
+        if let Some(open) = &mut self.open {
+            // The rows are rebuilt anyway: the store may change now (spawn, recycle, delete).
+            let t = Instant::now();
+            open.transitions(&mut self.particles, &self.model, self.time_s, true);
+            self.stage_times.open_s += seconds(t);
         }
         let sort_due = self
             .sorted_at_step
@@ -287,6 +318,11 @@ impl<const D: usize> Solver<D> {
     /// unphysical (the state is kept for a final snapshot).
     pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
         self.refresh_neighbours();
+        if let Some(open) = &mut self.open {
+            let t = Instant::now();
+            open.prescribe_inflow(&mut self.particles, &self.model, self.time_s);
+            self.stage_times.open_s += seconds(t);
+        }
 
         let shifting_on = self.model.shifting.is_on();
         self.evaluate_with(shifting_on);
@@ -311,6 +347,9 @@ impl<const D: usize> Solver<D> {
                 &step,
                 &mut self.shifts,
             );
+            if let Some(open) = &self.open {
+                open.damp_outflow_shifts(&self.particles, &mut self.shifts);
+            }
             shifting::apply(
                 &mut self.particles,
                 &self.model,
@@ -360,11 +399,29 @@ impl<const D: usize> Solver<D> {
                 });
             }
         }
-        self.time_s = if dt == remaining {
+        let t_new = if dt == remaining {
             t_limit_s
         } else {
             self.time_s + dt
         };
+        self.stage_times.update_s += seconds(t);
+        if let Some(open) = &mut self.open {
+            let t = Instant::now();
+            open.relax_buffer(
+                &mut self.particles,
+                &self.model,
+                &self.neighbours,
+                &self.periodicity,
+                t_new,
+                dt,
+            );
+            let overshoot = open.transitions(&mut self.particles, &self.model, t_new, false);
+            self.rows_stale |= overshoot > MAX_EXCHANGE_OVERSHOOT_DX * self.model.dx_m;
+            open.update_outflow_profile(&self.particles, self.model.phases.len());
+            self.stage_times.open_s += seconds(t);
+        }
+        let t = Instant::now();
+        self.time_s = t_new;
         self.dt_s = dt;
         self.step += 1;
         let health = health_check(
@@ -384,6 +441,8 @@ impl<const D: usize> Solver<D> {
     /// Total stage time.
     pub fn busy_time(&self) -> Duration {
         let s = &self.stage_times;
-        Duration::from_secs_f64(s.sort_s + s.neighbours_s + s.walls_s + s.rates_s + s.update_s)
+        Duration::from_secs_f64(
+            s.sort_s + s.neighbours_s + s.walls_s + s.rates_s + s.update_s + s.open_s,
+        )
     }
 }

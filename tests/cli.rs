@@ -127,6 +127,11 @@ fn assert_hdf5_files(files: &[PathBuf]) {
 /// Runs `tests/py/check_snapshot.py DIR` if python3 has h5py and numpy. Returns false (after a
 /// note) when they are missing, unless `PIPESPH_REQUIRE_H5PY=1`, which makes that a failure.
 fn h5py_check(dir: &Path) -> bool {
+    py_check("check_snapshot.py", &[dir.as_os_str()])
+}
+
+/// Runs `tests/py/SCRIPT ARGS` as [`h5py_check`] does; the script must print an `OK:` line.
+fn py_check(script: &str, args: &[&std::ffi::OsStr]) -> bool {
     let have = Command::new("python3")
         .args(["-c", "import h5py, numpy"])
         .output()
@@ -138,30 +143,30 @@ fn h5py_check(dir: &Path) -> bool {
             "PIPESPH_REQUIRE_H5PY=1 but `python3 -c \"import h5py, numpy\"` fails; pip install h5py numpy"
         );
         eprintln!(
-            "note: python3 with h5py and numpy not found; skipping the libhdf5 read-back of {} \
-             (set PIPESPH_REQUIRE_H5PY=1 to make this a failure)",
-            dir.display()
+            "note: python3 with h5py and numpy not found; skipping {script} {args:?} \
+             (set PIPESPH_REQUIRE_H5PY=1 to make this a failure)"
         );
         return false;
     }
-    let script = repo().join("tests").join("py").join("check_snapshot.py");
+    let script = repo().join("tests").join("py").join(script);
     let out = Command::new("python3")
         .arg(&script)
-        .arg(dir)
+        .args(args)
         .output()
         .unwrap_or_else(|e| panic!("cannot run {}: {e}", script.display()));
     assert!(
         out.status.success(),
-        "{} {} failed ({:?})\n--- stdout ---\n{}\n--- stderr ---\n{}",
+        "{} {:?} failed ({:?})\n--- stdout ---\n{}\n--- stderr ---\n{}",
         script.display(),
-        dir.display(),
+        args,
         out.status.code(),
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
         String::from_utf8_lossy(&out.stdout).starts_with("OK:"),
-        "check_snapshot.py printed no OK line: {}",
+        "{} printed no OK line: {}",
+        script.display(),
         String::from_utf8_lossy(&out.stdout)
     );
     true
@@ -680,4 +685,125 @@ fn bad_shifting_pressure_and_damping_keys_are_rejected() {
             .expect_code(EXIT_BAD_INPUT)
             .expect_error(&want);
     }
+}
+
+#[test]
+fn bad_open_boundaries_are_rejected_with_the_key() {
+    let case = repo().join("cases/channel_inflow_outflow.toml");
+    let shown = case.display().to_string();
+    let bad = |sets: &[&str], needles: &[&str]| {
+        let mut all = vec![shown.as_str()];
+        all.extend_from_slice(needles);
+        check(&case, sets)
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(&all);
+    };
+    // Zones overlap: inflow 1 mm + buffer 30 mm + outflow 1.25 mm > the 37.25 mm domain.
+    bad(
+        &["open_boundary.buffer_length_m=0.036"],
+        &["open_boundary", "overlap"],
+    );
+    // A buffer shorter than 2h = 0.75 mm.
+    bad(
+        &["open_boundary.buffer_length_m=5.0e-4"],
+        &["open_boundary.buffer_length_m", "kernel support"],
+    );
+    // An outflow zone shorter than 2h + 2dx = 1.25 mm.
+    bad(
+        &["open_boundary.outflow_length_m=1.0e-3"],
+        &["open_boundary.outflow_length_m", "2h + 2dx"],
+    );
+    bad(
+        &["open_boundary.inflow_layers=2"],
+        &["open_boundary.inflow_layers", "ceil(2h/dx) + 1"],
+    );
+    // Profile tables: non-monotone (inline and CSV) and NaN.
+    bad(
+        &["open_boundary.inflow.velocity={profile=\"table\",points=[[0.0,0.0],[0.006,0.01],[0.005,0.01]]}"],
+        &["open_boundary.inflow.velocity.points", "increase"],
+    );
+    bad(
+        &["open_boundary.inflow.velocity={profile=\"table\",file=\"../tests/fixtures/profile_non_monotone.csv\"}"],
+        &["open_boundary.inflow.velocity.file", "profile_non_monotone.csv", "increase"],
+    );
+    bad(
+        &["open_boundary.inflow.velocity={profile=\"table\",points=[[0.0,0.0],[0.005,nan]]}"],
+        &["open_boundary.inflow.velocity.points", "not finite"],
+    );
+    bad(
+        &["open_boundary.inflow.velocity={profile=\"table\",file=\"no_such_profile.csv\"}"],
+        &["open_boundary.inflow.velocity.file", "cannot read"],
+    );
+    // Inflow velocity pointing out of the domain, directly or through the time factor.
+    bad(
+        &["open_boundary.inflow.velocity={profile=\"uniform\",velocity_m_s=-0.01}"],
+        &["open_boundary.inflow.velocity", "into the domain"],
+    );
+    bad(
+        &["open_boundary.inflow.time_function={kind=\"sinusoid\",amplitude_ratio=1.5,period_s=1.0}"],
+        &["open_boundary.inflow.time_function.amplitude_ratio", "never reverses"],
+    );
+    // The x faces are the inflow and the outlet.
+    bad(
+        &["domain.periodic=[true,false]"],
+        &["domain.periodic", "x axis"],
+    );
+    bad(
+        &["open_boundary.inflow.phase=[{phase=\"oil\",lower_m=0.0,upper_m=0.01}]"],
+        &["open_boundary.inflow.phase[0].phase", "oil"],
+    );
+    // The reference velocity must cover the inflow's peak.
+    bad(
+        &["open_boundary.inflow.velocity={profile=\"uniform\",velocity_m_s=0.02}"],
+        &["physics.reference_velocity_m_s", "peak"],
+    );
+}
+
+#[test]
+fn open_boundary_run_writes_its_series_and_summary() {
+    let case = repo().join("cases/channel_inflow_outflow.toml");
+    let out = unique_dir("open");
+    // The channel at 10 across for 0.3 s: every zone exchanges particles.
+    let sets = [
+        "particles.spacing_m=1.0e-3",
+        "domain.upper_m=[0.05, 0.01]",
+        "open_boundary.buffer_length_m=0.01",
+        "open_boundary.outflow_length_m=5.0e-3",
+        "time.end_s=0.3",
+        "time.output_interval_s=0.1",
+        "validation.steady_from_s=0.1",
+    ];
+    run(&case, &out, Some(1), &sets).expect_code(0);
+    let summary = read_json(&out.join("summary.json"));
+    let open = field(&summary, "open_boundary", "summary.json");
+    let totals = field(open, "totals", "open_boundary");
+    assert!(u64_field(totals, "spawned", "totals") > 0);
+    assert!(u64_field(totals, "deleted_outlet", "totals") > 0);
+    assert_eq!(u64_field(open, "wall_crossings_max", "open_boundary"), 0);
+    let zones = field(open, "zones_m", "open_boundary").as_array().unwrap();
+    assert_eq!(zones.len(), 5);
+    let names: Vec<&str> = field(&summary, "validation", "summary.json")
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| str_field(v, "name", "validation"))
+        .collect();
+    for name in [
+        "open_mass_balance",
+        "open_profile",
+        "open_particle_count",
+        "open_wall_crossings",
+        "open_flow_throughs",
+    ] {
+        assert!(names.contains(&name), "{name} missing from {names:?}");
+    }
+    // The series holds one row per step, readable by libhdf5.
+    let steps = u64_field(&summary, "steps", "summary.json");
+    let series = out.join("series.h5");
+    assert!(series.is_file());
+    let rows = steps.to_string();
+    py_check(
+        "check_series.py",
+        &[series.as_os_str(), std::ffi::OsStr::new(&rows)],
+    );
 }

@@ -2,8 +2,8 @@
 //!
 //! * h = ratio · Δx, support 2h; wall layers default to ceil(2h/Δx).
 //! * Sound speed per phase: given, or `sound_speed_factor · U` with the velocity scale
-//!   `U = max(U_ref, sqrt(|g_k · e_a| H_a))` over the bounded axes a (hydrostatic pressure, METHOD
-//!   C.4); the Mach number `U / c_k` must not exceed 0.1.
+//!   `U = max(U_ref, sqrt(|g_k · e_a| H_a))` over the bounded axes a (not an open boundary's x;
+//!   hydrostatic pressure, METHOD C.4); the Mach number `U / c_k` must not exceed 0.1.
 //! * Time-step limits (METHOD C.5): acoustic `C_a h/(c_max + U)`, viscous `C_v h²/ν_max`, body
 //!   force `C_f sqrt(h/|g|max)`; the run recomputes the first and last from the state each step.
 //! * Domain: each bounded axis at least one kernel support long; each periodic axis at least
@@ -11,7 +11,8 @@
 //!   period without a seam).
 
 use super::schema::{
-    CaseFile, CoCurrentLayout, DiffusionSpec, EosSpec, Face, RegionSpec, ValidationSpec,
+    CaseFile, CoCurrentLayout, DiffusionSpec, EosSpec, Face, OpenReferenceSpec, RegionSpec,
+    ValidationSpec,
 };
 use super::CaseError;
 use crate::kernels::WendlandC2;
@@ -108,6 +109,8 @@ pub struct ResolvedCase {
     pub time_step: TimeStepLimits,
     /// Estimated number of steps to the end time.
     pub steps_estimate: u64,
+    /// Open boundaries, if the case has them.
+    pub open: Option<crate::boundaries::open::OpenBoundary>,
 }
 
 fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> CaseError {
@@ -338,13 +341,15 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     // Velocity scale of each phase (METHOD C.4): the flow's, the hydrostatic sqrt(|g| H) along
     // bounded axes, and — unless one sound speed is shared — the largest pressure variation
     // anywhere, Δp_max = max_k ρ0_k max(U², |g_k| H), seen by phase k as sqrt(Δp_max/ρ0_k).
+    let open_axis = file.open_boundary.is_some();
     let hydro_of = |spec: &super::schema::PhaseSpec| {
         let own = spec
             .body_acceleration_m_s2
             .clone()
             .unwrap_or_else(|| vec![0.0; d]);
         (0..d)
-            .filter(|&a| !periodic[a])
+            // Periodic axes and the open-boundary axis (x) hold no hydrostatic column.
+            .filter(|&a| !(periodic[a] || (a == 0 && open_axis)))
             .map(|a| {
                 let g = gravity.get(a).copied().unwrap_or(0.0) + own.get(a).copied().unwrap_or(0.0);
                 (g.abs() * (upper[a] - lower[a])).sqrt()
@@ -558,6 +563,50 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
 
     check_fill_regions(f, &file, &lower, &upper, dx)?;
 
+    let c_max_open = phases.iter().map(|p| p.sound_speed_m_s).fold(0.0, f64::max);
+    let open = super::open::resolve(
+        f,
+        &mut file,
+        &super::open::Geometry {
+            lower_m: &lower,
+            upper_m: &upper,
+            periodic: &periodic,
+            dx_m: dx,
+            h_m: h,
+            max_sound_speed_m_s: c_max_open,
+        },
+    )?;
+    if let Some(ValidationSpec::InflowOutflow {
+        steady_from_s,
+        reference,
+    }) = &file.validation
+    {
+        if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
+            return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+        }
+        if open.is_none() {
+            return Err(invalid(
+                f,
+                "validation.kind",
+                "the inflow_outflow reference needs an [open_boundary]",
+            ));
+        }
+        if let OpenReferenceSpec::Stacked { interface_height_m } = reference {
+            let gap = upper[1] - lower[1];
+            if phases.len() < 2
+                || !(interface_height_m.is_finite()
+                    && *interface_height_m > 0.0
+                    && *interface_height_m < gap)
+            {
+                return Err(invalid(
+                    f,
+                    "validation.reference.interface_height_m",
+                    format!("a stacked reference needs two phases and an interface strictly between 0 and {gap:e} m, got {interface_height_m}"),
+                ));
+            }
+        }
+    }
+
     // Time.
     let t = &file.time;
     check_positive(f, "time.end_s", t.end_s)?;
@@ -623,7 +672,9 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     }
     let channel = faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0];
     match &file.validation {
-        None | Some(ValidationSpec::Hydrostatic { .. }) => {}
+        None
+        | Some(ValidationSpec::Hydrostatic { .. })
+        | Some(ValidationSpec::InflowOutflow { .. }) => {}
         Some(ValidationSpec::Poiseuille { steady_from_s }) => {
             if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
                 return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
@@ -761,6 +812,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         wall_layers,
         time_step,
         steps_estimate,
+        open,
         file,
     })
 }

@@ -31,6 +31,9 @@ pub struct CaseFile {
     /// Walls on faces of the domain box.
     #[serde(rename = "wall", default)]
     pub walls: Vec<WallSpec>,
+    /// Inflow, buffer and outflow along x (METHOD F; default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub open_boundary: Option<OpenBoundarySpec>,
     /// Physical model options.
     pub physics: PhysicsSpec,
     /// End time, output interval, time-step factors.
@@ -578,9 +581,33 @@ pub enum ValidationSpec {
         /// Where the phases sit.
         layout: CoCurrentLayout,
     },
+    /// A channel with open boundaries (`[open_boundary]`): the velocity profile at the
+    /// outflow threshold against `reference`, the mass balance between inflow and outflow,
+    /// the particle count and wall crossings. Judged over the steady window.
+    InflowOutflow {
+        /// Start of the steady window [s].
+        steady_from_s: f64,
+        /// The profile expected at the outflow threshold.
+        reference: OpenReferenceSpec,
+    },
     /// Two layers at rest in a closed box under gravity along −y (METHOD I.3): the heavier of
     /// the first two phases below `interface_height_m`, the lighter above. Judged at the end.
     Hydrostatic {
+        /// Interface height above the lower wall [m].
+        interface_height_m: f64,
+    },
+}
+
+/// Profile expected at the outflow threshold of an open channel.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)]
+pub enum OpenReferenceSpec {
+    /// Developed plane Poiseuille flow, 6 U_b η (1 − η), with the bulk velocity U_b that
+    /// carries the inflow's mass flux at the threshold's mean density.
+    Poiseuille,
+    /// Two stacked layers driven by their body forces (METHOD I.1): the first two phases,
+    /// the first below `interface_height_m` (above the lower wall).
+    Stacked {
         /// Interface height above the lower wall [m].
         interface_height_m: f64,
     },
@@ -625,4 +652,313 @@ impl Default for OutputSpec {
 
 fn yes() -> bool {
     true
+}
+
+/// Open boundaries along +x (METHOD F.1): the domain's x range is cut into
+/// `inflow zone | buffer | fluid | outflow zone`, the outlet being the domain's upper x face.
+/// Walls on the y (and z) faces run the full length; the x faces carry no wall and x is not
+/// periodic.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OpenBoundarySpec {
+    /// Layers of inflow particles (default ceil(2h/Δx) + 1, METHOD K.10).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inflow_layers: Option<u32>,
+    /// Buffer length [m] (default 20 Δx, METHOD K.11); at least the kernel support 2h.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buffer_length_m: Option<f64>,
+    /// Outflow zone length [m] (default the smallest whole number of spacings ≥ 2h + 2Δx,
+    /// METHOD F.5); at least 2h + 2Δx.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outflow_length_m: Option<f64>,
+    /// Initial velocity of the fluid: `fill` (the fill regions' velocities, the default) or
+    /// `inflow_profile` (the inflow profile at t = 0 everywhere, a developed start).
+    #[serde(default)]
+    pub initial_velocity: InitialVelocitySpec,
+    /// What enters.
+    pub inflow: InflowSpec,
+    /// Relaxation in the buffer.
+    #[serde(default)]
+    pub buffer: BufferSpec,
+    /// Treatment of the outflow zone.
+    #[serde(default)]
+    pub outflow: OutflowSpec,
+}
+
+/// Initial velocity of an open-boundary case.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialVelocitySpec {
+    /// The fill regions' velocities.
+    #[default]
+    Fill,
+    /// The inflow profile at t = 0 everywhere.
+    InflowProfile,
+}
+
+/// The prescribed inflow: u(y, t) along +x, p(y, t), and the phase map α(y).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InflowSpec {
+    /// Axial velocity profile over y.
+    pub velocity: VelocityProfileSpec,
+    /// Time factor multiplying the velocity profile (default constant 1).
+    #[serde(default)]
+    pub time_function: TimeFunctionSpec,
+    /// Inflow pressure (default extrapolated from the fluid, METHOD F.2 / K.21).
+    #[serde(default)]
+    pub pressure: InflowPressureSpec,
+    /// Phase bands over y (first match wins); none: the first phase everywhere. A recycled
+    /// inflow particle takes the phase of the band at its height (METHOD K.22).
+    #[serde(rename = "phase", default)]
+    pub phases: Vec<PhaseBandSpec>,
+}
+
+/// An axial velocity profile u(y) over the channel height H (walls at y = y0 and y0 + H).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)]
+pub enum VelocityProfileSpec {
+    /// u = U.
+    Uniform {
+        /// U [m/s].
+        velocity_m_s: f64,
+    },
+    /// Plane Poiseuille, u = 6 U η (1 − η), η = (y − y0)/H.
+    Parabolic {
+        /// Bulk (mean) velocity U [m/s].
+        mean_velocity_m_s: f64,
+    },
+    /// u = U_c (1 − |2η − 1|)^(1/n), U_c from the bulk velocity (U_c = U (n + 1)/n).
+    PowerLaw {
+        /// Bulk velocity U [m/s].
+        mean_velocity_m_s: f64,
+        /// n (default 7).
+        #[serde(default = "default_power_law_exponent")]
+        exponent: f64,
+    },
+    /// Law of the wall from both walls: u⁺ = y⁺ for y⁺ < 11.06, (1/κ) ln y⁺ + B above
+    /// (κ = 0.41, B = 5.2), with u_τ chosen so the bulk velocity is U (ν of the first inflow
+    /// phase).
+    LogLaw {
+        /// Bulk velocity U [m/s].
+        mean_velocity_m_s: f64,
+    },
+    /// Piecewise linear through points (y [m], u [m/s]) with increasing y, held constant
+    /// beyond the ends: inline `points`, or a CSV `file` (two columns y_m,u_m_s; a header line
+    /// is allowed; the path is relative to the case file).
+    Table {
+        /// Inline points.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        points: Option<Vec<[f64; 2]>>,
+        /// CSV file.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        file: Option<String>,
+    },
+}
+
+fn default_power_law_exponent() -> f64 {
+    7.0
+}
+
+/// A factor f(t) multiplying the inflow velocity.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TimeFunctionSpec {
+    /// f = 1.
+    #[default]
+    Constant,
+    /// f = min(t/T, 1) smoothed: ½(1 − cos(π t/T)) for t < T.
+    Ramp {
+        /// T [s].
+        duration_s: f64,
+    },
+    /// f = 1 + a sin(2π t/T).
+    Sinusoid {
+        /// a (|a| < 1: the inflow never reverses).
+        amplitude_ratio: f64,
+        /// T [s].
+        period_s: f64,
+    },
+    /// Piecewise linear through (t [s], f) points with increasing t, held beyond the ends.
+    Table {
+        /// Points.
+        points: Vec<[f64; 2]>,
+    },
+}
+
+/// Inflow pressure.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InflowPressureSpec {
+    /// Mirrored first-order interpolation from the fluid (Tafuni 2018), zeroth order where
+    /// the fluid support is too thin.
+    #[default]
+    Extrapolated,
+    /// p = p_b + gauge.
+    Uniform {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+    },
+}
+
+/// A band of the inflow phase map.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseBandSpec {
+    /// Phase name.
+    pub phase: String,
+    /// Lower y of the band [m].
+    pub lower_m: f64,
+    /// Upper y of the band [m].
+    pub upper_m: f64,
+}
+
+/// Buffer relaxation (METHOD F.3).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BufferSpec {
+    /// α0 of the velocity relaxation u ← u + α (u_target − u) (default 1).
+    #[serde(default = "default_velocity_relaxation")]
+    pub velocity_relaxation: f64,
+    /// Spatial ramp of α: `quadratic`, α = α0 ((x_b1 − x)/L_buf)², zero at the buffer
+    /// threshold (the default), or `none`.
+    #[serde(default)]
+    pub velocity_ramp: VelocityRampSpec,
+    /// Relax the transverse velocity components towards zero as well (Zhang et al. 2023
+    /// relax the whole vector; default true). `false` relaxes u_x only and leaves the
+    /// transverse velocity of a developing flow free.
+    #[serde(default = "default_true")]
+    pub relax_transverse_velocity: bool,
+    /// Density relaxation, the paper's eq. (3) (default `time_constant`).
+    #[serde(default)]
+    pub density_relaxation: DensityRelaxationSpec,
+    /// Spatial ramp of the density relaxation: `quadratic` scales its rate 1 − κ by
+    /// ((x_b1 − x)/L_buf)², like the velocity's α (the default), or `none` (the paper's
+    /// uniform κ). Where the velocity is no longer imposed, a density held at ρ_ref while the
+    /// flow compresses or expands gives particles volumes m/ρ that no longer match their
+    /// spacing; the ramp keeps the two consistent at the hand-over.
+    #[serde(default)]
+    pub density_ramp: VelocityRampSpec,
+}
+
+impl Default for BufferSpec {
+    fn default() -> Self {
+        Self {
+            velocity_relaxation: default_velocity_relaxation(),
+            velocity_ramp: VelocityRampSpec::default(),
+            relax_transverse_velocity: true,
+            density_relaxation: DensityRelaxationSpec::default(),
+            density_ramp: VelocityRampSpec::default(),
+        }
+    }
+}
+
+fn default_velocity_relaxation() -> f64 {
+    1.0
+}
+
+/// Spatial ramp of a buffer relaxation.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityRampSpec {
+    /// α = α0 ((x_b1 − x)/L_buf)².
+    #[default]
+    Quadratic,
+    /// α = α0.
+    None,
+}
+
+/// ρ ← κ ρ + (1 − κ) ρ_ref in the buffer, after every step.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DensityRelaxationSpec {
+    /// No density relaxation.
+    Off,
+    /// κ fixed per step.
+    PerStep {
+        /// κ in (0, 1].
+        kappa: f64,
+        /// What the relaxation keeps (default `mass`).
+        #[serde(default)]
+        keep: RelaxationKeepsSpec,
+        /// What ρ relaxes towards (default `local`).
+        #[serde(default)]
+        target: RelaxationTargetSpec,
+    },
+    /// κ = exp(−Δt/τ), τ = ratio · h / c_max (METHOD K.4; Δt-independent).
+    TimeConstant {
+        /// τ c_max / h (default 20).
+        #[serde(default = "default_relaxation_ratio")]
+        ratio: f64,
+        /// What the relaxation keeps (default `mass`).
+        #[serde(default)]
+        keep: RelaxationKeepsSpec,
+        /// What ρ relaxes towards (default `local`).
+        #[serde(default)]
+        target: RelaxationTargetSpec,
+    },
+}
+
+impl Default for DensityRelaxationSpec {
+    fn default() -> Self {
+        DensityRelaxationSpec::TimeConstant {
+            ratio: default_relaxation_ratio(),
+            keep: RelaxationKeepsSpec::default(),
+            target: RelaxationTargetSpec::default(),
+        }
+    }
+}
+
+/// What the buffer's density relaxation keeps fixed.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RelaxationKeepsSpec {
+    /// The particle mass (the paper's eq. 3; the default).
+    #[default]
+    Mass,
+    /// The particle volume m/ρ: the mass follows the density.
+    Volume,
+}
+
+/// What the buffer's density relaxes towards.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RelaxationTargetSpec {
+    /// The local mean: the density of the kernel-weighted (Shepard) mean pressure of the
+    /// particle and its fluid-like neighbours, through its phase's EoS (the default). Damps
+    /// the fluctuation, keeps the mean level and gradient the flow sets.
+    #[default]
+    Local,
+    /// The reference density: ρ0 of the phase, or the density of the prescribed inflow
+    /// pressure (the paper's ρ_ref read literally). With a velocity inlet and a frozen
+    /// outflow nothing else fixes the pressure level, and a pinned buffer fights the level
+    /// the flow sets: the channel fills or drains (measured in the README).
+    Reference,
+}
+
+fn default_relaxation_ratio() -> f64 {
+    20.0
+}
+
+/// Outflow zone options (METHOD F.4–F.6).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutflowSpec {
+    /// Damping of the axial shift in the outflow zone, the paper's eq. (4): `paper`
+    /// (χ = L_out/L_fluid, the default), `continuous` (χ = 1) or `off`.
+    #[serde(default)]
+    pub shifting_damping: ShiftingDampingSpec,
+}
+
+/// Outflow shifting damping.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ShiftingDampingSpec {
+    /// δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid.
+    #[default]
+    Paper,
+    /// The same with χ = 1.
+    Continuous,
+    /// No damping.
+    Off,
 }

@@ -490,6 +490,8 @@ fn for_integrated<const D: usize, F>(
     out.resize(n, Rate::default());
     let kind = &inputs.particles.kind;
     let integrated = |i: usize| Kind::from_code(kind[i]).is_some_and(Kind::is_integrated);
+    // Outflow particles are frozen (no rate) but shifted: the shifting pass sums their rows.
+    let shifted_only = |i: usize| kind[i] == Kind::Outflow as u8;
     match shift_out {
         None => out
             .par_chunks_mut(PARTICLE_CHUNK)
@@ -514,6 +516,8 @@ fn for_integrated<const D: usize, F>(
                         let i = c * PARTICLE_CHUNK + k;
                         (*o, *s) = if integrated(i) {
                             rate(i)
+                        } else if shifted_only(i) {
+                            (Rate::default(), rate(i).1)
                         } else {
                             (Rate::default(), ShiftSums::zero())
                         };
@@ -533,7 +537,8 @@ pub fn compute_rates_scalar<const D: usize>(inputs: &RateInputs<'_, D>, out: &mu
     for_integrated(inputs, out, None, |i| inputs.rate_scalar::<false>(i));
 }
 
-/// [`compute_rates`] plus the shifting sums of every integrated particle, in the same pass.
+/// [`compute_rates`] plus the shifting sums of every integrated and every outflow particle
+/// (frozen: zero rate, but shifted), in the same pass.
 pub fn compute_rates_and_shift_sums<const D: usize>(
     inputs: &RateInputs<'_, D>,
     out: &mut Vec<Rate<D>>,

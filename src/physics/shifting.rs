@@ -270,7 +270,8 @@ pub fn shift<const D: usize>(
     }
 }
 
-/// δr_i and the corrections of every fluid particle (others get none) into `out`; `sums` come
+/// δr_i and the corrections of every shifted particle (fluid, buffer, outflow; others get
+/// none) into `out`; `sums` come
 /// from the step's first rate pass. Returns the largest |δr_i| [m].
 pub fn compute<const D: usize>(
     particles: &Particles<D>,
@@ -286,10 +287,9 @@ pub fn compute<const D: usize>(
         return 0.0;
     }
     let self_w = model.kernel.w(0.0f32);
-    let fluid = Kind::Fluid as u8;
     let p = particles;
     out.par_extend((0..n).into_par_iter().map(|i| {
-        if p.kind[i] != fluid {
+        if !Kind::from_code(p.kind[i]).is_some_and(Kind::is_shifted) {
             return Shift::default();
         }
         let speed = (0..D)

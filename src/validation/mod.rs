@@ -2,6 +2,7 @@
 
 pub mod co_current;
 pub mod hydrostatic;
+pub mod open_channel;
 pub mod poiseuille;
 
 use crate::particles::{Kind, Particles};

@@ -1,0 +1,928 @@
+//! Open boundaries along +x: inflow, buffer, outflow (METHOD F; the paper's §II-B).
+//!
+//! ```text
+//!  x_in0 ── inflow ── x_in1 ── buffer ── x_b1 ──── fluid ──── x_o0 ── outflow ── x_max
+//!          (N_in Δx)          (L_buf)              (L_fluid)          (L_out)
+//! ```
+//!
+//! * **Inflow** particles carry the prescribed state: u = (u_in(y) f(t), 0), and p from the
+//!   case or, by default, extrapolated from the fluid by the mirrored first-order
+//!   interpolation of Tafuni et al. 2018 (ghost r_g = r_i mirrored in the plane x = x_in1,
+//!   the Liu & Liu 2006 corrected system at r_g, then p_i = p_g + (r_i − r_g)·∇p_g; Shepard
+//!   where |det| < [`FIRST_ORDER_DETERMINANT`]); ρ = EoS⁻¹(p). They move along x only, so
+//!   each lattice row stays a lattice.
+//! * **Recycling** (F.2): an inflow particle reaching x_in1 spawns a buffer particle (a copy,
+//!   with a new id) and jumps back by the zone length N_in Δx; only there its phase is
+//!   re-assigned from the inflow phase map, more than 2h upstream of the fluid.
+//! * **Buffer** particles are fluid. After each step their velocity relaxes towards the
+//!   target, u ← u + α (u_target − u), α = α0 ((x_b1 − x)/L_buf)² (zero at the buffer
+//!   threshold, so no jump at the hand-over; Zhang et al. 2023), and their density by the
+//!   paper's eq. (3), ρ ← κ ρ + (1 − κ) ρ_ref, κ = exp(−Δt/τ) or fixed per step, its rate
+//!   1 − κ ramped like α. ρ_ref = EoS⁻¹(p_in) of the inflow pressure of the particle's row
+//!   (METHOD F.3's generalisation), prescribed or extrapolated: a velocity inlet with a frozen
+//!   outflow has no other pressure reference, so relaxing towards ρ0 would pin the inlet at
+//!   p_b against the level the flow sets, and the buffer would compress or stretch against
+//!   it (measured: the buffer filled at 0.3 % of its particles per second). By default the mass follows the density (m ← m ρ_new/ρ_old, the
+//!   volume m/ρ kept): with the mass fixed, as eq. (3) reads literally, a buffer compressed or
+//!   stretched by the flow gets volumes that no longer match its spacing, and the fluid
+//!   downstream fills up or drains (measured: +1.2 % of the mass flux at steady state).
+//! * **Outflow** particles (F.4–F.6) keep the velocity and density they had at x_o0 and move
+//!   with it; their shift's axial component is damped by eq. (4),
+//!   δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid (`paper`) or 1 (`continuous`);
+//!   they are deleted at x_max.
+//! * **Transitions** once per step, after the corrector (F.7): inflow → spawn + recycle;
+//!   buffer → fluid; fluid → outflow; outflow past x_max → deleted; fluid or buffer upstream
+//!   of x_in1 → deleted (backflow); an outflow particle carried back upstream of x_o0 is
+//!   fluid again (its frozen velocity pointed upstream).
+//! * **Pool**: the store is reserved with room for the zone's churn at setup; a spawned
+//!   particle takes the slot of a deleted one, remaining holes are closed by moving the last
+//!   particle in, so the store stays compact (and is Morton-sorted at the next sort). Ids come
+//!   from a counter and are never reused.
+
+use super::profile::{TimeFunction, VelocityProfile};
+use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
+use crate::particles::{Kind, ParticleRecord, Particles};
+use crate::physics::shifting::Shift;
+use crate::physics::Model;
+use rayon::prelude::*;
+
+/// Below this |det| of the first-order system the extrapolation falls back to Shepard
+/// (DualSPHysics `determlimit`, METHOD F.2).
+pub const FIRST_ORDER_DETERMINANT: f64 = 1e-3;
+
+/// Positions of the zone boundaries along x [m].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layout {
+    /// Upstream end of the inflow zone.
+    pub x_in0_m: f64,
+    /// Inflow threshold (start of the buffer).
+    pub x_in1_m: f64,
+    /// Buffer threshold (start of the fluid region).
+    pub x_b1_m: f64,
+    /// Outflow threshold.
+    pub x_o0_m: f64,
+    /// Outlet.
+    pub x_max_m: f64,
+}
+
+impl Layout {
+    /// N_in Δx [m].
+    pub fn inflow_length_m(&self) -> f64 {
+        self.x_in1_m - self.x_in0_m
+    }
+    /// L_buf [m].
+    pub fn buffer_length_m(&self) -> f64 {
+        self.x_b1_m - self.x_in1_m
+    }
+    /// L_fluid [m].
+    pub fn fluid_length_m(&self) -> f64 {
+        self.x_o0_m - self.x_b1_m
+    }
+    /// L_out [m].
+    pub fn outflow_length_m(&self) -> f64 {
+        self.x_max_m - self.x_o0_m
+    }
+
+    /// The kind of a fluid particle created at `x` (initial fill).
+    pub fn kind_at(&self, x: f64) -> Kind {
+        if x < self.x_in1_m {
+            Kind::Inflow
+        } else if x < self.x_b1_m {
+            Kind::Buffer
+        } else if x < self.x_o0_m {
+            Kind::Fluid
+        } else {
+            Kind::Outflow
+        }
+    }
+}
+
+/// Inflow pressure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InflowPressure {
+    /// Mirrored first-order extrapolation from the fluid.
+    Extrapolated,
+    /// p = p_b + gauge [Pa].
+    Uniform {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+    },
+}
+
+/// Buffer density relaxation, the paper's eq. (3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DensityRelaxation {
+    /// None.
+    Off,
+    /// κ per step.
+    PerStep {
+        /// κ.
+        kappa: f64,
+        /// The mass follows the density (volume m/ρ kept) instead of staying fixed.
+        keep_volume: bool,
+        /// Relax towards the local (Shepard) mean pressure's density, not ρ_ref.
+        local: bool,
+    },
+    /// κ = exp(−Δt/τ).
+    TimeConstant {
+        /// τ [s].
+        tau_s: f64,
+        /// The mass follows the density (volume m/ρ kept) instead of staying fixed.
+        keep_volume: bool,
+        /// Relax towards the local (Shepard) mean pressure's density, not ρ_ref.
+        local: bool,
+    },
+}
+
+/// Outflow shifting damping, the paper's eq. (4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShiftingDamping {
+    /// χ = L_out/L_fluid.
+    Paper,
+    /// χ = 1.
+    Continuous,
+    /// No damping.
+    Off,
+}
+
+/// A band `lower ≤ y < upper` of the inflow phase map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhaseBand {
+    /// Lower y [m].
+    pub lower_m: f64,
+    /// Upper y [m].
+    pub upper_m: f64,
+    /// Phase index.
+    pub phase: u8,
+}
+
+/// The resolved open-boundary model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpenBoundary {
+    /// Zone boundaries.
+    pub layout: Layout,
+    /// Lower wall y [m].
+    pub y0_m: f64,
+    /// Channel height H [m].
+    pub height_m: f64,
+    /// Δx [m].
+    pub dx_m: f64,
+    /// Axial inflow velocity profile.
+    pub velocity: VelocityProfile,
+    /// Its time factor.
+    pub time_function: TimeFunction,
+    /// Inflow pressure.
+    pub pressure: InflowPressure,
+    /// Inflow phase map (empty: the first phase).
+    pub phase_bands: Vec<PhaseBand>,
+    /// α0 of the buffer's velocity relaxation.
+    pub velocity_relaxation: f64,
+    /// α ramps quadratically to zero at the buffer threshold.
+    pub quadratic_ramp: bool,
+    /// The transverse velocity is relaxed towards zero too.
+    pub relax_transverse: bool,
+    /// The density relaxation's rate ramps quadratically to zero at the buffer threshold.
+    pub density_ramp: bool,
+    /// Buffer density relaxation.
+    pub density_relaxation: DensityRelaxation,
+    /// Outflow shifting damping.
+    pub shifting_damping: ShiftingDamping,
+}
+
+impl OpenBoundary {
+    /// Target axial velocity u_in(y) f(t) [m/s].
+    pub fn inflow_velocity(&self, y_m: f64, t_s: f64) -> f64 {
+        self.velocity.at(y_m, self.y0_m, self.height_m) * self.time_function.at(t_s)
+    }
+
+    /// Phase of the inflow at height `y_m`.
+    pub fn phase_at(&self, y_m: f64) -> u8 {
+        self.phase_bands
+            .iter()
+            .find(|b| y_m >= b.lower_m && y_m < b.upper_m)
+            .or(self.phase_bands.last().filter(|b| y_m >= b.upper_m))
+            .or(self.phase_bands.first())
+            .map_or(0, |b| b.phase)
+    }
+
+    /// ((x_b1 − x)/L_buf)², the buffer ramp: 1 at the inflow threshold, 0 at the buffer's.
+    fn ramp(&self, x_m: f64) -> f64 {
+        let l = &self.layout;
+        let s = ((l.x_b1_m - x_m) / l.buffer_length_m()).clamp(0.0, 1.0);
+        s * s
+    }
+
+    /// Lattice row (of `rows` across the channel) holding height `y_m`.
+    pub fn row_of(&self, y_m: f64, rows: usize) -> usize {
+        (((y_m - self.y0_m) / self.dx_m).floor().max(0.0) as usize).min(rows - 1)
+    }
+
+    /// α of the buffer's velocity relaxation at `x_m`.
+    pub fn buffer_alpha(&self, x_m: f64) -> f64 {
+        if self.quadratic_ramp {
+            self.velocity_relaxation * self.ramp(x_m)
+        } else {
+            self.velocity_relaxation
+        }
+    }
+
+    /// κ of the buffer's density relaxation for a step `dt_s`, at the inflow threshold.
+    pub fn kappa(&self, dt_s: f64) -> f64 {
+        match self.density_relaxation {
+            DensityRelaxation::Off => 1.0,
+            DensityRelaxation::PerStep { kappa, .. } => kappa,
+            DensityRelaxation::TimeConstant { tau_s, .. } => (-dt_s / tau_s).exp(),
+        }
+    }
+
+    /// The density relaxation keeps each particle's volume (its mass follows the density).
+    pub fn relaxation_keeps_volume(&self) -> bool {
+        match self.density_relaxation {
+            DensityRelaxation::Off => false,
+            DensityRelaxation::PerStep { keep_volume, .. }
+            | DensityRelaxation::TimeConstant { keep_volume, .. } => keep_volume,
+        }
+    }
+
+    /// The density relaxation targets the local mean (not ρ_ref).
+    pub fn relaxation_is_local(&self) -> bool {
+        match self.density_relaxation {
+            DensityRelaxation::Off => false,
+            DensityRelaxation::PerStep { local, .. }
+            | DensityRelaxation::TimeConstant { local, .. } => local,
+        }
+    }
+
+    /// κ at `x_m`: with the ramp, 1 − (1 − κ) ((x_b1 − x)/L_buf)².
+    pub fn kappa_at(&self, kappa: f64, x_m: f64) -> f64 {
+        if self.density_ramp {
+            1.0 - (1.0 - kappa) * self.ramp(x_m)
+        } else {
+            kappa
+        }
+    }
+
+    /// Factor on the axial shift of an outflow particle at `x_m` (eq. 4).
+    pub fn outflow_shift_factor(&self, x_m: f64) -> f64 {
+        let l = &self.layout;
+        let chi = match self.shifting_damping {
+            ShiftingDamping::Off => return 1.0,
+            ShiftingDamping::Paper => l.outflow_length_m() / l.fluid_length_m(),
+            ShiftingDamping::Continuous => 1.0,
+        };
+        let s = ((l.x_max_m - x_m) / l.outflow_length_m()).clamp(0.0, 1.0);
+        chi * s * s
+    }
+}
+
+/// What crossed the boundaries so far (cumulative, per phase where it matters).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct BoundaryTotals {
+    /// Mass that entered the buffer from the inflow zone, per phase [kg].
+    pub mass_in_kg: Vec<f64>,
+    /// Mass that crossed the buffer threshold into the fluid region, per phase [kg].
+    pub mass_into_fluid_kg: Vec<f64>,
+    /// Mass that crossed the outflow threshold (net of re-entries), per phase [kg].
+    pub mass_out_kg: Vec<f64>,
+    /// Mass deleted at the outlet, per phase [kg].
+    pub mass_outlet_kg: Vec<f64>,
+    /// Buffer particles spawned.
+    pub spawned: u64,
+    /// Outflow particles deleted at the outlet.
+    pub deleted_outlet: u64,
+    /// Fluid or buffer particles deleted upstream of the inflow threshold.
+    pub deleted_backflow: u64,
+    /// Buffer particles that became fluid.
+    pub buffer_to_fluid: u64,
+    /// Fluid particles that became outflow.
+    pub fluid_to_outflow: u64,
+    /// Outflow particles carried back upstream of x_o0 (fluid again).
+    pub outflow_to_fluid: u64,
+    /// Inflow particles whose pressure came from the first-order extrapolation (per step).
+    pub extrapolated_first_order: u64,
+    /// ... from the zeroth-order (Shepard) fallback.
+    pub extrapolated_zeroth_order: u64,
+    /// ... without any fluid support (pressure kept).
+    pub extrapolated_unsupported: u64,
+}
+
+/// The outflow state: profiles over y at the outflow threshold (particles within Δx of
+/// x_o0), averaged per lattice row. Computed every step; the coupling publishes it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OutflowProfile {
+    /// Bin centres [m].
+    pub y_m: Vec<f64>,
+    /// Mean axial velocity per bin [m/s] (NaN for an empty bin).
+    pub u_m_s: Vec<f64>,
+    /// Mean pressure per bin [Pa].
+    pub p_pa: Vec<f64>,
+    /// Mean density per bin [kg/m³].
+    pub rho_kg_m3: Vec<f64>,
+    /// Volume fraction of each phase per bin (`alpha[bin][phase]`).
+    pub alpha: Vec<Vec<f64>>,
+    /// Particles sampled per bin.
+    pub samples: Vec<u32>,
+}
+
+/// Sums over particles of one bin.
+#[derive(Clone, Debug, Default)]
+struct BinSums {
+    u: f64,
+    p: f64,
+    rho: f64,
+    count: u32,
+    phase_count: [u32; crate::physics::MAX_PHASES],
+}
+
+/// Open-boundary state owned by the solver.
+#[derive(Clone, Debug)]
+pub struct OpenState<const D: usize> {
+    /// The model.
+    pub boundary: OpenBoundary,
+    /// Next free particle id.
+    pub next_id: i64,
+    /// Cumulative crossings.
+    pub totals: BoundaryTotals,
+    /// Outflow state of the last step.
+    pub outflow: OutflowProfile,
+    search: NeighbourSearch<D>,
+    rows: NeighbourList,
+    query_pos: [Vec<f64>; D],
+    inflow: Vec<u32>,
+    candidates: Vec<u32>,
+    pressures: Vec<f64>,
+    /// Pressure extrapolated to the inflow plane x_in1, per lattice row (y0 + (k + ½)Δx),
+    /// averaged over the row's ghosts [Pa]: the buffer's density relaxation target when the
+    /// inflow pressure is extrapolated. (The particles' own values, continued up to N_in Δx
+    /// upstream, would feed the buffer's gradient back into itself and run away.)
+    row_pressure_pa: Vec<f64>,
+    /// Local mean pressure of each particle (buffer particles only) [Pa].
+    local_p: Vec<f64>,
+}
+
+/// Extrapolated value at a ghost point, by the order used.
+enum Extrapolated<const D: usize> {
+    FirstOrder { value: f64, gradient: [f64; D] },
+    ZerothOrder(f64),
+    Unsupported,
+}
+
+impl<const D: usize> OpenState<D> {
+    /// State for `boundary`, ids continuing after `next_id`.
+    pub fn new(boundary: OpenBoundary, next_id: i64, support_m: f64, phases: usize) -> Self {
+        Self {
+            boundary,
+            next_id,
+            totals: BoundaryTotals {
+                mass_in_kg: vec![0.0; phases],
+                mass_into_fluid_kg: vec![0.0; phases],
+                mass_out_kg: vec![0.0; phases],
+                mass_outlet_kg: vec![0.0; phases],
+                ..BoundaryTotals::default()
+            },
+            outflow: OutflowProfile::default(),
+            search: NeighbourSearch::new(support_m, Periodicity::none()),
+            rows: NeighbourList::default(),
+            query_pos: std::array::from_fn(|_| Vec::new()),
+            inflow: Vec::new(),
+            candidates: Vec::new(),
+            pressures: Vec::new(),
+            row_pressure_pa: Vec::new(),
+            local_p: Vec::new(),
+        }
+    }
+
+    /// Sets every inflow particle to the prescribed state at `t_s`: velocity from the profile,
+    /// pressure prescribed or extrapolated from the fluid, density from the phase's EoS.
+    pub fn prescribe_inflow(&mut self, particles: &mut Particles<D>, model: &Model<D>, t_s: f64) {
+        self.inflow.clear();
+        self.inflow.extend(
+            (0..particles.len() as u32)
+                .filter(|&i| particles.kind[i as usize] == Kind::Inflow as u8),
+        );
+        match self.boundary.pressure {
+            InflowPressure::Uniform { gauge_pa } => {
+                self.pressures.clear();
+                self.pressures.extend(self.inflow.iter().map(|&i| {
+                    model
+                        .eos(particles.phase[i as usize])
+                        .background_pressure_pa as f64
+                        + gauge_pa
+                }));
+            }
+            InflowPressure::Extrapolated => self.extrapolate_pressure(particles, model),
+        }
+        let b = &self.boundary;
+        for (k, &i) in self.inflow.iter().enumerate() {
+            let i = i as usize;
+            let u = b.inflow_velocity(particles.pos_m[1][i], t_s);
+            particles.vel_m_s[0][i] = u as f32;
+            for a in 1..D {
+                particles.vel_m_s[a][i] = 0.0;
+            }
+            let eos = model.eos(particles.phase[i]);
+            let rho = eos.density(self.pressures[k]);
+            particles.rho_kg_m3[i] = rho;
+            particles.p_pa[i] = eos.pressure(rho) as f32;
+        }
+    }
+
+    /// Pressure of every inflow particle in `self.inflow` into `self.pressures`: mirrored
+    /// first-order interpolation over the fluid and buffer particles near the ghost points.
+    fn extrapolate_pressure(&mut self, particles: &Particles<D>, model: &Model<D>) {
+        let l = self.boundary.layout;
+        let support = model.kernel.support_m();
+        let reach = l.x_in1_m + l.inflow_length_m() + support;
+        self.candidates.clear();
+        self.candidates
+            .extend((0..particles.len() as u32).filter(|&i| {
+                let i = i as usize;
+                Kind::from_code(particles.kind[i]).is_some_and(Kind::is_integrated)
+                    && particles.pos_m[0][i] < reach
+            }));
+        let n_ghost = self.inflow.len();
+        for a in 0..D {
+            let q = &mut self.query_pos[a];
+            q.clear();
+            q.extend(self.inflow.iter().map(|&i| {
+                let x = particles.pos_m[a][i as usize];
+                if a == 0 {
+                    2.0 * l.x_in1_m - x
+                } else {
+                    x
+                }
+            }));
+            q.extend(
+                self.candidates
+                    .iter()
+                    .map(|&j| particles.pos_m[a][j as usize]),
+            );
+        }
+        self.search.build(
+            &self.query_pos,
+            |i, j| i < n_ghost && j >= n_ghost,
+            &mut self.rows,
+        );
+        let kernel = &model.kernel;
+        let (rows, pos, cand) = (&self.rows, &self.query_pos, &self.candidates);
+        let results: Vec<Extrapolated<D>> = (0..n_ghost)
+            .into_par_iter()
+            .map(|g| {
+                let nb = rows.row(g).iter().map(|&q| {
+                    let j = cand[q as usize - n_ghost] as usize;
+                    let r_jg: [f64; D] = std::array::from_fn(|a| pos[a][q as usize] - pos[a][g]);
+                    (j, r_jg)
+                });
+                extrapolate_at::<D>(nb, kernel, |j| {
+                    let vol = particles.mass_kg[j] as f64 / particles.rho_kg_m3[j];
+                    (particles.p_pa[j] as f64, vol)
+                })
+            })
+            .collect();
+        self.pressures.clear();
+        let b = &self.boundary;
+        let rows = ((b.height_m / b.dx_m).round() as usize).max(1);
+        let mut plane = vec![(0.0f64, 0usize); rows];
+        for (k, r) in results.into_iter().enumerate() {
+            let i = self.inflow[k] as usize;
+            let x_i = particles.pos_m[0][i];
+            let (p, at_plane) = match r {
+                Extrapolated::FirstOrder { value, gradient } => {
+                    // r_i − r_g = (2 (x_i − x_in1), 0, ..): the mirror moves x only; the
+                    // plane x_in1 lies halfway.
+                    self.totals.extrapolated_first_order += 1;
+                    let offset = x_i - l.x_in1_m;
+                    (
+                        value + 2.0 * offset * gradient[0],
+                        value + offset * gradient[0],
+                    )
+                }
+                Extrapolated::ZerothOrder(p) => {
+                    self.totals.extrapolated_zeroth_order += 1;
+                    (p, p)
+                }
+                Extrapolated::Unsupported => {
+                    self.totals.extrapolated_unsupported += 1;
+                    (particles.p_pa[i] as f64, f64::NAN)
+                }
+            };
+            self.pressures.push(p);
+            if at_plane.is_finite() {
+                let r = &mut plane[b.row_of(particles.pos_m[1][i], rows)];
+                r.0 += at_plane;
+                r.1 += 1;
+            }
+        }
+        self.row_pressure_pa.clear();
+        self.row_pressure_pa.extend(
+            plane
+                .iter()
+                .map(|&(s, n)| if n > 0 { s / n as f64 } else { f64::NAN }),
+        );
+    }
+
+    /// Relaxes every buffer particle's velocity towards the target and its density towards
+    /// the reference (METHOD F.3), then p = EoS(ρ).
+    pub fn relax_buffer(
+        &mut self,
+        particles: &mut Particles<D>,
+        model: &Model<D>,
+        neighbours: &NeighbourList,
+        periodicity: &Periodicity<D>,
+        t_s: f64,
+        dt_s: f64,
+    ) {
+        if self.boundary.relaxation_is_local() && self.boundary.kappa(dt_s) < 1.0 {
+            local_mean_pressure(particles, model, neighbours, periodicity, &mut self.local_p);
+        }
+        let b = &self.boundary;
+        let local_p = &self.local_p;
+        let kappa = b.kappa(dt_s);
+        let keep_volume = b.relaxation_keeps_volume();
+        let rows = &self.row_pressure_pa;
+        let Particles {
+            pos_m,
+            vel_m_s,
+            rho_kg_m3,
+            p_pa,
+            mass_kg,
+            phase,
+            kind,
+            ..
+        } = particles;
+        let buffer = Kind::Buffer as u8;
+        let axes = if b.relax_transverse { D } else { 1 };
+        for a in 0..axes {
+            vel_m_s[a].par_iter_mut().enumerate().for_each(|(i, v)| {
+                if kind[i] != buffer {
+                    return;
+                }
+                let alpha = b.buffer_alpha(pos_m[0][i]);
+                let target = if a == 0 {
+                    b.inflow_velocity(pos_m[1][i], t_s)
+                } else {
+                    0.0
+                };
+                *v += (alpha * (target - *v as f64)) as f32;
+            });
+        }
+        if kappa < 1.0 {
+            rho_kg_m3
+                .par_iter_mut()
+                .zip(p_pa.par_iter_mut())
+                .zip(mass_kg.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, ((rho, p), m))| {
+                    if kind[i] != buffer {
+                        return;
+                    }
+                    let eos = model.eos(phase[i]);
+                    let p_ref = match b.pressure {
+                        InflowPressure::Uniform { gauge_pa } => {
+                            eos.background_pressure_pa as f64 + gauge_pa
+                        }
+                        InflowPressure::Extrapolated => rows
+                            .get(b.row_of(pos_m[1][i], rows.len().max(1)))
+                            .copied()
+                            .filter(|p| p.is_finite())
+                            .unwrap_or(eos.background_pressure_pa as f64),
+                    };
+                    let local = local_p.get(i).copied().filter(|p| p.is_finite());
+                    let p_ref = match local {
+                        Some(p) if b.relaxation_is_local() => p,
+                        _ => p_ref,
+                    };
+                    let rho_ref = eos.density(p_ref);
+                    let kappa = b.kappa_at(kappa, pos_m[0][i]);
+                    let relaxed = kappa * *rho + (1.0 - kappa) * rho_ref;
+                    if keep_volume {
+                        *m = (*m as f64 * relaxed / *rho) as f32;
+                    }
+                    *rho = relaxed;
+                    *p = eos.pressure(*rho) as f32;
+                });
+        }
+    }
+
+    /// Damps the axial shift of outflow particles (eq. 4); their frozen velocity and density
+    /// take no Taylor correction.
+    pub fn damp_outflow_shifts(&self, particles: &Particles<D>, shifts: &mut [Shift<D>]) {
+        let outflow = Kind::Outflow as u8;
+        shifts.par_iter_mut().enumerate().for_each(|(i, s)| {
+            if particles.kind[i] == outflow {
+                s.dr[0] *= self.boundary.outflow_shift_factor(particles.pos_m[0][i]) as f32;
+                s.du = [0.0; D];
+                s.dp = 0.0;
+            }
+        });
+    }
+
+    /// The kind transitions of METHOD F.7 and the pool bookkeeping. Kind changes in place
+    /// (buffer → fluid, fluid ⇄ outflow) happen at every call; the exchanges that change the
+    /// store (inflow → spawn + recycle, deletion at the outlet and of backflow) only with
+    /// `exchange`, which the solver passes when it rebuilds the neighbour rows anyway, so
+    /// the open boundaries add no rebuild of their own. Until then a crossing inflow particle
+    /// stays a prescribed inflow particle and a finished outflow particle keeps drifting
+    /// (both already in every row that needs them). Returns how far the farthest pending
+    /// exchange has overshot its threshold [m] (0 after an exchange).
+    pub fn transitions(
+        &mut self,
+        particles: &mut Particles<D>,
+        model: &Model<D>,
+        t_s: f64,
+        exchange: bool,
+    ) -> f64 {
+        let l = self.boundary.layout;
+        let events: Vec<u32> = (0..particles.len() as u32)
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| {
+                let i = i as usize;
+                let x = particles.pos_m[0][i];
+                match Kind::from_code(particles.kind[i]) {
+                    Some(Kind::Inflow) => x >= l.x_in1_m,
+                    Some(Kind::Buffer) => x >= l.x_b1_m || x < l.x_in1_m,
+                    Some(Kind::Fluid) => x >= l.x_o0_m || x < l.x_in1_m,
+                    Some(Kind::Outflow) => x > l.x_max_m || x < l.x_o0_m,
+                    _ => false,
+                }
+            })
+            .collect();
+        if !exchange {
+            let mut overshoot = 0.0f64;
+            for &i in &events {
+                let i = i as usize;
+                let x = particles.pos_m[0][i];
+                let pending = match Kind::from_code(particles.kind[i]) {
+                    Some(Kind::Inflow) => x - l.x_in1_m,
+                    Some(Kind::Buffer | Kind::Fluid) if x < l.x_in1_m => l.x_in1_m - x,
+                    Some(Kind::Outflow) if x > l.x_max_m => x - l.x_max_m,
+                    _ => -1.0,
+                };
+                if pending >= 0.0 {
+                    overshoot = overshoot.max(pending);
+                } else {
+                    self.flip_kind(particles, i);
+                }
+            }
+            return overshoot;
+        }
+        let volume = model.dx_m.powi(D as i32);
+        let mut spawns: Vec<ParticleRecord<D>> = Vec::new();
+        let mut deletions: Vec<usize> = Vec::new();
+        for &i in &events {
+            let i = i as usize;
+            let x = particles.pos_m[0][i];
+            let phase = particles.phase[i] as usize;
+            let mass = particles.mass_kg[i] as f64;
+            let totals = &mut self.totals;
+            match Kind::from_code(particles.kind[i]) {
+                Some(Kind::Inflow) => {
+                    let mut copy = particles.record(i);
+                    copy.kind = Kind::Buffer as u8;
+                    copy.id = self.next_id;
+                    self.next_id += 1;
+                    totals.mass_in_kg[phase] += mass;
+                    totals.spawned += 1;
+                    spawns.push(copy);
+                    // Recycle: back by one zone length, phase from the map, prescribed state.
+                    particles.pos_m[0][i] = x - l.inflow_length_m();
+                    let y = particles.pos_m[1][i];
+                    let new_phase = self.boundary.phase_at(y);
+                    let eos = model.eos(new_phase);
+                    let rho = eos.density(particles.p_pa[i] as f64);
+                    particles.phase[i] = new_phase;
+                    particles.rho_kg_m3[i] = rho;
+                    particles.p_pa[i] = eos.pressure(rho) as f32;
+                    particles.mass_kg[i] = (rho * volume) as f32;
+                    particles.vel_m_s[0][i] = self.boundary.inflow_velocity(y, t_s) as f32;
+                }
+                Some(Kind::Buffer | Kind::Fluid) if x < l.x_in1_m => {
+                    totals.deleted_backflow += 1;
+                    deletions.push(i);
+                }
+                Some(Kind::Outflow) if x > l.x_max_m => {
+                    totals.mass_outlet_kg[phase] += mass;
+                    totals.deleted_outlet += 1;
+                    deletions.push(i);
+                }
+                _ => self.flip_kind(particles, i),
+            }
+        }
+        // Pool: spawned particles take deleted slots first, then the end of the store; the
+        // remaining holes are closed from the end (largest index first, so a moved particle
+        // is never one still to be deleted).
+        let reused = spawns.len().min(deletions.len());
+        for (slot, record) in deletions.drain(..reused).zip(spawns.drain(..reused)) {
+            particles.set(slot, record);
+        }
+        for record in spawns {
+            particles.push(record);
+        }
+        for &slot in deletions.iter().rev() {
+            particles.swap_remove(slot);
+        }
+        0.0
+    }
+
+    /// The in-place kind changes of particle `i` (buffer → fluid, fluid ⇄ outflow), with
+    /// the mass crossing the buffer and outflow thresholds.
+    fn flip_kind(&mut self, particles: &mut Particles<D>, i: usize) {
+        let l = self.boundary.layout;
+        let x = particles.pos_m[0][i];
+        let phase = particles.phase[i] as usize;
+        let mass = particles.mass_kg[i] as f64;
+        let totals = &mut self.totals;
+        match Kind::from_code(particles.kind[i]) {
+            Some(Kind::Buffer) if x >= l.x_b1_m => {
+                particles.kind[i] = Kind::Fluid as u8;
+                totals.mass_into_fluid_kg[phase] += mass;
+                totals.buffer_to_fluid += 1;
+            }
+            Some(Kind::Fluid) if x >= l.x_o0_m => {
+                particles.kind[i] = Kind::Outflow as u8;
+                totals.mass_out_kg[phase] += mass;
+                totals.fluid_to_outflow += 1;
+            }
+            Some(Kind::Outflow) if x < l.x_o0_m => {
+                particles.kind[i] = Kind::Fluid as u8;
+                totals.mass_out_kg[phase] -= mass;
+                totals.outflow_to_fluid += 1;
+            }
+            _ => {}
+        }
+    }
+
+    /// Recomputes the outflow state (profiles over y at the outflow threshold).
+    pub fn update_outflow_profile(&mut self, particles: &Particles<D>, phases: usize) {
+        let b = &self.boundary;
+        let bins = ((b.height_m / b.dx_m).round() as usize).max(1);
+        let dy = b.height_m / bins as f64;
+        let x0 = b.layout.x_o0_m;
+        let dx = b.dx_m;
+        let sums = (0..particles.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .fold(
+                || vec![BinSums::default(); bins],
+                |mut acc, i| {
+                    let k = Kind::from_code(particles.kind[i]);
+                    let x = particles.pos_m[0][i];
+                    if matches!(k, Some(Kind::Fluid | Kind::Outflow)) && (x - x0).abs() < dx {
+                        let y = particles.pos_m[1][i];
+                        let bin = (((y - b.y0_m) / dy).floor().max(0.0) as usize).min(bins - 1);
+                        let s = &mut acc[bin];
+                        s.u += particles.vel_m_s[0][i] as f64;
+                        s.p += particles.p_pa[i] as f64;
+                        s.rho += particles.rho_kg_m3[i];
+                        s.count += 1;
+                        s.phase_count[particles.phase[i] as usize] += 1;
+                    }
+                    acc
+                },
+            )
+            .reduce(
+                || vec![BinSums::default(); bins],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        x.u += y.u;
+                        x.p += y.p;
+                        x.rho += y.rho;
+                        x.count += y.count;
+                        for k in 0..x.phase_count.len() {
+                            x.phase_count[k] += y.phase_count[k];
+                        }
+                    }
+                    a
+                },
+            );
+        let o = &mut self.outflow;
+        o.y_m = (0..bins).map(|k| b.y0_m + (k as f64 + 0.5) * dy).collect();
+        let mean = |s: f64, n: u32| if n > 0 { s / n as f64 } else { f64::NAN };
+        o.u_m_s = sums.iter().map(|s| mean(s.u, s.count)).collect();
+        o.p_pa = sums.iter().map(|s| mean(s.p, s.count)).collect();
+        o.rho_kg_m3 = sums.iter().map(|s| mean(s.rho, s.count)).collect();
+        o.alpha = sums
+            .iter()
+            .map(|s| {
+                (0..phases)
+                    .map(|k| mean(s.phase_count[k] as f64, s.count))
+                    .collect()
+            })
+            .collect();
+        o.samples = sums.iter().map(|s| s.count).collect();
+    }
+}
+
+/// Kernel-weighted (Shepard) mean pressure over each buffer particle and its fluid-like
+/// neighbours, Σ p_j W_ij V_j / Σ W_ij V_j with the particle itself included (NaN for other
+/// kinds, and before the first neighbour build).
+fn local_mean_pressure<const D: usize>(
+    particles: &Particles<D>,
+    model: &Model<D>,
+    neighbours: &NeighbourList,
+    periodicity: &Periodicity<D>,
+    out: &mut Vec<f64>,
+) {
+    let p = particles;
+    let kernel = &model.kernel;
+    let w0 = kernel.w(0.0f32) as f64;
+    out.clear();
+    out.par_extend((0..p.len()).into_par_iter().map(|i| {
+        if p.kind[i] != Kind::Buffer as u8 || i >= neighbours.len() {
+            return f64::NAN;
+        }
+        let vol_i = p.mass_kg[i] as f64 / p.rho_kg_m3[i];
+        let (mut num, mut den) = (p.p_pa[i] as f64 * w0 * vol_i, w0 * vol_i);
+        for &j in neighbours.row(i) {
+            let j = j as usize;
+            if p.kind[j] == Kind::Wall as u8 {
+                continue;
+            }
+            let r2: f64 = (0..D)
+                .map(|a| periodicity.delta(p.pos_m[a][i], p.pos_m[a][j], a).powi(2))
+                .sum();
+            let w = kernel.w(r2.sqrt() as f32) as f64 * p.mass_kg[j] as f64 / p.rho_kg_m3[j];
+            num += p.p_pa[j] as f64 * w;
+            den += w;
+        }
+        num / den
+    }));
+}
+
+/// Mirrored extrapolation at a ghost point from its neighbours `(j, r_j − r_g)`; `field(j)`
+/// gives (f_j, V_j). First order (the value at the ghost and its gradient) where the
+/// corrected system is well conditioned, Shepard otherwise.
+fn extrapolate_at<const D: usize>(
+    neighbours: impl Iterator<Item = (usize, [f64; D])>,
+    kernel: &crate::kernels::WendlandC2,
+    field: impl Fn(usize) -> (f64, f64),
+) -> Extrapolated<D> {
+    // Unknowns [f_g, ∂_0 f, .., ∂_{D−1} f]; rows: W-weighted, then ∂_a W-weighted sums of
+    // the Taylor expansion f_j = f_g + r_jg·∇f_g.
+    let n = D + 1;
+    let mut m = [[0.0f64; 4]; 4];
+    let mut rhs = [0.0f64; 4];
+    for (j, r_jg) in neighbours {
+        let r = r_jg.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let w = kernel.w(r as f32) as f64;
+        // ∇_g W(r_g − r_j) = F(r) (r_g − r_j) = −F(r) r_jg.
+        let f_r = kernel.grad_factor(r as f32) as f64;
+        let (f, vol) = field(j);
+        let mut weights = [0.0f64; 4];
+        weights[0] = w * vol;
+        for a in 0..D {
+            weights[1 + a] = -f_r * r_jg[a] * vol;
+        }
+        for row in 0..n {
+            m[row][0] += weights[row];
+            for b in 0..D {
+                m[row][1 + b] += r_jg[b] * weights[row];
+            }
+            rhs[row] += f * weights[row];
+        }
+    }
+    if m[0][0] <= 0.0 {
+        return Extrapolated::Unsupported;
+    }
+    match solve(&m, &rhs, n) {
+        Some((x, det)) if det.abs() >= FIRST_ORDER_DETERMINANT => Extrapolated::FirstOrder {
+            value: x[0],
+            gradient: std::array::from_fn(|a| x[1 + a]),
+        },
+        _ => Extrapolated::ZerothOrder(rhs[0] / m[0][0]),
+    }
+}
+
+/// Gaussian elimination with partial pivoting on the leading `n × n` block; the solution
+/// and the determinant, or None if singular.
+fn solve(m: &[[f64; 4]; 4], rhs: &[f64; 4], n: usize) -> Option<([f64; 4], f64)> {
+    let mut a = *m;
+    let mut b = *rhs;
+    let mut det = 1.0;
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[p][c] == 0.0 {
+            return None;
+        }
+        if p != c {
+            a.swap(p, c);
+            b.swap(p, c);
+            det = -det;
+        }
+        det *= a[c][c];
+        for r in c + 1..n {
+            let f = a[r][c] / a[c][c];
+            for k in c..n {
+                a[r][k] -= f * a[c][k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = [0.0; 4];
+    for c in (0..n).rev() {
+        let s: f64 = (c + 1..n).map(|k| a[c][k] * x[k]).sum();
+        x[c] = (b[c] - s) / a[c][c];
+    }
+    Some((x, det))
+}

@@ -1,0 +1,449 @@
+//! Resolution of `[open_boundary]`: zone layout, profiles (tables read and checked), and the
+//! checks of METHOD F (zone lengths against the kernel support, a velocity that enters).
+
+use super::schema::{
+    CaseFile, DensityRelaxationSpec, Face, InflowPressureSpec, RelaxationKeepsSpec,
+    RelaxationTargetSpec, ShiftingDampingSpec, TimeFunctionSpec, VelocityProfileSpec,
+    VelocityRampSpec,
+};
+use super::CaseError;
+use crate::boundaries::open::{
+    DensityRelaxation, InflowPressure, Layout, OpenBoundary, PhaseBand, ShiftingDamping,
+};
+use crate::boundaries::profile::{log_law_friction_velocity, TimeFunction, VelocityProfile};
+use std::path::Path;
+
+fn invalid(file: &Path, key: &str, message: impl Into<String>) -> CaseError {
+    CaseError::Invalid {
+        file: file.to_path_buf(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+/// Geometry the open boundary is resolved against.
+pub struct Geometry<'a> {
+    /// Domain lower corner [m].
+    pub lower_m: &'a [f64],
+    /// Domain upper corner [m].
+    pub upper_m: &'a [f64],
+    /// Periodic axes.
+    pub periodic: &'a [bool],
+    /// Δx [m].
+    pub dx_m: f64,
+    /// h [m].
+    pub h_m: f64,
+    /// Sound speed of the stiffest phase [m/s] (the relaxation time constant).
+    pub max_sound_speed_m_s: f64,
+}
+
+/// Resolves the open boundary of `file` (read from `f`), filling in its defaults.
+pub fn resolve(
+    f: &Path,
+    file: &mut CaseFile,
+    g: &Geometry<'_>,
+) -> Result<Option<OpenBoundary>, CaseError> {
+    let Some(spec) = file.open_boundary.as_mut() else {
+        return Ok(None);
+    };
+    let dx = g.dx_m;
+    let support = 2.0 * g.h_m;
+    if g.periodic[0] {
+        return Err(invalid(
+            f,
+            "domain.periodic",
+            "an open boundary runs along x: the x axis must not be periodic",
+        ));
+    }
+    if let Some(w) = file
+        .walls
+        .iter()
+        .position(|w| matches!(w.face, Face::XMinus | Face::XPlus))
+    {
+        return Err(invalid(
+            f,
+            &format!("wall[{w}].face"),
+            "the x faces are the inflow and the outlet of the open boundary: they carry no wall",
+        ));
+    }
+    if !(file.walls.iter().any(|w| w.face == Face::YMinus)
+        && file.walls.iter().any(|w| w.face == Face::YPlus))
+    {
+        return Err(invalid(
+            f,
+            "wall",
+            "an open-boundary channel needs walls on the y- and y+ faces (the profiles are over y)",
+        ));
+    }
+    let min_layers = (support / dx - 1e-9).ceil() as u32 + 1;
+    let layers = spec.inflow_layers.unwrap_or(min_layers);
+    if layers < min_layers {
+        return Err(invalid(
+            f,
+            "open_boundary.inflow_layers",
+            format!("{layers} layers do not give the first buffer particles a full kernel support; at least ceil(2h/dx) + 1 = {min_layers} are needed"),
+        ));
+    }
+    spec.inflow_layers = Some(layers);
+    let buffer = spec.buffer_length_m.unwrap_or(20.0 * dx);
+    if !(buffer.is_finite() && buffer >= support) {
+        return Err(invalid(
+            f,
+            "open_boundary.buffer_length_m",
+            format!("{buffer:e} m is shorter than the kernel support 2h = {support:e} m"),
+        ));
+    }
+    spec.buffer_length_m = Some(buffer);
+    let min_out = support + 2.0 * dx;
+    let outflow = spec
+        .outflow_length_m
+        .unwrap_or_else(|| (min_out / dx - 1e-9).ceil() * dx);
+    if !(outflow.is_finite() && outflow >= min_out * (1.0 - 1e-9)) {
+        return Err(invalid(
+            f,
+            "open_boundary.outflow_length_m",
+            format!("{outflow:e} m is shorter than 2h + 2dx = {min_out:e} m (kernel support behind the outflow threshold)"),
+        ));
+    }
+    spec.outflow_length_m = Some(outflow);
+    let x_in0 = g.lower_m[0];
+    let x_max = g.upper_m[0];
+    let layout = Layout {
+        x_in0_m: x_in0,
+        x_in1_m: x_in0 + layers as f64 * dx,
+        x_b1_m: x_in0 + layers as f64 * dx + buffer,
+        x_o0_m: x_max - outflow,
+        x_max_m: x_max,
+    };
+    if layout.x_o0_m - layout.x_b1_m < support {
+        return Err(invalid(
+            f,
+            "open_boundary",
+            format!(
+                "the zones overlap: inflow {:e} m + buffer {buffer:e} m + outflow {outflow:e} m leave a fluid region of {:e} m in a domain {:e} m long; at least the kernel support 2h = {support:e} m is needed",
+                layout.inflow_length_m(),
+                layout.x_o0_m - layout.x_b1_m,
+                x_max - x_in0
+            ),
+        ));
+    }
+    let y0 = g.lower_m[1];
+    let height = g.upper_m[1] - g.lower_m[1];
+    let phase_index = |name: &str| file.phases.iter().position(|p| p.name == name);
+    let mut bands = Vec::new();
+    for (k, b) in spec.inflow.phases.iter().enumerate() {
+        let key = format!("open_boundary.inflow.phase[{k}]");
+        let phase = phase_index(&b.phase).ok_or_else(|| {
+            invalid(
+                f,
+                &format!("{key}.phase"),
+                format!("no phase named `{}`", b.phase),
+            )
+        })?;
+        if !(b.lower_m.is_finite() && b.upper_m.is_finite() && b.lower_m < b.upper_m) {
+            return Err(invalid(
+                f,
+                &format!("{key}.upper_m"),
+                format!(
+                    "a band needs finite lower_m < upper_m, got {} and {}",
+                    b.lower_m, b.upper_m
+                ),
+            ));
+        }
+        bands.push(PhaseBand {
+            lower_m: b.lower_m,
+            upper_m: b.upper_m,
+            phase: phase as u8,
+        });
+    }
+    let first_phase = bands.first().map_or(0, |b| b.phase as usize);
+    let nu = file.phases[first_phase].dynamic_viscosity_pa_s
+        / file.phases[first_phase].rest_density_kg_m3;
+    let velocity = velocity_profile(f, &spec.inflow.velocity, height, nu)?;
+    let time_function = time_function(f, &spec.inflow.time_function)?;
+    let (u_lo, u_hi) = velocity.range(y0, height);
+    let (f_lo, f_hi) = time_function.range();
+    if u_lo < 0.0 || f_lo < 0.0 || u_hi.is_nan() || u_hi <= 0.0 {
+        return Err(invalid(
+            f,
+            "open_boundary.inflow.velocity",
+            format!("the inflow velocity must point into the domain (+x) everywhere: the profile spans [{u_lo:e}, {u_hi:e}] m/s and the time factor [{f_lo}, {f_hi}]"),
+        ));
+    }
+    let peak = u_hi * f_hi;
+    let u_ref = file.physics.reference_velocity_m_s;
+    if peak > u_ref * (1.0 + 1e-9) {
+        return Err(invalid(
+            f,
+            "physics.reference_velocity_m_s",
+            format!("{u_ref:e} m/s is below the inflow's peak velocity {peak:e} m/s: the sound speeds and the Mach check would not cover the inflow"),
+        ));
+    }
+    let pressure = match spec.inflow.pressure {
+        InflowPressureSpec::Extrapolated => InflowPressure::Extrapolated,
+        InflowPressureSpec::Uniform { gauge_pa } => {
+            if !gauge_pa.is_finite() {
+                return Err(invalid(
+                    f,
+                    "open_boundary.inflow.pressure.gauge_pa",
+                    "must be finite",
+                ));
+            }
+            InflowPressure::Uniform { gauge_pa }
+        }
+    };
+    let b = &spec.buffer;
+    if !(b.velocity_relaxation.is_finite() && (0.0..=1.0).contains(&b.velocity_relaxation)) {
+        return Err(invalid(
+            f,
+            "open_boundary.buffer.velocity_relaxation",
+            format!("must lie in [0, 1], got {}", b.velocity_relaxation),
+        ));
+    }
+    let density_relaxation = match b.density_relaxation {
+        DensityRelaxationSpec::Off => DensityRelaxation::Off,
+        DensityRelaxationSpec::PerStep {
+            kappa,
+            keep,
+            target,
+        } => {
+            if !(kappa.is_finite() && kappa > 0.0 && kappa <= 1.0) {
+                return Err(invalid(
+                    f,
+                    "open_boundary.buffer.density_relaxation.kappa",
+                    format!("must lie in (0, 1], got {kappa}"),
+                ));
+            }
+            DensityRelaxation::PerStep {
+                kappa,
+                keep_volume: keep == RelaxationKeepsSpec::Volume,
+                local: target == RelaxationTargetSpec::Local,
+            }
+        }
+        DensityRelaxationSpec::TimeConstant {
+            ratio,
+            keep,
+            target,
+        } => {
+            if !(ratio.is_finite() && ratio > 0.0) {
+                return Err(invalid(
+                    f,
+                    "open_boundary.buffer.density_relaxation.ratio",
+                    format!("must be positive, got {ratio}"),
+                ));
+            }
+            DensityRelaxation::TimeConstant {
+                tau_s: ratio * g.h_m / g.max_sound_speed_m_s,
+                keep_volume: keep == RelaxationKeepsSpec::Volume,
+                local: target == RelaxationTargetSpec::Local,
+            }
+        }
+    };
+    Ok(Some(OpenBoundary {
+        layout,
+        y0_m: y0,
+        height_m: height,
+        dx_m: dx,
+        velocity,
+        time_function,
+        pressure,
+        phase_bands: bands,
+        velocity_relaxation: b.velocity_relaxation,
+        quadratic_ramp: b.velocity_ramp == VelocityRampSpec::Quadratic,
+        relax_transverse: b.relax_transverse_velocity,
+        density_ramp: b.density_ramp == VelocityRampSpec::Quadratic,
+        density_relaxation,
+        shifting_damping: match spec.outflow.shifting_damping {
+            ShiftingDampingSpec::Paper => ShiftingDamping::Paper,
+            ShiftingDampingSpec::Continuous => ShiftingDamping::Continuous,
+            ShiftingDampingSpec::Off => ShiftingDamping::Off,
+        },
+    }))
+}
+
+/// Checks a table of points: at least one, finite, strictly increasing first coordinate.
+fn check_points(f: &Path, key: &str, points: &[[f64; 2]], what: &str) -> Result<(), CaseError> {
+    if points.is_empty() {
+        return Err(invalid(f, key, "needs at least one point"));
+    }
+    for (k, p) in points.iter().enumerate() {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Err(invalid(
+                f,
+                key,
+                format!("point {k} ({}, {}) is not finite", p[0], p[1]),
+            ));
+        }
+        if k > 0 && p[0] <= points[k - 1][0] {
+            return Err(invalid(
+                f,
+                key,
+                format!(
+                    "the {what} must increase strictly: point {k} has {} after {}",
+                    p[0],
+                    points[k - 1][0]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Reads a two-column CSV table (`y_m,u_m_s`): blank lines and `#` comments skipped, a first
+/// non-numeric line taken as a header.
+fn read_table(f: &Path, key: &str, name: &str) -> Result<Vec<[f64; 2]>, CaseError> {
+    let path = f.parent().unwrap_or(Path::new(".")).join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        invalid(
+            f,
+            key,
+            format!("cannot read the profile table {}: {e}", path.display()),
+        )
+    })?;
+    let mut points = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        let parsed: Option<Vec<f64>> = cols.iter().map(|c| c.parse().ok()).collect();
+        match parsed {
+            Some(v) if v.len() == 2 => points.push([v[0], v[1]]),
+            None if points.is_empty() => {} // header
+            _ => {
+                return Err(invalid(
+                    f,
+                    key,
+                    format!(
+                        "{} line {}: expected two numbers `y_m,u_m_s`, got `{line}`",
+                        path.display(),
+                        n + 1
+                    ),
+                ))
+            }
+        }
+    }
+    check_points(f, key, &points, &format!("y values of {}", path.display()))?;
+    Ok(points)
+}
+
+fn velocity_profile(
+    f: &Path,
+    spec: &VelocityProfileSpec,
+    height_m: f64,
+    nu_m2_s: f64,
+) -> Result<VelocityProfile, CaseError> {
+    let key = "open_boundary.inflow.velocity";
+    let finite = |name: &str, v: f64| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(invalid(
+                f,
+                &format!("{key}.{name}"),
+                format!("must be finite, got {v}"),
+            ))
+        }
+    };
+    Ok(match spec {
+        VelocityProfileSpec::Uniform { velocity_m_s } => VelocityProfile::Uniform {
+            velocity_m_s: finite("velocity_m_s", *velocity_m_s)?,
+        },
+        VelocityProfileSpec::Parabolic { mean_velocity_m_s } => VelocityProfile::Parabolic {
+            mean_velocity_m_s: finite("mean_velocity_m_s", *mean_velocity_m_s)?,
+        },
+        VelocityProfileSpec::PowerLaw {
+            mean_velocity_m_s,
+            exponent,
+        } => {
+            if !(exponent.is_finite() && *exponent >= 1.0) {
+                return Err(invalid(
+                    f,
+                    &format!("{key}.exponent"),
+                    format!("must be ≥ 1, got {exponent}"),
+                ));
+            }
+            VelocityProfile::PowerLaw {
+                mean_velocity_m_s: finite("mean_velocity_m_s", *mean_velocity_m_s)?,
+                exponent: *exponent,
+            }
+        }
+        VelocityProfileSpec::LogLaw { mean_velocity_m_s } => {
+            let u = finite("mean_velocity_m_s", *mean_velocity_m_s)?;
+            if u <= 0.0 {
+                return Err(invalid(
+                    f,
+                    &format!("{key}.mean_velocity_m_s"),
+                    format!("the inflow velocity must point into the domain (+x), got {u}"),
+                ));
+            }
+            VelocityProfile::LogLaw {
+                friction_velocity_m_s: log_law_friction_velocity(u, height_m, nu_m2_s),
+                kinematic_viscosity_m2_s: nu_m2_s,
+            }
+        }
+        VelocityProfileSpec::Table { points, file } => {
+            let points = match (points, file) {
+                (Some(p), None) => {
+                    check_points(f, &format!("{key}.points"), p, "y values")?;
+                    p.clone()
+                }
+                (None, Some(name)) => read_table(f, &format!("{key}.file"), name)?,
+                _ => {
+                    return Err(invalid(
+                        f,
+                        key,
+                        "a table profile needs exactly one of `points` and `file`",
+                    ))
+                }
+            };
+            VelocityProfile::Table { points }
+        }
+    })
+}
+
+fn time_function(f: &Path, spec: &TimeFunctionSpec) -> Result<TimeFunction, CaseError> {
+    let key = "open_boundary.inflow.time_function";
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(invalid(
+                f,
+                &format!("{key}.{name}"),
+                format!("must be a positive finite number, got {v}"),
+            ))
+        }
+    };
+    Ok(match spec {
+        TimeFunctionSpec::Constant => TimeFunction::Constant,
+        TimeFunctionSpec::Ramp { duration_s } => TimeFunction::Ramp {
+            duration_s: positive("duration_s", *duration_s)?,
+        },
+        TimeFunctionSpec::Sinusoid {
+            amplitude_ratio,
+            period_s,
+        } => {
+            if !(amplitude_ratio.is_finite() && amplitude_ratio.abs() < 1.0) {
+                return Err(invalid(
+                    f,
+                    &format!("{key}.amplitude_ratio"),
+                    format!(
+                        "must lie in (-1, 1) so the inflow never reverses, got {amplitude_ratio}"
+                    ),
+                ));
+            }
+            TimeFunction::Sinusoid {
+                amplitude_ratio: *amplitude_ratio,
+                period_s: positive("period_s", *period_s)?,
+            }
+        }
+        TimeFunctionSpec::Table { points } => {
+            check_points(f, &format!("{key}.points"), points, "times")?;
+            TimeFunction::Table {
+                points: points.clone(),
+            }
+        }
+    })
+}

@@ -1,0 +1,569 @@
+//! Metrics of a channel with open boundaries, observed after every step: the time series of
+//! `series.h5` and the checks of `validation.kind = "inflow_outflow"`.
+//!
+//! * **Profile at the outflow threshold**: the outflow state (per-row means within Δx of
+//!   x_o0) averaged over the steady window, against the reference: developed Poiseuille
+//!   flow 6 U_b η(1 − η) with U_b = ṁ_in/(ρ̄ A) (the mass flux into the fluid region carried
+//!   at the threshold's mean density through the section A; mass conservation of a weakly
+//!   compressible fluid), or the stacked two-layer solution of METHOD I.1 per phase, each
+//!   phase against its own analytic values.
+//! * **Mass balance** of the fluid region [x_b1, x_o0], the part no boundary treatment touches:
+//!   mass crossing the buffer threshold against mass crossing the outflow threshold, per
+//!   phase, averaged over the last flow-through time T = L/U_in before the end (or the whole
+//!   steady window if shorter). The mass the inflow hands to the buffer is in the series too.
+//! * **Particle count**: the largest |N(t)/N(t_s) − 1| of the non-wall particles over the
+//!   steady window (t_s its start), which for the developed channel must span at least ten
+//!   flow-through times; the drift from the initial count, start-up included, is reported too.
+//! * **Wall crossings**: fluid-like particles found beyond a wall surface (y outside the
+//!   channel) at any step.
+//! * **Interface height** (stacked): the first phase's layer thickness at the threshold,
+//!   Σ α_1 Δy, against the reference.
+//! * **Ablation metrics**: the RMS pressure fluctuation in the inflow zone, the buffer and
+//!   the first channel height of fluid (per Eulerian cell of 2Δx, the deviation of the
+//!   particles' pressure from the cell's mean over the steady window), and the largest
+//!   |u|/U_in of an outflow particle over the run.
+
+use super::co_current::CoCurrent;
+use super::ValidationEntry;
+use crate::boundaries::open::{OpenBoundary, OpenState};
+use crate::particles::{Kind, Particles, KIND_COUNT};
+
+/// Tolerance on the relative L2 error of the developed profile (issue #4).
+pub const PROFILE_TOLERANCE: f64 = 0.02;
+/// Tolerance on each phase's profile error in the stacked two-phase channel.
+pub const STACKED_PROFILE_TOLERANCE: f64 = 0.03;
+/// Tolerance on |ṁ_out/ṁ_in − 1| (single phase).
+pub const MASS_BALANCE_TOLERANCE: f64 = 0.005;
+/// Tolerance on |ṁ_out/ṁ_in − 1| per phase (two phases).
+pub const PHASE_MASS_BALANCE_TOLERANCE: f64 = 0.01;
+/// Tolerance on the particle-count drift.
+pub const COUNT_TOLERANCE: f64 = 0.01;
+/// Tolerance on the interface height at the threshold, in spacings.
+pub const INTERFACE_TOLERANCE_DX: f64 = 0.5;
+/// Flow-through times a run must cover for the particle-count check to count as done.
+pub const MIN_FLOW_THROUGHS: f64 = 10.0;
+/// Samples of the cumulative mass record per flow-through time.
+const RECORD_PER_FLOW_THROUGH: f64 = 500.0;
+/// Edge of the Eulerian cells of the pressure-fluctuation metric, in spacings.
+const PRESSURE_CELL_DX: f64 = 2.0;
+
+/// Expected profile at the threshold.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reference {
+    /// Developed plane Poiseuille flow carrying the inflow's mass flux.
+    Poiseuille,
+    /// Stacked layers (METHOD I.1).
+    Stacked(CoCurrent),
+}
+
+/// Cumulative crossings at one time.
+#[derive(Clone, Debug)]
+struct MassRecord {
+    time_s: f64,
+    mass_in_kg: Vec<f64>,
+    mass_out_kg: Vec<f64>,
+}
+
+/// Running sums of the outflow profile.
+#[derive(Clone, Debug, Default)]
+struct ProfileSums {
+    u: Vec<f64>,
+    rho: Vec<f64>,
+    alpha0: Vec<f64>,
+    samples: Vec<f64>,
+}
+
+impl ProfileSums {
+    fn add(&mut self, o: &crate::boundaries::open::OutflowProfile) {
+        let n = o.y_m.len();
+        if self.u.len() != n {
+            *self = ProfileSums {
+                u: vec![0.0; n],
+                rho: vec![0.0; n],
+                alpha0: vec![0.0; n],
+                samples: vec![0.0; n],
+            };
+        }
+        for b in 0..n {
+            let c = o.samples[b] as f64;
+            if c > 0.0 {
+                self.u[b] += o.u_m_s[b] * c;
+                self.rho[b] += o.rho_kg_m3[b] * c;
+                self.alpha0[b] += o.alpha[b].first().copied().unwrap_or(0.0) * c;
+                self.samples[b] += c;
+            }
+        }
+    }
+}
+
+/// Mean and mean square of the pressure per Eulerian cell.
+#[derive(Clone, Debug, Default)]
+struct PressureCells {
+    sum: Vec<f64>,
+    sum2: Vec<f64>,
+    count: Vec<f64>,
+}
+
+/// Everything observed about an open channel.
+#[derive(Clone, Debug)]
+pub struct OpenMonitor {
+    boundary: OpenBoundary,
+    reference: Option<(Reference, f64)>,
+    section_m2: f64,
+    bulk_inflow_m_s: f64,
+    flow_through_s: f64,
+    phases: usize,
+    count_start: f64,
+    count_steady: Option<f64>,
+    /// Largest |N/N0 − 1| so far (N0 the initial count).
+    pub count_drift_max: f64,
+    /// Largest |N/N_s − 1| over the steady window (N_s the count at its start).
+    pub count_steady_drift_max: f64,
+    /// Largest number of particles beyond a wall surface at one step.
+    pub wall_crossings_max: usize,
+    /// Largest |u|/U_in of an outflow particle.
+    pub outflow_speed_ratio_max: f64,
+    record: Vec<MassRecord>,
+    steady: ProfileSums,
+    interval: ProfileSums,
+    interval_mass: Option<MassRecord>,
+    pressure: PressureCells,
+    /// Last row of the time series (see [`Self::columns`]).
+    row: Vec<f64>,
+}
+
+/// What a step looked like, for the series.
+struct ZoneStats {
+    mean: f64,
+    rms: f64,
+}
+
+impl OpenMonitor {
+    /// A monitor for `boundary` with `reference` judged from `steady_from_s`; `section_m2` is
+    /// the channel's cross-section (H in 2D, H × depth in 3D).
+    pub fn new<const D: usize>(
+        boundary: &OpenBoundary,
+        reference: Option<(Reference, f64)>,
+        section_m2: f64,
+        particles: &Particles<D>,
+        phases: usize,
+    ) -> Self {
+        let n = 400;
+        let bulk = (0..n)
+            .map(|k| {
+                let y = boundary.y0_m + (k as f64 + 0.5) * boundary.height_m / n as f64;
+                boundary.velocity.at(y, boundary.y0_m, boundary.height_m)
+            })
+            .sum::<f64>()
+            / n as f64;
+        let length = boundary.layout.x_max_m - boundary.layout.x_in0_m;
+        let count = fluid_like(particles) as f64;
+        Self {
+            boundary: boundary.clone(),
+            reference,
+            section_m2,
+            bulk_inflow_m_s: bulk,
+            flow_through_s: if bulk > 0.0 {
+                length / bulk
+            } else {
+                f64::INFINITY
+            },
+            phases,
+            count_start: count,
+            count_steady: None,
+            count_drift_max: 0.0,
+            count_steady_drift_max: 0.0,
+            wall_crossings_max: 0,
+            outflow_speed_ratio_max: 0.0,
+            record: Vec::new(),
+            steady: ProfileSums::default(),
+            interval: ProfileSums::default(),
+            interval_mass: None,
+            pressure: PressureCells::default(),
+            row: Vec::new(),
+        }
+    }
+
+    /// Flow-through time L/U_in [s].
+    pub fn flow_through_s(&self) -> f64 {
+        self.flow_through_s
+    }
+
+    /// Bulk inflow velocity U_in of the profile at f(t) = 1 [m/s].
+    pub fn bulk_inflow_m_s(&self) -> f64 {
+        self.bulk_inflow_m_s
+    }
+
+    /// Names and units of the time-series columns (group `open_boundary`).
+    pub fn columns(&self, phase_names: &[String]) -> Vec<(String, String)> {
+        let mut c: Vec<(String, String)> =
+            vec![("time_s".into(), "s".into()), ("dt_s".into(), "s".into())];
+        for k in Kind::ALL {
+            c.push((format!("count_{}", k.name()), "1".into()));
+        }
+        for name in phase_names {
+            c.push((format!("mass_in_kg_{name}"), "kg".into()));
+            c.push((format!("mass_into_fluid_kg_{name}"), "kg".into()));
+            c.push((format!("mass_out_kg_{name}"), "kg".into()));
+            c.push((format!("mass_outlet_kg_{name}"), "kg".into()));
+        }
+        for zone in ZONES {
+            c.push((format!("p_mean_pa_{zone}"), "Pa".into()));
+            c.push((format!("p_std_pa_{zone}"), "Pa".into()));
+        }
+        c.push(("outflow_speed_ratio_max".into(), "1".into()));
+        c.push(("wall_crossings".into(), "1".into()));
+        c
+    }
+
+    /// The row of the last observed step, matching [`Self::columns`].
+    pub fn row(&self) -> &[f64] {
+        &self.row
+    }
+
+    /// Observes the state after a step.
+    pub fn observe<const D: usize>(
+        &mut self,
+        particles: &Particles<D>,
+        open: &OpenState<D>,
+        time_s: f64,
+        dt_s: f64,
+    ) {
+        let b = &self.boundary;
+        let l = b.layout;
+        let counts = particles.count_by_kind();
+        let n = (0..KIND_COUNT)
+            .filter(|&k| k != Kind::Wall as usize)
+            .map(|k| counts[k])
+            .sum::<usize>() as f64;
+        self.count_drift_max = self.count_drift_max.max((n / self.count_start - 1.0).abs());
+        let (y_lo, y_hi) = (b.y0_m, b.y0_m + b.height_m);
+        let steady = self.reference.is_some_and(|(_, t0)| time_s >= t0);
+        if steady {
+            let n_s = *self.count_steady.get_or_insert(n);
+            self.count_steady_drift_max = self.count_steady_drift_max.max((n / n_s - 1.0).abs());
+        }
+        let mut crossings = 0usize;
+        let mut speed_max = 0.0f64;
+        let mut zones: [(f64, f64, f64); 4] = [(0.0, 0.0, 0.0); 4];
+        let cell = PRESSURE_CELL_DX * b.dx_m;
+        let region_end = l.x_b1_m + b.height_m;
+        let cols = ((region_end - l.x_in0_m) / cell).ceil().max(1.0) as usize;
+        let rows = (b.height_m / cell).ceil().max(1.0) as usize;
+        if steady && self.pressure.sum.len() != cols * rows {
+            self.pressure = PressureCells {
+                sum: vec![0.0; cols * rows],
+                sum2: vec![0.0; cols * rows],
+                count: vec![0.0; cols * rows],
+            };
+        }
+        for i in 0..particles.len() {
+            let Some(kind) = Kind::from_code(particles.kind[i]) else {
+                continue;
+            };
+            if kind == Kind::Wall {
+                continue;
+            }
+            let x = particles.pos_m[0][i];
+            let y = particles.pos_m[1][i];
+            if y < y_lo || y > y_hi {
+                crossings += 1;
+            }
+            if kind == Kind::Outflow {
+                let s2: f32 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
+                speed_max = speed_max.max(s2.sqrt() as f64);
+            }
+            let p = particles.p_pa[i] as f64;
+            let zone = if x < l.x_in1_m {
+                Some(0)
+            } else if x < l.x_b1_m {
+                Some(1)
+            } else if x < region_end {
+                Some(2)
+            } else if x >= l.x_o0_m {
+                Some(3)
+            } else {
+                None
+            };
+            if let Some(z) = zone {
+                zones[z].0 += p;
+                zones[z].1 += p * p;
+                zones[z].2 += 1.0;
+            }
+            if steady && x < region_end && x >= l.x_in0_m {
+                let cx = (((x - l.x_in0_m) / cell) as usize).min(cols - 1);
+                let cy = (((y - y_lo).max(0.0) / cell) as usize).min(rows - 1);
+                let c = cy * cols + cx;
+                self.pressure.sum[c] += p;
+                self.pressure.sum2[c] += p * p;
+                self.pressure.count[c] += 1.0;
+            }
+        }
+        self.wall_crossings_max = self.wall_crossings_max.max(crossings);
+        let ratio = if self.bulk_inflow_m_s > 0.0 {
+            speed_max / self.bulk_inflow_m_s
+        } else {
+            0.0
+        };
+        self.outflow_speed_ratio_max = self.outflow_speed_ratio_max.max(ratio);
+
+        let totals = &open.totals;
+        let due = self
+            .record
+            .last()
+            .is_none_or(|r| time_s - r.time_s >= self.flow_through_s / RECORD_PER_FLOW_THROUGH);
+        if due {
+            self.record.push(MassRecord {
+                time_s,
+                mass_in_kg: totals.mass_into_fluid_kg.clone(),
+                mass_out_kg: totals.mass_out_kg.clone(),
+            });
+        }
+        self.interval.add(&open.outflow);
+        if self.interval_mass.is_none() {
+            self.interval_mass = Some(MassRecord {
+                time_s: time_s - dt_s,
+                mass_in_kg: totals.mass_into_fluid_kg.clone(),
+                mass_out_kg: totals.mass_out_kg.clone(),
+            });
+        }
+        if steady {
+            self.steady.add(&open.outflow);
+        }
+
+        let stats = zones.map(|(s, s2, c)| {
+            if c > 0.0 {
+                let mean = s / c;
+                ZoneStats {
+                    mean,
+                    rms: (s2 / c - mean * mean).max(0.0).sqrt(),
+                }
+            } else {
+                ZoneStats {
+                    mean: f64::NAN,
+                    rms: f64::NAN,
+                }
+            }
+        });
+        self.row.clear();
+        self.row.push(time_s);
+        self.row.push(dt_s);
+        self.row.extend(counts.iter().map(|&c| c as f64));
+        for k in 0..self.phases {
+            self.row.push(totals.mass_in_kg[k]);
+            self.row.push(totals.mass_into_fluid_kg[k]);
+            self.row.push(totals.mass_out_kg[k]);
+            self.row.push(totals.mass_outlet_kg[k]);
+        }
+        for s in &stats {
+            self.row.push(s.mean);
+            self.row.push(s.rms);
+        }
+        self.row.push(ratio);
+        self.row.push(crossings as f64);
+    }
+
+    /// The error of the profile averaged since the last call (for `validation_series`), per
+    /// compared quantity, and resets the interval.
+    pub fn interval_errors(
+        &mut self,
+        time_s: f64,
+        totals: &crate::boundaries::open::BoundaryTotals,
+    ) -> Vec<(String, f64)> {
+        let sums = std::mem::take(&mut self.interval);
+        let start = self.interval_mass.take();
+        let mass_in: f64 = match &start {
+            Some(s) => {
+                totals.mass_into_fluid_kg.iter().sum::<f64>() - s.mass_in_kg.iter().sum::<f64>()
+            }
+            None => 0.0,
+        };
+        let span = start.map_or(0.0, |s| time_s - s.time_s);
+        self.profile_errors(&sums, if span > 0.0 { mass_in / span } else { 0.0 })
+    }
+
+    /// Relative L2 errors of a summed profile (`open_profile`, or `open_profile_<phase>`).
+    fn profile_errors(&self, sums: &ProfileSums, mass_flux_in_kg_s: f64) -> Vec<(String, f64)> {
+        let Some((reference, _)) = &self.reference else {
+            return Vec::new();
+        };
+        let b = &self.boundary;
+        let bins = sums.u.len();
+        let dy = b.height_m / bins.max(1) as f64;
+        let y = |k: usize| b.y0_m + (k as f64 + 0.5) * dy;
+        let mean = |v: &[f64], k: usize| v[k] / sums.samples[k];
+        let filled: Vec<usize> = (0..bins).filter(|&k| sums.samples[k] > 0.0).collect();
+        match reference {
+            Reference::Poiseuille => {
+                let rho: f64 = filled.iter().map(|&k| sums.rho[k]).sum::<f64>()
+                    / filled
+                        .iter()
+                        .map(|&k| sums.samples[k])
+                        .sum::<f64>()
+                        .max(1.0);
+                let u_b = mass_flux_in_kg_s / (rho * self.section_m2);
+                let profile: Vec<(f64, f64)> =
+                    filled.iter().map(|&k| (y(k), mean(&sums.u, k))).collect();
+                let e = super::relative_l2(&profile, |yy| {
+                    let eta = (yy - b.y0_m) / b.height_m;
+                    6.0 * u_b * eta * (1.0 - eta)
+                });
+                vec![("open_profile".into(), e)]
+            }
+            Reference::Stacked(c) => (0..2)
+                .map(|phase| {
+                    let profile: Vec<(f64, f64)> = filled
+                        .iter()
+                        .filter(|&&k| c.velocity(y(k)).1 == phase)
+                        .map(|&k| (y(k), mean(&sums.u, k)))
+                        .collect();
+                    (
+                        format!("open_profile_phase{phase}"),
+                        super::relative_l2(&profile, |yy| c.velocity(yy).0),
+                    )
+                })
+                .collect(),
+        }
+    }
+
+    /// The checks of `summary.json` at the end of a run at `time_s`.
+    pub fn entries(
+        &self,
+        time_s: f64,
+        totals: &crate::boundaries::open::BoundaryTotals,
+        phase_names: &[String],
+    ) -> Vec<ValidationEntry> {
+        let mut out = Vec::new();
+        let mut entry = |name: String, metric: &str, value: f64, tolerance: f64| {
+            out.push(ValidationEntry {
+                name,
+                metric: metric.into(),
+                value,
+                tolerance,
+                passed: value <= tolerance,
+            })
+        };
+        let Some((reference, steady_from)) = &self.reference else {
+            return out;
+        };
+        // Mass balance over the last flow-through (or the steady window if shorter).
+        let window_start = (time_s - self.flow_through_s).max(*steady_from);
+        let first = self.record.iter().find(|r| r.time_s >= window_start);
+        let last = MassRecord {
+            time_s,
+            mass_in_kg: totals.mass_into_fluid_kg.clone(),
+            mass_out_kg: totals.mass_out_kg.clone(),
+        };
+        let two_phase = matches!(reference, Reference::Stacked(_));
+        let mut flux_in_total = 0.0;
+        if let Some(first) = first.filter(|f| time_s > f.time_s) {
+            let span = time_s - first.time_s;
+            let phases: Vec<usize> = if two_phase { (0..2).collect() } else { vec![] };
+            let flux = |r: &MassRecord, k: Option<usize>, out: bool| {
+                let v = if out { &r.mass_out_kg } else { &r.mass_in_kg };
+                match k {
+                    Some(k) => v[k],
+                    None => v.iter().sum(),
+                }
+            };
+            flux_in_total = (flux(&last, None, false) - flux(first, None, false)) / span;
+            let flux_out_total = (flux(&last, None, true) - flux(first, None, true)) / span;
+            entry(
+                "open_mass_balance".into(),
+                "relative_difference_of_mass_flux_out_and_in",
+                (flux_out_total / flux_in_total - 1.0).abs(),
+                if two_phase {
+                    PHASE_MASS_BALANCE_TOLERANCE
+                } else {
+                    MASS_BALANCE_TOLERANCE
+                },
+            );
+            for k in phases {
+                let fin = (flux(&last, Some(k), false) - flux(first, Some(k), false)) / span;
+                let fout = (flux(&last, Some(k), true) - flux(first, Some(k), true)) / span;
+                entry(
+                    format!("open_mass_balance_{}", phase_names[k]),
+                    "relative_difference_of_mass_flux_out_and_in",
+                    (fout / fin - 1.0).abs(),
+                    PHASE_MASS_BALANCE_TOLERANCE,
+                );
+            }
+        }
+        for (name, e) in self.profile_errors(&self.steady, flux_in_total) {
+            entry(
+                name,
+                "relative_l2_velocity_profile_at_outflow_threshold",
+                e,
+                if two_phase {
+                    STACKED_PROFILE_TOLERANCE
+                } else {
+                    PROFILE_TOLERANCE
+                },
+            );
+        }
+        if let Reference::Stacked(c) = reference {
+            if let crate::validation::co_current::Layout::Stacked { interface_height_m } = c.layout
+            {
+                let s = &self.steady;
+                let dy = self.boundary.height_m / s.u.len().max(1) as f64;
+                let thickness: f64 = (0..s.u.len())
+                    .filter(|&k| s.samples[k] > 0.0)
+                    .map(|k| s.alpha0[k] / s.samples[k] * dy)
+                    .sum();
+                entry(
+                    "open_interface_height".into(),
+                    "deviation_over_dx",
+                    (thickness - interface_height_m).abs() / self.boundary.dx_m,
+                    INTERFACE_TOLERANCE_DX,
+                );
+            }
+        }
+        entry(
+            "open_particle_count".into(),
+            "max_relative_drift_over_the_steady_window",
+            self.count_steady_drift_max,
+            COUNT_TOLERANCE,
+        );
+        entry(
+            "open_wall_crossings".into(),
+            "max_particles_beyond_a_wall",
+            self.wall_crossings_max as f64,
+            0.0,
+        );
+        // The developed channel's count check covers at least ten flow-through times.
+        let flow_throughs = time_s / self.flow_through_s;
+        if !two_phase {
+            out.push(ValidationEntry {
+                name: "open_flow_throughs".into(),
+                metric: "flow_through_times_simulated_at_least".into(),
+                value: flow_throughs,
+                tolerance: MIN_FLOW_THROUGHS,
+                passed: flow_throughs >= MIN_FLOW_THROUGHS,
+            });
+        }
+        out
+    }
+
+    /// The ablation metrics: RMS pressure fluctuation over the inflow, buffer and first
+    /// channel height [Pa], and the largest outflow |u|/U_in.
+    pub fn ablation(&self) -> (f64, f64) {
+        let c = &self.pressure;
+        let (mut var, mut n) = (0.0, 0.0);
+        for k in 0..c.count.len() {
+            if c.count[k] > 1.0 {
+                let mean = c.sum[k] / c.count[k];
+                var += (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
+                n += c.count[k];
+            }
+        }
+        let rms = if n > 0.0 { (var / n).sqrt() } else { f64::NAN };
+        (rms, self.outflow_speed_ratio_max)
+    }
+}
+
+/// Zones of the pressure statistics in the series.
+const ZONES: [&str; 4] = ["inflow", "buffer", "first_height", "outflow"];
+
+fn fluid_like<const D: usize>(p: &Particles<D>) -> usize {
+    p.kind.iter().filter(|&&k| k != Kind::Wall as u8).count()
+}

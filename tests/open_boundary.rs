@@ -1,0 +1,424 @@
+//! Open boundaries (METHOD F): every kind transition, recycling that keeps the inflow lattice,
+//! ids that stay unique through deletion and slot reuse, the pool that never reallocates,
+//! the mirrored pressure extrapolation, the buffer relaxation and the outflow damping.
+
+use pipesph::boundaries::open::ShiftingDamping;
+use pipesph::case::{self, ResolvedCase};
+use pipesph::particles::Kind;
+use pipesph::run;
+use pipesph::setup;
+use pipesph::solver::Solver;
+use std::collections::HashSet;
+use std::path::Path;
+
+const CHANNEL: &str = include_str!("../cases/channel_inflow_outflow.toml");
+
+/// The channel at 10 particles across (Δx = 1 mm), short enough for a test.
+const COARSE: &[&str] = &[
+    "particles.spacing_m=1.0e-3",
+    "domain.upper_m=[0.05, 0.01]",
+    "open_boundary.buffer_length_m=0.01",
+    "open_boundary.outflow_length_m=5.0e-3",
+];
+
+fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let path = Path::new("test.toml");
+    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
+    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn solver(case: &ResolvedCase) -> Solver<2> {
+    let s = setup::build::<2>(case);
+    let opts = run::solver_options(case, &s);
+    Solver::new(s, opts)
+}
+
+fn coarse() -> Solver<2> {
+    solver(&resolve(CHANNEL, COARSE))
+}
+
+/// Index of the first particle of `kind` whose x satisfies `pick`.
+fn first(s: &Solver<2>, kind: Kind, pick: impl Fn(f64) -> bool) -> usize {
+    (0..s.particles.len())
+        .find(|&i| s.particles.kind[i] == kind as u8 && pick(s.particles.pos_m[0][i]))
+        .unwrap_or_else(|| panic!("no {kind:?} particle"))
+}
+
+fn index_of(s: &Solver<2>, id: i64) -> Option<usize> {
+    s.particles.id.iter().position(|&x| x == id)
+}
+
+#[test]
+fn the_initial_fill_is_cut_into_zones_along_x() {
+    let s = coarse();
+    let open = s.open.as_ref().expect("open boundary");
+    let l = open.boundary.layout;
+    for i in 0..s.particles.len() {
+        let kind = Kind::from_code(s.particles.kind[i]).unwrap();
+        if kind != Kind::Wall {
+            assert_eq!(kind, l.kind_at(s.particles.pos_m[0][i]));
+        }
+    }
+    let counts = s.particles.count_by_kind();
+    // 10 rows: 4 inflow layers, 10 buffer columns, 31 fluid, 5 outflow.
+    assert_eq!(counts[Kind::Inflow as usize], 40);
+    assert_eq!(counts[Kind::Buffer as usize], 100);
+    assert_eq!(counts[Kind::Outflow as usize], 50);
+}
+
+#[test]
+fn each_kind_transition_happens_at_its_threshold() {
+    let mut s = coarse();
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let dx = s.model.dx_m;
+    let inflow = first(&s, Kind::Inflow, |x| x > l.x_in1_m - dx);
+    let buffer = first(&s, Kind::Buffer, |x| x > l.x_b1_m - dx);
+    let fluid = first(&s, Kind::Fluid, |x| x > l.x_o0_m - dx);
+    let outflow = first(&s, Kind::Outflow, |x| x > l.x_max_m - dx);
+    let back = first(&s, Kind::Fluid, |x| x < l.x_b1_m + 3.0 * dx);
+    let returning = first(&s, Kind::Outflow, |x| x < l.x_o0_m + dx);
+    let ids: Vec<i64> = [inflow, buffer, fluid, outflow, back, returning]
+        .iter()
+        .map(|&i| s.particles.id[i])
+        .collect();
+    let n_before = s.particles.len();
+    let max_id = *s.particles.id.iter().max().unwrap();
+    let inflow_x = s.particles.pos_m[0][inflow];
+    let p = &mut s.particles;
+    p.pos_m[0][inflow] = l.x_in1_m + 0.01 * dx;
+    p.pos_m[0][buffer] = l.x_b1_m;
+    p.pos_m[0][fluid] = l.x_o0_m;
+    p.pos_m[0][outflow] = l.x_max_m + 0.01 * dx;
+    p.pos_m[0][back] = l.x_in1_m - 0.01 * dx;
+    p.pos_m[0][returning] = l.x_o0_m - 0.01 * dx;
+    let model = s.model.clone();
+    let open = s.open.as_mut().unwrap();
+    let mass_in_before = open.totals.mass_in_kg[0];
+    // Between rebuilds only the in-place changes happen; the exchanges wait, and the largest
+    // overshoot is reported (the inflow's, the outlet's and the backflow's: 0.01 dx each).
+    let overshoot = open.transitions(&mut s.particles, &model, 0.0, false);
+    assert!(
+        (overshoot - 0.01 * dx).abs() < 1e-9 * dx,
+        "overshoot {overshoot}"
+    );
+    assert_eq!(s.particles.len(), n_before);
+    assert_eq!(s.particles.kind[inflow], Kind::Inflow as u8);
+    assert_eq!(s.particles.kind[buffer], Kind::Fluid as u8);
+    let open = s.open.as_mut().unwrap();
+    assert_eq!(open.transitions(&mut s.particles, &model, 0.0, true), 0.0);
+    let t = &open.totals;
+    assert_eq!(
+        (
+            t.spawned,
+            t.buffer_to_fluid,
+            t.fluid_to_outflow,
+            t.deleted_outlet,
+            t.deleted_backflow,
+            t.outflow_to_fluid
+        ),
+        (1, 1, 1, 1, 1, 1)
+    );
+    assert!(t.mass_in_kg[0] > mass_in_before);
+    let p = &s.particles;
+    // One spawned, two deleted: the spawn took a freed slot, one hole closed from the end.
+    assert_eq!(p.len(), n_before - 1);
+    assert!(p.lengths_agree());
+    // The inflow particle jumped back by the zone length and kept its id.
+    let i = index_of(&s, ids[0]).unwrap();
+    assert_eq!(p.kind[i], Kind::Inflow as u8);
+    let jumped = p.pos_m[0][i] - (l.x_in1_m + 0.01 * dx);
+    assert!(
+        (jumped + l.inflow_length_m()).abs() < 1e-12,
+        "jump {jumped}"
+    );
+    assert!(inflow_x < l.x_in1_m);
+    // Its copy is a buffer particle with a new id, at the threshold.
+    let spawned = index_of(&s, max_id + 1).expect("spawned id");
+    assert_eq!(p.kind[spawned], Kind::Buffer as u8);
+    assert!((p.pos_m[0][spawned] - (l.x_in1_m + 0.01 * dx)).abs() < 1e-12);
+    assert_eq!(p.kind[index_of(&s, ids[1]).unwrap()], Kind::Fluid as u8);
+    assert_eq!(p.kind[index_of(&s, ids[2]).unwrap()], Kind::Outflow as u8);
+    assert_eq!(
+        index_of(&s, ids[3]),
+        None,
+        "outflow past the outlet is deleted"
+    );
+    assert_eq!(
+        index_of(&s, ids[4]),
+        None,
+        "backflow upstream of x_in1 is deleted"
+    );
+    assert_eq!(p.kind[index_of(&s, ids[5]).unwrap()], Kind::Fluid as u8);
+    // Nothing left to do.
+    let open = s.open.as_mut().unwrap();
+    let (n, totals) = (s.particles.len(), open.totals.clone());
+    assert_eq!(open.transitions(&mut s.particles, &model, 0.0, true), 0.0);
+    assert_eq!((s.particles.len(), &open.totals), (n, &totals));
+}
+
+#[test]
+fn recycling_keeps_the_inflow_lattice_and_ids_stay_unique_through_reuse() {
+    let mut s = coarse();
+    let dx = s.model.dx_m;
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let n_inflow = s.particles.count_by_kind()[Kind::Inflow as usize];
+    let capacity = s.particles.capacity();
+    let mut seen: HashSet<i64> = s.particles.id.iter().copied().collect();
+    let mut max_id = *s.particles.id.iter().max().unwrap();
+    // One flow-through of the coarse channel at U = 10 mm/s is 5 s; 1.2 s moves the inflow by
+    // 12 spacings, three zone lengths.
+    while s.time_s < 1.2 {
+        s.step(1.2).unwrap_or_else(|u| panic!("{u}"));
+        let ids: HashSet<i64> = s.particles.id.iter().copied().collect();
+        assert_eq!(
+            ids.len(),
+            s.particles.len(),
+            "duplicate id at step {}",
+            s.step
+        );
+        for &id in &ids {
+            if id > max_id {
+                assert!(seen.insert(id), "id {id} reused");
+            }
+        }
+        max_id = max_id.max(*s.particles.id.iter().max().unwrap());
+    }
+    let t = &s.open.as_ref().unwrap().totals;
+    assert!(
+        t.spawned >= 3 * n_inflow as u64 - 10,
+        "spawned {}",
+        t.spawned
+    );
+    assert!(t.deleted_outlet > 0, "nothing left at the outlet");
+    assert_eq!(s.particles.capacity(), capacity, "the pool reallocated");
+    // The inflow zone is still a lattice: the same rows, each row evenly spaced by Δx.
+    let p = &s.particles;
+    let mut rows: std::collections::BTreeMap<i64, Vec<f64>> = Default::default();
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Inflow as u8 {
+            let row = ((p.pos_m[1][i] - 0.5 * dx) / dx).round();
+            assert!(
+                (p.pos_m[1][i] - (row + 0.5) * dx).abs() < 1e-12,
+                "left its row"
+            );
+            rows.entry(row as i64).or_default().push(p.pos_m[0][i]);
+            let x = p.pos_m[0][i];
+            // Up to 0.1 dx past the threshold while the exchange waits for a rebuild.
+            assert!(
+                x >= l.x_in0_m - 1e-12 && x < l.x_in1_m + 0.1 * dx,
+                "x = {x}"
+            );
+        }
+    }
+    assert_eq!(rows.len(), 10);
+    for (row, mut xs) in rows {
+        xs.sort_by(f64::total_cmp);
+        assert_eq!(xs.len(), 4, "row {row}");
+        for w in xs.windows(2) {
+            assert!(
+                (w[1] - w[0] - dx).abs() < 1e-9 * dx,
+                "row {row}: gap {}",
+                w[1] - w[0]
+            );
+        }
+    }
+}
+
+#[test]
+fn inflow_pressure_extrapolation_is_exact_for_a_linear_field() {
+    let mut s = coarse();
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let h = s.model.kernel.h_m;
+    let (a, b) = (-3.0, 2.0); // Pa/m along x and y
+    let pb = s.model.eos(0).background_pressure_pa as f64;
+    let field = |x: f64, y: f64| pb + a * (x - l.x_in1_m) + b * y;
+    let p = &mut s.particles;
+    for i in 0..p.len() {
+        if Kind::from_code(p.kind[i]).is_some_and(Kind::is_integrated) {
+            let eos = s.model.eos(p.phase[i]);
+            p.rho_kg_m3[i] = eos.density(field(p.pos_m[0][i], p.pos_m[1][i]));
+            p.p_pa[i] = eos.pressure(p.rho_kg_m3[i]) as f32;
+        }
+    }
+    let model = s.model.clone();
+    let open = s.open.as_mut().unwrap();
+    open.prescribe_inflow(&mut s.particles, &model, 0.0);
+    let p = &s.particles;
+    let mut interior = 0;
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Inflow as u8 {
+            continue;
+        }
+        let (x, y) = (p.pos_m[0][i], p.pos_m[1][i]);
+        assert!((p.vel_m_s[0][i] - 0.01).abs() < 1e-7 && p.vel_m_s[1][i] == 0.0);
+        // Away from the walls the ghost's support is full: first order is exact up to f32.
+        if y > 2.0 * h && y < 0.01 - 2.0 * h {
+            interior += 1;
+            let e = p.p_pa[i] as f64 - field(x, y);
+            assert!(e.abs() < 2e-5, "at ({x}, {y}): error {e} Pa");
+        }
+    }
+    assert!(interior >= 16);
+    let t = &open.totals;
+    assert!(t.extrapolated_first_order > 0 && t.extrapolated_unsupported == 0);
+}
+
+#[test]
+fn buffer_relaxation_ramps_to_zero_at_the_buffer_threshold() {
+    // The reference target (the paper's ρ_ref = ρ0 here): the local one is tested below.
+    let mut o = COARSE.to_vec();
+    o.push("open_boundary.buffer.density_relaxation={kind=\"time_constant\",target=\"reference\"}");
+    let mut s = solver(&resolve(CHANNEL, &o));
+    let open = s.open.as_ref().unwrap();
+    let l = open.boundary.layout;
+    assert_eq!(open.boundary.buffer_alpha(l.x_in1_m), 1.0);
+    assert_eq!(open.boundary.buffer_alpha(l.x_b1_m), 0.0);
+    let mid = 0.5 * (l.x_in1_m + l.x_b1_m);
+    assert!((open.boundary.buffer_alpha(mid) - 0.25).abs() < 1e-12);
+    let p = &mut s.particles;
+    let rho0 = s.model.eos(0).rest_density_kg_m3 as f64;
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Buffer as u8 {
+            p.vel_m_s[0][i] = 0.03;
+            p.vel_m_s[1][i] = 0.002;
+            p.rho_kg_m3[i] = 1.01 * rho0;
+        }
+    }
+    let dt = 1e-3;
+    let model = s.model.clone();
+    let (neighbours, periodicity) = (s.neighbours().clone(), s.periodicity);
+    let open = s.open.as_mut().unwrap();
+    open.relax_buffer(&mut s.particles, &model, &neighbours, &periodicity, 0.0, dt);
+    let kappa = open.boundary.kappa(dt);
+    assert!(kappa > 0.0 && kappa < 1.0);
+    let p = &s.particles;
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Buffer as u8 {
+            continue;
+        }
+        let alpha = open.boundary.buffer_alpha(p.pos_m[0][i]);
+        let u = 0.03 + alpha * (0.01 - 0.03);
+        assert!((p.vel_m_s[0][i] as f64 - u).abs() < 1e-7);
+        assert!((p.vel_m_s[1][i] as f64 - 0.002 * (1.0 - alpha)).abs() < 1e-8);
+        let k = open.boundary.kappa_at(kappa, p.pos_m[0][i]);
+        assert!(k >= kappa && k <= 1.0);
+        let rho = k * 1.01 * rho0 + (1.0 - k) * rho0;
+        assert!((p.rho_kg_m3[i] - rho).abs() < 1e-9 * rho0);
+    }
+}
+
+#[test]
+fn outflow_shift_damping_forms() {
+    let case = resolve(CHANNEL, COARSE);
+    let mut b = case.open.clone().unwrap();
+    let l = b.layout;
+    let chi = l.outflow_length_m() / l.fluid_length_m();
+    b.shifting_damping = ShiftingDamping::Paper;
+    assert!((b.outflow_shift_factor(l.x_o0_m) - chi).abs() < 1e-12);
+    assert_eq!(b.outflow_shift_factor(l.x_max_m), 0.0);
+    b.shifting_damping = ShiftingDamping::Continuous;
+    assert!((b.outflow_shift_factor(l.x_o0_m) - 1.0).abs() < 1e-12);
+    let mid = 0.5 * (l.x_o0_m + l.x_max_m);
+    assert!((b.outflow_shift_factor(mid) - 0.25).abs() < 1e-12);
+    b.shifting_damping = ShiftingDamping::Off;
+    assert_eq!(b.outflow_shift_factor(mid), 1.0);
+}
+
+#[test]
+fn outflow_particles_keep_their_frozen_state_and_are_shifted_only_axially_damped() {
+    let mut s = coarse();
+    // Let the flow run a little, then compare an outflow particle before and after one step.
+    while s.time_s < 0.05 {
+        s.step(0.05).unwrap();
+    }
+    let i = first(&s, Kind::Outflow, |_| true);
+    let id = s.particles.id[i];
+    let (u0, v0, rho0) = (
+        s.particles.vel_m_s[0][i],
+        s.particles.vel_m_s[1][i],
+        s.particles.rho_kg_m3[i],
+    );
+    let x0 = s.particles.pos_m[0][i];
+    s.step(1.0).unwrap();
+    let j = index_of(&s, id).expect("still there");
+    let p = &s.particles;
+    assert_eq!(p.kind[j], Kind::Outflow as u8);
+    assert_eq!(
+        (p.vel_m_s[0][j], p.vel_m_s[1][j], p.rho_kg_m3[j]),
+        (u0, v0, rho0)
+    );
+    let moved = p.pos_m[0][j] - x0;
+    let drift = u0 as f64 * s.dt_s;
+    // Axial shift damped to at most χ·(cap) on top of the frozen drift.
+    let chi = {
+        let l = s.open.as_ref().unwrap().boundary.layout;
+        l.outflow_length_m() / l.fluid_length_m()
+    };
+    let cap = s.model.shifting.max_displacement_m as f64;
+    assert!(
+        (moved - drift).abs() <= chi * cap + 1e-12,
+        "moved {moved}, drift {drift}"
+    );
+}
+
+#[test]
+fn local_density_relaxation_damps_a_fluctuation_and_keeps_the_level() {
+    let mut s = coarse();
+    s.step(1.0).unwrap();
+    let dt = s.dt_s;
+    let p = &mut s.particles;
+    let rho0 = s.model.eos(0).rest_density_kg_m3 as f64;
+    // A raised level everywhere, and a checkerboard on top of it in the buffer.
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Wall as u8 {
+            let eos = s.model.eos(p.phase[i]);
+            let parity =
+                ((p.pos_m[0][i] / s.model.dx_m) as i64 + (p.pos_m[1][i] / s.model.dx_m) as i64) % 2;
+            let bump = if p.kind[i] == Kind::Buffer as u8 && parity == 0 {
+                0.002
+            } else {
+                0.0
+            };
+            p.rho_kg_m3[i] = rho0 * (1.003 + bump);
+            p.p_pa[i] = eos.pressure(p.rho_kg_m3[i]) as f32;
+        }
+    }
+    let before: Vec<f64> = p.rho_kg_m3.clone();
+    let model = s.model.clone();
+    let (neighbours, periodicity) = (s.neighbours().clone(), s.periodicity);
+    let open = s.open.as_mut().unwrap();
+    let l = open.boundary.layout;
+    // About three relaxation times where the ramp leaves a quarter of the rate.
+    for _ in 0..1000 {
+        open.relax_buffer(&mut s.particles, &model, &neighbours, &periodicity, 0.0, dt);
+    }
+    let p = &s.particles;
+    let (mut lo0, mut hi0, mut lo1, mut hi1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    let (mut mean_after, mut n) = (0.0, 0.0);
+    for i in 0..p.len() {
+        // The first half of the buffer, where the ramp leaves at least a quarter of the rate.
+        let x = p.pos_m[0][i];
+        if p.kind[i] == Kind::Buffer as u8
+            && x < l.x_in1_m + 0.5 * l.buffer_length_m()
+            && x > l.x_in1_m + model.dx_m
+        {
+            let (r0, r1) = (before[i] / rho0, p.rho_kg_m3[i] / rho0);
+            (lo0, hi0, lo1, hi1) = (lo0.min(r0), hi0.max(r0), lo1.min(r1), hi1.max(r1));
+            mean_after += r1;
+            n += 1.0;
+        }
+    }
+    mean_after /= n;
+    assert!(n >= 20.0, "{n} particles sampled");
+    let (spread_before, spread_after) = (hi0 - lo0, hi1 - lo1);
+    assert!(
+        spread_after < 0.3 * spread_before,
+        "fluctuation {spread_before} -> {spread_after}"
+    );
+    // The level (1.003 plus the checkerboard's mean 0.001) is kept, not pulled to ρ0.
+    assert!(
+        mean_after > 1.003 && mean_after < 1.0045,
+        "mean {mean_after}"
+    );
+}
