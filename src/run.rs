@@ -139,8 +139,9 @@ pub struct OpenSummary {
     pub flow_through_s: f64,
     /// Cumulative crossings.
     pub totals: crate::boundaries::open::BoundaryTotals,
-    /// RMS pressure fluctuation over the inflow, buffer and first channel height, per
-    /// Eulerian cell of 2Δx, over the steady window [Pa] (NaN without a steady window).
+    /// RMS pressure fluctuation over the inflow, buffer and first channel height: each
+    /// particle's deviation from its Eulerian cell's (2Δx) mean at the same step, over the
+    /// steady window [Pa] (NaN without a steady window).
     pub pressure_fluctuation_rms_pa: f64,
     /// The same over ½ ρ0 U_in² of the first phase.
     pub pressure_fluctuation_rms_over_dynamic: f64,

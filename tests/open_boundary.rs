@@ -422,3 +422,26 @@ fn local_density_relaxation_damps_a_fluctuation_and_keeps_the_level() {
         "mean {mean_after}"
     );
 }
+
+#[test]
+fn open_boundary_runs_are_bit_identical_for_one_and_two_threads() {
+    let state = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut s = coarse();
+            // Long enough for spawns, recycling, deletions and the pool to act.
+            while s.time_s < 0.4 {
+                s.step(0.4).unwrap();
+            }
+            assert!(s.open.as_ref().unwrap().totals.deleted_outlet > 0);
+            s.particles.state_bytes()
+        })
+    };
+    assert!(
+        state(1) == state(2),
+        "the state depends on the thread count"
+    );
+}

@@ -13,7 +13,8 @@
 //!   each lattice row stays a lattice.
 //! * **Recycling** (F.2): an inflow particle reaching x_in1 spawns a buffer particle (a copy,
 //!   with a new id) and jumps back by the zone length N_in Δx; only there its phase is
-//!   re-assigned from the inflow phase map, more than 2h upstream of the fluid.
+//!   re-assigned from the inflow phase map, more than 2h upstream of the fluid, and its mass
+//!   set to ρ Δx^D of its new state.
 //! * **Buffer** particles are fluid. After each step their velocity relaxes towards the
 //!   target, u ← u + α (u_target − u), α = α0 ((x_b1 − x)/L_buf)² (zero at the buffer
 //!   threshold, so no jump at the hand-over; Zhang et al. 2023), and their density by the
@@ -694,6 +695,10 @@ impl<const D: usize> OpenState<D> {
                     particles.phase[i] = new_phase;
                     particles.rho_kg_m3[i] = rho;
                     particles.p_pa[i] = eos.pressure(rho) as f32;
+                    // Mass ρ Δx^D: the particle's volume matches the lattice spacing. (The
+                    // reference mass ρ_ref Δx^D was tried: it did not stop the pressure level's
+                    // drift, +0.06 Pa/s against +0.07, and gave volumes 5 % off the spacing
+                    // once the level had drifted.)
                     particles.mass_kg[i] = (rho * volume) as f32;
                     particles.vel_m_s[0][i] = self.boundary.inflow_velocity(y, t_s) as f32;
                 }

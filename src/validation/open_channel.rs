@@ -19,8 +19,9 @@
 //! * **Interface height** (stacked): the first phase's layer thickness at the threshold,
 //!   Σ α_1 Δy, against the reference.
 //! * **Ablation metrics**: the RMS pressure fluctuation in the inflow zone, the buffer and
-//!   the first channel height of fluid (per Eulerian cell of 2Δx, the deviation of the
-//!   particles' pressure from the cell's mean over the steady window), and the largest
+//!   the first channel height of fluid (at every step of the steady window, the deviation of
+//!   each particle's pressure from the mean of its Eulerian cell of 2Δx at that step: the
+//!   particle-scale noise, not the slow drift of the level or the mean gradient), and the largest
 //!   |u|/U_in of an outflow particle over the run.
 
 use super::co_current::CoCurrent;
@@ -96,12 +97,15 @@ impl ProfileSums {
     }
 }
 
-/// Mean and mean square of the pressure per Eulerian cell.
+/// Per-step sums of the pressure per Eulerian cell, and the accumulated squared deviations
+/// from the cell means.
 #[derive(Clone, Debug, Default)]
 struct PressureCells {
     sum: Vec<f64>,
     sum2: Vec<f64>,
     count: Vec<f64>,
+    deviation2: f64,
+    samples: f64,
 }
 
 /// Everything observed about an open channel.
@@ -250,12 +254,12 @@ impl OpenMonitor {
         let region_end = l.x_b1_m + b.height_m;
         let cols = ((region_end - l.x_in0_m) / cell).ceil().max(1.0) as usize;
         let rows = (b.height_m / cell).ceil().max(1.0) as usize;
-        if steady && self.pressure.sum.len() != cols * rows {
-            self.pressure = PressureCells {
-                sum: vec![0.0; cols * rows],
-                sum2: vec![0.0; cols * rows],
-                count: vec![0.0; cols * rows],
-            };
+        if steady {
+            let c = &mut self.pressure;
+            for v in [&mut c.sum, &mut c.sum2, &mut c.count] {
+                v.clear();
+                v.resize(cols * rows, 0.0);
+            }
         }
         for i in 0..particles.len() {
             let Some(kind) = Kind::from_code(particles.kind[i]) else {
@@ -297,6 +301,17 @@ impl OpenMonitor {
                 self.pressure.sum[c] += p;
                 self.pressure.sum2[c] += p * p;
                 self.pressure.count[c] += 1.0;
+            }
+        }
+        if steady {
+            // Σ (p − p̄_cell)² = Σ p² − n p̄² per cell, at this step.
+            let c = &mut self.pressure;
+            for k in 0..c.count.len() {
+                if c.count[k] > 1.0 {
+                    let mean = c.sum[k] / c.count[k];
+                    c.deviation2 += (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
+                    c.samples += c.count[k];
+                }
             }
         }
         self.wall_crossings_max = self.wall_crossings_max.max(crossings);
@@ -489,7 +504,18 @@ impl OpenMonitor {
                 );
             }
         }
-        for (name, e) in self.profile_errors(&self.steady, flux_in_total) {
+        // The profile is averaged over the whole steady window: so is the mass flux that sets
+        // its reference bulk velocity (the level may drift slowly over the window).
+        let steady_flux = self
+            .record
+            .iter()
+            .find(|r| r.time_s >= *steady_from)
+            .filter(|r| time_s > r.time_s)
+            .map_or(flux_in_total, |r| {
+                (last.mass_in_kg.iter().sum::<f64>() - r.mass_in_kg.iter().sum::<f64>())
+                    / (time_s - r.time_s)
+            });
+        for (name, e) in self.profile_errors(&self.steady, steady_flux) {
             entry(
                 name,
                 "relative_l2_velocity_profile_at_outflow_threshold",
@@ -548,15 +574,11 @@ impl OpenMonitor {
     /// channel height [Pa], and the largest outflow |u|/U_in.
     pub fn ablation(&self) -> (f64, f64) {
         let c = &self.pressure;
-        let (mut var, mut n) = (0.0, 0.0);
-        for k in 0..c.count.len() {
-            if c.count[k] > 1.0 {
-                let mean = c.sum[k] / c.count[k];
-                var += (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
-                n += c.count[k];
-            }
-        }
-        let rms = if n > 0.0 { (var / n).sqrt() } else { f64::NAN };
+        let rms = if c.samples > 0.0 {
+            (c.deviation2 / c.samples).sqrt()
+        } else {
+            f64::NAN
+        };
         (rms, self.outflow_speed_ratio_max)
     }
 }
