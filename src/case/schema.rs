@@ -929,10 +929,10 @@ pub enum RelaxationTargetSpec {
     /// the fluctuation, keeps the mean level and gradient the flow sets.
     #[default]
     Local,
-    /// The reference density: ρ0 of the phase, or the density of the prescribed inflow
-    /// pressure (the paper's ρ_ref read literally). With a velocity inlet and a frozen
-    /// outflow nothing else fixes the pressure level, and a pinned buffer fights the level
-    /// the flow sets: the channel fills or drains (measured in the README).
+    /// The reference density ρ_ref = EoS⁻¹(p_in) of the inflow pressure of the particle's
+    /// lattice row (METHOD F.3): the prescribed pressure, or the extrapolated one taken at the
+    /// inflow plane. A pinned buffer fights the pressure level the velocity inlet and the
+    /// frozen outflow set: the channel fills or drains (measured in the README).
     Reference,
 }
 
