@@ -35,10 +35,11 @@ pub fn time_step<const D: usize>(
     factors: &TimeStepFactors,
     max_speed_m_s: f64,
     max_acceleration_m_s2: f64,
+    max_closure_diffusivity_m2_s: f64,
 ) -> f64 {
     let h = model.kernel.h_m;
     let acoustic = factors.acoustic * h / (model.max_sound_speed() + max_speed_m_s);
-    let nu = model.max_kinematic_viscosity();
+    let nu = model.max_kinematic_viscosity() + max_closure_diffusivity_m2_s;
     let viscous = if nu > 0.0 {
         factors.viscous * h * h / nu
     } else {

@@ -7,7 +7,7 @@
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
 use crate::case::schema::{
-    DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec,
+    DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec,
 };
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
@@ -17,6 +17,7 @@ use crate::physics::body_force::BodyForce;
 use crate::physics::eos::{Eos, EosKind};
 use crate::physics::pressure::PressureGradient;
 use crate::physics::shifting::{Shifting, ShiftingKind};
+use crate::physics::turbulence::Les;
 use crate::physics::{DensityDiffusion, Model, Phase};
 
 /// Everything a solver starts from.
@@ -89,6 +90,18 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
         tensile_instability_control: case.file.physics.tensile_instability_control,
         shifting: shifting(case),
         hydrostatic_interface: case.file.physics.hydrostatic_interface,
+        turbulence: match case.file.physics.turbulence {
+            TurbulenceSpec::None => None,
+            TurbulenceSpec::DeltaLes {
+                smagorinsky_constant,
+                diffusivity_constant,
+                filter_length_ratio,
+            } => Some(Les {
+                smagorinsky_constant,
+                diffusivity_constant,
+                filter_length_m: filter_length_ratio * case.h_m,
+            }),
+        },
         gravity_m_s2: std::array::from_fn(|a| {
             case.file
                 .physics

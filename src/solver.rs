@@ -31,6 +31,7 @@ use crate::physics::rates::{
     compute_rates, compute_rates_and_shift_sums, prepare_records, NeighbourRecord, Rate, RateInputs,
 };
 use crate::physics::shifting::{self, Shift, ShiftSums, StepState};
+use crate::physics::turbulence::{self, LesFields};
 use crate::physics::Model;
 use crate::setup::Setup;
 use rayon::prelude::*;
@@ -56,6 +57,8 @@ pub struct StageTimes {
     pub update_s: f64,
     /// Open boundaries: inflow state, buffer relaxation, transitions, outflow state.
     pub open_s: f64,
+    /// Turbulence closure (velocity gradient and eddy viscosity pass; zero when off).
+    pub turbulence_s: f64,
 }
 
 /// Solver options that are not physics.
@@ -108,6 +111,7 @@ pub struct Solver<const D: usize> {
     wall_by_phase: Vec<WallPhaseState>,
     walls: Vec<u32>,
     shift_sums: Vec<ShiftSums<f32, D>>,
+    les: LesFields,
     shifts: Vec<Shift<D>>,
     integrator: Symplectic<D>,
     /// Positions at the last neighbour build (Verlet skin check).
@@ -153,6 +157,7 @@ impl<const D: usize> Solver<D> {
             wall_by_phase: Vec::new(),
             walls: Vec::new(),
             shift_sums: Vec::new(),
+            les: LesFields::default(),
             shifts: Vec::new(),
             integrator: Symplectic::default(),
             built_at: std::array::from_fn(|_| Vec::new()),
@@ -203,11 +208,14 @@ impl<const D: usize> Solver<D> {
 
     /// Wall states and rates of the current state (neighbour rows must be current).
     pub fn evaluate(&mut self) {
-        self.evaluate_with(false);
+        let stale = self.les.strain_rate_1_s.len() != self.particles.len();
+        self.evaluate_with(false, stale);
     }
 
-    /// [`Self::evaluate`], with `shift_sums` also the shifting sums (same pass).
-    fn evaluate_with(&mut self, shift_sums: bool) {
+    /// [`Self::evaluate`], with `shift_sums` also the shifting sums (same pass), and with
+    /// `closure` the turbulence closure recomputed first (once per step; the second
+    /// evaluation reuses it).
+    fn evaluate_with(&mut self, shift_sums: bool, closure: bool) {
         let t = Instant::now();
         prepare_records(&self.particles, &self.model, &mut self.records);
         let inputs = WallInputs {
@@ -227,6 +235,22 @@ impl<const D: usize> Solver<D> {
             &mut self.wall_by_phase,
         );
         self.stage_times.walls_s += seconds(t);
+        if let Some(les) = &self.model.turbulence {
+            let t = Instant::now();
+            if closure {
+                turbulence::compute(
+                    les,
+                    &self.particles,
+                    &self.records,
+                    &self.neighbours,
+                    &self.periodicity,
+                    &self.model,
+                    &mut self.les,
+                );
+            }
+            turbulence::apply_eddy_viscosity(&self.particles, &self.les, &mut self.records);
+            self.stage_times.turbulence_s += seconds(t);
+        }
         let t = Instant::now();
         let inputs = RateInputs {
             particles: &self.particles,
@@ -235,6 +259,7 @@ impl<const D: usize> Solver<D> {
             periodicity: &self.periodicity,
             model: &self.model,
             wall_by_phase: &self.wall_by_phase,
+            turbulent_diffusivity: &self.les.density_diffusivity_m2_s,
         };
         if shift_sums {
             compute_rates_and_shift_sums(&inputs, &mut self.rates, &mut self.shift_sums);
@@ -247,6 +272,11 @@ impl<const D: usize> Solver<D> {
     /// Rates of the last evaluation.
     pub fn rates(&self) -> &[Rate<D>] {
         &self.rates
+    }
+
+    /// The turbulence closure's fields of the current step (empty when it is off).
+    pub fn les_fields(&self) -> &LesFields {
+        &self.les
     }
 
     /// Neighbour rows of the last build.
@@ -325,10 +355,16 @@ impl<const D: usize> Solver<D> {
         }
 
         let shifting_on = self.model.shifting.is_on();
-        self.evaluate_with(shifting_on);
+        self.evaluate_with(shifting_on, true);
         let mut t = Instant::now();
         let (u_max, a_max) = max_speed_and_acceleration(&self.particles, &self.rates);
-        let mut dt = time_step(&self.model, &self.options.time_step, u_max, a_max);
+        let mut dt = time_step(
+            &self.model,
+            &self.options.time_step,
+            u_max,
+            a_max,
+            self.les.max_diffusivity_m2_s(),
+        );
         let remaining = t_limit_s - self.time_s;
         if remaining > 0.0 && dt >= remaining {
             dt = remaining;
@@ -442,7 +478,13 @@ impl<const D: usize> Solver<D> {
     pub fn busy_time(&self) -> Duration {
         let s = &self.stage_times;
         Duration::from_secs_f64(
-            s.sort_s + s.neighbours_s + s.walls_s + s.rates_s + s.update_s + s.open_s,
+            s.sort_s
+                + s.neighbours_s
+                + s.walls_s
+                + s.rates_s
+                + s.update_s
+                + s.open_s
+                + s.turbulence_s,
         )
     }
 }

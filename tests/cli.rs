@@ -757,6 +757,10 @@ fn bad_open_boundaries_are_rejected_with_the_key() {
         &["open_boundary.inflow.velocity={profile=\"uniform\",velocity_m_s=0.02}"],
         &["physics.reference_velocity_m_s", "peak"],
     );
+    bad(
+        &["open_boundary.outflow.pressure={kind=\"uniform\",gauge_pa=nan}"],
+        &["open_boundary.outflow.pressure.gauge_pa", "finite"],
+    );
 }
 
 #[test]

@@ -326,6 +326,85 @@ fn outflow_shift_damping_forms() {
 }
 
 #[test]
+fn a_pressure_outlet_gives_each_new_outflow_particle_the_outlet_density() {
+    let gauge_pa = 0.25;
+    let mut over = COARSE.to_vec();
+    let set = format!("open_boundary.outflow.pressure={{kind=\"uniform\",gauge_pa={gauge_pa}}}");
+    over.push(&set);
+    let mut s = solver(&resolve(CHANNEL, &over));
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let fluid = first(&s, Kind::Fluid, |x| x > l.x_o0_m - s.model.dx_m);
+    let (id, mass) = (s.particles.id[fluid], s.particles.mass_kg[fluid]);
+    s.particles.rho_kg_m3[fluid] *= 1.003;
+    s.particles.pos_m[0][fluid] = l.x_o0_m;
+    let model = s.model.clone();
+    let open = s.open.as_mut().unwrap();
+    open.transitions(&mut s.particles, &model, 0.0, false);
+    let i = index_of(&s, id).unwrap();
+    let p = &s.particles;
+    assert_eq!(p.kind[i], Kind::Outflow as u8);
+    let eos = model.eos(p.phase[i]);
+    let p_out = eos.background_pressure_pa as f64 + gauge_pa;
+    assert!((p.rho_kg_m3[i] - eos.density(p_out)).abs() < 1e-12 * p.rho_kg_m3[i]);
+    assert!((p.p_pa[i] as f64 - p_out).abs() < 1e-5, "p {}", p.p_pa[i]);
+    assert_eq!(p.mass_kg[i], mass, "the mass is kept");
+    // The paper's frozen outflow keeps the density instead.
+    let mut frozen = COARSE.to_vec();
+    frozen.push("open_boundary.outflow.pressure={kind=\"frozen\"}");
+    let mut s = solver(&resolve(CHANNEL, &frozen));
+    let fluid = first(&s, Kind::Fluid, |x| x > l.x_o0_m - s.model.dx_m);
+    s.particles.rho_kg_m3[fluid] *= 1.003;
+    let rho = s.particles.rho_kg_m3[fluid];
+    s.particles.pos_m[0][fluid] = l.x_o0_m;
+    let open = s.open.as_mut().unwrap();
+    open.transitions(&mut s.particles, &model, 0.0, false);
+    assert_eq!(s.particles.kind[fluid], Kind::Outflow as u8);
+    assert_eq!(s.particles.rho_kg_m3[fluid], rho);
+}
+
+#[test]
+fn a_frozen_transverse_velocity_never_carries_an_outflow_particle_into_a_wall() {
+    let mut s = coarse();
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let dx = s.model.dx_m;
+    let at_threshold: Vec<usize> = (0..s.particles.len())
+        .filter(|&i| {
+            s.particles.kind[i] == Kind::Fluid as u8 && s.particles.pos_m[0][i] > l.x_o0_m - dx
+        })
+        .collect();
+    // The row next to the lower wall heads for it at v = −0.25 u (the start-up transient);
+    // a particle mid-channel has the same v and room to keep it until the outlet.
+    let near = *at_threshold
+        .iter()
+        .min_by(|&&a, &&b| s.particles.pos_m[1][a].total_cmp(&s.particles.pos_m[1][b]))
+        .unwrap();
+    let mid = *at_threshold
+        .iter()
+        .min_by(|&&a, &&b| {
+            let d = |i: usize| (s.particles.pos_m[1][i] - 5.0e-3).abs();
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    for &i in &[near, mid] {
+        s.particles.vel_m_s[0][i] = 0.01;
+        s.particles.vel_m_s[1][i] = -0.0025;
+        s.particles.pos_m[0][i] = l.x_o0_m;
+    }
+    let model = s.model.clone();
+    let open = s.open.as_mut().unwrap();
+    open.transitions(&mut s.particles, &model, 0.0, false);
+    let p = &s.particles;
+    assert_eq!(
+        (p.kind[near], p.kind[mid]),
+        (Kind::Outflow as u8, Kind::Outflow as u8)
+    );
+    assert_eq!(p.vel_m_s[1][near], 0.0, "the near-wall particle loses v");
+    assert_eq!(p.vel_m_s[0][near], 0.01, "and keeps u");
+    assert_eq!(p.vel_m_s[1][mid], -0.0025, "mid-channel v is kept");
+    assert_eq!(s.open.as_ref().unwrap().totals.outflow_wall_stops, 1);
+}
+
+#[test]
 fn outflow_particles_keep_their_frozen_state_and_are_shifted_only_axially_damped() {
     let mut s = coarse();
     // Let the flow run a little, then compare an outflow particle before and after one step.

@@ -129,6 +129,7 @@ fn rate_inputs<'a, const D: usize>(s: &'a Solver<D>, w: &'a WallPass<D>) -> Rate
         periodicity: &s.periodicity,
         model: &s.model,
         wall_by_phase: &w.by_phase,
+        turbulent_diffusivity: s.les_fields().density_diffusivity_m2_s.as_slice(),
     }
 }
 

@@ -19,18 +19,19 @@
 //!   target, u ← u + α (u_target − u), α = α0 ((x_b1 − x)/L_buf)² (zero at the buffer
 //!   threshold, so no jump at the hand-over; Zhang et al. 2023), and their density by the
 //!   paper's eq. (3), ρ ← κ ρ + (1 − κ) ρ_ref, κ = exp(−Δt/τ) or fixed per step, its rate
-//!   1 − κ ramped like α. ρ_ref = EoS⁻¹(p_in) of the inflow pressure of the particle's row
-//!   (METHOD F.3's generalisation), prescribed or extrapolated: a velocity inlet with a frozen
-//!   outflow has no other pressure reference, so relaxing towards ρ0 would pin the inlet at
-//!   p_b against the level the flow sets, and the buffer would compress or stretch against
-//!   it (measured: the buffer filled at 0.3 % of its particles per second). By default the mass follows the density (m ← m ρ_new/ρ_old, the
-//!   volume m/ρ kept): with the mass fixed, as eq. (3) reads literally, a buffer compressed or
-//!   stretched by the flow gets volumes that no longer match its spacing, and the fluid
-//!   downstream fills up or drains (measured: +1.2 % of the mass flux at steady state).
-//! * **Outflow** particles (F.4–F.6) keep the velocity and density they had at x_o0 and move
-//!   with it; their shift's axial component is damped by eq. (4),
-//!   δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid (`paper`) or 1 (`continuous`);
-//!   they are deleted at x_max.
+//!   1 − κ ramped like α. ρ_ref is by default the local mean (the density of the Shepard mean
+//!   pressure of the particle and its neighbours): it damps the particle-scale fluctuation and
+//!   keeps the level and gradient the flow sets. The alternative, `reference`, is EoS⁻¹(p_in)
+//!   of the row's inflow pressure (METHOD F.3), which pins the inlet against the outlet's
+//!   level (measured: the developed channel filled at 0.35 % of its particles per second).
+//!   By default the mass follows the density (m ← m ρ_new/ρ_old, the volume m/ρ kept).
+//! * **Outflow** particles (F.4–F.6) keep the velocity they had at x_o0 and move with it;
+//!   their density is the one they had (`frozen`, the paper) or that of the outlet pressure
+//!   p_b + gauge (`uniform`: a pressure outlet, the pressure reference a velocity inlet lacks).
+//!   A frozen transverse velocity that would carry a particle to within Δx/2 of a wall before
+//!   the outlet is dropped (a frozen particle no longer feels the wall). Their shift's axial
+//!   component is damped by eq. (4), δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid
+//!   (`paper`) or 1 (`continuous`); they are deleted at x_max.
 //! * **Transitions** once per step, after the corrector (F.7): inflow → spawn + recycle;
 //!   buffer → fluid; fluid → outflow; outflow past x_max → deleted; fluid or buffer upstream
 //!   of x_in1 → deleted (backflow); an outflow particle carried back upstream of x_o0 is
@@ -135,6 +136,19 @@ pub enum DensityRelaxation {
     },
 }
 
+/// The density an outflow particle carries (METHOD F.4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OutflowPressure {
+    /// The density it had at x_o0 (the paper).
+    Frozen,
+    /// The density of p = p_b + gauge: a pressure outlet, the level reference a velocity
+    /// inlet lacks.
+    Uniform {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+    },
+}
+
 /// Outflow shifting damping, the paper's eq. (4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ShiftingDamping {
@@ -186,6 +200,8 @@ pub struct OpenBoundary {
     pub density_ramp: bool,
     /// Buffer density relaxation.
     pub density_relaxation: DensityRelaxation,
+    /// Density of the outflow particles.
+    pub outflow_pressure: OutflowPressure,
     /// Outflow shifting damping.
     pub shifting_damping: ShiftingDamping,
 }
@@ -211,6 +227,25 @@ impl OpenBoundary {
         let l = &self.layout;
         let s = ((l.x_b1_m - x_m) / l.buffer_length_m()).clamp(0.0, 1.0);
         s * s
+    }
+
+    /// Whether a particle freezing at (x, y) with velocity (u, v) would drift to within Δx/2
+    /// of a wall before the outlet. A frozen particle no longer feels the wall's pressure, so
+    /// a transverse velocity frozen in at the threshold (the start-up transient gives the rows
+    /// next to the walls v ≈ ±0.25 u) would carry it through the wall: such a particle keeps
+    /// its axial velocity and loses the transverse one.
+    pub fn drifts_into_a_wall(&self, x_m: f64, y_m: f64, u_m_s: f64, v_m_s: f64) -> bool {
+        let b = self;
+        let margin = 0.5 * b.dx_m;
+        let gap = if v_m_s < 0.0 {
+            y_m - b.y0_m - margin
+        } else if v_m_s > 0.0 {
+            b.y0_m + b.height_m - margin - y_m
+        } else {
+            return false;
+        };
+        let to_outlet_s = (b.layout.x_max_m - x_m).max(0.0) / u_m_s.max(f64::MIN_POSITIVE);
+        gap <= v_m_s.abs() * to_outlet_s
     }
 
     /// Lattice row (of `rows` across the channel) holding height `y_m`.
@@ -297,6 +332,9 @@ pub struct BoundaryTotals {
     pub buffer_to_fluid: u64,
     /// Fluid particles that became outflow.
     pub fluid_to_outflow: u64,
+    /// New outflow particles whose frozen transverse velocity was dropped because it would
+    /// have carried them into a wall before the outlet.
+    pub outflow_wall_stops: u64,
     /// Outflow particles carried back upstream of x_o0 (fluid again).
     pub outflow_to_fluid: u64,
     /// Inflow particles whose pressure came from the first-order extrapolation (per step).
@@ -313,6 +351,9 @@ pub struct BoundaryTotals {
 pub struct OutflowProfile {
     /// Bin centres [m].
     pub y_m: Vec<f64>,
+    /// Mean height of the particles sampled per bin [m] (NaN for an empty bin): where the
+    /// bin's means are located when the particles do not sit on the lattice rows.
+    pub y_mean_m: Vec<f64>,
     /// Mean axial velocity per bin [m/s] (NaN for an empty bin).
     pub u_m_s: Vec<f64>,
     /// Mean pressure per bin [Pa].
@@ -328,6 +369,7 @@ pub struct OutflowProfile {
 /// Sums over particles of one bin.
 #[derive(Clone, Debug, Default)]
 struct BinSums {
+    y: f64,
     u: f64,
     p: f64,
     rho: f64,
@@ -663,7 +705,7 @@ impl<const D: usize> OpenState<D> {
                 if pending >= 0.0 {
                     overshoot = overshoot.max(pending);
                 } else {
-                    self.flip_kind(particles, i);
+                    self.flip_kind(particles, model, i);
                 }
             }
             return overshoot;
@@ -711,7 +753,7 @@ impl<const D: usize> OpenState<D> {
                     totals.deleted_outlet += 1;
                     deletions.push(i);
                 }
-                _ => self.flip_kind(particles, i),
+                _ => self.flip_kind(particles, model, i),
             }
         }
         // Pool: spawned particles take deleted slots first, then the end of the store; the
@@ -731,8 +773,9 @@ impl<const D: usize> OpenState<D> {
     }
 
     /// The in-place kind changes of particle `i` (buffer → fluid, fluid ⇄ outflow), with
-    /// the mass crossing the buffer and outflow thresholds.
-    fn flip_kind(&mut self, particles: &mut Particles<D>, i: usize) {
+    /// the mass crossing the buffer and outflow thresholds. A pressure outlet gives a new
+    /// outflow particle the outlet's density (its mass kept).
+    fn flip_kind(&mut self, particles: &mut Particles<D>, model: &Model<D>, i: usize) {
         let l = self.boundary.layout;
         let x = particles.pos_m[0][i];
         let phase = particles.phase[i] as usize;
@@ -748,6 +791,22 @@ impl<const D: usize> OpenState<D> {
                 particles.kind[i] = Kind::Outflow as u8;
                 totals.mass_out_kg[phase] += mass;
                 totals.fluid_to_outflow += 1;
+                if let OutflowPressure::Uniform { gauge_pa } = self.boundary.outflow_pressure {
+                    let eos = model.eos(particles.phase[i]);
+                    let p = eos.background_pressure_pa as f64 + gauge_pa;
+                    particles.rho_kg_m3[i] = eos.density(p);
+                    particles.p_pa[i] = eos.pressure(particles.rho_kg_m3[i]) as f32;
+                }
+                let v = particles.vel_m_s[1][i] as f64;
+                if self.boundary.drifts_into_a_wall(
+                    x,
+                    particles.pos_m[1][i],
+                    particles.vel_m_s[0][i] as f64,
+                    v,
+                ) {
+                    totals.outflow_wall_stops += 1;
+                    particles.vel_m_s[1][i] = 0.0;
+                }
             }
             Some(Kind::Outflow) if x < l.x_o0_m => {
                 particles.kind[i] = Kind::Fluid as u8;
@@ -777,6 +836,7 @@ impl<const D: usize> OpenState<D> {
                         let y = particles.pos_m[1][i];
                         let bin = (((y - b.y0_m) / dy).floor().max(0.0) as usize).min(bins - 1);
                         let s = &mut acc[bin];
+                        s.y += y;
                         s.u += particles.vel_m_s[0][i] as f64;
                         s.p += particles.p_pa[i] as f64;
                         s.rho += particles.rho_kg_m3[i];
@@ -790,6 +850,7 @@ impl<const D: usize> OpenState<D> {
                 || vec![BinSums::default(); bins],
                 |mut a, b| {
                     for (x, y) in a.iter_mut().zip(b) {
+                        x.y += y.y;
                         x.u += y.u;
                         x.p += y.p;
                         x.rho += y.rho;
@@ -804,6 +865,7 @@ impl<const D: usize> OpenState<D> {
         let o = &mut self.outflow;
         o.y_m = (0..bins).map(|k| b.y0_m + (k as f64 + 0.5) * dy).collect();
         let mean = |s: f64, n: u32| if n > 0 { s / n as f64 } else { f64::NAN };
+        o.y_mean_m = sums.iter().map(|s| mean(s.y, s.count)).collect();
         o.u_m_s = sums.iter().map(|s| mean(s.u, s.count)).collect();
         o.p_pa = sums.iter().map(|s| mean(s.p, s.count)).collect();
         o.rho_kg_m3 = sums.iter().map(|s| mean(s.rho, s.count)).collect();

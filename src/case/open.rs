@@ -2,13 +2,14 @@
 //! checks of METHOD F (zone lengths against the kernel support, a velocity that enters).
 
 use super::schema::{
-    CaseFile, DensityRelaxationSpec, Face, InflowPressureSpec, RelaxationKeepsSpec,
-    RelaxationTargetSpec, ShiftingDampingSpec, TimeFunctionSpec, VelocityProfileSpec,
-    VelocityRampSpec,
+    CaseFile, DensityRelaxationSpec, Face, InflowPressureSpec, OutflowPressureSpec,
+    RelaxationKeepsSpec, RelaxationTargetSpec, ShiftingDampingSpec, TimeFunctionSpec,
+    VelocityProfileSpec, VelocityRampSpec,
 };
 use super::CaseError;
 use crate::boundaries::open::{
-    DensityRelaxation, InflowPressure, Layout, OpenBoundary, PhaseBand, ShiftingDamping,
+    DensityRelaxation, InflowPressure, Layout, OpenBoundary, OutflowPressure, PhaseBand,
+    ShiftingDamping,
 };
 use crate::boundaries::profile::{log_law_friction_velocity, TimeFunction, VelocityProfile};
 use std::path::Path;
@@ -192,6 +193,19 @@ pub fn resolve(
             InflowPressure::Uniform { gauge_pa }
         }
     };
+    let outflow_pressure = match spec.outflow.pressure {
+        OutflowPressureSpec::Frozen => OutflowPressure::Frozen,
+        OutflowPressureSpec::Uniform { gauge_pa } => {
+            if !gauge_pa.is_finite() {
+                return Err(invalid(
+                    f,
+                    "open_boundary.outflow.pressure.gauge_pa",
+                    "must be finite",
+                ));
+            }
+            OutflowPressure::Uniform { gauge_pa }
+        }
+    };
     let b = &spec.buffer;
     if !(b.velocity_relaxation.is_finite() && (0.0..=1.0).contains(&b.velocity_relaxation)) {
         return Err(invalid(
@@ -253,6 +267,7 @@ pub fn resolve(
         relax_transverse: b.relax_transverse_velocity,
         density_ramp: b.density_ramp == VelocityRampSpec::Quadratic,
         density_relaxation,
+        outflow_pressure,
         shifting_damping: match spec.outflow.shifting_damping {
             ShiftingDampingSpec::Paper => ShiftingDamping::Paper,
             ShiftingDampingSpec::Continuous => ShiftingDamping::Continuous,

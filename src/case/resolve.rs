@@ -121,6 +121,43 @@ fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> C
     }
 }
 
+/// Ranges of the δ-LES constants (METHOD G): positive, and well inside what the closure's
+/// derivation allows (C_S ≈ 0.1–0.2, C_δ of order 1–10, l of order h).
+fn check_turbulence(f: &Path, t: &crate::case::schema::TurbulenceSpec) -> Result<(), CaseError> {
+    use crate::case::schema::TurbulenceSpec;
+    let TurbulenceSpec::DeltaLes {
+        smagorinsky_constant,
+        diffusivity_constant,
+        filter_length_ratio,
+    } = *t
+    else {
+        return Ok(());
+    };
+    let ranges: [(&str, f64, f64); 3] = [
+        (
+            "physics.turbulence.smagorinsky_constant",
+            smagorinsky_constant,
+            1.0,
+        ),
+        (
+            "physics.turbulence.diffusivity_constant",
+            diffusivity_constant,
+            100.0,
+        ),
+        (
+            "physics.turbulence.filter_length_ratio",
+            filter_length_ratio,
+            4.0,
+        ),
+    ];
+    for (key, v, hi) in ranges {
+        if !(v.is_finite() && v > 0.0 && v <= hi) {
+            return Err(invalid(f, key, format!("must lie in (0, {hi}], got {v}")));
+        }
+    }
+    Ok(())
+}
+
 /// Ranges of the shifting constants (METHOD D): each must keep the shift a small, bounded
 /// regularisation.
 fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
@@ -320,6 +357,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         }
     }
     check_shifting(f, &file.physics.shifting)?;
+    check_turbulence(f, &file.physics.turbulence)?;
     if file.phases.is_empty() {
         return Err(invalid(
             f,

@@ -312,6 +312,45 @@ pub struct PhysicsSpec {
     /// true; no effect without gravity or with one phase).
     #[serde(default = "default_true")]
     pub hydrostatic_interface: bool,
+    /// Turbulence closure: `{ model = "none" }` (the default: laminar, no closure pass) or
+    /// `{ model = "delta_les", smagorinsky_constant, diffusivity_constant,
+    /// filter_length_ratio }` (METHOD G).
+    #[serde(default)]
+    pub turbulence: TurbulenceSpec,
+}
+
+/// Turbulence closure (METHOD G, K.16–17).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TurbulenceSpec {
+    /// Laminar.
+    #[default]
+    None,
+    /// δ-LES-SPH (Antuono et al. 2021): ν_t = (C_S l)² ‖D‖ added to the viscosity, ν_δ =
+    /// (C_δ l)² ‖D‖ as the density diffusion's floor (only where density diffusion is on).
+    DeltaLes {
+        /// C_S (default 0.12).
+        #[serde(default = "default_smagorinsky")]
+        smagorinsky_constant: f64,
+        /// C_δ (default 6).
+        #[serde(default = "default_les_diffusivity")]
+        diffusivity_constant: f64,
+        /// Filter length over the smoothing length, l/h (default 2: the kernel radius).
+        #[serde(default = "default_filter_length_ratio")]
+        filter_length_ratio: f64,
+    },
+}
+
+fn default_smagorinsky() -> f64 {
+    0.12
+}
+
+fn default_les_diffusivity() -> f64 {
+    6.0
+}
+
+fn default_filter_length_ratio() -> f64 {
+    2.0
 }
 
 /// Particle shifting, the paper's eq. (2): δr_i = −ξ_i (h²/2) Σ_j [1 + R (W_ij/W(Δx))^n] ∇W_ij V_j.
@@ -948,6 +987,26 @@ pub struct OutflowSpec {
     /// (χ = L_out/L_fluid, the default), `continuous` (χ = 1) or `off`.
     #[serde(default)]
     pub shifting_damping: ShiftingDampingSpec,
+    /// The density outflow particles carry: `{ kind = "frozen" }` (the default, the paper)
+    /// or `{ kind = "uniform", gauge_pa }`, a pressure outlet.
+    #[serde(default)]
+    pub pressure: OutflowPressureSpec,
+}
+
+/// Outflow pressure (METHOD F.4).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum OutflowPressureSpec {
+    /// Each particle keeps the density it had at the outflow threshold (the paper). With a
+    /// velocity inlet nothing then fixes the pressure level, and it drifts.
+    #[default]
+    Frozen,
+    /// A pressure outlet: a particle crossing the outflow threshold takes the density of
+    /// p = p_b + gauge (its mass kept), which references the level of the whole channel.
+    Uniform {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+    },
 }
 
 /// Outflow shifting damping.

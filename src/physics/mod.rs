@@ -11,6 +11,7 @@ pub mod eos;
 pub mod pressure;
 pub mod rates;
 pub mod shifting;
+pub mod turbulence;
 pub mod viscosity;
 
 use crate::kernels::WendlandC2;
@@ -75,6 +76,8 @@ pub struct Model<const D: usize> {
     pub shifting: shifting::Shifting,
     /// Continue a cross-phase neighbour's pressure hydrostatically in the pressure gradient.
     pub hydrostatic_interface: bool,
+    /// δ-LES closure (None: laminar, no closure pass).
+    pub turbulence: Option<turbulence::Les>,
 }
 
 impl<const D: usize> Model<D> {

@@ -325,6 +325,9 @@ pub struct RateInputs<'a, const D: usize> {
     /// Per-phase wall states by particle index (empty for a single phase): a wall neighbour
     /// shows the owner's phase its own extrapolation (see [`crate::boundaries::walls`]).
     pub wall_by_phase: &'a [WallPhaseState],
+    /// Turbulent density diffusivity ν_δ by particle index [m²/s] (empty without a
+    /// turbulence closure): the owner's diffusion coefficient is max(2δ h c, 2ν_δ,i).
+    pub turbulent_diffusivity: &'a [f32],
 }
 
 impl<const D: usize> RateInputs<'_, D> {
@@ -337,6 +340,16 @@ impl<const D: usize> RateInputs<'_, D> {
             }
         }
         [rec.head[P], rec.head[RHO]]
+    }
+
+    /// The owner's density-diffusion coefficient (see [`Self::turbulent_diffusivity`]).
+    #[inline(always)]
+    fn diffusion_coefficient(&self, i: usize, phase: u8) -> f32 {
+        let laminar = self.model.diffusion_coefficient(phase);
+        match self.turbulent_diffusivity.get(i) {
+            Some(&nu_delta) if laminar > 0.0 => laminar.max(2.0 * nu_delta),
+            _ => laminar,
+        }
     }
 
     fn owner<T: Real>(&self, i: usize) -> Owner<T, D> {
@@ -352,7 +365,7 @@ impl<const D: usize> RateInputs<'_, D> {
             )),
             vol: T::splat(r.head[VOL]),
             mu: T::splat(r.head[MU]),
-            diffusion: T::splat(self.model.diffusion_coefficient(phase)),
+            diffusion: T::splat(self.diffusion_coefficient(i, phase)),
             form: self.model.diffusion_form(phase),
             gravity: self.model.hydrostatic_gravity().map(|g| g.map(T::splat)),
             diffusion_hydrostatic: self.model.diffusion_hydrostatic(),

@@ -68,6 +68,7 @@ struct MassRecord {
 /// Running sums of the outflow profile.
 #[derive(Clone, Debug, Default)]
 struct ProfileSums {
+    y: Vec<f64>,
     u: Vec<f64>,
     rho: Vec<f64>,
     alpha0: Vec<f64>,
@@ -79,6 +80,7 @@ impl ProfileSums {
         let n = o.y_m.len();
         if self.u.len() != n {
             *self = ProfileSums {
+                y: vec![0.0; n],
                 u: vec![0.0; n],
                 rho: vec![0.0; n],
                 alpha0: vec![0.0; n],
@@ -88,6 +90,7 @@ impl ProfileSums {
         for b in 0..n {
             let c = o.samples[b] as f64;
             if c > 0.0 {
+                self.y[b] += o.y_mean_m[b] * c;
                 self.u[b] += o.u_m_s[b] * c;
                 self.rho[b] += o.rho_kg_m3[b] * c;
                 self.alpha0[b] += o.alpha[b].first().copied().unwrap_or(0.0) * c;
@@ -394,19 +397,35 @@ impl OpenMonitor {
             None => 0.0,
         };
         let span = start.map_or(0.0, |s| time_s - s.time_s);
-        self.profile_errors(&sums, if span > 0.0 { mass_in / span } else { 0.0 })
+        self.profile_errors(&sums, if span > 0.0 { mass_in / span } else { 0.0 }, false)
     }
 
     /// Relative L2 errors of a summed profile (`open_profile`, or `open_profile_<phase>`).
-    fn profile_errors(&self, sums: &ProfileSums, mass_flux_in_kg_s: f64) -> Vec<(String, f64)> {
+    /// Each bin's mean velocity is compared with the reference at the mean height of the
+    /// particles it sampled or, with `at_bin_centres`, at the bin centre. (Off the lattice
+    /// rows the two differ: in the uniform-inflow channel the particles near the walls sit
+    /// up to 0.4 Δx from the bin centres, which alone puts 1 % on the centre-based error.)
+    fn profile_errors(
+        &self,
+        sums: &ProfileSums,
+        mass_flux_in_kg_s: f64,
+        at_bin_centres: bool,
+    ) -> Vec<(String, f64)> {
         let Some((reference, _)) = &self.reference else {
             return Vec::new();
         };
         let b = &self.boundary;
         let bins = sums.u.len();
         let dy = b.height_m / bins.max(1) as f64;
-        let y = |k: usize| b.y0_m + (k as f64 + 0.5) * dy;
+        let centre = |k: usize| b.y0_m + (k as f64 + 0.5) * dy;
         let mean = |v: &[f64], k: usize| v[k] / sums.samples[k];
+        let y = |k: usize| {
+            if at_bin_centres {
+                centre(k)
+            } else {
+                mean(&sums.y, k)
+            }
+        };
         let filled: Vec<usize> = (0..bins).filter(|&k| sums.samples[k] > 0.0).collect();
         match reference {
             Reference::Poiseuille => {
@@ -429,7 +448,7 @@ impl OpenMonitor {
                 .map(|phase| {
                     let profile: Vec<(f64, f64)> = filled
                         .iter()
-                        .filter(|&&k| c.velocity(y(k)).1 == phase)
+                        .filter(|&&k| c.velocity(centre(k)).1 == phase)
                         .map(|&k| (y(k), mean(&sums.u, k)))
                         .collect();
                     (
@@ -438,6 +457,37 @@ impl OpenMonitor {
                     )
                 })
                 .collect(),
+        }
+    }
+
+    /// Mass flux into the fluid region averaged over the steady window up to `time_s` [kg/s]
+    /// (None before the window has a record).
+    fn steady_mass_flux_kg_s(
+        &self,
+        time_s: f64,
+        totals: &crate::boundaries::open::BoundaryTotals,
+    ) -> Option<f64> {
+        let (_, steady_from) = self.reference.as_ref()?;
+        self.record
+            .iter()
+            .find(|r| r.time_s >= *steady_from)
+            .filter(|r| time_s > r.time_s)
+            .map(|r| {
+                (totals.mass_into_fluid_kg.iter().sum::<f64>() - r.mass_in_kg.iter().sum::<f64>())
+                    / (time_s - r.time_s)
+            })
+    }
+
+    /// The steady profile's errors with each bin's mean compared at the bin centre instead
+    /// of the particles' mean height (reported beside the check, for comparison).
+    pub fn steady_profile_errors_at_bin_centres(
+        &self,
+        time_s: f64,
+        totals: &crate::boundaries::open::BoundaryTotals,
+    ) -> Vec<(String, f64)> {
+        match self.steady_mass_flux_kg_s(time_s, totals) {
+            Some(flux) => self.profile_errors(&self.steady, flux, true),
+            None => Vec::new(),
         }
     }
 
@@ -507,15 +557,9 @@ impl OpenMonitor {
         // The profile is averaged over the whole steady window: so is the mass flux that sets
         // its reference bulk velocity (the level may drift slowly over the window).
         let steady_flux = self
-            .record
-            .iter()
-            .find(|r| r.time_s >= *steady_from)
-            .filter(|r| time_s > r.time_s)
-            .map_or(flux_in_total, |r| {
-                (last.mass_in_kg.iter().sum::<f64>() - r.mass_in_kg.iter().sum::<f64>())
-                    / (time_s - r.time_s)
-            });
-        for (name, e) in self.profile_errors(&self.steady, steady_flux) {
+            .steady_mass_flux_kg_s(time_s, totals)
+            .unwrap_or(flux_in_total);
+        for (name, e) in self.profile_errors(&self.steady, steady_flux, false) {
             entry(
                 name,
                 "relative_l2_velocity_profile_at_outflow_threshold",

@@ -1,0 +1,153 @@
+//! δ-LES closure (METHOD G): the renormalised velocity gradient and the eddy viscosity it
+//! gives, the wall's ghost velocity in it, and that a laminar case pays nothing for it.
+
+use pipesph::case::{self, ResolvedCase};
+use pipesph::particles::Kind;
+use pipesph::run;
+use pipesph::setup;
+use pipesph::solver::Solver;
+use std::path::Path;
+
+const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
+const LES: &str = "physics.turbulence={model=\"delta_les\"}";
+
+fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let path = Path::new("test.toml");
+    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
+    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn solver(case: &ResolvedCase) -> Solver<2> {
+    let s = setup::build::<2>(case);
+    let opts = run::solver_options(case, &s);
+    Solver::new(s, opts)
+}
+
+/// Gives every fluid particle u = (γ (y − H/2), 0), a shear with zero mean (the plates at
+/// rest see it as a no-slip jump, which their ghost velocity carries).
+fn impose_shear(s: &mut Solver<2>, rate_1_s: f64, height_m: f64) {
+    let p = &mut s.particles;
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Fluid as u8 {
+            p.vel_m_s[0][i] = (rate_1_s * (p.pos_m[1][i] - 0.5 * height_m)) as f32;
+            p.vel_m_s[1][i] = 0.0;
+        }
+    }
+}
+
+#[test]
+fn eddy_viscosity_of_a_uniform_shear_is_exact_in_the_bulk() {
+    let case = resolve(POISEUILLE_2D, &[LES]);
+    let mut s = solver(&case);
+    let (height, rate) = (1.0e-3, 40.0);
+    impose_shear(&mut s, rate, height);
+    s.build_neighbours();
+    s.evaluate();
+    let les = s.model.turbulence.expect("closure on");
+    let support = s.model.kernel.support_m();
+    let fields = s.les_fields();
+    let expected = les.viscosity_scale_m2() * rate;
+    let mut bulk = 0;
+    for i in 0..s.particles.len() {
+        let y = s.particles.pos_m[1][i];
+        if s.particles.kind[i] != Kind::Fluid as u8 {
+            assert_eq!(fields.eddy_viscosity_m2_s[i], 0.0, "walls carry none");
+            continue;
+        }
+        let strain = fields.strain_rate_1_s[i] as f64;
+        if y > support && y < height - support {
+            bulk += 1;
+            // Renormalised: exact for a linear field (f32 records, f64 sums).
+            assert!(
+                (strain / rate - 1.0).abs() < 1e-4,
+                "‖D‖ = {strain} at y = {y}"
+            );
+            let nu_t = fields.eddy_viscosity_m2_s[i] as f64;
+            assert!((nu_t / expected - 1.0).abs() < 1e-4, "ν_t = {nu_t}");
+            let nu_d = fields.density_diffusivity_m2_s[i] as f64;
+            assert!((nu_d / (les.diffusivity_scale_m2() * rate) - 1.0).abs() < 1e-4);
+        } else {
+            // Near a plate at rest the ghost velocity adds the no-slip jump: more strain.
+            assert!(strain > 0.9 * rate, "‖D‖ = {strain} at y = {y}");
+        }
+    }
+    assert!(bulk > 100, "{bulk} bulk particles");
+}
+
+#[test]
+fn the_closure_speeds_up_the_decay_of_a_shear_wave() {
+    // u = U sin(π y/H) between plates at rest, no body force, ν = 1e-9 m²/s: the laminar
+    // kinetic energy decays at 2νk²; the eddy viscosity (C_S l)² |γ| ≈ 8ν at U = 0.032 m/s
+    // must make the decay several times faster.
+    let (height, u_peak, end_s) = (1.0e-3, 0.032, 2.0e-3);
+    let base = [
+        "phase.0.dynamic_viscosity_pa_s=1.0e-6",
+        "phase.0.body_acceleration_m_s2=[0.0, 0.0]",
+        "physics.reference_velocity_m_s=0.032",
+    ];
+    let decay = |les: bool| {
+        let mut over: Vec<&str> = base.to_vec();
+        if les {
+            over.push(LES);
+        }
+        let mut s = solver(&resolve(POISEUILLE_2D, &over));
+        let p = &mut s.particles;
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Fluid as u8 {
+                let eta = p.pos_m[1][i] / height;
+                p.vel_m_s[0][i] = (u_peak * (std::f64::consts::PI * eta).sin()) as f32;
+            }
+        }
+        let energy = |s: &Solver<2>| {
+            let p = &s.particles;
+            (0..p.len())
+                .filter(|&i| p.kind[i] == Kind::Fluid as u8)
+                .map(|i| (p.vel_m_s[0][i] as f64).powi(2))
+                .sum::<f64>()
+        };
+        let e0 = energy(&s);
+        while s.time_s < end_s {
+            s.step(end_s).unwrap();
+        }
+        1.0 - energy(&s) / e0
+    };
+    let laminar = decay(false);
+    eprintln!("laminar {laminar}");
+    let les = decay(true);
+    assert!(
+        les > 3.0 * laminar && les > 0.0,
+        "kinetic-energy decay over {end_s} s: laminar {laminar:.3e}, with the closure {les:.3e}"
+    );
+}
+
+#[test]
+fn a_laminar_case_runs_no_closure_pass() {
+    let case = resolve(POISEUILLE_2D, &[]);
+    let mut s = solver(&case);
+    assert!(s.model.turbulence.is_none());
+    for _ in 0..5 {
+        s.step(1.0).unwrap();
+    }
+    assert_eq!(s.stage_times.turbulence_s, 0.0);
+    assert!(s.les_fields().eddy_viscosity_m2_s.is_empty());
+}
+
+#[test]
+fn bad_closure_constants_are_refused_with_the_key() {
+    for (set, key) in [
+        (
+            "physics.turbulence={model=\"delta_les\",smagorinsky_constant=-0.1}",
+            "physics.turbulence.smagorinsky_constant",
+        ),
+        (
+            "physics.turbulence={model=\"delta_les\",filter_length_ratio=0.0}",
+            "physics.turbulence.filter_length_ratio",
+        ),
+    ] {
+        let path = Path::new("test.toml");
+        let file = case::parse(POISEUILLE_2D, path, &[set.to_string()]).unwrap();
+        let err = case::resolve(file, path).unwrap_err().to_string();
+        assert!(err.contains(key), "{err}");
+    }
+}
