@@ -27,7 +27,7 @@
 //! [`particles::Particles`]; pair sums are SIMD ([`simd`]) with scalar references, threads by
 //! rayon with owner-computes loops (results are bit-identical for any thread count).
 //! [`sweep`] runs one case over a grid of overrides (parameter studies) and tabulates the
-//! outcomes.
+//! outcomes; [`plot`] draws one snapshot of a run as a particle image.
 
 // Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
 #![allow(rustdoc::broken_intra_doc_links)]
@@ -41,6 +41,7 @@ pub mod kernels;
 pub mod neighbours;
 pub mod particles;
 pub mod physics;
+pub mod plot;
 pub mod report;
 pub mod run;
 pub mod setup;

@@ -6,9 +6,15 @@
 //! `sweep` exits 0 when every grid point was attempted, whatever its outcome (completed,
 //! diverged, failed or invalid: all recorded in `sweep.csv`), 2 for a bad study file or
 //! option, 1 when the sweep's own files cannot be written.
+//!
+//! `plot` exits 0 when both images were written and 2 for every failure: a missing or
+//! unreadable run directory or snapshot, an unknown field, a time beyond the snapshots, a bad
+//! range, and an output path that cannot be written too. Each of them is a problem with an
+//! argument the user gave, unlike `run`'s mid-run I/O failures (1).
 
 use clap::{Args, Parser, Subcommand};
 use pipesph::case::{self, CaseError};
+use pipesph::plot::{self, Field, PlotOptions};
 use pipesph::report;
 use pipesph::run::{self, Progress, RunError, RunOptions};
 use pipesph::sweep::{self, RunRecord, Status, SweepOptions};
@@ -52,6 +58,82 @@ enum Command {
     },
     /// Run a parameter study: every point of a grid of overrides of one base case.
     Sweep(SweepArgs),
+    /// Draw one snapshot of a run as a particle image (PNG and SVG) with a colour key.
+    Plot(PlotArgs),
+}
+
+/// The options of `pipesph plot`.
+#[derive(Args, Debug)]
+struct PlotArgs {
+    /// The run output directory (as written by `pipesph run`).
+    run_dir: PathBuf,
+    /// The quantity: p (pressure, Pa), vel (speed, m/s), phase, rho (density, kg/m^3).
+    #[arg(long, default_value = "p")]
+    field: String,
+    /// Draw the snapshot nearest to this time, in seconds (default: the latest).
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    time: Option<f64>,
+    /// Output file stem: writes STEM.png and STEM.svg (default: RUN_DIR/plots/<field>_t<time>).
+    #[arg(long, value_name = "STEM")]
+    out: Option<PathBuf>,
+    /// Fixed colour range (default: min to max of the drawn non-wall particles).
+    #[arg(long, num_args = 2, value_names = ["LO", "HI"], allow_hyphen_values = true)]
+    range: Option<Vec<f64>>,
+    /// Hide the wall particles (drawn grey by default).
+    #[arg(long)]
+    no_walls: bool,
+}
+
+fn plot_command(args: PlotArgs) -> ExitCode {
+    let result = Field::parse(&args.field).and_then(|field| {
+        plot::plot(&PlotOptions {
+            run_dir: args.run_dir,
+            field,
+            time_s: args.time,
+            out_stem: args.out,
+            range: args.range.as_deref().and_then(|r| match r {
+                [lo, hi] => Some((*lo, *hi)),
+                _ => None,
+            }),
+            walls: !args.no_walls,
+        })
+    });
+    match result {
+        Ok(done) => {
+            for note in &done.notes {
+                eprintln!("note: {note}");
+            }
+            let (count, first, last) = done.snapshots;
+            let t = plot::compact_number;
+            println!("snapshot: {}", done.snapshot.path.display());
+            println!(
+                "time: {} s ({}; {count} snapshots, {} s to {} s)",
+                t(done.snapshot.time_s),
+                match args.time {
+                    Some(requested) => format!("nearest to --time {requested} s"),
+                    None => "the latest".to_string(),
+                },
+                t(first),
+                t(last),
+            );
+            match done.range {
+                Some((lo, hi)) => println!(
+                    "particles: {} ({} from {lo:.4e} to {hi:.4e} {})",
+                    done.particles,
+                    args.field,
+                    done.field.unit()
+                ),
+                None => println!("particles: {}", done.particles),
+            }
+            println!("png: {}", done.png.display());
+            println!("svg: {}", done.svg.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
@@ -149,6 +231,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Sweep(args) => sweep_command(args),
+        Command::Plot(args) => plot_command(args),
         Command::Check { case, overrides } => match load(&case, &overrides) {
             Ok(resolved) => {
                 print!("{}", report::describe(&resolved));

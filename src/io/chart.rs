@@ -25,6 +25,10 @@
 //! (column, row) pair, column labels above, row labels on the left and a colour legend below
 //! (the outcome of each run of a parameter sweep, `pipesph sweep`).
 //!
+//! A [`ParticleImage`] draws particles as discs at their positions with equal aspect, axes in
+//! metres and a colour key: a [`viridis`] colour bar or a legend of categories (`pipesph
+//! plot`; see its module for the layout and for how the SVG embeds the particle layer).
+//!
 //! The PNG is rasterised here: lines of any width are anti-aliased by exact per-pixel
 //! coverage of a round-capped stroke, markers by coverage of their outline, and text uses a
 //! 5×9 bitmap font embedded in this file (printable ASCII 32…126; any other character is
@@ -46,6 +50,14 @@ use std::fmt;
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+
+mod colormap;
+mod particle_image;
+
+pub use colormap::{viridis, NON_FINITE_RED, WALL_GREY};
+pub use particle_image::{
+    ColorKey, Disc, ParticleImage, MIN_DISC_DIAMETER_PX, PARTICLE_LAYER_MAX_PX,
+};
 
 // ---------------------------------------------------------------------------------------------
 // Public API
@@ -336,6 +348,23 @@ fn with_ext(stem: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Writes a laid-out scene as `stem.png` and `stem.svg`; `Err((width, height))` from the
+/// layout becomes [`ChartError::Size`] for the PNG.
+fn write_scene_pair(
+    scene: Result<Scene, (u64, u64)>,
+    stem: &Path,
+) -> Result<(PathBuf, PathBuf), ChartError> {
+    let (png_path, svg_path) = (with_ext(stem, ".png"), with_ext(stem, ".svg"));
+    let scene = scene.map_err(|(width, height)| ChartError::Size {
+        path: png_path.clone(),
+        width,
+        height,
+    })?;
+    write_scene_png(&scene, &png_path)?;
+    write_atomic(&svg_path, svg_document(&scene).as_bytes())?;
+    Ok((png_path, svg_path))
+}
+
 /// Rasterises `scene` and writes it as an RGB PNG (atomically).
 fn write_scene_png(scene: &Scene, path: &Path) -> Result<(), ChartError> {
     let rgb = rasterize(scene);
@@ -489,9 +518,18 @@ enum Prim {
         clip: Option<usize>,
     },
     Text(Text),
+    /// An RGB raster (`width` × `height` pixels, row-major) drawn 1:1 with its top-left corner
+    /// at the integer pixel `at`; in SVG, an `<image>` holding it as a base64 PNG with `id`.
+    Image {
+        at: (u32, u32),
+        width: u32,
+        height: u32,
+        rgb: Vec<u8>,
+        id: &'static str,
+    },
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct Scene {
     width: u32,
     height: u32,
@@ -500,6 +538,18 @@ struct Scene {
 }
 
 impl Scene {
+    /// An empty scene of `width` × `height` pixels, or `Err((width, height))` if a side is 0
+    /// or larger than [`MAX_SIDE_PX`].
+    fn new(width: u64, height: u64) -> Result<Scene, (u64, u64)> {
+        if width == 0 || height == 0 || width > MAX_SIDE_PX || height > MAX_SIDE_PX {
+            return Err((width, height));
+        }
+        Ok(Scene {
+            width: width as u32,
+            height: height as u32,
+            ..Scene::default()
+        })
+    }
     fn line(&mut self, pts: Vec<Pt>, color: Rgb, width: f64) {
         self.prims.push(Prim::Stroke {
             pts,
@@ -592,15 +642,10 @@ fn build_scene(chart: &Chart, opts: &RenderOptions) -> Result<Scene, (u64, u64)>
     };
     let width = (cols as u64).saturating_mul(pw);
     let height = (rows as u64).saturating_mul(ph).saturating_add(title_h);
-    if pw == 0 || ph == 0 || width > MAX_SIDE_PX || height > MAX_SIDE_PX {
+    if pw == 0 || ph == 0 {
         return Err((width, height));
     }
-    let mut scene = Scene {
-        width: width as u32,
-        height: height as u32,
-        clips: Vec::new(),
-        prims: Vec::new(),
-    };
+    let mut scene = Scene::new(width, height)?;
     if has_title {
         scene.text(Text {
             bold: true,
@@ -652,6 +697,12 @@ impl Axis {
     }
 }
 
+/// A linear range around the single value `t`: ±10 % of it, or ±1 about 0.
+fn widen_linear(t: f64) -> (f64, f64) {
+    let d = if t == 0.0 { 1.0 } else { t.abs() * 0.1 };
+    (t - d, t + d)
+}
+
 /// Transformed range of one axis: the user's if valid, else the data's padded by 5 %.
 fn axis_range(panel: &Panel, vertical: bool) -> (f64, f64) {
     let (scale, other, user) = if vertical {
@@ -660,10 +711,7 @@ fn axis_range(panel: &Panel, vertical: bool) -> (f64, f64) {
         (panel.x_scale, panel.y_scale, panel.x_range)
     };
     let widen = |t: f64| match scale {
-        Scale::Linear => {
-            let d = if t == 0.0 { 1.0 } else { t.abs() * 0.1 };
-            (t - d, t + d)
-        }
+        Scale::Linear => widen_linear(t),
         Scale::Log10 => (t - 0.5, t + 0.5),
     };
     if let Some((a, b)) = user {
@@ -1216,6 +1264,105 @@ fn snap(v: f64) -> f64 {
     v.floor() + 0.5
 }
 
+/// The frame of `plot` with outward ticks (major ones labelled) on its bottom and left sides.
+fn draw_frame_and_ticks(
+    scene: &mut Scene,
+    plot: &Rect,
+    (xa, ya): (&Axis, &Axis),
+    (xticks, yticks): (&Ticks, &Ticks),
+    m: &Metrics,
+) {
+    let (fx0, fy0, fx1, fy1) = (plot.x0 + 0.5, plot.y0 + 0.5, plot.x1 - 0.5, plot.y1 - 0.5);
+    scene.prims.push(Prim::Stroke {
+        pts: vec![(fx0, fy0), (fx1, fy0), (fx1, fy1), (fx0, fy1)],
+        closed: true,
+        color: FRAME,
+        width: 1.0,
+        dash: None,
+        clip: None,
+    });
+    for &t in &xticks.minor {
+        let x = snap(xa.pos(t));
+        scene.line(vec![(x, plot.y1), (x, plot.y1 + TICK * 0.6)], FRAME, 1.0);
+    }
+    for &t in &yticks.minor {
+        let y = snap(ya.pos(t));
+        scene.line(vec![(plot.x0 - TICK * 0.6, y), (plot.x0, y)], FRAME, 1.0);
+    }
+    for (t, label) in &xticks.major {
+        let x = snap(xa.pos(*t));
+        scene.line(vec![(x, plot.y1), (x, plot.y1 + TICK)], FRAME, 1.0);
+        scene.text(m.label(x, plot.y1 + TICK + 4.0, label, Anchor::Middle));
+    }
+    for (t, label) in &yticks.major {
+        let y = snap(ya.pos(*t));
+        scene.line(vec![(plot.x0 - TICK, y), (plot.x0, y)], FRAME, 1.0);
+        let top_of_label = (y - m.cap / 2.0).round();
+        scene.text(m.label(plot.x0 - TICK - 4.0, top_of_label, label, Anchor::End));
+    }
+}
+
+/// The title above `plot`, the x label under its tick labels and the y label rotated along
+/// the left edge of `cell`; titles wider than the plot shift to stay inside `cell`.
+fn draw_titles(scene: &mut Scene, cell: &Rect, plot: &Rect, m: &Metrics, texts: [&str; 3]) {
+    let [title, x_label, y_label] = texts;
+    // Centred over the plot, but shifted to stay inside the cell when wider than the plot.
+    let centre = |w: f64| {
+        let mid = (plot.x0 + plot.x1) / 2.0;
+        let (lo, hi) = (cell.x0 + PAD + w / 2.0, cell.x1 - PAD - w / 2.0);
+        if lo <= hi {
+            mid.clamp(lo, hi).round()
+        } else {
+            ((cell.x0 + cell.x1) / 2.0).round()
+        }
+    };
+    let title_x = centre(text_width(title, m.scale, true));
+    scene.text(Text {
+        bold: true,
+        ..m.label(title_x, cell.y0 + PAD, title, Anchor::Middle)
+    });
+    let xlabel_top = plot.y1 + TICK + 4.0 + m.line + 6.0;
+    let xlabel_x = centre(m.width(x_label));
+    scene.text(m.label(xlabel_x, xlabel_top, x_label, Anchor::Middle));
+    scene.text(Text {
+        vertical: true,
+        ..m.label(
+            cell.x0 + PAD,
+            ((plot.y0 + plot.y1) / 2.0).round(),
+            y_label,
+            Anchor::Middle,
+        )
+    });
+}
+
+/// Top edge of a plot in `cell`, under its title (if any).
+fn plot_top(cell: &Rect, has_title: bool, m: &Metrics) -> f64 {
+    (cell.y0
+        + PAD
+        + if has_title {
+            m.line + 8.0
+        } else {
+            m.cap / 2.0 + 4.0
+        })
+    .round()
+}
+
+/// Room under a plot for the x tick labels and the x label (if any).
+fn plot_bottom_space(has_x_label: bool, m: &Metrics) -> f64 {
+    TICK + 4.0 + m.line + if has_x_label { m.line + 6.0 } else { 0.0 }
+}
+
+/// Left edge of a plot in `cell`: room for the y label (if any) and the y tick labels.
+fn plot_left(cell: &Rect, yticks: &Ticks, has_y_label: bool, m: &Metrics) -> f64 {
+    let ytick_w = yticks
+        .major
+        .iter()
+        .map(|(_, l)| m.width(l))
+        .fold(0.0, f64::max);
+    let ylabel_w = if has_y_label { m.line + 8.0 } else { 0.0 };
+    (cell.x0 + PAD + ylabel_w + ytick_w + 4.0 + TICK).round()
+}
+
 fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptions) {
     let m = Metrics::new(opts.text_scale);
     let xr = axis_range(panel, false);
@@ -1223,35 +1370,12 @@ fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptio
     let has = |s: &str| !s.trim().is_empty();
 
     // Vertical extent first: it fixes the y ticks, whose labels fix the left margin.
-    let top = (cell.y0
-        + PAD
-        + if has(&panel.title) {
-            m.line + 8.0
-        } else {
-            m.cap / 2.0 + 4.0
-        })
-    .round();
-    let bottom_space = TICK
-        + 4.0
-        + m.line
-        + if has(&panel.x_label) {
-            m.line + 6.0
-        } else {
-            0.0
-        };
-    let bottom = (cell.y1 - PAD - bottom_space).round().max(top + 10.0);
+    let top = plot_top(&cell, has(&panel.title), &m);
+    let bottom = (cell.y1 - PAD - plot_bottom_space(has(&panel.x_label), &m))
+        .round()
+        .max(top + 10.0);
     let yticks = make_ticks(panel.y_scale, yr.0, yr.1, bottom - top, false, &m);
-    let ytick_w = yticks
-        .major
-        .iter()
-        .map(|(_, l)| m.width(l))
-        .fold(0.0, f64::max);
-    let ylabel_w = if has(&panel.y_label) {
-        m.line + 8.0
-    } else {
-        0.0
-    };
-    let left = (cell.x0 + PAD + ylabel_w + ytick_w + 4.0 + TICK).round();
+    let left = plot_left(&cell, &yticks, has(&panel.y_label), &m);
 
     // Legend size.
     let entries: Vec<usize> = (0..panel.series.len())
@@ -1396,64 +1520,14 @@ fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptio
         }
     }
 
-    // Frame and ticks.
-    let (fx0, fy0, fx1, fy1) = (plot.x0 + 0.5, plot.y0 + 0.5, plot.x1 - 0.5, plot.y1 - 0.5);
-    scene.prims.push(Prim::Stroke {
-        pts: vec![(fx0, fy0), (fx1, fy0), (fx1, fy1), (fx0, fy1)],
-        closed: true,
-        color: FRAME,
-        width: 1.0,
-        dash: None,
-        clip: None,
-    });
-    for &t in &xticks.minor {
-        let x = snap(xa.pos(t));
-        scene.line(vec![(x, plot.y1), (x, plot.y1 + TICK * 0.6)], FRAME, 1.0);
-    }
-    for &t in &yticks.minor {
-        let y = snap(ya.pos(t));
-        scene.line(vec![(plot.x0 - TICK * 0.6, y), (plot.x0, y)], FRAME, 1.0);
-    }
-    for (t, label) in &xticks.major {
-        let x = snap(xa.pos(*t));
-        scene.line(vec![(x, plot.y1), (x, plot.y1 + TICK)], FRAME, 1.0);
-        scene.text(m.label(x, plot.y1 + TICK + 4.0, label, Anchor::Middle));
-    }
-    for (t, label) in &yticks.major {
-        let y = snap(ya.pos(*t));
-        scene.line(vec![(plot.x0 - TICK, y), (plot.x0, y)], FRAME, 1.0);
-        let top_of_label = (y - m.cap / 2.0).round();
-        scene.text(m.label(plot.x0 - TICK - 4.0, top_of_label, label, Anchor::End));
-    }
-
-    // Titles and axis labels.
-    // Centred over the plot, but shifted to stay inside the cell when wider than the plot.
-    let centre = |w: f64| {
-        let mid = (plot.x0 + plot.x1) / 2.0;
-        let (lo, hi) = (cell.x0 + PAD + w / 2.0, cell.x1 - PAD - w / 2.0);
-        if lo <= hi {
-            mid.clamp(lo, hi).round()
-        } else {
-            ((cell.x0 + cell.x1) / 2.0).round()
-        }
-    };
-    let title_x = centre(text_width(&panel.title, m.scale, true));
-    scene.text(Text {
-        bold: true,
-        ..m.label(title_x, cell.y0 + PAD, &panel.title, Anchor::Middle)
-    });
-    let xlabel_top = plot.y1 + TICK + 4.0 + m.line + 6.0;
-    let xlabel_x = centre(m.width(&panel.x_label));
-    scene.text(m.label(xlabel_x, xlabel_top, &panel.x_label, Anchor::Middle));
-    scene.text(Text {
-        vertical: true,
-        ..m.label(
-            cell.x0 + PAD,
-            ((plot.y0 + plot.y1) / 2.0).round(),
-            &panel.y_label,
-            Anchor::Middle,
-        )
-    });
+    draw_frame_and_ticks(scene, &plot, (&xa, &ya), (&xticks, &yticks), &m);
+    draw_titles(
+        scene,
+        &cell,
+        &plot,
+        &m,
+        [&panel.title, &panel.x_label, &panel.y_label],
+    );
 
     // Annotations: the candidate position that collides least.
     let mut taken: Vec<Rect> = legend.iter().copied().collect();
@@ -1735,15 +1809,7 @@ const GRID_SWATCH_LINES: f64 = 1.0;
 impl GridChart {
     /// Writes `stem.png` and `stem.svg` (stem has no extension); returns both paths.
     pub fn write_png_and_svg(&self, stem: &Path) -> Result<(PathBuf, PathBuf), ChartError> {
-        let (png_path, svg_path) = (with_ext(stem, ".png"), with_ext(stem, ".svg"));
-        let scene = self.scene().map_err(|(width, height)| ChartError::Size {
-            path: png_path.clone(),
-            width,
-            height,
-        })?;
-        write_scene_png(&scene, &png_path)?;
-        write_atomic(&svg_path, svg_document(&scene).as_bytes())?;
-        Ok((png_path, svg_path))
+        write_scene_pair(self.scene(), stem)
     }
 
     /// Lays the table out; `Err((width, height))` if the image size is unusable.
@@ -1800,16 +1866,7 @@ impl GridChart {
             0.0
         }) + PAD;
         let height = legend_top + self.legend.len() as f64 * row_h + PAD;
-        let (w, h) = (width.ceil() as u64, height.ceil() as u64);
-        if w == 0 || h == 0 || w > MAX_SIDE_PX || h > MAX_SIDE_PX {
-            return Err((w, h));
-        }
-        let mut scene = Scene {
-            width: w as u32,
-            height: h as u32,
-            clips: Vec::new(),
-            prims: Vec::new(),
-        };
+        let mut scene = Scene::new(width.ceil() as u64, height.ceil() as u64)?;
         if has(&self.title) {
             scene.text(Text {
                 bold: true,
@@ -2034,6 +2091,39 @@ impl Canvas {
         }
     }
 
+    /// Filled disc of radius `r` (no rim), anti-aliased by the distance of each pixel centre.
+    fn disc(&mut self, at: Pt, r: f64, color: Rgb) {
+        let (x0, x1) = span(at.0 - r - 1.0, at.0 + r + 1.0, 0, self.w);
+        let (y0, y1) = span(at.1 - r - 1.0, at.1 + r + 1.0, 0, self.h);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let d = (x as f64 + 0.5 - at.0).hypot(y as f64 + 0.5 - at.1);
+                let cov = (r + 0.5 - d).clamp(0.0, 1.0) as f32;
+                if cov > 0.0 {
+                    self.blend(y * self.w + x, color, cov);
+                }
+            }
+        }
+    }
+
+    /// Copies the `size` RGB raster `rgb` with its top-left pixel at `at` (clipped to the
+    /// canvas; a raster shorter than `size` says is drawn as far as it goes).
+    fn blit(&mut self, at: (u32, u32), size: (usize, usize), rgb: &[u8]) {
+        if size.0 == 0 {
+            return;
+        }
+        let (x0, y0) = (at.0 as usize, at.1 as usize);
+        let cols = size.0.min(self.w.saturating_sub(x0));
+        for (row, src) in rgb.chunks_exact(size.0 * 3).take(size.1).enumerate() {
+            let y = y0 + row;
+            if y >= self.h || cols == 0 {
+                break;
+            }
+            let dst = (y * self.w + x0) * 3;
+            self.rgb[dst..dst + cols * 3].copy_from_slice(&src[..cols * 3]);
+        }
+    }
+
     fn text(&mut self, t: &Text) {
         let s = t.scale.max(1) as usize;
         let w = text_width(&t.text, t.scale, t.bold);
@@ -2203,6 +2293,13 @@ fn rasterize(scene: &Scene) -> Vec<u8> {
                 clip,
             } => c.marker(*at, *shape, *size, *color, clip_of(clip)),
             Prim::Text(t) => c.text(t),
+            Prim::Image {
+                at,
+                width,
+                height,
+                rgb,
+                ..
+            } => c.blit(*at, (*width as usize, *height as usize), rgb),
         }
     }
     c.rgb
@@ -2239,6 +2336,28 @@ fn num(v: f64) -> String {
     }
 }
 
+/// Standard base64 (RFC 4648, with `=` padding) of `bytes`.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let v = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(char::from(ALPHABET[(v >> (18 - 6 * k) & 0x3F) as usize]));
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
 fn hex(c: Rgb) -> String {
     format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
 }
@@ -2273,9 +2392,15 @@ fn svg_document(scene: &Scene) -> String {
     let (w, h) = (scene.width, scene.height);
     // Writing to a String cannot fail; the results are ignored.
     let _ = writeln!(o, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let has_image = scene.prims.iter().any(|p| matches!(p, Prim::Image { .. }));
+    let xlink = if has_image {
+        r#" xmlns:xlink="http://www.w3.org/1999/xlink""#
+    } else {
+        ""
+    };
     let _ = writeln!(
         o,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" version="1.1" width="{w}" height="{h}" viewBox="0 0 {w} {h}">"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg"{xlink} version="1.1" width="{w}" height="{h}" viewBox="0 0 {w} {h}">"#
     );
     let _ = writeln!(
         o,
@@ -2363,6 +2488,26 @@ fn svg_document(scene: &Scene) -> String {
                     );
                 }
             }
+            Prim::Image {
+                at,
+                width,
+                height,
+                rgb,
+                id,
+            } => match encode_png(*width, *height, rgb) {
+                Ok(png) => {
+                    let _ = writeln!(
+                        o,
+                        r#"<image id="{id}" x="{}" y="{}" width="{width}" height="{height}" preserveAspectRatio="none" xlink:href="data:image/png;base64,{}"/>"#,
+                        at.0,
+                        at.1,
+                        base64(&png)
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(o, "<!-- {id}: {} -->", escape_xml(&e.to_string()));
+                }
+            },
             Prim::Text(t) => {
                 let m = Metrics::new(t.scale);
                 let size = m.cap / 0.72;
@@ -2819,6 +2964,22 @@ mod tests {
         // Many decades: thinned so labels do not overlap.
         let t = make_ticks(Scale::Log10, -30.0, 30.0, 300.0, true, &m);
         assert!(t.major.len() >= 2 && t.major.len() <= 8, "{:?}", t.major);
+    }
+
+    #[test]
+    fn base64_matches_rfc_4648() {
+        for (raw, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(raw.as_bytes()), enc, "{raw:?}");
+        }
+        assert_eq!(base64(&[0xFB, 0xFF]), "+/8=");
     }
 
     #[test]

@@ -186,6 +186,10 @@ pub struct Snapshot {
     pub dt_s: f64,
     /// Spatial dimension, 2 or 3.
     pub dimension: u32,
+    /// Initial particle spacing, m (root attribute `dx_m`).
+    pub dx_m: f64,
+    /// Smoothing length, m (root attribute `h_m`).
+    pub h_m: f64,
     /// Positions per axis, m (`dimension` vectors of length n).
     pub pos_m: Vec<Vec<f64>>,
     /// Velocity per axis, m/s (`dimension` vectors of length n).
@@ -202,6 +206,26 @@ pub struct Snapshot {
     pub kind: Vec<u8>,
     /// Unique particle id.
     pub id: Vec<i64>,
+}
+
+/// What a snapshot file says about itself, without its particle columns
+/// ([`read_snapshot_header`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SnapshotHeader {
+    /// Simulation time, s (`Step#0` attribute `TimeValue`).
+    pub time_s: f64,
+    /// Time-step counter.
+    pub step: u64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Spatial dimension, 2 or 3.
+    pub dimension: u32,
+    /// Number of particles.
+    pub n_particles: u64,
+    /// Initial particle spacing, m.
+    pub dx_m: f64,
+    /// Smoothing length, m.
+    pub h_m: f64,
 }
 
 /// File name of snapshot `index`: `particles_{index:06}.h5part`.
@@ -421,7 +445,49 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 /// Reads a snapshot written by [`write_snapshot`], checking schema, dtypes and
 /// lengths.
 pub fn read_snapshot(path: &Path) -> Result<Snapshot, SnapshotError> {
-    let hdf = |e: hdf5_pure::Error| match e {
+    let (file, header) = open_snapshot(path)?;
+    let group = file.group(STEP_GROUP).map_err(hdf5_error(path))?;
+    let col = Columns {
+        group: &group,
+        n: header.n_particles,
+        path,
+    };
+    let dim = header.dimension as usize;
+    let mut pos_m = Vec::with_capacity(dim);
+    for name in &POS_NAMES[..dim] {
+        pos_m.push(col.read(name, &DType::F64, Dataset::read_f64)?);
+    }
+    let mut vel_m_s = Vec::with_capacity(dim);
+    for name in &VEL_NAMES[..dim] {
+        vel_m_s.push(col.read(name, &DType::F32, Dataset::read_f32)?);
+    }
+    Ok(Snapshot {
+        time_s: header.time_s,
+        step: header.step,
+        dt_s: header.dt_s,
+        dimension: header.dimension,
+        dx_m: header.dx_m,
+        h_m: header.h_m,
+        pos_m,
+        vel_m_s,
+        rho_kg_m3: col.read("rho", &DType::F64, Dataset::read_f64)?,
+        p_pa: col.read("p", &DType::F32, Dataset::read_f32)?,
+        mass_kg: col.read("mass", &DType::F32, Dataset::read_f32)?,
+        phase: col.read("phase", &DType::U8, Dataset::read_u8)?,
+        kind: col.read("kind", &DType::U8, Dataset::read_u8)?,
+        id: col.read("id", &DType::I64, Dataset::read_i64)?,
+    })
+}
+
+/// Reads the root and step attributes of a snapshot (schema checked), not its columns: the
+/// cheap way to learn a file's time.
+pub fn read_snapshot_header(path: &Path) -> Result<SnapshotHeader, SnapshotError> {
+    open_snapshot(path).map(|(_, header)| header)
+}
+
+/// Maps an `hdf5-pure` error on `path` to [`SnapshotError`] (I/O errors stay I/O errors).
+fn hdf5_error(path: &Path) -> impl Fn(hdf5_pure::Error) -> SnapshotError + '_ {
+    move |e| match e {
         hdf5_pure::Error::Io(source) => SnapshotError::Io {
             path: path.to_path_buf(),
             source,
@@ -430,7 +496,12 @@ pub fn read_snapshot(path: &Path) -> Result<Snapshot, SnapshotError> {
             path: path.to_path_buf(),
             message: other.to_string(),
         },
-    };
+    }
+}
+
+/// Opens a snapshot file and checks and reads its root and step attributes.
+fn open_snapshot(path: &Path) -> Result<(hdf5_pure::File, SnapshotHeader), SnapshotError> {
+    let hdf = hdf5_error(path);
     let bad = |message: String| SnapshotError::Format {
         path: path.to_path_buf(),
         message,
@@ -440,8 +511,8 @@ pub fn read_snapshot(path: &Path) -> Result<Snapshot, SnapshotError> {
         path: path.to_path_buf(),
         source,
     })?;
-    let file = hdf5_pure::File::open(path).map_err(hdf)?;
-    let root = file.root().attrs().map_err(hdf)?;
+    let file = hdf5_pure::File::open(path).map_err(&hdf)?;
+    let root = file.root().attrs().map_err(&hdf)?;
     let schema = attr_str(&root, "schema").map_err(&bad)?;
     if schema != SCHEMA {
         return Err(bad(format!("schema is {schema:?}, expected {SCHEMA:?}")));
@@ -458,42 +529,21 @@ pub fn read_snapshot(path: &Path) -> Result<Snapshot, SnapshotError> {
         3 => 3u32,
         d => return Err(bad(format!("dimension is {d}, expected 2 or 3"))),
     };
+    let dx_m = attr_f64(&root, "dx_m").map_err(&bad)?;
+    let h_m = attr_f64(&root, "h_m").map_err(&bad)?;
 
-    let group = file.group(STEP_GROUP).map_err(hdf)?;
-    let gattrs = group.attrs().map_err(hdf)?;
-    let time_s = attr_f64(&gattrs, "TimeValue").map_err(&bad)?;
-    let step = attr_u64(&gattrs, "step").map_err(&bad)?;
-    let dt_s = attr_f64(&gattrs, "dt").map_err(&bad)?;
-    let n = attr_u64(&gattrs, "n_particles").map_err(&bad)?;
-
-    let col = Columns {
-        group: &group,
-        n,
-        path,
-    };
-    let dim = dimension as usize;
-    let mut pos_m = Vec::with_capacity(dim);
-    for name in &POS_NAMES[..dim] {
-        pos_m.push(col.read(name, &DType::F64, Dataset::read_f64)?);
-    }
-    let mut vel_m_s = Vec::with_capacity(dim);
-    for name in &VEL_NAMES[..dim] {
-        vel_m_s.push(col.read(name, &DType::F32, Dataset::read_f32)?);
-    }
-    Ok(Snapshot {
-        time_s,
-        step,
-        dt_s,
+    let group = file.group(STEP_GROUP).map_err(&hdf)?;
+    let gattrs = group.attrs().map_err(&hdf)?;
+    let header = SnapshotHeader {
+        time_s: attr_f64(&gattrs, "TimeValue").map_err(&bad)?,
+        step: attr_u64(&gattrs, "step").map_err(&bad)?,
+        dt_s: attr_f64(&gattrs, "dt").map_err(&bad)?,
         dimension,
-        pos_m,
-        vel_m_s,
-        rho_kg_m3: col.read("rho", &DType::F64, Dataset::read_f64)?,
-        p_pa: col.read("p", &DType::F32, Dataset::read_f32)?,
-        mass_kg: col.read("mass", &DType::F32, Dataset::read_f32)?,
-        phase: col.read("phase", &DType::U8, Dataset::read_u8)?,
-        kind: col.read("kind", &DType::U8, Dataset::read_u8)?,
-        id: col.read("id", &DType::I64, Dataset::read_i64)?,
-    })
+        n_particles: attr_u64(&gattrs, "n_particles").map_err(&bad)?,
+        dx_m,
+        h_m,
+    };
+    Ok((file, header))
 }
 
 /// Reads the 1D datasets of the step group with dtype and length checks.
@@ -644,6 +694,8 @@ mod tests {
             step: 12_345_678_901,
             dt_s: 1.0e-5,
             dimension: dim as u32,
+            dx_m: 1.0e-3,
+            h_m: 1.3e-3,
             pos_m: d.pos.clone(),
             vel_m_s: d.vel.clone(),
             rho_kg_m3: d.rho.clone(),
@@ -654,6 +706,19 @@ mod tests {
             id: d.id.clone(),
         };
         assert_eq!(s, expected);
+        let header = read_snapshot_header(&path).unwrap();
+        assert_eq!(
+            header,
+            SnapshotHeader {
+                time_s: s.time_s,
+                step: s.step,
+                dt_s: s.dt_s,
+                dimension: s.dimension,
+                n_particles: n as u64,
+                dx_m: s.dx_m,
+                h_m: s.h_m,
+            }
+        );
 
         // Layout details beyond what read_snapshot checks.
         let file = hdf5_pure::File::open(&path).unwrap();
@@ -873,6 +938,8 @@ mod tests {
         fb.set_attr("schema", AttrValue::String(SCHEMA.into()));
         fb.set_attr("schema_version", AttrValue::String("1.2.0".into()));
         fb.set_attr("dimension", AttrValue::I64(2));
+        fb.set_attr("dx_m", AttrValue::F64(1.0e-3));
+        fb.set_attr("h_m", AttrValue::F64(1.3e-3));
         let mut g = fb.create_group(STEP_GROUP);
         g.set_attr("TimeValue", AttrValue::F64(0.0));
         g.set_attr("step", AttrValue::U64(0));

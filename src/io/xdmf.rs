@@ -87,6 +87,78 @@ pub fn write_xdmf(path: &Path, entries: &[XdmfEntry]) -> io::Result<()> {
     write_atomically(path, xml.as_bytes())
 }
 
+/// Reads back the entries of an index written by [`write_xdmf`] (file, time, particle count
+/// and dimension of every snapshot, in order).
+///
+/// This is a reader for our own layout, not a general XDMF parser. Fails with
+/// [`io::ErrorKind::InvalidData`], naming `path` and the entry, for a grid that lacks one of
+/// those values.
+pub fn read_xdmf(path: &Path) -> io::Result<Vec<XdmfEntry>> {
+    let with_path = |kind: io::ErrorKind, message: String| {
+        io::Error::new(kind, format!("{}: {message}", path.display()))
+    };
+    let xml = fs::read_to_string(path).map_err(|e| with_path(e.kind(), e.to_string()))?;
+    parse(&xml).map_err(|message| with_path(io::ErrorKind::InvalidData, message))
+}
+
+/// The entries of the XML text [`render`] writes.
+fn parse(xml: &str) -> Result<Vec<XdmfEntry>, String> {
+    let mut entries = Vec::new();
+    for grid in xml.split("<Grid ").skip(1) {
+        let tag = grid.split('>').next().unwrap_or_default();
+        if !tag.contains("GridType=\"Uniform\"") {
+            continue;
+        }
+        let k = entries.len();
+        let value = |key: &str| {
+            quoted_after(grid, key).ok_or_else(|| format!("grid {k} has no {key}\"...\""))
+        };
+        let number = |key: &str| {
+            let v = value(key)?;
+            v.parse::<f64>()
+                .map_err(|e| format!("grid {k}: {key}\"{v}\" is not a number: {e}"))
+        };
+        let time_s = number("<Time Value=")?;
+        let n = value("NumberOfElements=")?;
+        let n_particles = n
+            .parse()
+            .map_err(|e| format!("grid {k}: NumberOfElements=\"{n}\": {e}"))?;
+        let dimension = match value("GeometryType=")? {
+            "X_Y" => 2,
+            "X_Y_Z" => 3,
+            g => return Err(format!("grid {k}: unknown GeometryType \"{g}\"")),
+        };
+        let item = grid
+            .split_once("Format=\"HDF\">")
+            .and_then(|(_, rest)| rest.split_once(':'))
+            .map(|(file, _)| unescape(file))
+            .ok_or_else(|| format!("grid {k} has no HDF data item"))?;
+        entries.push(XdmfEntry {
+            file: item,
+            time_s,
+            n_particles,
+            dimension,
+        });
+    }
+    Ok(entries)
+}
+
+/// The text between the quotes that follow the first `key` in `s` (`key` ends with `=`).
+fn quoted_after<'a>(s: &'a str, key: &str) -> Option<&'a str> {
+    let rest = &s[s.find(key)? + key.len()..];
+    let rest = rest.strip_prefix('"')?;
+    rest.split_once('"').map(|(v, _)| v)
+}
+
+/// Undoes [`escape`].
+fn unescape(s: &str) -> String {
+    s.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&apos;", "'")
+        .replace("&amp;", "&")
+}
+
 /// Builds the XML text of the index.
 fn render(entries: &[XdmfEntry]) -> Result<String, String> {
     let mut out = String::with_capacity(512 + entries.len() * 2048);
@@ -338,6 +410,35 @@ mod tests {
         assert!(xml.contains("CollectionType=\"Temporal\">\n  </Grid>"));
         let xml = render(&[entry(0, 0.0, 0, 3)]).unwrap();
         assert!(xml.contains("NumberOfElements=\"0\""));
+    }
+
+    #[test]
+    fn index_reads_back() {
+        let dir = test_dir("read_back");
+        let path = dir.join("particles.xmf");
+        let mut odd = entry(2, 1.0 / 3.0, 0, 3);
+        odd.file = "a&b/<c>'\"d.h5part".into();
+        let entries = vec![entry(0, 0.0, 1010, 2), entry(1, 0.1 + 0.2, 7, 2), odd];
+        write_xdmf(&path, &entries).unwrap();
+        assert_eq!(read_xdmf(&path).unwrap(), entries);
+        write_xdmf(&path, &[]).unwrap();
+        assert_eq!(read_xdmf(&path).unwrap(), []);
+
+        let broken = render(&entries[..1])
+            .unwrap()
+            .replace("GeometryType=\"X_Y\"", "GeometryType=\"XY\"");
+        fs::write(&path, broken).unwrap();
+        let err = read_xdmf(&path).unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::InvalidData);
+        let msg = err.to_string();
+        assert!(
+            msg.contains("particles.xmf") && msg.contains("grid 0"),
+            "{msg}"
+        );
+        let missing = read_xdmf(&dir.join("none.xmf")).unwrap_err();
+        assert_eq!(missing.kind(), io::ErrorKind::NotFound);
+        assert!(missing.to_string().contains("none.xmf"), "{missing}");
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
