@@ -376,7 +376,7 @@ impl<const D: usize> Solver<D> {
                 u_max_m_s: u_max as f32,
                 h_m: self.model.kernel.h_m as f32,
             };
-            let max_shift_m = shifting::compute(
+            let mut max_shift_m = shifting::compute(
                 &self.particles,
                 &self.model,
                 &self.shift_sums,
@@ -384,7 +384,10 @@ impl<const D: usize> Solver<D> {
                 &mut self.shifts,
             );
             if let Some(open) = &self.open {
-                open.damp_outflow_shifts(&self.particles, &mut self.shifts);
+                // The outflow's undamped shifts (large at the outlet, where the support is
+                // cut) would trigger a mid-step rebuild every other step: the skin check uses
+                // the damped ones, as applied.
+                max_shift_m = open.damp_outflow_shifts(&self.particles, &mut self.shifts);
             }
             shifting::apply(
                 &mut self.particles,

@@ -2,14 +2,13 @@
 //! ids that stay unique through deletion and slot reuse, the pool that never reallocates,
 //! the mirrored pressure extrapolation, the buffer relaxation and the outflow damping.
 
+mod common;
+use common::resolve;
 use pipesph::boundaries::open::ShiftingDamping;
-use pipesph::case::{self, ResolvedCase};
+use pipesph::case::ResolvedCase;
 use pipesph::particles::Kind;
-use pipesph::run;
-use pipesph::setup;
 use pipesph::solver::Solver;
 use std::collections::HashSet;
-use std::path::Path;
 
 const CHANNEL: &str = include_str!("../cases/channel_inflow_outflow.toml");
 
@@ -21,17 +20,8 @@ const COARSE: &[&str] = &[
     "open_boundary.outflow_length_m=5.0e-3",
 ];
 
-fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let path = Path::new("test.toml");
-    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
-    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
-}
-
 fn solver(case: &ResolvedCase) -> Solver<2> {
-    let s = setup::build::<2>(case);
-    let opts = run::solver_options(case, &s);
-    Solver::new(s, opts)
+    common::solver::<2>(case)
 }
 
 fn coarse() -> Solver<2> {

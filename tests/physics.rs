@@ -1,8 +1,11 @@
 //! Physics and solver tests: SIMD against scalar references, conservation, thread-count
 //! determinism, and the Poiseuille validation with its convergence trend.
 
+mod common;
+use common::resolve;
+use common::solver;
 use pipesph::boundaries::walls::{self, WallInputs};
-use pipesph::case::{self, ResolvedCase};
+use pipesph::case::ResolvedCase;
 use pipesph::diagnostics::{fluid_mass, fluid_momentum};
 use pipesph::physics::rates::{
     compute_rates, compute_rates_and_shift_sums, compute_rates_and_shift_sums_scalar,
@@ -11,24 +14,11 @@ use pipesph::physics::rates::{
 use pipesph::run::{self, poiseuille_reference, Progress, RunOptions};
 use pipesph::setup;
 use pipesph::solver::Solver;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
 const POISEUILLE_3D: &str = include_str!("../cases/poiseuille_3d.toml");
 const HYDROSTATIC: &str = include_str!("../cases/hydrostatic_two_layer.toml");
-
-fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let path = Path::new("test.toml");
-    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
-    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn solver<const D: usize>(case: &ResolvedCase) -> Solver<D> {
-    let s = setup::build::<D>(case);
-    let opts = run::solver_options(case, &s);
-    Solver::new(s, opts)
-}
 
 struct Lcg(u64);
 impl Lcg {

@@ -1,27 +1,18 @@
 //! δ-LES closure (METHOD G): the renormalised velocity gradient and the eddy viscosity it
 //! gives, the wall's ghost velocity in it, and that a laminar case pays nothing for it.
 
+mod common;
+use common::resolve;
 use pipesph::case::{self, ResolvedCase};
 use pipesph::particles::Kind;
-use pipesph::run;
-use pipesph::setup;
 use pipesph::solver::Solver;
 use std::path::Path;
 
 const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
 const LES: &str = "physics.turbulence={model=\"delta_les\"}";
 
-fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let path = Path::new("test.toml");
-    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
-    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
-}
-
 fn solver(case: &ResolvedCase) -> Solver<2> {
-    let s = setup::build::<2>(case);
-    let opts = run::solver_options(case, &s);
-    Solver::new(s, opts)
+    common::solver::<2>(case)
 }
 
 /// Gives every fluid particle u = (γ (y − H/2), 0), a shear with zero mean (the plates at

@@ -648,16 +648,21 @@ impl<const D: usize> OpenState<D> {
     }
 
     /// Damps the axial shift of outflow particles (eq. 4); their frozen velocity and density
-    /// take no Taylor correction.
-    pub fn damp_outflow_shifts(&self, particles: &Particles<D>, shifts: &mut [Shift<D>]) {
+    /// take no Taylor correction. Returns the largest shift left, over all particles [m].
+    pub fn damp_outflow_shifts(&self, particles: &Particles<D>, shifts: &mut [Shift<D>]) -> f64 {
         let outflow = Kind::Outflow as u8;
-        shifts.par_iter_mut().enumerate().for_each(|(i, s)| {
-            if particles.kind[i] == outflow {
-                s.dr[0] *= self.boundary.outflow_shift_factor(particles.pos_m[0][i]) as f32;
-                s.du = [0.0; D];
-                s.dp = 0.0;
-            }
-        });
+        shifts
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, s)| {
+                if particles.kind[i] == outflow {
+                    s.dr[0] *= self.boundary.outflow_shift_factor(particles.pos_m[0][i]) as f32;
+                    s.du = [0.0; D];
+                    s.dp = 0.0;
+                }
+                s.dr.iter().map(|d| d * d).sum::<f32>().sqrt() as f64
+            })
+            .reduce(|| 0.0, f64::max)
     }
 
     /// The kind transitions of METHOD F.7 and the pool bookkeeping. Kind changes in place

@@ -1,9 +1,15 @@
-//! Helpers shared by the end-to-end tests (`tests/cli.rs`, `tests/sweep.rs`): fresh output
-//! folders, running the binary, and the checks of its exit status and error report.
+//! Helpers shared by the integration tests: fresh output folders, running the binary, and the
+//! checks of its exit status and error report (`tests/cli.rs`, `tests/sweep.rs`,
+//! `tests/plot.rs`); a case from text with `--set` overrides and the solver it starts (the
+//! library-level tests).
 // Each test crate uses a subset of these.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use pipesph::case::{self, ResolvedCase};
+use pipesph::run;
+use pipesph::setup;
+use pipesph::solver::Solver;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -106,4 +112,20 @@ pub fn invoke(args: &[&str], env: &[(&str, &str)]) -> Run {
 /// Runs `pipesph ARGS`.
 pub fn pipesph(args: &[&str]) -> Run {
     invoke(args, &[])
+}
+
+/// Parses and resolves `text` (as `test.toml`) with `KEY=VALUE` overrides; panics with the
+/// error's message.
+pub fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let path = Path::new("test.toml");
+    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
+    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The solver of a resolved case, with the run's solver options.
+pub fn solver<const D: usize>(case: &ResolvedCase) -> Solver<D> {
+    let s = setup::build::<D>(case);
+    let opts = run::solver_options(case, &s);
+    Solver::new(s, opts)
 }
