@@ -238,15 +238,14 @@ impl<const D: usize> Solver<D> {
         if let Some(les) = &self.model.turbulence {
             let t = Instant::now();
             if closure {
-                turbulence::compute(
-                    les,
-                    &self.particles,
-                    &self.records,
-                    &self.neighbours,
-                    &self.periodicity,
-                    &self.model,
-                    &mut self.les,
-                );
+                let inputs = turbulence::GradientInputs {
+                    particles: &self.particles,
+                    records: &self.records,
+                    neighbours: &self.neighbours,
+                    periodicity: &self.periodicity,
+                    model: &self.model,
+                };
+                turbulence::compute(les, &inputs, &mut self.les);
             }
             turbulence::apply_eddy_viscosity(&self.particles, &self.les, &mut self.records);
             self.stage_times.turbulence_s += seconds(t);

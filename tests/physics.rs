@@ -11,6 +11,7 @@ use pipesph::physics::rates::{
     compute_rates, compute_rates_and_shift_sums, compute_rates_and_shift_sums_scalar,
     compute_rates_scalar, prepare_records, RateInputs,
 };
+use pipesph::physics::turbulence;
 use pipesph::run::{self, poiseuille_reference, Progress, RunOptions};
 use pipesph::setup;
 use pipesph::solver::Solver;
@@ -197,6 +198,33 @@ fn simd_matches_scalar<const D: usize>(text: &str, overrides: &[&str]) {
             (a.drho - b.drho).abs() <= 1e-4 * drho_scale,
             "{a:?} vs {b:?}"
         );
+    }
+    // The δ-LES velocity gradient: the lane loop against its scalar reference.
+    let grad = turbulence::GradientInputs {
+        particles: &s.particles,
+        records: &w.records,
+        neighbours: s.neighbours(),
+        periodicity: &s.periodicity,
+        model: &s.model,
+    };
+    let pairs: Vec<_> = (0..s.particles.len())
+        .filter(|&i| s.particles.kind[i] != 1)
+        .map(|i| (grad.velocity_gradient(i), grad.velocity_gradient_scalar(i)))
+        .collect();
+    let grad_scale = pairs
+        .iter()
+        .flat_map(|(_, b)| b.iter().flatten().map(|x| x.abs()))
+        .fold(0.0, f64::max);
+    assert!(grad_scale > 0.0);
+    for (a, b) in &pairs {
+        for r in 0..D {
+            for c in 0..D {
+                assert!(
+                    (a[r][c] - b[r][c]).abs() <= 1e-4 * grad_scale,
+                    "∇u {a:?} vs {b:?}"
+                );
+            }
+        }
     }
 }
 

@@ -24,12 +24,16 @@
 //!   Zheng–Chen increment difference, so the density jump is still never smeared.
 //! * **cost**: the closure is computed once per step, in the step's first evaluation, and its
 //!   ν_t, ν_δ reused by the second (a half-step lag). With the closure off there is no pass and
-//!   the rate loop is unchanged.
+//!   the rate loop is unchanged. The pass runs eight neighbours per lane block
+//!   ([`GradientInputs::velocity_gradient`]) beside its scalar reference
+//!   ([`GradientInputs::velocity_gradient_scalar`]), both through [`accumulate`].
+//! * **time step**: the explicit diffusion limit covers max(ν + ν_t, ν_δ).
 
-use super::rates::{NeighbourRecord, MU, VOL};
+use super::rates::{gather_records, NeighbourRecord, MU, VOL};
 use super::Model;
 use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::{Kind, Particles};
+use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
 
 /// |det A_i| below which the renormalisation is skipped (A ≈ I in the bulk; a particle whose
@@ -79,45 +83,121 @@ impl LesFields {
     }
 }
 
-/// Velocity gradient ∇u_i (`g[a][c]` = ∂u_a/∂x_c) of particle `i`, renormalised (see the
-/// module docs). `records` must hold the wall ghost velocities.
-pub fn velocity_gradient<const D: usize>(
-    i: usize,
-    particles: &Particles<D>,
-    records: &[NeighbourRecord<D>],
-    neighbours: &NeighbourList,
-    periodicity: &Periodicity<D>,
-    model: &Model<D>,
-) -> [[f64; D]; D] {
-    let own = &records[i];
-    let mut a_sum = [[0.0f64; D]; D];
-    let mut g_sum = [[0.0f64; D]; D];
-    for &j in neighbours.row(i) {
-        let j = j as usize;
-        if j == i {
-            continue;
-        }
-        let r = &records[j];
-        // r_ij = r_i − r_j; ∇_iW_ij = F(r) r_ij.
-        let dx: [f64; D] = std::array::from_fn(|a| {
-            periodicity.delta(particles.pos_m[a][i], particles.pos_m[a][j], a)
-        });
-        let dist = dx.iter().map(|d| d * d).sum::<f64>().sqrt();
-        let f = model.kernel.grad_factor(dist as f32) as f64;
-        let vol = r.head[VOL] as f64;
-        for c in 0..D {
-            let grad_c = f * dx[c] * vol;
-            for a in 0..D {
-                a_sum[a][c] += -dx[a] * grad_c;
-                g_sum[a][c] += (r.visc_vel(a) - own.vel(a)) as f64 * grad_c;
-            }
+/// Row sums of the velocity gradient: A = Σ (r_j − r_i) ⊗ ∇_iW V_j and G = Σ (ũ_j − u_i) ⊗
+/// ∇_iW V_j (`[a][c]`: component a, derivative c).
+#[derive(Clone, Copy, Debug)]
+pub struct GradientSums<T, const D: usize> {
+    /// A.
+    pub a: [[T; D]; D],
+    /// G.
+    pub g: [[T; D]; D],
+}
+
+impl<T: Real, const D: usize> GradientSums<T, D> {
+    fn zero() -> Self {
+        GradientSums {
+            a: [[T::splat(0.0); D]; D],
+            g: [[T::splat(0.0); D]; D],
         }
     }
-    match invert(&a_sum) {
-        Some(inv) => std::array::from_fn(|a| {
-            std::array::from_fn(|c| (0..D).map(|k| g_sum[a][k] * inv[k][c]).sum())
+}
+
+/// One pair's contribution, with r_ij = r_i − r_j = `dx`, ∇_iW_ij = `f` r_ij and
+/// `du` = ũ_j − u_i (generic: the scalar and the lane loop share it; a padding lane has
+/// dx = 0 and adds nothing).
+#[inline(always)]
+pub fn accumulate<T: Real, const D: usize>(
+    dx: &[T; D],
+    du: &[T; D],
+    vol: T,
+    f: T,
+    sums: &mut GradientSums<T, D>,
+) {
+    for c in 0..D {
+        let grad_c = f * dx[c] * vol;
+        for a in 0..D {
+            sums.a[a][c] += -(dx[a] * grad_c);
+            sums.g[a][c] += du[a] * grad_c;
+        }
+    }
+}
+
+/// ∇u = G A⁻¹ (G alone where A is near singular), in f64.
+fn finish<const D: usize>(sums: &GradientSums<f32, D>) -> [[f64; D]; D] {
+    let a: [[f64; D]; D] = sums.a.map(|r| r.map(f64::from));
+    let g: [[f64; D]; D] = sums.g.map(|r| r.map(f64::from));
+    match invert(&a) {
+        Some(inv) => std::array::from_fn(|r| {
+            std::array::from_fn(|c| (0..D).map(|k| g[r][k] * inv[k][c]).sum())
         }),
-        None => g_sum,
+        None => g,
+    }
+}
+
+/// Inputs of the closure pass.
+pub struct GradientInputs<'a, const D: usize> {
+    /// The particle store.
+    pub particles: &'a Particles<D>,
+    /// Neighbour records, walls completed with their ghost velocity.
+    pub records: &'a [NeighbourRecord<D>],
+    /// Neighbour rows.
+    pub neighbours: &'a NeighbourList,
+    /// Periodic axes.
+    pub periodicity: &'a Periodicity<D>,
+    /// Model constants.
+    pub model: &'a Model<D>,
+}
+
+impl<const D: usize> GradientInputs<'_, D> {
+    /// Velocity gradient ∇u_i (`[a][c]` = ∂u_a/∂x_c), scalar reference over the unpadded row.
+    pub fn velocity_gradient_scalar(&self, i: usize) -> [[f64; D]; D] {
+        let p = self.particles;
+        let own = &self.records[i];
+        let mut sums = GradientSums::<f32, D>::zero();
+        for &j in self.neighbours.row(i) {
+            let j = j as usize;
+            let r = &self.records[j];
+            let dx: [f32; D] = std::array::from_fn(|a| {
+                self.periodicity.delta(p.pos_m[a][i], p.pos_m[a][j], a) as f32
+            });
+            let dist = dx.iter().map(|d| d * d).sum::<f32>().sqrt();
+            let f = self.model.kernel.grad_factor(dist);
+            let du: [f32; D] = std::array::from_fn(|a| r.visc_vel(a) - own.vel(a));
+            accumulate(&dx, &du, r.head[VOL], f, &mut sums);
+        }
+        finish(&sums)
+    }
+
+    /// The same over the padded row, eight neighbours per lane block.
+    pub fn velocity_gradient(&self, i: usize) -> [[f64; D]; D] {
+        let p = self.particles;
+        let own = &self.records[i];
+        let xi: [f64; D] = std::array::from_fn(|a| p.pos_m[a][i]);
+        let own_vel: [Lane; D] = std::array::from_fn(|a| Lane::splat(own.vel(a)));
+        let mut sums = GradientSums::<Lane, D>::zero();
+        for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
+            let mut dx = [[0.0f32; LANES]; D];
+            for l in 0..LANES {
+                let j = js[l] as usize;
+                for a in 0..D {
+                    dx[a][l] = self.periodicity.delta(xi[a], p.pos_m[a][j], a) as f32;
+                }
+            }
+            let dx = dx.map(lane);
+            let rec = gather_records(self.records, js);
+            let mut r2 = dx[0] * dx[0];
+            for a in 1..D {
+                r2 += dx[a] * dx[a];
+            }
+            let f = self.model.kernel.grad_factor(r2.square_root());
+            let du: [Lane; D] = std::array::from_fn(|a| rec.visc_vel[a] - own_vel[a]);
+            accumulate(&dx, &du, rec.vol, f, &mut sums);
+        }
+        let reduced = GradientSums::<f32, D> {
+            a: sums.a.map(|r| r.map(|x| x.reduce_add())),
+            g: sums.g.map(|r| r.map(|x| x.reduce_add())),
+        };
+        finish(&reduced)
     }
 }
 
@@ -171,16 +251,11 @@ fn invert<const D: usize>(m: &[[f64; D]; D]) -> Option<[[f64; D]; D]> {
     Some(inv)
 }
 
-/// Computes the closure's fields for every particle (walls get zero).
-pub fn compute<const D: usize>(
-    les: &Les,
-    particles: &Particles<D>,
-    records: &[NeighbourRecord<D>],
-    neighbours: &NeighbourList,
-    periodicity: &Periodicity<D>,
-    model: &Model<D>,
-    out: &mut LesFields,
-) {
+/// Computes the closure's fields for every particle (walls get zero), with the SIMD
+/// gradient ([`GradientInputs::velocity_gradient`]; its scalar reference is tested against
+/// it).
+pub fn compute<const D: usize>(les: &Les, inputs: &GradientInputs<'_, D>, out: &mut LesFields) {
+    let particles = inputs.particles;
     let n = particles.len();
     out.strain_rate_1_s.resize(n, 0.0);
     out.strain_rate_1_s
@@ -191,8 +266,7 @@ pub fn compute<const D: usize>(
             *s = if particles.kind[i] == Kind::Wall as u8 {
                 0.0
             } else {
-                let g = velocity_gradient(i, particles, records, neighbours, periodicity, model);
-                strain_rate_norm(&g) as f32
+                strain_rate_norm(&inputs.velocity_gradient(i)) as f32
             };
         });
     let (nu, delta) = (les.viscosity_scale_m2(), les.diffusivity_scale_m2());
