@@ -29,6 +29,7 @@ use crate::validation::co_current::{self, CoCurrent, Layout};
 use crate::validation::hydrostatic::Hydrostatic;
 use crate::validation::open_channel::{self, OpenMonitor};
 use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
+use crate::validation::turbulent_channel::TurbulenceReference;
 use crate::validation::ValidationEntry;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -127,6 +128,10 @@ pub struct Summary {
     /// Open-boundary crossings and ablation metrics, for a case with open boundaries.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub open_boundary: Option<OpenSummary>,
+    /// The turbulent channel's mean flow against its correlations, reported as ratios
+    /// (`reference = { profile = "turbulent_channel" }`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turbulence_reference: Option<TurbulenceReference>,
 }
 
 /// The open-boundary part of `summary.json`.
@@ -305,6 +310,15 @@ pub fn open_monitor<const D: usize>(
                         }),
                         mu_pa_s: std::array::from_fn(|k| p[k].dynamic_viscosity_pa_s),
                     })
+                }
+                // ν of the first phase (the turbulent cases give every phase the water's).
+                OpenReferenceSpec::TurbulentChannel { exponent } => {
+                    let first = &case.phases[0];
+                    open_channel::Reference::TurbulentChannel {
+                        exponent: *exponent,
+                        kinematic_viscosity_m2_s: first.dynamic_viscosity_pa_s
+                            / first.rest_density_kg_m3,
+                    }
                 }
             },
             *steady_from_s,
@@ -664,8 +678,10 @@ fn run_dim<const D: usize>(
         }
     }
     let mut open_summary = None;
+    let mut turbulence_reference = None;
     if let (Some(m), Some(open)) = (open_monitor.as_ref(), solver.open.as_ref()) {
         validation.extend(m.entries(solver.time_s, &open.totals, &phase_names));
+        turbulence_reference = m.turbulence_reference(solver.time_s, &open.totals);
         let (rms, speed) = m.ablation();
         let l = open.boundary.layout;
         let u_in = m.bulk_inflow_m_s();
@@ -688,6 +704,7 @@ fn run_dim<const D: usize>(
     }
     let summary = Summary {
         open_boundary: open_summary,
+        turbulence_reference,
         status: if error.is_some() {
             "failed"
         } else if failure.is_some() {

@@ -761,6 +761,10 @@ fn bad_open_boundaries_are_rejected_with_the_key() {
         &["open_boundary.outflow.pressure={kind=\"uniform\",gauge_pa=nan}"],
         &["open_boundary.outflow.pressure.gauge_pa", "finite"],
     );
+    bad(
+        &["validation.reference={profile=\"turbulent_channel\",exponent=0.5}"],
+        &["validation.reference.exponent", "[2, 20]"],
+    );
 }
 
 #[test]

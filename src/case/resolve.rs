@@ -629,6 +629,16 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 "the inflow_outflow reference needs an [open_boundary]",
             ));
         }
+        if let OpenReferenceSpec::TurbulentChannel { exponent: Some(n) } = reference {
+            let (lo, hi) = super::schema::TURBULENT_EXPONENT_RANGE;
+            if !(n.is_finite() && (lo..=hi).contains(n)) {
+                return Err(invalid(
+                    f,
+                    "validation.reference.exponent",
+                    format!("the power-law exponent must lie in [{lo}, {hi}], got {n}"),
+                ));
+            }
+        }
         if let OpenReferenceSpec::Stacked { interface_height_m } = reference {
             let gap = upper[1] - lower[1];
             if phases.len() < 2

@@ -650,7 +650,22 @@ pub enum OpenReferenceSpec {
         /// Interface height above the lower wall [m].
         interface_height_m: f64,
     },
+    /// A turbulent channel (METHOD J.2, J.3): the time-averaged profile against the power
+    /// law and the log law, the mean pressure gradient and U_c/U_b against Dean's
+    /// correlations, reported as ratios in `summary.json`'s `turbulence_reference` block
+    /// rather than checked (the Poiseuille profile and the flow-through count are not
+    /// applied). U_b from the measured mass flux, ν of the first phase.
+    TurbulentChannel {
+        /// Power-law exponent n, u = U_c (y/δ)^(1/n) (default 1/sqrt(4 C_f) with Dean's C_f;
+        /// must lie in [`TURBULENT_EXPONENT_RANGE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        exponent: Option<f64>,
+    },
 }
+
+/// Accepted power-law exponents n of a turbulent channel reference (n = 7 near Re = 1e5,
+/// 9.3 at 4e5; below 2 or above 20 it no longer describes a turbulent mean profile).
+pub const TURBULENT_EXPONENT_RANGE: (f64, f64) = (2.0, 20.0);
 
 /// Layout of a co-current reference.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]

@@ -4,6 +4,7 @@ pub mod co_current;
 pub mod hydrostatic;
 pub mod open_channel;
 pub mod poiseuille;
+pub mod turbulent_channel;
 
 use crate::particles::{Kind, Particles};
 

@@ -23,8 +23,16 @@
 //!   each particle's pressure from the mean of its Eulerian cell of 2Δx at that step: the
 //!   particle-scale noise, not the slow drift of the level or the mean gradient), and the largest
 //!   |u|/U_in of an outflow particle over the run.
+//! * **Turbulent channel** (`profile = "turbulent_channel"`, [`super::turbulent_channel`]):
+//!   the steady profile against the power law and the log law, U_c/U_b and the mean pressure
+//!   gradient against Dean's correlations, reported as ratios (no profile check, no
+//!   flow-through requirement; the mass balance, count and wall checks stay). The gradient is
+//!   measured at every step of the steady window: the least-squares slope of the mean
+//!   pressure of the fluid particles in x bins of [`GRADIENT_BIN_DX`] spacings over the fluid
+//!   region [x_b1, x_o0), averaged over the steps.
 
 use super::co_current::CoCurrent;
+use super::turbulent_channel::{self, TurbulenceReference};
 use super::ValidationEntry;
 use crate::boundaries::open::{OpenBoundary, OpenState};
 use crate::particles::{Kind, Particles, KIND_COUNT};
@@ -47,6 +55,8 @@ pub const MIN_FLOW_THROUGHS: f64 = 10.0;
 const RECORD_PER_FLOW_THROUGH: f64 = 500.0;
 /// Edge of the Eulerian cells of the pressure-fluctuation metric, in spacings.
 const PRESSURE_CELL_DX: f64 = 2.0;
+/// Width of the x bins of the turbulent channel's pressure-gradient fit, in spacings.
+pub const GRADIENT_BIN_DX: f64 = 4.0;
 
 /// Expected profile at the threshold.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,6 +65,13 @@ pub enum Reference {
     Poiseuille,
     /// Stacked layers (METHOD I.1).
     Stacked(CoCurrent),
+    /// A turbulent channel, reported against its correlations (METHOD J.2, J.3).
+    TurbulentChannel {
+        /// Power-law exponent n (None: from Dean's C_f).
+        exponent: Option<f64>,
+        /// ν of the correlations [m²/s].
+        kinematic_viscosity_m2_s: f64,
+    },
 }
 
 /// Cumulative crossings at one time.
@@ -76,6 +93,19 @@ struct ProfileSums {
 }
 
 impl ProfileSums {
+    /// Mean density over the sampled rows, weighted by their samples [kg/m³].
+    fn mean_density_kg_m3(&self) -> f64 {
+        self.rho.iter().sum::<f64>() / self.samples.iter().sum::<f64>().max(1.0)
+    }
+
+    /// (mean height, mean u_x) of the sampled rows, by increasing height.
+    fn rows(&self) -> Vec<(f64, f64)> {
+        (0..self.u.len())
+            .filter(|&k| self.samples[k] > 0.0)
+            .map(|k| (self.y[k] / self.samples[k], self.u[k] / self.samples[k]))
+            .collect()
+    }
+
     fn add(&mut self, o: &crate::boundaries::open::OutflowProfile) {
         let n = o.y_m.len();
         if self.u.len() != n {
@@ -111,6 +141,17 @@ struct PressureCells {
     samples: f64,
 }
 
+/// Per-step sums of the pressure per x bin of the fluid region, and the running sum of the
+/// fitted slopes (turbulent channel only).
+#[derive(Clone, Debug, Default)]
+struct GradientSums {
+    x: Vec<f64>,
+    p: Vec<f64>,
+    count: Vec<f64>,
+    slope_sum_pa_m: f64,
+    steps: usize,
+}
+
 /// Everything observed about an open channel.
 #[derive(Clone, Debug)]
 pub struct OpenMonitor {
@@ -135,6 +176,7 @@ pub struct OpenMonitor {
     interval: ProfileSums,
     interval_mass: Option<MassRecord>,
     pressure: PressureCells,
+    gradient: GradientSums,
     /// Last row of the time series (see [`Self::columns`]).
     row: Vec<f64>,
 }
@@ -187,6 +229,7 @@ impl OpenMonitor {
             interval: ProfileSums::default(),
             interval_mass: None,
             pressure: PressureCells::default(),
+            gradient: GradientSums::default(),
             row: Vec::new(),
         }
     }
@@ -257,11 +300,25 @@ impl OpenMonitor {
         let region_end = l.x_b1_m + b.height_m;
         let cols = ((region_end - l.x_in0_m) / cell).ceil().max(1.0) as usize;
         let rows = (b.height_m / cell).ceil().max(1.0) as usize;
+        let gradient_bin = GRADIENT_BIN_DX * b.dx_m;
+        let gradient_bins = ((l.x_o0_m - l.x_b1_m) / gradient_bin).ceil().max(1.0) as usize;
+        let gradient = steady
+            && matches!(
+                self.reference,
+                Some((Reference::TurbulentChannel { .. }, _))
+            );
         if steady {
             let c = &mut self.pressure;
             for v in [&mut c.sum, &mut c.sum2, &mut c.count] {
                 v.clear();
                 v.resize(cols * rows, 0.0);
+            }
+        }
+        if gradient {
+            let g = &mut self.gradient;
+            for v in [&mut g.x, &mut g.p, &mut g.count] {
+                v.clear();
+                v.resize(gradient_bins, 0.0);
             }
         }
         for i in 0..particles.len() {
@@ -297,6 +354,12 @@ impl OpenMonitor {
                 zones[z].1 += p * p;
                 zones[z].2 += 1.0;
             }
+            if gradient && kind == Kind::Fluid && x >= l.x_b1_m && x < l.x_o0_m {
+                let k = (((x - l.x_b1_m) / gradient_bin) as usize).min(gradient_bins - 1);
+                self.gradient.x[k] += x;
+                self.gradient.p[k] += p;
+                self.gradient.count[k] += 1.0;
+            }
             if steady && x < region_end && x >= l.x_in0_m {
                 let cx = (((x - l.x_in0_m) / cell) as usize).min(cols - 1);
                 let cy = (((y - y_lo).max(0.0) / cell) as usize).min(rows - 1);
@@ -315,6 +378,17 @@ impl OpenMonitor {
                     c.deviation2 += (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
                     c.samples += c.count[k];
                 }
+            }
+        }
+        if gradient {
+            let g = &mut self.gradient;
+            let means: Vec<(f64, f64)> = (0..g.count.len())
+                .filter(|&k| g.count[k] > 0.0)
+                .map(|k| (g.x[k] / g.count[k], g.p[k] / g.count[k]))
+                .collect();
+            if let Some(slope) = turbulent_channel::least_squares_slope(&means) {
+                g.slope_sum_pa_m += slope;
+                g.steps += 1;
             }
         }
         self.wall_crossings_max = self.wall_crossings_max.max(crossings);
@@ -429,13 +503,7 @@ impl OpenMonitor {
         let filled: Vec<usize> = (0..bins).filter(|&k| sums.samples[k] > 0.0).collect();
         match reference {
             Reference::Poiseuille => {
-                let rho: f64 = filled.iter().map(|&k| sums.rho[k]).sum::<f64>()
-                    / filled
-                        .iter()
-                        .map(|&k| sums.samples[k])
-                        .sum::<f64>()
-                        .max(1.0);
-                let u_b = mass_flux_in_kg_s / (rho * self.section_m2);
+                let u_b = mass_flux_in_kg_s / (sums.mean_density_kg_m3() * self.section_m2);
                 let profile: Vec<(f64, f64)> =
                     filled.iter().map(|&k| (y(k), mean(&sums.u, k))).collect();
                 let e = super::relative_l2(&profile, |yy| {
@@ -457,6 +525,8 @@ impl OpenMonitor {
                     )
                 })
                 .collect(),
+            // Reported in the `turbulence_reference` block, not checked.
+            Reference::TurbulentChannel { .. } => Vec::new(),
         }
     }
 
@@ -520,10 +590,16 @@ impl OpenMonitor {
             mass_out_kg: totals.mass_out_kg.clone(),
         };
         let two_phase = matches!(reference, Reference::Stacked(_));
+        let turbulent = matches!(reference, Reference::TurbulentChannel { .. });
+        let per_phase = two_phase || (turbulent && self.phases >= 2);
         let mut flux_in_total = 0.0;
         if let Some(first) = first.filter(|f| time_s > f.time_s) {
             let span = time_s - first.time_s;
-            let phases: Vec<usize> = if two_phase { (0..2).collect() } else { vec![] };
+            let phases: Vec<usize> = if per_phase {
+                (0..self.phases.min(2)).collect()
+            } else {
+                vec![]
+            };
             let flux = |r: &MassRecord, k: Option<usize>, out: bool| {
                 let v = if out { &r.mass_out_kg } else { &r.mass_in_kg };
                 match k {
@@ -537,7 +613,7 @@ impl OpenMonitor {
                 "open_mass_balance".into(),
                 "relative_difference_of_mass_flux_out_and_in",
                 (flux_out_total / flux_in_total - 1.0).abs(),
-                if two_phase {
+                if per_phase {
                     PHASE_MASS_BALANCE_TOLERANCE
                 } else {
                     MASS_BALANCE_TOLERANCE
@@ -602,7 +678,7 @@ impl OpenMonitor {
         );
         // The developed channel's count check covers at least ten flow-through times.
         let flow_throughs = time_s / self.flow_through_s;
-        if !two_phase {
+        if !two_phase && !turbulent {
             out.push(ValidationEntry {
                 name: "open_flow_throughs".into(),
                 metric: "flow_through_times_simulated_at_least".into(),
@@ -612,6 +688,41 @@ impl OpenMonitor {
             });
         }
         out
+    }
+
+    /// The turbulent channel's comparison with its correlations at the end of a run at
+    /// `time_s` (None for another reference, or before the steady window has a record).
+    pub fn turbulence_reference(
+        &self,
+        time_s: f64,
+        totals: &crate::boundaries::open::BoundaryTotals,
+    ) -> Option<TurbulenceReference> {
+        let Some((
+            Reference::TurbulentChannel {
+                exponent,
+                kinematic_viscosity_m2_s,
+            },
+            _,
+        )) = self.reference
+        else {
+            return None;
+        };
+        let flux = self.steady_mass_flux_kg_s(time_s, totals)?;
+        let rho = self.steady.mean_density_kg_m3();
+        let g = &self.gradient;
+        let channel = turbulent_channel::Channel {
+            y0_m: self.boundary.y0_m,
+            height_m: self.boundary.height_m,
+            bulk_velocity_m_s: flux / (rho * self.section_m2),
+            density_kg_m3: rho,
+            kinematic_viscosity_m2_s,
+            exponent,
+        };
+        Some(channel.compare(
+            &self.steady.rows(),
+            (g.steps > 0).then(|| g.slope_sum_pa_m / g.steps as f64),
+            g.steps,
+        ))
     }
 
     /// The ablation metrics: RMS pressure fluctuation over the inflow, buffer and first
