@@ -28,7 +28,6 @@
 //! wall marker in the record's viscosity slot, so the Shepard sum Σ W never sees the wall's own
 //! W(0).
 
-use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::Particles;
 use crate::physics::rates::{gather_records, NeighbourRecord, MU, P, PARTICLE_CHUNK, RHO};
 use crate::physics::{Model, MAX_PHASES};
@@ -117,19 +116,8 @@ fn accumulate<T: Real, const D: usize>(
     }
 }
 
-/// Inputs of the wall pass.
-pub struct WallInputs<'a, const D: usize> {
-    /// The particle store.
-    pub particles: &'a Particles<D>,
-    /// Neighbour records (fluid entries are read).
-    pub records: &'a [NeighbourRecord<D>],
-    /// Neighbour rows (wall rows hold fluid-like neighbours only).
-    pub neighbours: &'a NeighbourList,
-    /// Periodic axes.
-    pub periodicity: &'a Periodicity<D>,
-    /// Model constants.
-    pub model: &'a Model<D>,
-}
+/// Inputs of the wall pass (fluid entries of the records are read).
+pub use crate::physics::NeighbourPass as WallInputs;
 
 impl<const D: usize> WallInputs<'_, D> {
     fn finish(&self, w: usize, sw: f32, swu: [f32; D], w_k: &[f32], wp_k: &[f32]) -> WallState<D> {

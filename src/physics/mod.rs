@@ -18,6 +18,22 @@ use crate::kernels::WendlandC2;
 use body_force::BodyForce;
 use eos::Eos;
 
+/// What a pass over the neighbour rows reads: the store, the neighbour records, the rows, the
+/// periodic axes and the model. The wall pass ([`crate::boundaries::walls::WallInputs`]) and
+/// the turbulence closure ([`turbulence::GradientInputs`]) are this type under their names.
+pub struct NeighbourPass<'a, const D: usize> {
+    /// The particle store.
+    pub particles: &'a crate::particles::Particles<D>,
+    /// Neighbour records (for the closure: walls completed with their ghost velocity).
+    pub records: &'a [rates::NeighbourRecord<D>],
+    /// Neighbour rows (wall rows hold fluid-like neighbours only).
+    pub neighbours: &'a crate::neighbours::NeighbourList,
+    /// Periodic axes.
+    pub periodicity: &'a crate::neighbours::Periodicity<D>,
+    /// Model constants.
+    pub model: &'a Model<D>,
+}
+
 /// Most phases a case may define (the per-phase wall states are fixed-size arrays).
 pub const MAX_PHASES: usize = 4;
 

@@ -30,8 +30,6 @@
 //! * **time step**: the explicit diffusion limit covers max(ν + ν_t, ν_δ).
 
 use super::rates::{gather_records, NeighbourRecord, MU, VOL};
-use super::Model;
-use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::{Kind, Particles};
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
@@ -134,19 +132,8 @@ fn finish<const D: usize>(sums: &GradientSums<f32, D>) -> [[f64; D]; D] {
     }
 }
 
-/// Inputs of the closure pass.
-pub struct GradientInputs<'a, const D: usize> {
-    /// The particle store.
-    pub particles: &'a Particles<D>,
-    /// Neighbour records, walls completed with their ghost velocity.
-    pub records: &'a [NeighbourRecord<D>],
-    /// Neighbour rows.
-    pub neighbours: &'a NeighbourList,
-    /// Periodic axes.
-    pub periodicity: &'a Periodicity<D>,
-    /// Model constants.
-    pub model: &'a Model<D>,
-}
+/// Inputs of the closure pass (the records' walls completed with their ghost velocity).
+pub use super::NeighbourPass as GradientInputs;
 
 impl<const D: usize> GradientInputs<'_, D> {
     /// Velocity gradient ∇u_i (`[a][c]` = ∂u_a/∂x_c), scalar reference over the unpadded row.
