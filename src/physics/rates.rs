@@ -125,6 +125,25 @@ pub fn gather_records<const D: usize>(
     }
 }
 
+/// r_i − r_j for the eight neighbours `js` of the particle at `xi`, folded to the nearest
+/// periodic image, one array per axis (a padding lane, j = i, gives zero).
+#[inline(always)]
+pub fn gather_deltas<const D: usize>(
+    periodicity: &Periodicity<D>,
+    particles: &Particles<D>,
+    xi: &[f64; D],
+    js: &[u32],
+) -> [[f32; LANES]; D] {
+    let mut dx = [[0.0f32; LANES]; D];
+    for l in 0..LANES {
+        let j = js[l] as usize;
+        for a in 0..D {
+            dx[a][l] = periodicity.delta(xi[a], particles.pos_m[a][j], a) as f32;
+        }
+    }
+    dx
+}
+
 /// Time derivatives of one particle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rate<const D: usize> {
@@ -397,13 +416,7 @@ impl<const D: usize> RateInputs<'_, D> {
         };
         let mut shift = ShiftSums::<Lane, D>::zero();
         for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
-            let mut dx = [[0.0f32; LANES]; D];
-            for l in 0..LANES {
-                let j = js[l] as usize;
-                for a in 0..D {
-                    dx[a][l] = self.periodicity.delta(xi[a], p.pos_m[a][j], a) as f32;
-                }
-            }
+            let dx = gather_deltas(self.periodicity, p, &xi, js);
             let mut rec = gather_records(self.records, js);
             if !self.wall_by_phase.is_empty() && rec.mu.simd_lt(Lane::ZERO).any() {
                 let (mut pj, mut rhoj) = (rec.p.to_array(), rec.rho.to_array());

@@ -29,7 +29,7 @@
 //!   ([`GradientInputs::velocity_gradient_scalar`]), both through [`accumulate`].
 //! * **time step**: the explicit diffusion limit covers max(ν + ν_t, ν_δ).
 
-use super::rates::{gather_records, NeighbourRecord, MU, VOL};
+use super::rates::{gather_deltas, gather_records, NeighbourRecord, MU, VOL};
 use crate::particles::{Kind, Particles};
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
@@ -163,13 +163,7 @@ impl<const D: usize> GradientInputs<'_, D> {
         let own_vel: [Lane; D] = std::array::from_fn(|a| Lane::splat(own.vel(a)));
         let mut sums = GradientSums::<Lane, D>::zero();
         for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
-            let mut dx = [[0.0f32; LANES]; D];
-            for l in 0..LANES {
-                let j = js[l] as usize;
-                for a in 0..D {
-                    dx[a][l] = self.periodicity.delta(xi[a], p.pos_m[a][j], a) as f32;
-                }
-            }
+            let dx = gather_deltas(self.periodicity, p, &xi, js);
             let dx = dx.map(lane);
             let rec = gather_records(self.records, js);
             let mut r2 = dx[0] * dx[0];
