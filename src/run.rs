@@ -158,6 +158,8 @@ pub struct OpenSummary {
     pub particle_count_steady_drift_max: f64,
     /// Largest number of particles beyond a wall surface at one step.
     pub wall_crossings_max: usize,
+    /// The first particle seen beyond a wall (null when none was).
+    pub first_wall_crossing: Option<crate::validation::open_channel::WallCrossing>,
     /// The steady profile's relative L2 errors with each bin's mean compared at the bin
     /// centre (the check compares it at the particles' mean height).
     pub profile_error_at_bin_centres: std::collections::BTreeMap<String, f64>,
@@ -696,6 +698,7 @@ fn run_dim<const D: usize>(
             particle_count_drift_max: m.count_drift_max,
             particle_count_steady_drift_max: m.count_steady_drift_max,
             wall_crossings_max: m.wall_crossings_max,
+            first_wall_crossing: m.first_wall_crossing.clone(),
             profile_error_at_bin_centres: m
                 .steady_profile_errors_at_bin_centres(solver.time_s, &open.totals)
                 .into_iter()

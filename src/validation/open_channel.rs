@@ -152,6 +152,23 @@ struct GradientSums {
     steps: usize,
 }
 
+/// A particle found beyond a wall surface: when, which, where and how fast.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WallCrossing {
+    /// Time of the step after which it was seen [s].
+    pub time_s: f64,
+    /// Stable particle id.
+    pub id: i64,
+    /// Its kind at that step (`fluid`, `buffer`, `outflow`, ...).
+    pub kind: &'static str,
+    /// Its phase index.
+    pub phase: u8,
+    /// Position [m].
+    pub pos_m: Vec<f64>,
+    /// Velocity [m/s].
+    pub vel_m_s: Vec<f64>,
+}
+
 /// Everything observed about an open channel.
 #[derive(Clone, Debug)]
 pub struct OpenMonitor {
@@ -169,6 +186,8 @@ pub struct OpenMonitor {
     pub count_steady_drift_max: f64,
     /// Largest number of particles beyond a wall surface at one step.
     pub wall_crossings_max: usize,
+    /// The first particle found beyond a wall, for the diagnosis.
+    pub first_wall_crossing: Option<WallCrossing>,
     /// Largest |u|/U_in of an outflow particle.
     pub outflow_speed_ratio_max: f64,
     record: Vec<MassRecord>,
@@ -223,6 +242,7 @@ impl OpenMonitor {
             count_drift_max: 0.0,
             count_steady_drift_max: 0.0,
             wall_crossings_max: 0,
+            first_wall_crossing: None,
             outflow_speed_ratio_max: 0.0,
             record: Vec::new(),
             steady: ProfileSums::default(),
@@ -332,6 +352,16 @@ impl OpenMonitor {
             let y = particles.pos_m[1][i];
             if y < y_lo || y > y_hi {
                 crossings += 1;
+                if self.first_wall_crossing.is_none() {
+                    self.first_wall_crossing = Some(WallCrossing {
+                        time_s,
+                        id: particles.id[i],
+                        kind: kind.name(),
+                        phase: particles.phase[i],
+                        pos_m: (0..D).map(|a| particles.pos_m[a][i]).collect(),
+                        vel_m_s: (0..D).map(|a| particles.vel_m_s[a][i] as f64).collect(),
+                    });
+                }
             }
             if kind == Kind::Outflow {
                 let s2: f32 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
