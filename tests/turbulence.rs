@@ -142,3 +142,45 @@ fn bad_closure_constants_are_refused_with_the_key() {
         assert!(err.contains(key), "{err}");
     }
 }
+
+/// CI smoke version of `cases/turbulent_pipe/ratio_3.toml` (issue #5): the case file with
+/// the stability map's coarse overrides (D/dx = 20, `cases/studies/stability_turbulent.toml`)
+/// to t = 0.2 s, half a flow-through of the fluid region, δ-LES on. It must complete with no
+/// particle beyond a wall, the outflow zone within the paper's 1.5 U_in (Fig. 6), and the
+/// particle count steady; the mass balance is not judged, the run is still the start-up.
+#[test]
+fn coarse_ratio_3_turbulent_pipe_runs_stably() {
+    let case = common::repo().join("cases/turbulent_pipe/ratio_3.toml");
+    let out = common::unique_dir("turbulence", "smoke3");
+    let (case_s, out_s) = (case.display().to_string(), out.display().to_string());
+    let mut args = vec!["run", &case_s, "--out", &out_s, "--quiet", "--threads", "1"];
+    for s in [
+        "particles.spacing_m=0.01",
+        "open_boundary.outflow_length_m=0.05",
+        "domain.upper_m=[1.05,0.2]",
+        "time.end_s=0.2",
+        "time.output_interval_s=0.2",
+        "validation.steady_from_s=0.1",
+        "output.snapshots=false",
+        "output.charts=false",
+    ] {
+        args.extend(["--set", s]);
+    }
+    common::pipesph(&args).expect_code(0);
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(summary["status"], "completed", "{text}");
+    let open = &summary["open_boundary"];
+    assert_eq!(open["wall_crossings_max"].as_u64(), Some(0), "{open:#}");
+    assert!(open["first_wall_crossing"].is_null(), "{open:#}");
+    let speed = open["outflow_speed_ratio_max"].as_f64().unwrap();
+    assert!(
+        speed > 0.5 && speed <= 1.5,
+        "outflow max |u|/U_in = {speed}"
+    );
+    let drift = open["particle_count_steady_drift_max"].as_f64().unwrap();
+    assert!(drift < 0.01, "particle count drift {drift}");
+    let rms = open["pressure_fluctuation_rms_pa"].as_f64().unwrap();
+    assert!(rms.is_finite() && rms > 0.0, "pressure fluctuation {rms}");
+    let _ = std::fs::remove_dir_all(&out);
+}
