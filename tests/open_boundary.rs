@@ -514,3 +514,33 @@ fn open_boundary_runs_are_bit_identical_for_one_and_two_threads() {
         "the state depends on the thread count"
     );
 }
+
+#[test]
+fn an_outflow_shift_never_carries_a_particle_through_a_wall() {
+    let s = coarse();
+    let b = &s.open.as_ref().unwrap().boundary;
+    let (lo, hi) = (b.y0_m + 0.5 * b.dx_m, b.y0_m + b.height_m - 0.5 * b.dx_m);
+    let mid = b.y0_m + 0.5 * b.height_m;
+    // In the bulk a shift passes untouched, either way.
+    for dy in [-0.1 * b.dx_m, 0.1 * b.dx_m] {
+        assert_eq!(b.transverse_shift_clear_of_walls(mid, dy), dy);
+    }
+    // Next to a wall it stops at Δx/2 from it, and it never pushes further in from nearer.
+    let near_lo = lo + 0.05 * b.dx_m;
+    let cut = b.transverse_shift_clear_of_walls(near_lo, -0.2 * b.dx_m);
+    assert!((near_lo + cut - lo).abs() < 1e-12, "{cut}");
+    assert_eq!(
+        b.transverse_shift_clear_of_walls(lo - 0.1 * b.dx_m, -0.1 * b.dx_m),
+        0.0
+    );
+    assert_eq!(
+        b.transverse_shift_clear_of_walls(hi + 0.1 * b.dx_m, 0.1 * b.dx_m),
+        0.0
+    );
+    // Away from the wall it may still move, back into the channel.
+    let back = 0.1 * b.dx_m;
+    assert_eq!(
+        b.transverse_shift_clear_of_walls(lo - 0.1 * b.dx_m, back),
+        back
+    );
+}

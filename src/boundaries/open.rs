@@ -248,6 +248,20 @@ impl OpenBoundary {
         gap <= v_m_s.abs() * to_outlet_s
     }
 
+    /// The transverse shift `dy_m` of an outflow particle at height `y_m`, cut so that it
+    /// ends no nearer than Δx/2 to a wall (never towards a wall it is already nearer than
+    /// that). A frozen particle feels no wall pressure, so nothing else would stop the
+    /// shift's drift through a wall in the few steps before the outlet.
+    pub fn transverse_shift_clear_of_walls(&self, y_m: f64, dy_m: f64) -> f64 {
+        let margin = 0.5 * self.dx_m;
+        let (lo, hi) = (self.y0_m + margin, self.y0_m + self.height_m - margin);
+        if dy_m < 0.0 {
+            dy_m.max((lo - y_m).min(0.0))
+        } else {
+            dy_m.min((hi - y_m).max(0.0))
+        }
+    }
+
     /// Lattice row (of `rows` across the channel) holding height `y_m`.
     pub fn row_of(&self, y_m: f64, rows: usize) -> usize {
         (((y_m - self.y0_m) / self.dx_m).floor().max(0.0) as usize).min(rows - 1)
@@ -657,6 +671,13 @@ impl<const D: usize> OpenState<D> {
             .map(|(i, s)| {
                 if particles.kind[i] == outflow {
                     s.dr[0] *= self.boundary.outflow_shift_factor(particles.pos_m[0][i]) as f32;
+                    if D > 1 {
+                        let y = particles.pos_m[1][i];
+                        s.dr[1] = self
+                            .boundary
+                            .transverse_shift_clear_of_walls(y, s.dr[1] as f64)
+                            as f32;
+                    }
                     s.du = [0.0; D];
                     s.dp = 0.0;
                 }
