@@ -8,12 +8,62 @@ Reads DIR/sweep.json and each run's summary.json and prints, in markdown:
      inflow, the buffer and the first diameter (steady window, Pa) and the largest outflow
      |u|/U_in over the run, with the wall crossings.
 
+  3. with h5py and numpy installed, the same pressure fluctuation split by zone (inflow,
+     buffer, first diameter), recomputed from the snapshots of the steady window: each
+     non-wall particle's deviation from the mean of its 2 dx Eulerian cell at that instant.
+
+  4. with h5py, the oscillation in time of each zone's mean pressure: the standard deviation
+     over the steady window of the per-step zone means in DIR/runs/*/series.h5 (acoustic
+     waves and level drift, where table 3 is the particle-scale noise).
+
 Usage: python3 cases/studies/turbulent_metrics.py DIR   (DIR the sweep's output folder)
-Only the standard library is needed.
+Tables 1 and 2 need only the standard library.
 """
 import json
 import pathlib
 import sys
+import tomllib
+
+try:
+    import h5py
+    import numpy as np
+except ImportError:
+    h5py = None
+
+WALL_KIND = 1  # particle kind code of a wall (README "Output")
+ZONES = ("inflow", "buffer", "first diameter")
+
+
+def zone_noise(run_dir, summary):
+    """RMS pressure fluctuation per zone [Pa] over the snapshots of the steady window."""
+    ob = summary.get("open_boundary")
+    if h5py is None or not ob:
+        return None
+    case = tomllib.loads((run_dir / "case.toml").read_text())
+    x_in0, x_in1, x_b1 = ob["zones_m"][:3]
+    dx = case["particles"]["spacing_m"]
+    lower, upper = case["domain"]["lower_m"], case["domain"]["upper_m"]
+    height = upper[1] - lower[1]
+    t0 = case["validation"]["steady_from_s"]
+    edges = (x_in0, x_in1, x_b1, x_b1 + height)
+    cell = 2.0 * dx
+    dev2, n = np.zeros(3), np.zeros(3)
+    for f in sorted((run_dir / "particles").glob("*.h5part")):
+        g = h5py.File(f, "r")["Step#0"]
+        if g.attrs["TimeValue"] < t0 - 1e-9:
+            continue
+        x, y, k, p = g["x"][:], g["y"][:], g["kind"][:], g["p"][:].astype(float)
+        m = (k != WALL_KIND) & (x >= x_in0) & (x < edges[3])
+        x, y, p = x[m], y[m], p[m]
+        key = ((x - x_in0) // cell).astype(int) * 100000 + ((y - lower[1]) // cell).astype(int)
+        _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        mean = np.bincount(inv, weights=p) / cnt
+        d2 = (p - mean[inv]) ** 2
+        zone = np.searchsorted(edges[1:3], x, side="right")
+        for z in range(3):
+            dev2[z] += d2[zone == z].sum()
+            n[z] += (zone == z).sum()
+    return [float(np.sqrt(dev2[z] / n[z])) if n[z] else float("nan") for z in range(3)]
 
 # Kinds of failure, from the checks a completed run failed (README "Stability map").
 CHECK_KIND = {
@@ -41,6 +91,19 @@ def outcome(run, summary):
         worst = max(v["value"] for v in run["validation"] if v["name"] in mass)
         text += f" (mass balance {100 * worst:.1f} %)"
     return text
+
+
+def zone_oscillation(run_dir, summary):
+    """Std over the steady window of each zone's mean pressure, from the series [Pa]."""
+    path = run_dir / "series.h5"
+    if h5py is None or not path.exists() or not summary.get("open_boundary"):
+        return None
+    case = tomllib.loads((run_dir / "case.toml").read_text())
+    g = h5py.File(path, "r")["open_boundary"]
+    t = g["time_s"][:]
+    steady = t >= case["validation"]["steady_from_s"]
+    cols = ("p_mean_pa_inflow", "p_mean_pa_buffer", "p_mean_pa_first_height")
+    return [float(np.std(g[c][:][steady])) if steady.any() else float("nan") for c in cols]
 
 
 def main():
@@ -76,6 +139,30 @@ def main():
             row.append(f"{ob['pressure_fluctuation_rms_pa']:.1f} / "
                        f"{ob['outflow_speed_ratio_max']:.3f} / {ob['wall_crossings_max']}")
         print(f"| {m} | " + " | ".join(row) + f" | {wall:.0f} |")
+    if h5py is None:
+        return
+    print()
+    print(f"| {axes[0]} | " + " | ".join(
+        f"1:{r} p' RMS [Pa]: " + " / ".join(ZONES) for r in ratios) + " |")
+    print("|---|" + "---|" * len(ratios))
+    for m in methods:
+        row = []
+        for r in ratios:
+            run, s = cells.get((m, r), ({}, {}))
+            z = zone_noise(out / run["run_dir"], s) if s else None
+            row.append(" / ".join(f"{v:.1f}" for v in z) if z else "—")
+        print(f"| {m} | " + " | ".join(row) + " |")
+    print()
+    print(f"| {axes[0]} | " + " | ".join(
+        f"1:{r} std of zone-mean p [Pa]: " + " / ".join(ZONES) for r in ratios) + " |")
+    print("|---|" + "---|" * len(ratios))
+    for m in methods:
+        row = []
+        for r in ratios:
+            run, s = cells.get((m, r), ({}, {}))
+            z = zone_oscillation(out / run["run_dir"], s) if s else None
+            row.append(" / ".join(f"{v:.0f}" for v in z) if z else "—")
+        print(f"| {m} | " + " | ".join(row) + " |")
 
 
 if __name__ == "__main__":
