@@ -27,7 +27,8 @@
 //! [`particles::Particles`]; pair sums are SIMD ([`simd`]) with scalar references, threads by
 //! rayon with owner-computes loops (results are bit-identical for any thread count).
 //! [`sweep`] runs one case over a grid of overrides (parameter studies) and tabulates the
-//! outcomes; [`plot`] draws one snapshot of a run as a particle image.
+//! outcomes; [`speed_accuracy`] charts the validation error of finished sweeps against their
+//! wall time; [`plot`] draws one snapshot of a run as a particle image.
 
 // Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
 #![allow(rustdoc::broken_intra_doc_links)]
@@ -47,5 +48,6 @@ pub mod run;
 pub mod setup;
 pub mod simd;
 pub mod solver;
+pub mod speed_accuracy;
 pub mod sweep;
 pub mod validation;

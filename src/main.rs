@@ -11,12 +11,17 @@
 //! unreadable run directory or snapshot, an unknown field, a time beyond the snapshots, a bad
 //! range, and an output path that cannot be written too. Each of them is a problem with an
 //! argument the user gave, unlike `run`'s mid-run I/O failures (1).
+//!
+//! `chart speed-accuracy` exits 0 when both images were written and 2 for every failure (a
+//! missing or malformed `sweep.json`, an unknown axis or entry, an output path that cannot be
+//! written), as `plot` does.
 
 use clap::{Args, Parser, Subcommand};
 use pipesph::case::{self, CaseError};
 use pipesph::plot::{self, Field, PlotOptions};
 use pipesph::report;
 use pipesph::run::{self, Progress, RunError, RunOptions};
+use pipesph::speed_accuracy;
 use pipesph::sweep::{self, RunRecord, Status, SweepOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -60,6 +65,60 @@ enum Command {
     Sweep(SweepArgs),
     /// Draw one snapshot of a run as a particle image (PNG and SVG) with a colour key.
     Plot(PlotArgs),
+    /// Draw a chart from finished sweeps (PNG and SVG).
+    #[command(subcommand)]
+    Chart(ChartCommand),
+}
+
+/// The charts of `pipesph chart`.
+#[derive(Subcommand, Debug)]
+enum ChartCommand {
+    /// Validation error against wall time, log-log: one curve per sweep (and per combination
+    /// of its other axes), points labelled by resolution.
+    SpeedAccuracy(SpeedAccuracyArgs),
+}
+
+/// The options of `pipesph chart speed-accuracy`.
+#[derive(Args, Debug)]
+struct SpeedAccuracyArgs {
+    /// Output folders of `pipesph sweep` (each holds a sweep.json).
+    #[arg(required = true, value_name = "SWEEP_DIR")]
+    sweep_dirs: Vec<PathBuf>,
+    /// Output file stem: writes STEM.png and STEM.svg.
+    #[arg(long, value_name = "STEM")]
+    out: PathBuf,
+    /// Validation entry to chart (`*` matches any text; the largest match counts): once for
+    /// every sweep or once per sweep, in order (default: each study's chart.cell_entry).
+    #[arg(long = "entry", value_name = "PATTERN")]
+    entries: Vec<String>,
+    /// The axis whose labels mark the points (default: the axis named `resolution`, else the
+    /// first axis).
+    #[arg(long, value_name = "NAME")]
+    resolution_axis: Option<String>,
+    /// Chart title (default: from the study names).
+    #[arg(long, value_name = "TEXT")]
+    title: Option<String>,
+}
+
+fn speed_accuracy_command(args: SpeedAccuracyArgs) -> ExitCode {
+    let options = speed_accuracy::Options {
+        entries: args.entries,
+        resolution_axis: args.resolution_axis,
+        title: args.title,
+    };
+    match speed_accuracy::speed_accuracy(&args.sweep_dirs, &args.out, &options) {
+        Ok(done) => {
+            for note in &done.curves.notes {
+                eprintln!("note: {note}");
+            }
+            print!("{}", speed_accuracy::table(&done.curves.curves));
+            images_written(&done.png, &done.svg)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
 }
 
 /// The options of `pipesph plot`.
@@ -125,15 +184,20 @@ fn plot_command(args: PlotArgs) -> ExitCode {
                 ),
                 None => println!("particles: {}", done.particles),
             }
-            println!("png: {}", done.png.display());
-            println!("svg: {}", done.svg.display());
-            ExitCode::SUCCESS
+            images_written(&done.png, &done.svg)
         }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(EXIT_BAD_INPUT)
         }
     }
+}
+
+/// Prints the two image paths (the last lines of `plot` and `chart`); success.
+fn images_written(png: &std::path::Path, svg: &std::path::Path) -> ExitCode {
+    println!("png: {}", png.display());
+    println!("svg: {}", svg.display());
+    ExitCode::SUCCESS
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
@@ -232,6 +296,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Sweep(args) => sweep_command(args),
         Command::Plot(args) => plot_command(args),
+        Command::Chart(ChartCommand::SpeedAccuracy(args)) => speed_accuracy_command(args),
         Command::Check { case, overrides } => match load(&case, &overrides) {
             Ok(resolved) => {
                 print!("{}", report::describe(&resolved));

@@ -254,6 +254,7 @@ pub fn poiseuille_chart(
                 .collect(),
             style: Style::Line,
             color,
+            marker: None,
         });
         series.push(Series {
             label: format!("SPH, t = {t:.3} s"),
@@ -263,6 +264,7 @@ pub fn poiseuille_chart(
                 .collect(),
             style: Style::Markers,
             color,
+            marker: None,
         });
     }
     let panel = Panel {
@@ -314,6 +316,7 @@ pub fn co_current_chart<const D: usize>(
             points: analytic[k].clone(),
             style: Style::Line,
             color: Some(palette[k]),
+            marker: None,
         });
         series.push(Series {
             label: format!("{name}, SPH"),
@@ -323,6 +326,7 @@ pub fn co_current_chart<const D: usize>(
                 .collect(),
             style: Style::Markers,
             color: Some(palette[k]),
+            marker: None,
         });
     }
     let ratio = case.phases[0].rest_density_kg_m3 / case.phases[1].rest_density_kg_m3;
@@ -366,6 +370,7 @@ pub fn hydrostatic_chart<const D: usize>(
         points: analytic,
         style: Style::Line,
         color: Some([0, 0, 0]),
+        marker: None,
     }];
     let colours: [[u8; 3]; 2] = [[0, 114, 178], [213, 94, 0]];
     for (k, phase) in [reference.heavy, reference.light].into_iter().enumerate() {
@@ -382,6 +387,7 @@ pub fn hydrostatic_chart<const D: usize>(
                 .collect(),
             style: Style::Markers,
             color: Some(colours[k]),
+            marker: None,
         });
     }
     let panel = Panel {

@@ -22,7 +22,8 @@
 //! [chart]                                        # optional
 //! x_axis = "smoothing_length_ratio"              # default: the last axis
 //! cell_entry = "poiseuille_steady_max"           # value in a completed run's cell (default:
-//!                                                # the run's largest validation value)
+//!                                                # the run's largest validation value; `*`
+//!                                                # matches any text, the largest match counts)
 //! ```
 //!
 //! Unknown keys are rejected. Every override uses the `--set KEY=VALUE` syntax
@@ -146,7 +147,7 @@ pub enum SweepError {
 }
 
 /// One value of an axis: its label and its overrides.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AxisValue {
     /// Label (column text in `sweep.csv`, part of the run folder's name).
     pub label: String,
@@ -155,7 +156,7 @@ pub struct AxisValue {
 }
 
 /// A named axis of the grid.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Axis {
     /// Name (column header in `sweep.csv`).
     pub name: String,
@@ -184,8 +185,9 @@ pub struct Study {
     pub axes: Vec<Axis>,
     /// Axis drawn along the chart's x (index into `axes`).
     pub chart_x_axis: usize,
-    /// Validation entry whose value a completed run's cell shows (`chart.cell_entry`; default:
-    /// the largest validation value of the run, whatever its metric).
+    /// Validation entry whose value a completed run's cell shows (`chart.cell_entry`, a
+    /// pattern of [`entry_value`]; default: the largest validation value of the run, whatever
+    /// its metric).
     pub chart_cell_entry: Option<String>,
 }
 
@@ -203,7 +205,7 @@ pub struct GridPoint {
 }
 
 /// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Reached the end time.
@@ -240,6 +242,45 @@ pub struct ValidationResult {
     pub tolerance: f64,
     /// `value <= tolerance`.
     pub passed: bool,
+}
+
+/// Whether validation entry `name` matches `pattern`, in which `*` stands for any run of
+/// characters (none included) and every other character for itself.
+///
+/// ```
+/// use pipesph::sweep::entry_matches;
+/// assert!(entry_matches("co_current_*_steady_max", "co_current_water_steady_max"));
+/// assert!(entry_matches("open_profile", "open_profile"));
+/// assert!(!entry_matches("open_profile", "open_profile_phase0"));
+/// assert!(entry_matches("*", "anything"));
+/// ```
+pub fn entry_matches(pattern: &str, name: &str) -> bool {
+    let mut parts = pattern.split('*');
+    let first = parts.next().unwrap_or("");
+    let Some(mut rest) = name.strip_prefix(first) else {
+        return false;
+    };
+    let tail: Vec<&str> = parts.collect();
+    let Some((last, middle)) = tail.split_last() else {
+        return rest.is_empty();
+    };
+    for part in middle {
+        match rest.find(part) {
+            Some(at) => rest = &rest[at + part.len()..],
+            None => return false,
+        }
+    }
+    rest.len() >= last.len() && rest.ends_with(last)
+}
+
+/// The value of validation entry `pattern` ([`entry_matches`]; `*` matches any text): the
+/// largest over the entries it matches, None when it matches none.
+pub fn entry_value(validation: &[ValidationResult], pattern: &str) -> Option<f64> {
+    validation
+        .iter()
+        .filter(|v| entry_matches(pattern, &v.name))
+        .map(|v| v.value)
+        .reduce(f64::max)
 }
 
 /// JSON writes non-finite numbers as `null`: read them back as +∞ (never acceptable).
@@ -348,11 +389,7 @@ impl RunRecord {
     /// `entry` (or the largest validation value without one).
     pub fn cell_text(&self, entry: Option<&str>) -> String {
         let value = match entry {
-            Some(name) => self
-                .validation
-                .iter()
-                .find(|v| v.name == name)
-                .map(|v| v.value),
+            Some(pattern) => entry_value(&self.validation, pattern),
             None => self.max_validation_error,
         };
         match (self.status, &self.failure, value) {
@@ -1117,7 +1154,7 @@ pub fn csv(study: &Study, records: &[RunRecord]) -> String {
     s
 }
 
-/// `sweep.json`: the study (name, files, axes) and the records.
+/// `sweep.json`: the study (name, files, axes, chart settings) and the records.
 pub fn json(study: &Study, records: &[RunRecord]) -> serde_json::Value {
     serde_json::json!({
         "study": study.name,
@@ -1127,6 +1164,10 @@ pub fn json(study: &Study, records: &[RunRecord]) -> serde_json::Value {
         "set": study.set,
         "axes": study.axes,
         "validation_names": validation_names(records),
+        "chart": {
+            "x_axis": study.axes.get(study.chart_x_axis).map(|a| a.name.as_str()),
+            "cell_entry": study.chart_cell_entry,
+        },
         "runs": records,
     })
 }
@@ -1234,6 +1275,25 @@ mod tests {
         let unique: HashSet<&Vec<usize>> = g.iter().collect();
         assert_eq!(unique.len(), g.len());
         assert!(grid(&[2, 0, 3]).is_empty());
+    }
+
+    #[test]
+    fn entry_patterns_match_with_stars() {
+        for (pattern, name, expected) in [
+            ("open_profile", "open_profile", true),
+            ("open_profile", "open_profile_phase0", false),
+            ("open_*", "open_profile", true),
+            ("*_steady_max", "co_current_water_steady_max", true),
+            ("*_steady_max", "poiseuille_transient_max", false),
+            ("a*b*c", "abc", true),
+            ("a*b*c", "axxbyyc", true),
+            ("a*b*c", "acb", false),
+            ("a*a", "a", false),
+            ("*", "", true),
+            ("", "x", false),
+        ] {
+            assert_eq!(entry_matches(pattern, name), expected, "{pattern} ~ {name}");
+        }
     }
 
     #[test]
@@ -1384,6 +1444,8 @@ mod tests {
         assert_eq!(records[0].outcome(), Outcome::OutOfTolerance);
         assert_eq!(records[0].cell_text(None), "2.00e-1");
         assert_eq!(records[0].cell_text(Some("v0")), "5.00e-2");
+        assert_eq!(records[0].cell_text(Some("v*")), "2.00e-1");
+        assert_eq!(records[0].cell_text(Some("w*")), "completed");
         assert_eq!(records[1].cell_text(None), "invalid");
     }
 

@@ -88,6 +88,9 @@ pub struct Series {
     pub style: Style,
     /// None → automatic palette colour by index
     pub color: Option<[u8; 3]>,
+    /// Marker shape by index into the cycle circle, square, triangle, diamond, inverted
+    /// triangle, cross; None → the next shape among the series drawn with markers.
+    pub marker: Option<usize>,
 }
 
 impl Series {
@@ -98,12 +101,19 @@ impl Series {
             points,
             style,
             color: None,
+            marker: None,
         }
     }
 
     /// The same series drawn in `rgb`.
     pub fn with_color(mut self, rgb: [u8; 3]) -> Series {
         self.color = Some(rgb);
+        self
+    }
+
+    /// The same series with marker shape `index` of the cycle (see [`Series::marker`]).
+    pub fn with_marker(mut self, index: usize) -> Series {
+        self.marker = Some(index);
         self
     }
 }
@@ -1092,7 +1102,8 @@ impl Mapped {
 }
 
 /// Maps every series to pixels. Colours follow the series index; marker shapes follow the
-/// index among the series that have markers, so those get distinct shapes first.
+/// index among the series that have markers, so those get distinct shapes first (unless a
+/// series sets its colour or marker).
 fn map_series(panel: &Panel, xa: &Axis, ya: &Axis) -> Vec<Mapped> {
     let mut with_markers = 0;
     panel
@@ -1100,7 +1111,7 @@ fn map_series(panel: &Panel, xa: &Axis, ya: &Axis) -> Vec<Mapped> {
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let shape = SHAPES[with_markers % SHAPES.len()];
+            let shape = SHAPES[s.marker.unwrap_or(with_markers) % SHAPES.len()];
             if matches!(s.style, Style::Markers | Style::LineAndMarkers) {
                 with_markers += 1;
             }
@@ -2909,6 +2920,30 @@ mod tests {
         let io: io::Error = e.into();
         assert!(io.to_string().contains("x.png"));
         let _ = fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn log_axes_map_equal_ratios_to_equal_pixel_steps() {
+        let a = Axis {
+            scale: Scale::Log10,
+            lo: -1.0,
+            hi: 2.0,
+            p0: 100.0,
+            p1: 400.0,
+        };
+        assert_eq!(a.px(0.1), Some(100.0));
+        assert_eq!(a.px(1.0), Some(200.0));
+        assert_eq!(a.px(100.0), Some(400.0));
+        assert!((a.px(10f64.sqrt()).unwrap() - 250.0).abs() < 1e-9);
+        assert_eq!(a.px(0.0), None);
+        assert_eq!(a.px(-1.0), None);
+        // A vertical axis runs from the bottom (p0) up.
+        let v = Axis {
+            p0: 500.0,
+            p1: 200.0,
+            ..a
+        };
+        assert_eq!(v.px(1.0), Some(400.0));
     }
 
     #[test]

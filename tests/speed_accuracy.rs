@@ -1,0 +1,410 @@
+//! End-to-end tests of `pipesph chart speed-accuracy`: PNG and SVG from synthetic sweep tables
+//! and from a tiny real sweep; the log–log placement of the points (read back from the SVG);
+//! runs left out with a note; exit status 2 with the file and key named for bad input.
+//!
+//! Run in release (`cargo test --release --test speed_accuracy`): the real sweep is two
+//! Poiseuille runs of a few hundred steps.
+
+mod common;
+
+use common::{pipesph, repo, Run};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+const EXIT_OK: i32 = 0;
+const EXIT_BAD_INPUT: i32 = 2;
+/// The first bytes of every PNG file.
+const PNG_SIGNATURE: &[u8] = b"\x89PNG\r\n\x1a\n";
+
+fn unique_dir(tag: &str) -> PathBuf {
+    common::unique_dir("speed_accuracy", tag)
+}
+
+fn path_str(p: &Path) -> String {
+    p.to_string_lossy().into_owned()
+}
+
+/// A run of a synthetic `sweep.json`: labels, status, one validation entry per `(name,
+/// value)`, wall time.
+fn run(labels: &[&str], status: &str, entries: &[(&str, f64)], wall_time_s: f64) -> Value {
+    let validation: Vec<Value> = entries
+        .iter()
+        .map(|(name, value)| json!({"name": name, "value": value, "tolerance": 0.01, "passed": *value <= 0.01}))
+        .collect();
+    json!({
+        "labels": labels,
+        "overrides": [],
+        "run_dir": format!("runs/{}", labels.join("__")),
+        "status": status,
+        "failure": null,
+        "message": null,
+        "validation": validation,
+        "max_validation_error": entries.iter().map(|e| e.1).reduce(f64::max),
+        "wall_time_s": wall_time_s,
+        "steps": 100,
+        "particle_steps_per_second": 1.0e6,
+    })
+}
+
+/// A synthetic sweep table: `axes` as (name, labels), the chart's cell entry, the runs.
+fn sweep_table(
+    study: &str,
+    axes: &[(&str, &[&str])],
+    cell_entry: Option<&str>,
+    runs: Vec<Value>,
+) -> Value {
+    let axes: Vec<Value> = axes
+        .iter()
+        .map(|(name, labels)| {
+            json!({
+                "name": name,
+                "values": labels.iter().map(|l| json!({"label": l, "set": [format!("time.end_s={l}")]})).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({
+        "study": study,
+        "description": null,
+        "study_file": "study.toml",
+        "base_case": "case.toml",
+        "set": [],
+        "axes": axes,
+        "validation_names": [],
+        "chart": {"x_axis": null, "cell_entry": cell_entry},
+        "runs": runs,
+    })
+}
+
+/// Writes `table` as `DIR/sweep.json` into a fresh folder; returns the folder.
+fn write_sweep(tag: &str, table: &Value) -> PathBuf {
+    let dir = unique_dir(tag);
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    let text = serde_json::to_string_pretty(table).unwrap();
+    std::fs::write(dir.join("sweep.json"), text).unwrap();
+    dir
+}
+
+fn chart(dirs: &[&Path], out: &Path, extra: &[&str]) -> Run {
+    let dirs: Vec<String> = dirs.iter().map(|d| path_str(d)).collect();
+    let out = path_str(out);
+    let mut args = vec!["chart", "speed-accuracy"];
+    args.extend(dirs.iter().map(String::as_str));
+    args.extend(["--out", out.as_str()]);
+    args.extend_from_slice(extra);
+    pipesph(&args)
+}
+
+fn assert_images(stem: &Path) -> String {
+    let png = std::fs::read(stem.with_extension("png"))
+        .unwrap_or_else(|e| panic!("{}.png: {e}", stem.display()));
+    assert!(
+        png.len() > 1000 && png.starts_with(PNG_SIGNATURE),
+        "not a PNG"
+    );
+    let svg = std::fs::read_to_string(stem.with_extension("svg"))
+        .unwrap_or_else(|e| panic!("{}.svg: {e}", stem.display()));
+    assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
+    svg
+}
+
+/// A two-axis study (resolution × option) and a one-axis study, with different entries.
+fn two_studies() -> (PathBuf, PathBuf) {
+    let mut runs = Vec::new();
+    for (k, res) in ["10", "20", "40"].into_iter().enumerate() {
+        let t = 10f64.powi(k as i32);
+        for (opt, f) in [("fast", 0.5), ("fine", 2.0)] {
+            runs.push(run(
+                &[res, opt],
+                "completed",
+                &[
+                    ("profile_water", 0.02 / t / f),
+                    ("profile_air", 0.01 / t / f),
+                ],
+                t * f,
+            ));
+        }
+    }
+    let a = write_sweep(
+        "two_axes",
+        &sweep_table(
+            "speed_accuracy_alpha",
+            &[
+                ("resolution", &["10", "20", "40"]),
+                ("option", &["fast", "fine"]),
+            ],
+            Some("profile_*"),
+            runs,
+        ),
+    );
+    let b = write_sweep(
+        "one_axis",
+        &sweep_table(
+            "speed_accuracy_beta",
+            &[("particles_across", &["16", "32"])],
+            None,
+            vec![
+                run(
+                    &["16"],
+                    "completed",
+                    &[("open_profile", 0.03), ("open_count", 9.0)],
+                    2.0,
+                ),
+                run(&["32"], "diverged", &[], 5.0),
+            ],
+        ),
+    );
+    (a, b)
+}
+
+#[test]
+fn charts_synthetic_sweeps_with_a_curve_per_study_and_option() {
+    let (a, b) = two_studies();
+    let out = unique_dir("out").join("fig");
+    let r = chart(
+        &[&a, &b],
+        &out,
+        &["--entry", "profile_*", "--entry", "open_profile"],
+    );
+    r.expect_code(EXIT_OK);
+    let svg = assert_images(&out);
+    // Curve names: the study less the shared prefix, then the option; the prefix in the title.
+    for text in [
+        "alpha, fast",
+        "alpha, fine",
+        ">beta<",
+        "speed_accuracy: validation error",
+    ] {
+        assert!(svg.contains(text), "SVG lacks {text}");
+    }
+    assert!(
+        svg.contains("point labels: resolution / particles_across"),
+        "axis names"
+    );
+    for label in [">10<", ">20<", ">40<", ">16<"] {
+        assert!(svg.contains(label), "SVG lacks the point label {label}");
+    }
+    // The table: the largest matching entry (water's), the diverged run noted, not drawn.
+    assert!(
+        r.stdout
+            .contains("| speed_accuracy_alpha | 40 | fine | profile_* | 1.000e-4 | 200.00 |"),
+        "{}",
+        r.describe()
+    );
+    assert!(
+        r.stdout
+            .contains("| speed_accuracy_beta | 16 | - | open_profile | 3.000e-2 | 2.00 |"),
+        "{}",
+        r.describe()
+    );
+    assert!(!r.stdout.contains("| 32 |"), "{}", r.describe());
+    assert!(
+        r.stderr.contains("note:") && r.stderr.contains("diverged"),
+        "{}",
+        r.describe()
+    );
+    assert!(r
+        .stdout
+        .contains(&format!("png: {}", path_str(&out.with_extension("png")))));
+}
+
+#[test]
+fn the_studys_cell_entry_is_the_default_and_else_the_largest_value() {
+    let (a, b) = two_studies();
+    let out = unique_dir("default_entry").join("fig");
+    let r = chart(&[&a, &b], &out, &[]);
+    r.expect_code(EXIT_OK);
+    assert_images(&out);
+    assert!(
+        r.stdout.contains("| 40 | fine | profile_* | 1.000e-4 |"),
+        "{}",
+        r.describe()
+    );
+    // The second study names no entry: its largest value (the count, 9).
+    assert!(
+        r.stdout
+            .contains("| 16 | - | max_validation_error | 9.000e0 |"),
+        "{}",
+        r.describe()
+    );
+}
+
+/// The points of the first data polyline of the SVG (clipped to the plot).
+fn first_curve(svg: &str) -> Vec<(f64, f64)> {
+    let line = svg
+        .lines()
+        .find(|l| l.starts_with("<polyline") && l.contains("clip-path=\"url(#plot0)\""))
+        .expect("no data polyline in the SVG");
+    let points = line
+        .split("points=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
+    points
+        .split_whitespace()
+        .map(|p| {
+            let (x, y) = p.split_once(',').unwrap();
+            (x.parse().unwrap(), y.parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn points_sit_on_log_log_axes() {
+    // Wall times 1, 10, 1000 s; errors 1e-1, 1e-2, 1e-4: one decade, then two, on both axes.
+    let runs = vec![
+        run(&["a"], "completed", &[("e", 1e-1)], 1.0),
+        run(&["b"], "completed", &[("e", 1e-2)], 10.0),
+        run(&["c"], "completed", &[("e", 1e-4)], 1000.0),
+    ];
+    let dir = write_sweep(
+        "loglog",
+        &sweep_table(
+            "loglog",
+            &[("resolution", &["a", "b", "c"])],
+            Some("e"),
+            runs,
+        ),
+    );
+    let out = unique_dir("loglog_out").join("fig");
+    chart(&[&dir], &out, &[]).expect_code(EXIT_OK);
+    let pts = first_curve(&assert_images(&out));
+    assert_eq!(pts.len(), 3, "{pts:?}");
+    let (dx1, dx2) = (pts[1].0 - pts[0].0, pts[2].0 - pts[1].0);
+    let (dy1, dy2) = (pts[1].1 - pts[0].1, pts[2].1 - pts[1].1);
+    // Longer runs to the right, smaller errors lower (SVG y grows downwards).
+    assert!(dx1 > 50.0 && dy1 > 50.0, "{pts:?}");
+    // Equal pixels per decade: the two-decade step is twice the one-decade step.
+    assert!(
+        (dx2 / dx1 - 2.0).abs() < 0.01,
+        "x is not logarithmic: {pts:?}"
+    );
+    assert!(
+        (dy2 / dy1 - 2.0).abs() < 0.01,
+        "y is not logarithmic: {pts:?}"
+    );
+}
+
+#[test]
+fn charts_a_tiny_real_sweep() {
+    let dir = unique_dir("real");
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = repo().join("cases").join("poiseuille_2d.toml");
+    let study = dir.join("study.toml");
+    std::fs::write(
+        &study,
+        format!(
+            r#"name = "tiny_poiseuille"
+base_case = "{}"
+set = ["time.end_s=0.2", "time.output_interval_s=0.1", "validation.steady_from_s=0.1"]
+[[axis]]
+name = "resolution"
+values = [
+    {{ label = "8", set = ["particles.spacing_m=1.25e-4", "domain.upper_m=[1.0e-3, 1.0e-3]"] }},
+    {{ label = "10", set = ["particles.spacing_m=1.0e-4", "domain.upper_m=[8.0e-4, 1.0e-3]"] }},
+]
+[chart]
+cell_entry = "poiseuille_steady_max"
+"#,
+            path_str(&base).replace('\\', "/")
+        ),
+    )
+    .unwrap();
+    let sweep_dir = dir.join("sweep");
+    pipesph(&[
+        "sweep",
+        &path_str(&study),
+        "--out",
+        &path_str(&sweep_dir),
+        "--threads",
+        "1",
+        "--quiet",
+    ])
+    .expect_code(EXIT_OK);
+    let table: Value =
+        serde_json::from_str(&std::fs::read_to_string(sweep_dir.join("sweep.json")).unwrap())
+            .unwrap();
+    assert_eq!(table["chart"]["cell_entry"], "poiseuille_steady_max");
+    let out = dir.join("chart");
+    let r = chart(&[&sweep_dir], &out, &[]);
+    r.expect_code(EXIT_OK);
+    let svg = assert_images(&out);
+    assert!(svg.contains(">tiny_poiseuille<") && svg.contains(">8<") && svg.contains(">10<"));
+    assert_eq!(
+        r.stdout.matches("| tiny_poiseuille |").count(),
+        2,
+        "{}",
+        r.describe()
+    );
+}
+
+#[test]
+fn bad_input_is_refused_with_status_2() {
+    let (a, b) = two_studies();
+    let out = unique_dir("bad_out").join("fig");
+    let missing = unique_dir("missing");
+    chart(&[&missing], &out, &[])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["sweep.json", "cannot read"]);
+
+    let garbled = unique_dir("garbled");
+    std::fs::create_dir_all(&garbled).unwrap();
+    std::fs::write(garbled.join("sweep.json"), "{\"study\": 3").unwrap();
+    chart(&[&garbled], &out, &[])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["sweep.json", "not a sweep table"]);
+
+    chart(&[&a], &out, &["--resolution-axis", "dx"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[
+            "sweep.json",
+            "key `axes`",
+            "no axis named `dx`",
+            "resolution, option",
+        ]);
+
+    chart(&[&a], &out, &["--entry", "no_such_entry"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["key `runs`", "no_such_entry", "profile_water"]);
+
+    chart(
+        &[&a, &b],
+        &out,
+        &["--entry", "x", "--entry", "y", "--entry", "z"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["--entry", "3 times for 2 sweep folders"]);
+
+    let mislabelled = write_sweep(
+        "mislabelled",
+        &sweep_table(
+            "m",
+            &[("resolution", &["10"])],
+            Some("e"),
+            vec![run(&["11"], "completed", &[("e", 0.1)], 1.0)],
+        ),
+    );
+    chart(&[&mislabelled], &out, &[])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[
+            "key `runs.0.labels.0`",
+            "`11` is not a value of axis `resolution`",
+        ]);
+
+    // An output path below a regular file cannot be written.
+    let file = unique_dir("file");
+    std::fs::write(&file, b"x").unwrap();
+    chart(&[&a], &file.join("fig"), &[])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["fig.png"]);
+
+    // No --out: clap's usage error, also status 2.
+    let r = pipesph(&["chart", "speed-accuracy", &path_str(&a)]);
+    r.expect_code(EXIT_BAD_INPUT);
+    assert!(r.stderr.contains("--out"), "{}", r.describe());
+    assert!(
+        !out.with_extension("png").exists(),
+        "a refused chart must not be written"
+    );
+}
