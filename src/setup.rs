@@ -7,7 +7,8 @@
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
 use crate::case::schema::{
-    DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec,
+    DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec,
+    TurbulenceSpec, WallFunctionSpec,
 };
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
@@ -18,6 +19,7 @@ use crate::physics::eos::{Eos, EosKind};
 use crate::physics::pressure::PressureGradient;
 use crate::physics::shifting::{Shifting, ShiftingKind};
 use crate::physics::turbulence::Les;
+use crate::physics::wall_function::{Spalding, WallFace, WallFunction, MIN_WALL_DISTANCE_OVER_DX};
 use crate::physics::{DensityDiffusion, Model, Phase};
 
 /// Everything a solver starts from.
@@ -102,6 +104,7 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
                 filter_length_m: filter_length_ratio * case.h_m,
             }),
         },
+        wall_function: wall_function(case),
         gravity_m_s2: std::array::from_fn(|a| {
             case.file
                 .physics
@@ -112,6 +115,45 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
                 .unwrap_or(0.0) as f32
         }),
     }
+}
+
+/// The wall function of a resolved case: the law and the walled faces (the wall surface is
+/// the domain face).
+fn wall_function<const D: usize>(case: &ResolvedCase) -> Option<WallFunction<D>> {
+    let WallFunctionSpec::LogLaw {
+        von_karman_constant,
+        log_law_intercept,
+    } = case.file.physics.wall_function
+    else {
+        return None;
+    };
+    let faces = case
+        .file
+        .walls
+        .iter()
+        .map(|w| {
+            let axis = w.face.axis();
+            let v = w.velocity_m_s.clone().unwrap_or_default();
+            WallFace {
+                axis,
+                inward_sign: if w.face.is_upper() { -1.0 } else { 1.0 },
+                plane_m: if w.face.is_upper() {
+                    case.upper_m[axis]
+                } else {
+                    case.lower_m[axis]
+                },
+                velocity_m_s: std::array::from_fn(|a| v.get(a).copied().unwrap_or(0.0)),
+            }
+        })
+        .collect();
+    Some(WallFunction {
+        law: Spalding {
+            von_karman_constant,
+            log_law_intercept,
+        },
+        faces,
+        min_wall_distance_m: MIN_WALL_DISTANCE_OVER_DX * case.dx_m,
+    })
 }
 
 /// Shifting constants of a resolved case.

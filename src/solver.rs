@@ -10,8 +10,8 @@
 //!   → predict → evaluate(state n+½) → correct → [damped start]
 //!   → [open: buffer relaxation (velocity, density eq. 3) → kind transitions and the pool
 //!     (METHOD F.7) → outflow state] → health check
-//! evaluate = records → walls (Adami, per phase) → rates (continuity, diffusion, pressure,
-//!            viscosity, body force)
+//! evaluate = records → walls (Adami, per phase) → [turbulence closure] → rates (continuity,
+//!            diffusion, pressure, viscosity, body force) → [wall-function shear]
 //! ```
 //!
 //! Shifting uses the sums of the step's first rate pass (the state it shifts), so it costs no
@@ -268,6 +268,19 @@ impl<const D: usize> Solver<D> {
         self.stage_times.rates_s += seconds(t);
     }
 
+    /// The extra viscosity the wall function's shear can act with at the largest speed
+    /// `u_max` [m²/s] (0 without a wall function; see
+    /// [`crate::physics::wall_function::WallFunction::extra_viscosity_bound_m2_s`]).
+    fn wall_viscosity_bound(&self, u_max: f64) -> f64 {
+        self.model.wall_function.as_ref().map_or(0.0, |wf| {
+            wf.extra_viscosity_bound_m2_s(
+                self.model.max_kinematic_viscosity(),
+                self.model.kernel.support_m(),
+                u_max,
+            )
+        })
+    }
+
     /// Rates of the last evaluation.
     pub fn rates(&self) -> &[Rate<D>] {
         &self.rates
@@ -362,7 +375,9 @@ impl<const D: usize> Solver<D> {
             &self.options.time_step,
             u_max,
             a_max,
-            self.les.max_diffusivity_m2_s(),
+            self.les
+                .max_diffusivity_m2_s()
+                .max(self.wall_viscosity_bound(u_max)),
         );
         let remaining = t_limit_s - self.time_s;
         if remaining > 0.0 && dt >= remaining {

@@ -235,6 +235,8 @@ fn simd_rates_and_walls_match_scalar_reference_2d() {
     // Two phases at 1:1000 under gravity: per-phase walls and the hydrostatic terms.
     simd_matches_scalar::<2>(HYDROSTATIC, &["physics.pressure_gradient=hu_adams"]);
     simd_matches_scalar::<2>(HYDROSTATIC, &[]);
+    // The wall function's instantiation of the loop and its shear pass.
+    simd_matches_scalar::<2>(POISEUILLE_2D, &["physics.wall_function={kind=\"log_law\"}"]);
 }
 
 #[test]
@@ -244,6 +246,14 @@ fn simd_rates_and_walls_match_scalar_reference_3d() {
         &[
             "particles.spacing_m=5e-5",
             "domain.upper_m=[4e-4, 1e-3, 4e-4]",
+        ],
+    );
+    simd_matches_scalar::<3>(
+        POISEUILLE_3D,
+        &[
+            "particles.spacing_m=5e-5",
+            "domain.upper_m=[4e-4, 1e-3, 4e-4]",
+            "physics.wall_function={kind=\"log_law\"}",
         ],
     );
 }

@@ -158,6 +158,52 @@ fn check_turbulence(f: &Path, t: &crate::case::schema::TurbulenceSpec) -> Result
     Ok(())
 }
 
+/// The wall function needs walls, and constants inside the ranges of
+/// [`crate::physics::wall_function`] (exclusive).
+fn check_wall_function(
+    f: &Path,
+    spec: &crate::case::schema::WallFunctionSpec,
+    walls: usize,
+) -> Result<(), CaseError> {
+    use crate::case::schema::WallFunctionSpec;
+    use crate::physics::wall_function::{LOG_LAW_INTERCEPT_RANGE, VON_KARMAN_RANGE};
+    let WallFunctionSpec::LogLaw {
+        von_karman_constant,
+        log_law_intercept,
+    } = *spec
+    else {
+        return Ok(());
+    };
+    if walls == 0 {
+        return Err(invalid(
+            f,
+            "physics.wall_function",
+            "a wall function needs at least one [[wall]]; the case has none (use kind = \"none\")",
+        ));
+    }
+    for (key, v, (lo, hi)) in [
+        (
+            "physics.wall_function.von_karman_constant",
+            von_karman_constant,
+            VON_KARMAN_RANGE,
+        ),
+        (
+            "physics.wall_function.log_law_intercept",
+            log_law_intercept,
+            LOG_LAW_INTERCEPT_RANGE,
+        ),
+    ] {
+        if !(v.is_finite() && v > lo && v < hi) {
+            return Err(invalid(
+                f,
+                key,
+                format!("must lie in ({lo}, {hi}), got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Ranges of the shifting constants (METHOD D): each must keep the shift a small, bounded
 /// regularisation.
 fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
@@ -572,6 +618,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         wall.layers = Some(layers as u32);
         wall_layers.push(layers);
     }
+    check_wall_function(f, &file.physics.wall_function, file.walls.len())?;
 
     // Particle count of the lattice box grown by the wall layers (an upper bound).
     let particles: f64 = (0..d)

@@ -317,6 +317,40 @@ pub struct PhysicsSpec {
     /// filter_length_ratio }` (METHOD G).
     #[serde(default)]
     pub turbulence: TurbulenceSpec,
+    /// Wall treatment of the viscous term: `{ kind = "none" }` (the default: the paper's
+    /// no-slip walls) or `{ kind = "log_law", von_karman_constant, log_law_intercept }`, the
+    /// Spalding wall function of METHOD J.4 (needs at least one `[[wall]]`).
+    #[serde(default)]
+    pub wall_function: WallFunctionSpec,
+}
+
+/// Wall function (METHOD J.4; see [`crate::physics::wall_function`]).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WallFunctionSpec {
+    /// No-slip walls (Adami ghost velocity in the viscous term).
+    #[default]
+    None,
+    /// The wall pairs' viscous term replaced by the shear stress of Spalding's law of the wall.
+    LogLaw {
+        /// von Kármán constant κ (default 0.41; must lie in
+        /// [`VON_KARMAN_RANGE`](crate::physics::wall_function::VON_KARMAN_RANGE), exclusive).
+        #[serde(default = "default_von_karman_constant")]
+        von_karman_constant: f64,
+        /// Log-law intercept B (default 5.2; must lie in
+        /// [`LOG_LAW_INTERCEPT_RANGE`](crate::physics::wall_function::LOG_LAW_INTERCEPT_RANGE),
+        /// exclusive).
+        #[serde(default = "default_log_law_intercept")]
+        log_law_intercept: f64,
+    },
+}
+
+fn default_von_karman_constant() -> f64 {
+    crate::physics::wall_function::DEFAULT_VON_KARMAN_CONSTANT
+}
+
+fn default_log_law_intercept() -> f64 {
+    crate::physics::wall_function::DEFAULT_LOG_LAW_INTERCEPT
 }
 
 /// Turbulence closure (METHOD G, K.16–17).

@@ -13,6 +13,7 @@ pub mod rates;
 pub mod shifting;
 pub mod turbulence;
 pub mod viscosity;
+pub mod wall_function;
 
 use crate::kernels::WendlandC2;
 use body_force::BodyForce;
@@ -94,6 +95,8 @@ pub struct Model<const D: usize> {
     pub hydrostatic_interface: bool,
     /// δ-LES closure (None: laminar, no closure pass).
     pub turbulence: Option<turbulence::Les>,
+    /// Log-law wall function (None: the paper's no-slip walls, no wall-shear pass).
+    pub wall_function: Option<wall_function::WallFunction<D>>,
 }
 
 impl<const D: usize> Model<D> {

@@ -16,9 +16,13 @@
 //! [`compute_rates`] is the SIMD version (rows padded to [`LANES`], padding lanes point at i
 //! itself and contribute exactly zero); [`compute_rates_scalar`] is the reference with the
 //! same pair functions over the unpadded rows.
+//!
+//! With a wall function ([`super::wall_function`]) the loop is instantiated with the wall
+//! pairs' viscous term left out (a second const generic; the default instantiation is the
+//! plain loop) and the wall shear is added by a small pass over the near-wall particles.
 
 use super::shifting::{self, ShiftPair, ShiftSums};
-use super::{continuity, density_diffusion, pressure, viscosity, Model};
+use super::{continuity, density_diffusion, pressure, viscosity, wall_function, Model};
 use crate::boundaries::walls::WallPhaseState;
 use crate::neighbours::{NeighbourList, Periodicity};
 use crate::particles::{Kind, Particles};
@@ -248,9 +252,10 @@ struct Neighbour<T, const D: usize> {
 }
 
 /// One pair's contributions (generic: the scalar and the lane loop share it).
-/// With `SHIFT`, also the shifting sums of the step's first evaluation.
+/// With `SHIFT`, also the shifting sums of the step's first evaluation; with
+/// `WALL_FUNCTION`, wall pairs carry no viscous term (the wall function's shear replaces it).
 #[inline(always)]
-fn accumulate<T: Real, const D: usize, const SHIFT: bool>(
+fn accumulate<T: Real, const D: usize, const SHIFT: bool, const WALL_FUNCTION: bool>(
     model: &Model<D>,
     eps_h2: T,
     own: &Owner<T, D>,
@@ -323,7 +328,10 @@ fn accumulate<T: Real, const D: usize, const SHIFT: bool>(
     );
     // A wall neighbour takes the owner's viscosity (METHOD C.2).
     let mu_j = nb.mu.negative_select(own.mu, nb.mu);
-    let vf = viscosity::pair(own.mu, mu_j, nb.vol, s);
+    let mut vf = viscosity::pair(own.mu, mu_j, nb.vol, s);
+    if WALL_FUNCTION {
+        vf = nb.mu.negative_select(T::splat(0.0), vf);
+    }
     for a in 0..D {
         sums.force[a] += pf * dx[a] + vf * (own.vel[a] - nb.visc_vel[a]);
     }
@@ -401,9 +409,13 @@ impl<const D: usize> RateInputs<'_, D> {
         }
     }
 
-    /// SIMD rate of particle i; with `SHIFT` also its shifting sums.
+    /// SIMD rate of particle i; with `SHIFT` also its shifting sums (`WALL_FUNCTION`: see
+    /// [`accumulate`]).
     #[inline]
-    fn rate_lanes<const SHIFT: bool>(&self, i: usize) -> (Rate<D>, ShiftSums<f32, D>) {
+    fn rate_lanes<const SHIFT: bool, const WALL_FUNCTION: bool>(
+        &self,
+        i: usize,
+    ) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
         let phase = p.phase[i];
         let own = self.owner::<Lane>(i);
@@ -451,7 +463,9 @@ impl<const D: usize> RateInputs<'_, D> {
                 real,
                 own_side,
             };
-            accumulate::<Lane, D, SHIFT>(self.model, eps_h2, &own, &nb, &mut sums, &mut shift);
+            accumulate::<Lane, D, SHIFT, WALL_FUNCTION>(
+                self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
+            );
         }
         let rate = self.finish(
             i,
@@ -471,7 +485,10 @@ impl<const D: usize> RateInputs<'_, D> {
     }
 
     /// Scalar reference of [`Self::rate_lanes`] (unpadded row, same pair functions).
-    fn rate_scalar<const SHIFT: bool>(&self, i: usize) -> (Rate<D>, ShiftSums<f32, D>) {
+    fn rate_scalar<const SHIFT: bool, const WALL_FUNCTION: bool>(
+        &self,
+        i: usize,
+    ) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
         let own = self.owner::<f32>(i);
         let eps_h2 = viscosity::SINGULARITY_EPS * (self.model.kernel.h_m as f32).powi(2);
@@ -498,7 +515,9 @@ impl<const D: usize> RateInputs<'_, D> {
                 real: 1.0,
                 own_side: self.own_side(p.phase[i], j),
             };
-            accumulate::<f32, D, SHIFT>(self.model, eps_h2, &own, &nb, &mut sums, &mut shift);
+            accumulate::<f32, D, SHIFT, WALL_FUNCTION>(
+                self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
+            );
         }
         (self.finish(i, sums.force, sums.drho), shift)
     }
@@ -553,14 +572,40 @@ fn for_integrated<const D: usize, F>(
     }
 }
 
+/// The rate loop in its four forms (SIMD or scalar reference, with or without the wall
+/// function's instantiation), then the wall shear when the wall function is on.
+fn rates_with<const D: usize, const SHIFT: bool>(
+    inputs: &RateInputs<'_, D>,
+    out: &mut Vec<Rate<D>>,
+    shift: Option<&mut Vec<ShiftSums<f32, D>>>,
+    simd: bool,
+) {
+    let wall_function = inputs.model.wall_function.as_ref();
+    match (simd, wall_function.is_some()) {
+        (true, false) => {
+            for_integrated(inputs, out, shift, |i| inputs.rate_lanes::<SHIFT, false>(i))
+        }
+        (true, true) => for_integrated(inputs, out, shift, |i| inputs.rate_lanes::<SHIFT, true>(i)),
+        (false, false) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_scalar::<SHIFT, false>(i)
+        }),
+        (false, true) => {
+            for_integrated(inputs, out, shift, |i| inputs.rate_scalar::<SHIFT, true>(i))
+        }
+    }
+    if let Some(wall_function) = wall_function {
+        wall_function::add_wall_shear(inputs, wall_function, out);
+    }
+}
+
 /// du/dt and dρ/dt of every integrated particle (SIMD). Others get zero rates.
 pub fn compute_rates<const D: usize>(inputs: &RateInputs<'_, D>, out: &mut Vec<Rate<D>>) {
-    for_integrated(inputs, out, None, |i| inputs.rate_lanes::<false>(i));
+    rates_with::<D, false>(inputs, out, None, true);
 }
 
 /// Scalar reference of [`compute_rates`].
 pub fn compute_rates_scalar<const D: usize>(inputs: &RateInputs<'_, D>, out: &mut Vec<Rate<D>>) {
-    for_integrated(inputs, out, None, |i| inputs.rate_scalar::<false>(i));
+    rates_with::<D, false>(inputs, out, None, false);
 }
 
 /// [`compute_rates`] plus the shifting sums of every integrated and every outflow particle
@@ -570,7 +615,7 @@ pub fn compute_rates_and_shift_sums<const D: usize>(
     out: &mut Vec<Rate<D>>,
     shift: &mut Vec<ShiftSums<f32, D>>,
 ) {
-    for_integrated(inputs, out, Some(shift), |i| inputs.rate_lanes::<true>(i));
+    rates_with::<D, true>(inputs, out, Some(shift), true);
 }
 
 /// Scalar reference of [`compute_rates_and_shift_sums`].
@@ -579,5 +624,5 @@ pub fn compute_rates_and_shift_sums_scalar<const D: usize>(
     out: &mut Vec<Rate<D>>,
     shift: &mut Vec<ShiftSums<f32, D>>,
 ) {
-    for_integrated(inputs, out, Some(shift), |i| inputs.rate_scalar::<true>(i));
+    rates_with::<D, true>(inputs, out, Some(shift), false);
 }
