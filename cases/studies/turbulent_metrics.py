@@ -16,7 +16,7 @@ Reads DIR/sweep.json and each run's summary.json and prints, in markdown:
      over the steady window of the per-step zone means in DIR/runs/*/series.h5 (acoustic
      waves and level drift, where table 3 is the particle-scale noise).
 
-Usage: python3 cases/studies/turbulent_metrics.py DIR   (DIR the sweep's output folder)
+Usage: python3 cases/studies/turbulent_metrics.py DIR...   (sweep output folders, rows joined)
 Tables 1 and 2 need only the standard library.
 """
 import json
@@ -107,17 +107,19 @@ def zone_oscillation(run_dir, summary):
 
 
 def main():
-    out = pathlib.Path(sys.argv[1])
-    sweep = json.loads((out / "sweep.json").read_text())
-    axes = [a["name"] for a in sweep["axes"]]
-    methods = [v["label"] for v in sweep["axes"][0]["values"]]
-    ratios = [v["label"] for v in sweep["axes"][1]["values"]]
-    cells = {}
-    for run in sweep["runs"]:
-        key = tuple(run["labels"])
-        path = out / run["run_dir"] / "summary.json"
-        summary = json.loads(path.read_text()) if path.exists() else {}
-        cells[key] = (run, summary)
+    methods, ratios, cells, dirs = [], [], {}, {}
+    for arg in sys.argv[1:]:
+        out = pathlib.Path(arg)
+        sweep = json.loads((out / "sweep.json").read_text())
+        axes = [a["name"] for a in sweep["axes"]]
+        methods += [v["label"] for v in sweep["axes"][0]["values"] if v["label"] not in methods]
+        ratios = ratios or [v["label"] for v in sweep["axes"][1]["values"]]
+        for run in sweep["runs"]:
+            key = tuple(run["labels"])
+            path = out / run["run_dir"] / "summary.json"
+            summary = json.loads(path.read_text()) if path.exists() else {}
+            cells[key] = (run, summary)
+            dirs[key] = out / run["run_dir"]
     print(f"| {axes[0]} | " + " | ".join(f"1:{r}" for r in ratios) + " |")
     print("|---|" + "---|" * len(ratios))
     for m in methods:
@@ -136,8 +138,9 @@ def main():
             if not ob:
                 row.append("—")
                 continue
-            row.append(f"{ob['pressure_fluctuation_rms_pa']:.1f} / "
-                       f"{ob['outflow_speed_ratio_max']:.3f} / {ob['wall_crossings_max']}")
+            rms = ob["pressure_fluctuation_rms_pa"]  # null: no steady window reached
+            rms = "—" if rms is None else f"{rms:.1f}"
+            row.append(f"{rms} / {ob['outflow_speed_ratio_max']:.3f} / {ob['wall_crossings_max']}")
         print(f"| {m} | " + " | ".join(row) + f" | {wall:.0f} |")
     if h5py is None:
         return
@@ -149,7 +152,7 @@ def main():
         row = []
         for r in ratios:
             run, s = cells.get((m, r), ({}, {}))
-            z = zone_noise(out / run["run_dir"], s) if s else None
+            z = zone_noise(dirs[(m, r)], s) if s else None
             row.append(" / ".join(f"{v:.1f}" for v in z) if z else "—")
         print(f"| {m} | " + " | ".join(row) + " |")
     print()
@@ -160,7 +163,7 @@ def main():
         row = []
         for r in ratios:
             run, s = cells.get((m, r), ({}, {}))
-            z = zone_oscillation(out / run["run_dir"], s) if s else None
+            z = zone_oscillation(dirs[(m, r)], s) if s else None
             row.append(" / ".join(f"{v:.0f}" for v in z) if z else "—")
         print(f"| {m} | " + " | ".join(row) + " |")
 
