@@ -144,29 +144,24 @@ def main():
         print(f"| {m} | " + " | ".join(row) + f" | {wall:.0f} |")
     if h5py is None:
         return
-    print()
-    print(f"| {axes[0]} | " + " | ".join(
-        f"1:{r} p' RMS [Pa]: " + " / ".join(ZONES) for r in ratios) + " |")
-    print("|---|" + "---|" * len(ratios))
-    for m in methods:
-        row = []
-        for r in ratios:
-            run, s = cells.get((m, r), ({}, {}))
-            z = zone_noise(dirs[(m, r)], s) if s else None
-            row.append(" / ".join(f"{v:.1f}" for v in z) if z else "—")
-        print(f"| {m} | " + " | ".join(row) + " |")
-    print()
-    print(f"| {axes[0]} | " + " | ".join(
-        f"1:{r} std of zone-mean p [Pa]: " + " / ".join(ZONES) for r in ratios) + " |")
-    print("|---|" + "---|" * len(ratios))
-    for m in methods:
-        row = []
-        for r in ratios:
-            run, s = cells.get((m, r), ({}, {}))
-            z = zone_oscillation(dirs[(m, r)], s) if s else None
-            row.append(" / ".join(f"{v:.0f}" for v in z) if z else "—")
-        print(f"| {m} | " + " | ".join(row) + " |")
+    zone_table(axes[0], methods, ratios, cells, dirs, "p' RMS [Pa]", zone_noise, ".1f")
+    zone_table(axes[0], methods, ratios, cells, dirs, "std of zone-mean p [Pa]",
+               zone_oscillation, ".0f")
 
+
+def zone_table(axis, methods, ratios, cells, dirs, what, measure, fmt):
+    """One per-zone table: `measure(run_dir, summary)` in every cell, zones joined by /."""
+    print()
+    print(f"| {axis} | " + " | ".join(f"1:{r} {what}: " + " / ".join(ZONES) for r in ratios)
+          + " |")
+    print("|---|" + "---|" * len(ratios))
+    for m in methods:
+        row = []
+        for r in ratios:
+            _, s = cells.get((m, r), ({}, {}))
+            z = measure(dirs[(m, r)], s) if s else None
+            row.append(" / ".join(format(v, fmt) for v in z) if z else "—")
+        print(f"| {m} | " + " | ".join(row) + " |")
 
 if __name__ == "__main__":
     main()
