@@ -148,6 +148,8 @@ struct GradientSums {
     x: Vec<f64>,
     p: Vec<f64>,
     count: Vec<f64>,
+    /// The bins' (mean x, mean p) of the current step (kept to reuse its allocation).
+    means: Vec<(f64, f64)>,
     slope_sum_pa_m: f64,
     steps: usize,
 }
@@ -412,11 +414,13 @@ impl OpenMonitor {
         }
         if gradient {
             let g = &mut self.gradient;
-            let means: Vec<(f64, f64)> = (0..g.count.len())
-                .filter(|&k| g.count[k] > 0.0)
-                .map(|k| (g.x[k] / g.count[k], g.p[k] / g.count[k]))
-                .collect();
-            if let Some(slope) = turbulent_channel::least_squares_slope(&means) {
+            g.means.clear();
+            g.means.extend(
+                (0..g.count.len())
+                    .filter(|&k| g.count[k] > 0.0)
+                    .map(|k| (g.x[k] / g.count[k], g.p[k] / g.count[k])),
+            );
+            if let Some(slope) = turbulent_channel::least_squares_slope(&g.means) {
                 g.slope_sum_pa_m += slope;
                 g.steps += 1;
             }
