@@ -762,6 +762,10 @@ fn bad_open_boundaries_are_rejected_with_the_key() {
         &["open_boundary.outflow.pressure.gauge_pa", "finite"],
     );
     bad(
+        &["open_boundary.outflow.pressure={kind=\"relaxed\",gauge_pa=0.0,weight=0.0}"],
+        &["open_boundary.outflow.pressure.weight", "(0, 1]"],
+    );
+    bad(
         &["validation.reference={profile=\"turbulent_channel\",exponent=0.5}"],
         &["validation.reference.exponent", "[2, 20]"],
     );

@@ -353,6 +353,39 @@ fn a_pressure_outlet_gives_each_new_outflow_particle_the_outlet_density() {
 }
 
 #[test]
+fn a_relaxed_outlet_takes_its_weight_of_the_step_to_the_outlet_pressure() {
+    let (gauge_pa, weight) = (0.25, 0.2);
+    let mut over = COARSE.to_vec();
+    let set = format!(
+        "open_boundary.outflow.pressure={{kind=\"relaxed\",gauge_pa={gauge_pa},weight={weight}}}"
+    );
+    over.push(&set);
+    let mut s = solver(&resolve(CHANNEL, &over));
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let fluid = first(&s, Kind::Fluid, |x| x > l.x_o0_m - s.model.dx_m);
+    let (id, mass) = (s.particles.id[fluid], s.particles.mass_kg[fluid]);
+    s.particles.rho_kg_m3[fluid] *= 1.003;
+    s.particles.pos_m[0][fluid] = l.x_o0_m;
+    let model = s.model.clone();
+    let eos = model.eos(s.particles.phase[fluid]);
+    let p_own = eos.pressure(s.particles.rho_kg_m3[fluid]);
+    let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
+    let open = s.open.as_mut().unwrap();
+    open.transitions(&mut s.particles, &model, 0.0, false);
+    let i = index_of(&s, id).unwrap();
+    let p = &s.particles;
+    assert_eq!(p.kind[i], Kind::Outflow as u8);
+    let expected = p_own + weight * (p_outlet - p_own);
+    assert!(
+        (eos.pressure(p.rho_kg_m3[i]) - expected).abs() < 1e-6 * (p_own - p_outlet).abs(),
+        "p {} against {expected} (own {p_own}, outlet {p_outlet})",
+        eos.pressure(p.rho_kg_m3[i])
+    );
+    assert!((p.p_pa[i] as f64 - expected).abs() < 1e-3 * (p_own - p_outlet).abs());
+    assert_eq!(p.mass_kg[i], mass, "the mass is kept");
+}
+
+#[test]
 fn a_frozen_transverse_velocity_never_carries_an_outflow_particle_into_a_wall() {
     let mut s = coarse();
     let l = s.open.as_ref().unwrap().boundary.layout;

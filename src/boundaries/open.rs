@@ -26,8 +26,13 @@
 //!   level (measured: the developed channel filled at 0.35 % of its particles per second).
 //!   By default the mass follows the density (m ← m ρ_new/ρ_old, the volume m/ρ kept).
 //! * **Outflow** particles (F.4–F.6) keep the velocity they had at x_o0 and move with it;
-//!   their density is the one they had (`frozen`, the paper) or that of the outlet pressure
-//!   p_b + gauge (`uniform`: a pressure outlet, the pressure reference a velocity inlet lacks).
+//!   their density is the one they had (`frozen`, the paper), that of the outlet pressure
+//!   p_b + gauge (`uniform`: a pressure outlet, the pressure reference a velocity inlet lacks),
+//!   or that of p_own + w (p_b + gauge − p_own) (`relaxed`, 0 < w < 1): a partially reflecting
+//!   outlet. A fixed-pressure outlet reflects an acoustic wave whole (p' = 0 there) and puts
+//!   the step between the fluid's level and p_b on every new outflow particle; w < 1 lets
+//!   most of a wave leave and still pulls the level towards p_b, like the relaxation
+//!   coefficient of a partially non-reflecting characteristic outlet (Poinsot & Lele 1992).
 //!   A frozen transverse velocity that would carry a particle to within Δx/2 of a wall before
 //!   the outlet is dropped (a frozen particle no longer feels the wall). Their shift's axial
 //!   component is damped by eq. (4), δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid
@@ -141,11 +146,13 @@ pub enum DensityRelaxation {
 pub enum OutflowPressure {
     /// The density it had at x_o0 (the paper).
     Frozen,
-    /// The density of p = p_b + gauge: a pressure outlet, the level reference a velocity
-    /// inlet lacks.
+    /// The density of p = p_own + w (p_b + gauge − p_own): w = 1 is a pressure outlet, the
+    /// level reference a velocity inlet lacks; 0 < w < 1 a partially reflecting one.
     Uniform {
         /// Gauge pressure [Pa].
         gauge_pa: f64,
+        /// w, the fraction of the step to the outlet pressure taken at the threshold.
+        weight: f64,
     },
 }
 
@@ -817,9 +824,14 @@ impl<const D: usize> OpenState<D> {
                 particles.kind[i] = Kind::Outflow as u8;
                 totals.mass_out_kg[phase] += mass;
                 totals.fluid_to_outflow += 1;
-                if let OutflowPressure::Uniform { gauge_pa } = self.boundary.outflow_pressure {
+                if let OutflowPressure::Uniform { gauge_pa, weight } =
+                    self.boundary.outflow_pressure
+                {
                     let eos = model.eos(particles.phase[i]);
-                    let p = eos.background_pressure_pa as f64 + gauge_pa;
+                    let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
+                    let p_own = eos.pressure(particles.rho_kg_m3[i]);
+                    // This form is exactly p_outlet at w = 1 (the pressure outlet).
+                    let p = (1.0 - weight) * p_own + weight * p_outlet;
                     particles.rho_kg_m3[i] = eos.density(p);
                     particles.p_pa[i] = eos.pressure(particles.rho_kg_m3[i]) as f32;
                 }

@@ -203,7 +203,27 @@ pub fn resolve(
                     "must be finite",
                 ));
             }
-            OutflowPressure::Uniform { gauge_pa }
+            OutflowPressure::Uniform {
+                gauge_pa,
+                weight: 1.0,
+            }
+        }
+        OutflowPressureSpec::Relaxed { gauge_pa, weight } => {
+            if !gauge_pa.is_finite() {
+                return Err(invalid(
+                    f,
+                    "open_boundary.outflow.pressure.gauge_pa",
+                    "must be finite",
+                ));
+            }
+            if !(weight.is_finite() && weight > 0.0 && weight <= 1.0) {
+                return Err(invalid(
+                    f,
+                    "open_boundary.outflow.pressure.weight",
+                    format!("must lie in (0, 1] (1 is kind = \"uniform\"), got {weight}"),
+                ));
+            }
+            OutflowPressure::Uniform { gauge_pa, weight }
         }
     };
     let b = &spec.buffer;

@@ -1056,6 +1056,16 @@ pub enum OutflowPressureSpec {
         /// Gauge pressure [Pa].
         gauge_pa: f64,
     },
+    /// A partially reflecting outlet: a particle crossing the outflow threshold takes the
+    /// density of p_own + weight (p_b + gauge − p_own), its mass kept. `weight` in (0, 1]
+    /// (1 is `uniform`) is the part of each outgoing acoustic wave reflected and of the step
+    /// between the fluid's level and the outlet's taken at once.
+    Relaxed {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+        /// Weight w in (0, 1].
+        weight: f64,
+    },
 }
 
 /// Outflow shifting damping.
