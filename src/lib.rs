@@ -35,6 +35,7 @@
 
 pub mod boundaries;
 pub mod case;
+pub mod coupling;
 pub mod diagnostics;
 pub mod integrate;
 pub mod io;

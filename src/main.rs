@@ -1,7 +1,9 @@
 //! `pipesph`: the command line. Parses arguments, loads and resolves the case, dispatches.
 //!
 //! Exit status: 0 success, 2 bad input (case file, key or override), 3 the run went
-//! unphysical (final snapshot and summary written), 1 any other failure (I/O).
+//! unphysical (final snapshot and summary written), 4 the coupling stopped the run (no
+//! partner, partner lost under `on_partner_loss = "abort"`, or the partner aborted; final
+//! snapshot and summary written), 1 any other failure (I/O).
 //!
 //! `sweep` exits 0 when every grid point was attempted, whatever its outcome (completed,
 //! diverged, failed or invalid: all recorded in `sweep.csv`), 2 for a bad study file or
@@ -202,6 +204,8 @@ fn images_written(png: &std::path::Path, svg: &std::path::Path) -> ExitCode {
 
 const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_DIVERGED: u8 = 3;
+/// Exit status when the coupling stopped the run.
+const EXIT_COUPLING: u8 = 4;
 const EXIT_FAILED: u8 = 1;
 
 fn load(path: &std::path::Path, overrides: &[String]) -> Result<case::ResolvedCase, CaseError> {
@@ -358,6 +362,13 @@ fn main() -> ExitCode {
                         );
                     }
                     ExitCode::SUCCESS
+                }
+                Err(RunError::Coupling(c)) => {
+                    eprintln!(
+                        "error: coupling stopped the run: {c}; final snapshot and summary.json in {}",
+                        out_dir.display()
+                    );
+                    ExitCode::from(EXIT_COUPLING)
                 }
                 Err(RunError::Diverged(u)) => {
                     eprintln!(

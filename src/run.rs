@@ -90,12 +90,16 @@ pub enum RunError {
     /// The state went unphysical; a final snapshot and the summary were written.
     #[error("the run diverged at {0}; final snapshot and summary.json written")]
     Diverged(Box<Unphysical>),
+    /// The coupling stopped the run (no partner, partner lost or aborted); a final snapshot
+    /// and the summary were written.
+    #[error("coupling stopped the run: {0}; final snapshot and summary.json written")]
+    Coupling(#[from] crate::coupling::CouplingError),
 }
 
 /// The content of `summary.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Summary {
-    /// `completed`, `diverged` or `failed`.
+    /// `completed`, `diverged`, `coupling_failed` or `failed`.
     pub status: String,
     /// Case name.
     pub case: String,
@@ -125,6 +129,9 @@ pub struct Summary {
     /// Why a `failed` run stopped (an output file could not be written).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// The coupling's counters and timings, for a coupled run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<crate::coupling::CouplingStats>,
     /// Open-boundary crossings and ablation metrics, for a case with open boundaries.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub open_boundary: Option<OpenSummary>,
@@ -487,6 +494,20 @@ fn run_dim<const D: usize>(
     let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
     output.snapshot(&solver)?;
 
+    let mut coupling_error: Option<crate::coupling::CouplingError> = None;
+    let mut coupler = match case
+        .coupling
+        .as_ref()
+        .map(|c| start_coupling(c, &mut solver))
+    {
+        Some(Ok(c)) => Some(c),
+        Some(Err(e)) => {
+            coupling_error = Some(e);
+            None
+        }
+        None => None,
+    };
+
     let end = case.file.time.end_s;
     let interval = case.file.time.output_interval_s;
     let mut next_output = 1usize;
@@ -499,10 +520,11 @@ fn run_dim<const D: usize>(
     let mut particle_steps = 0.0f64;
     let mut failure = None;
     let mut error: Option<RunError> = None;
-    while solver.time_s < end {
+    while solver.time_s < end && coupling_error.is_none() {
         let target = (next_output as f64 * interval).min(end);
+        let window_end = coupler.as_ref().map_or(end, |c| c.window_end_s());
         let n = solver.particles.len() as f64;
-        let stepped = solver.step(target);
+        let stepped = solver.step(target.min(window_end));
         particle_steps += n;
         progress.update(solver.time_s, solver.step, solver.dt_s);
         if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
@@ -524,6 +546,15 @@ fn run_dim<const D: usize>(
         if let Err(u) = stepped {
             failure = Some(u);
             break;
+        }
+        if let Some(c) = coupler.as_mut() {
+            if solver.time_s >= window_end {
+                if let Err(e) = next_window(c, &mut solver) {
+                    coupling_error = Some(e);
+                }
+            } else if let Err(e) = c.heartbeat(solver.time_s, false) {
+                coupling_error = Some(e);
+            }
         }
         if solver.time_s >= target {
             if let Err(e) = output.snapshot(&solver) {
@@ -581,8 +612,11 @@ fn run_dim<const D: usize>(
         error.get_or_insert(e.into());
     }
 
-    if failure.is_some() && error.is_none() {
+    if (failure.is_some() || coupling_error.is_some()) && error.is_none() {
         error = output.snapshot(&solver).err();
+    }
+    if let Some(c) = coupler.as_mut() {
+        let _ = c.heartbeat(solver.time_s, true);
     }
     let mut validation = Vec::new();
     if let Some((reference, steady_from)) = &reference {
@@ -710,6 +744,8 @@ fn run_dim<const D: usize>(
         turbulence_reference,
         status: if error.is_some() {
             "failed"
+        } else if coupling_error.is_some() {
+            "coupling_failed"
         } else if failure.is_some() {
             "diverged"
         } else {
@@ -732,7 +768,11 @@ fn run_dim<const D: usize>(
         validation,
         validation_series: samples,
         failure: failure.clone(),
-        error: error.as_ref().map(|e| e.to_string()),
+        error: error
+            .as_ref()
+            .map(|e| e.to_string())
+            .or(coupling_error.as_ref().map(|e| e.to_string())),
+        coupling: coupler.as_ref().map(|c| c.stats.clone()),
     };
     let summary_path = dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Io {
@@ -740,9 +780,61 @@ fn run_dim<const D: usize>(
         source: std::io::Error::other(e),
     })?;
     write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
-    match (error, failure) {
-        (Some(e), _) => Err(e),
-        (None, Some(u)) => Err(RunError::Diverged(Box::new(u))),
-        (None, None) => Ok(summary),
+    match (error, failure, coupling_error) {
+        (Some(e), _, _) => Err(e),
+        (None, _, Some(c)) => Err(RunError::Coupling(c)),
+        (None, Some(u), None) => Err(RunError::Diverged(Box::new(u))),
+        (None, None, None) => Ok(summary),
     }
+}
+
+/// Opens the shared-memory channel of a coupled case, waits for the partner's handshake and
+/// puts the first window's inflow on the open boundary.
+fn start_coupling<const D: usize>(
+    config: &crate::coupling::CouplingConfig,
+    solver: &mut Solver<D>,
+) -> Result<crate::coupling::Coupler, crate::coupling::CouplingError> {
+    eprintln!(
+        "pipesph: coupling: waiting up to {} s for a partner on pipesph/{}/v1/...",
+        config.handshake_timeout_s, config.service
+    );
+    let link = crate::coupling::iox2::Iox2Link::create(
+        &config.service,
+        config.sync,
+        config.max_points,
+        config.outlet_points,
+        config.partner_provides_inflow(),
+    )?;
+    let mut coupler = crate::coupling::Coupler::start(config.clone(), Box::new(link))?;
+    eprintln!(
+        "pipesph: coupling: partner {:?} accepted",
+        coupler.stats.partner
+    );
+    let inflow = coupler.inflow_for_window(solver.time_s)?;
+    if let (Some(open), Some(inflow)) = (solver.open.as_mut(), inflow) {
+        open.boundary.coupled = Some(inflow);
+    }
+    Ok(coupler)
+}
+
+/// At a window end: publishes the outflow and takes the next window's inflow.
+fn next_window<const D: usize>(
+    coupler: &mut crate::coupling::Coupler,
+    solver: &mut Solver<D>,
+) -> Result<(), crate::coupling::CouplingError> {
+    let Some(open) = solver.open.as_mut() else {
+        return Ok(());
+    };
+    coupler.end_window(
+        solver.time_s,
+        solver.step,
+        &open.outflow,
+        &open.totals.mass_outlet_kg,
+    )?;
+    if solver.time_s < coupler.config.t_end_s {
+        if let Some(inflow) = coupler.inflow_for_window(solver.time_s)? {
+            open.boundary.coupled = Some(inflow);
+        }
+    }
+    Ok(())
 }

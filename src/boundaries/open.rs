@@ -211,16 +211,27 @@ pub struct OpenBoundary {
     pub outflow_pressure: OutflowPressure,
     /// Outflow shifting damping.
     pub shifting_damping: ShiftingDamping,
+    /// The inflow a coupled partner prescribes (replaces the profile and its time factor, and
+    /// the phase map), if any.
+    pub coupled: Option<super::profile::CoupledInflow>,
+    /// Number of phases (for the coupled phase map).
+    pub phases: usize,
 }
 
 impl OpenBoundary {
     /// Target axial velocity u_in(y) f(t) [m/s].
     pub fn inflow_velocity(&self, y_m: f64, t_s: f64) -> f64 {
+        if let Some(c) = &self.coupled {
+            return c.velocity(y_m, t_s);
+        }
         self.velocity.at(y_m, self.y0_m, self.height_m) * self.time_function.at(t_s)
     }
 
-    /// Phase of the inflow at height `y_m`.
-    pub fn phase_at(&self, y_m: f64) -> u8 {
+    /// Phase of the inflow at height `y_m` and time `t_s`.
+    pub fn phase_at(&self, y_m: f64, t_s: f64) -> u8 {
+        if let Some(c) = &self.coupled {
+            return c.phase(y_m, t_s, self.phases);
+        }
         self.phase_bands
             .iter()
             .find(|b| y_m >= b.lower_m && y_m < b.upper_m)
@@ -764,7 +775,7 @@ impl<const D: usize> OpenState<D> {
                     // Recycle: back by one zone length, phase from the map, prescribed state.
                     particles.pos_m[0][i] = x - l.inflow_length_m();
                     let y = particles.pos_m[1][i];
-                    let new_phase = self.boundary.phase_at(y);
+                    let new_phase = self.boundary.phase_at(y, t_s);
                     let eos = model.eos(new_phase);
                     let rho = eos.density(particles.p_pa[i] as f64);
                     particles.phase[i] = new_phase;

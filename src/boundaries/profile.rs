@@ -225,6 +225,108 @@ impl TimeFunction {
     }
 }
 
+/// One inflow frame from a coupled partner, valid at `t_s`: points across the channel with
+/// increasing y (from the domain's lower corner) [m], axial velocity [m/s], gauge pressure
+/// [Pa] and the volume fraction of each phase.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InflowFrame {
+    /// Time the frame is valid at [s].
+    pub t_s: f64,
+    /// Point heights [m], strictly increasing.
+    pub y_m: Vec<f64>,
+    /// Axial velocity [m/s].
+    pub u_m_s: Vec<f64>,
+    /// Gauge pressure [Pa] (recorded, not imposed).
+    pub p_gauge_pa: Vec<f64>,
+    /// Volume fraction of each phase.
+    pub alpha: Vec<[f64; crate::physics::MAX_PHASES]>,
+}
+
+impl InflowFrame {
+    /// Piecewise-linear interpolation of `values` at `y_m`, held constant beyond the ends.
+    fn at(&self, values: impl Fn(usize) -> f64, y_m: f64) -> f64 {
+        let y = &self.y_m;
+        match y.len() {
+            0 => 0.0,
+            1 => values(0),
+            n => {
+                if y_m <= y[0] {
+                    return values(0);
+                }
+                if y_m >= y[n - 1] {
+                    return values(n - 1);
+                }
+                let j = y.partition_point(|&v| v <= y_m).clamp(1, n - 1);
+                let s = (y_m - y[j - 1]) / (y[j] - y[j - 1]);
+                values(j - 1) * (1.0 - s) + values(j) * s
+            }
+        }
+    }
+
+    /// Axial velocity at `y_m` [m/s].
+    pub fn velocity(&self, y_m: f64) -> f64 {
+        self.at(|k| self.u_m_s[k], y_m)
+    }
+
+    /// Volume fraction of `phase` at `y_m`.
+    pub fn fraction(&self, phase: usize, y_m: f64) -> f64 {
+        self.at(|k| self.alpha[k][phase], y_m)
+    }
+}
+
+/// The inflow a coupled partner prescribes over one window: linear in time from the frame
+/// valid at the window's start to the one valid at its end, or one frame held.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoupledInflow {
+    /// Frame at (or before) the window start.
+    pub before: InflowFrame,
+    /// Frame at the window end (equal to `before` when held).
+    pub after: InflowFrame,
+}
+
+impl CoupledInflow {
+    /// Linear in time between two frames.
+    pub fn linear(before: InflowFrame, after: InflowFrame) -> Self {
+        Self { before, after }
+    }
+
+    /// One frame, constant in time.
+    pub fn held(frame: InflowFrame) -> Self {
+        Self {
+            before: frame.clone(),
+            after: frame,
+        }
+    }
+
+    /// Weight of the later frame at `t_s`, in [0, 1].
+    fn weight(&self, t_s: f64) -> f64 {
+        let (t0, t1) = (self.before.t_s, self.after.t_s);
+        if t1 > t0 {
+            ((t_s - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// Axial velocity at (y, t) [m/s].
+    pub fn velocity(&self, y_m: f64, t_s: f64) -> f64 {
+        let w = self.weight(t_s);
+        (1.0 - w) * self.before.velocity(y_m) + w * self.after.velocity(y_m)
+    }
+
+    /// The phase with the largest volume fraction at (y, t), among the first `phases`.
+    pub fn phase(&self, y_m: f64, t_s: f64, phases: usize) -> u8 {
+        let w = self.weight(t_s);
+        (0..phases.min(crate::physics::MAX_PHASES))
+            .map(|k| {
+                let a = (1.0 - w) * self.before.fraction(k, y_m) + w * self.after.fraction(k, y_m);
+                (k, a)
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+            .map_or(0, |(k, _)| k as u8)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,6 +5,7 @@
 //! path, and deserialises with unknown keys rejected. Every failure is a [`CaseError`] that
 //! names the file, the key and what is wrong, in one paragraph.
 
+mod coupling;
 pub mod open;
 mod overrides;
 mod resolve;

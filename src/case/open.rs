@@ -44,6 +44,7 @@ pub fn resolve(
     file: &mut CaseFile,
     g: &Geometry<'_>,
 ) -> Result<Option<OpenBoundary>, CaseError> {
+    let phases = file.phases.len();
     let Some(spec) = file.open_boundary.as_mut() else {
         return Ok(None);
     };
@@ -293,6 +294,8 @@ pub fn resolve(
             ShiftingDampingSpec::Continuous => ShiftingDamping::Continuous,
             ShiftingDampingSpec::Off => ShiftingDamping::Off,
         },
+        coupled: None,
+        phases,
     }))
 }
 

@@ -111,6 +111,8 @@ pub struct ResolvedCase {
     pub steps_estimate: u64,
     /// Open boundaries, if the case has them.
     pub open: Option<crate::boundaries::open::OpenBoundary>,
+    /// Coupling with a partner process, if the case has it.
+    pub coupling: Option<crate::coupling::CouplingConfig>,
 }
 
 fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> CaseError {
@@ -894,7 +896,9 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     }
     let steps_estimate = steps as u64;
 
+    let coupling = super::coupling::resolve(f, &file, open.as_ref(), &phases, time_step.min())?;
     Ok(ResolvedCase {
+        coupling,
         source: source.to_path_buf(),
         dimension: d,
         dx_m: dx,

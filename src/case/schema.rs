@@ -50,6 +50,9 @@ pub struct CaseFile {
     /// What to write.
     #[serde(default)]
     pub output: OutputSpec,
+    /// Shared-memory coupling with a partner process (default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<CouplingSpec>,
 }
 
 /// The fluid domain: an axis-aligned box, each axis periodic or bounded.
@@ -1079,4 +1082,89 @@ pub enum ShiftingDampingSpec {
     Continuous,
     /// No damping.
     Off,
+}
+
+/// Shared-memory coupling with a partner process over iceoryx2 (`interfaces/README.md`): the
+/// partner prescribes the inflow, reads the outflow, or both, window by window.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSpec {
+    /// The `<case>` part of every service name `pipesph/<case>/v1/<channel>` (default: the
+    /// case name); 1 to 64 characters from `A-Z a-z 0-9 _ - .`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub service: Option<String>,
+    /// What the partner does: `inlet_provider`, `outlet_consumer` or `both`.
+    pub role: CouplingRoleSpec,
+    /// `lock_step` (the partner leads, the solver waits for each window's inflow; the
+    /// default), `parallel` (each side uses the other's previous window) or `free_running`
+    /// (the solver never waits and uses the newest inflow).
+    #[serde(default)]
+    pub sync: CouplingSyncSpec,
+    /// Window length [s]: data are exchanged at every window end.
+    pub window_s: f64,
+    /// How long the solver waits for a partner's handshake [s] (default 120).
+    #[serde(default = "default_handshake_timeout_s")]
+    pub handshake_timeout_s: f64,
+    /// How long the solver waits for one window's data before the partner counts as lost [s]
+    /// (default 300).
+    #[serde(default = "default_window_timeout_s")]
+    pub window_timeout_s: f64,
+    /// What happens when the partner is lost: `abort` (final snapshot and summary, exit
+    /// non-zero; the default), `hold` (carry on with the last inflow, flagged in the output)
+    /// or `wait` (keep waiting, a warning every window timeout).
+    #[serde(default)]
+    pub on_partner_loss: PartnerLossSpec,
+    /// Most points an inflow profile may have (default 1024).
+    #[serde(default = "default_coupling_max_points")]
+    pub max_points: u32,
+}
+
+/// What the coupled partner does.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingRoleSpec {
+    /// It prescribes the inflow.
+    InletProvider,
+    /// It reads the outflow.
+    OutletConsumer,
+    /// Both.
+    Both,
+}
+
+/// Synchronisation of a coupled run.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingSyncSpec {
+    /// Serial explicit, the partner leads.
+    #[default]
+    LockStep,
+    /// Parallel explicit.
+    Parallel,
+    /// The solver never waits.
+    FreeRunning,
+}
+
+/// What the solver does when the partner is lost.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PartnerLossSpec {
+    /// Stop: final snapshot, summary with the diagnosis, exit non-zero.
+    #[default]
+    Abort,
+    /// Carry on with the last inflow data, flagged in the output.
+    Hold,
+    /// Keep waiting, with a warning every window timeout.
+    Wait,
+}
+
+fn default_handshake_timeout_s() -> f64 {
+    120.0
+}
+
+fn default_window_timeout_s() -> f64 {
+    300.0
+}
+
+fn default_coupling_max_points() -> u32 {
+    1024
 }

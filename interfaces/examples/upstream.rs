@@ -1,0 +1,305 @@
+//! An upstream pipeline model as a coupling partner of `pipesph run` (lock-step, the partner
+//! leads): a pulsating bulk velocity U(t) = U0 (1 + a sin 2πt/T) across the whole section, and
+//! a slug of the second phase filling the upper part of the section (holdup `--slug-holdup`)
+//! from `--slug-start-s` for `--slug-duration-s`. Each window it publishes the inflow profile
+//! valid at the window's end, then reads the solver's outflow of that window and prints one
+//! line of it.
+//!
+//! ```text
+//! cargo run --release --example upstream -- --case coupled_channel \
+//!     --phase water:1000 --phase oil:800 --window-s 0.05 --end-s 2 --diameter-m 0.01
+//! ```
+//!
+//! Options (SI): `--case NAME` (the case's `coupling.service`, default its name), `--phase
+//! NAME:DENSITY` (in case order, repeatable), `--window-s`, `--end-s`, `--diameter-m`,
+//! `--points N` (21), `--u0-m-s` (0.01), `--amplitude` (0.3), `--period-s` (1), `--slug-start-s`
+//! (0.5), `--slug-duration-s` (0.5), `--slug-holdup` (0.5), `--timeout-s` (60), `--stop-after
+//! K` (publish K windows, then stop sending: for the partner-loss tests), `--malformed KIND`
+//! (send one malformed window-0 message first: `nan`, `order`, `fractions`, `schema`,
+//! `window`, `count`).
+//!
+//! Exit status 0 when the run ended (FINAL received), 1 on any failure.
+
+use core::time::Duration;
+use iceoryx2::prelude::*;
+use pipesph_interfaces::text::{read_text, text_field};
+use pipesph_interfaces::{
+    coord_kind, event_id, flag, inflow_kind, kind, profile_model, role, service_name, sync_mode,
+    units, Channel, HelloV1, MsgHeaderV1, ProfilePointV1, WelcomeV1, MAX_PHASES, SCHEMA_MAJOR,
+    SCHEMA_MINOR,
+};
+use std::time::Instant;
+
+type Error = Box<dyn core::error::Error>;
+
+struct Options {
+    case: String,
+    phases: Vec<(String, f64)>,
+    window_s: f64,
+    end_s: f64,
+    diameter_m: f64,
+    points: usize,
+    u0_m_s: f64,
+    amplitude: f64,
+    period_s: f64,
+    slug_start_s: f64,
+    slug_duration_s: f64,
+    slug_holdup: f64,
+    timeout_s: f64,
+    stop_after: Option<u64>,
+    malformed: Option<String>,
+}
+
+fn parse() -> Result<Options, Error> {
+    let mut o = Options {
+        case: String::new(),
+        phases: Vec::new(),
+        window_s: 0.05,
+        end_s: 1.0,
+        diameter_m: 0.01,
+        points: 21,
+        u0_m_s: 0.01,
+        amplitude: 0.3,
+        period_s: 1.0,
+        slug_start_s: 0.5,
+        slug_duration_s: 0.5,
+        slug_holdup: 0.5,
+        timeout_s: 60.0,
+        stop_after: None,
+        malformed: None,
+    };
+    let mut args = std::env::args().skip(1);
+    while let Some(key) = args.next() {
+        let value = args.next().ok_or(format!("{key} needs a value"))?;
+        let num = || -> Result<f64, Error> {
+            value
+                .parse::<f64>()
+                .map_err(|e| format!("{key} {value}: {e}").into())
+        };
+        match key.as_str() {
+            "--case" => o.case = value.clone(),
+            "--phase" => {
+                let (name, rho) = value
+                    .split_once(':')
+                    .ok_or(format!("--phase {value}: expected NAME:DENSITY"))?;
+                o.phases.push((name.to_owned(), rho.parse()?));
+            }
+            "--window-s" => o.window_s = num()?,
+            "--end-s" => o.end_s = num()?,
+            "--diameter-m" => o.diameter_m = num()?,
+            "--points" => o.points = value.parse()?,
+            "--u0-m-s" => o.u0_m_s = num()?,
+            "--amplitude" => o.amplitude = num()?,
+            "--period-s" => o.period_s = num()?,
+            "--slug-start-s" => o.slug_start_s = num()?,
+            "--slug-duration-s" => o.slug_duration_s = num()?,
+            "--slug-holdup" => o.slug_holdup = num()?,
+            "--timeout-s" => o.timeout_s = num()?,
+            "--stop-after" => o.stop_after = Some(value.parse()?),
+            "--malformed" => o.malformed = Some(value.clone()),
+            _ => return Err(format!("unknown option {key}").into()),
+        }
+    }
+    if o.case.is_empty() || o.phases.is_empty() || o.phases.len() > MAX_PHASES {
+        return Err("--case and one to four --phase are required".into());
+    }
+    Ok(o)
+}
+
+/// The upstream model: bulk velocity and whether the slug is passing at time `t_s`.
+fn profile(o: &Options, t_s: f64) -> Vec<ProfilePointV1> {
+    let u = o.u0_m_s * (1.0 + o.amplitude * (std::f64::consts::TAU * t_s / o.period_s).sin());
+    let slug =
+        o.phases.len() > 1 && t_s >= o.slug_start_s && t_s < o.slug_start_s + o.slug_duration_s;
+    // The slug fills the section from the top down to 1/2 − holdup (y/D from the axis).
+    let slug_bottom = 0.5 - o.slug_holdup;
+    (0..o.points)
+        .map(|i| {
+            let s = -0.5 + i as f64 / (o.points - 1) as f64;
+            let mut fraction = [0.0f32; MAX_PHASES];
+            fraction[usize::from(slug && s >= slug_bottom)] = 1.0;
+            ProfilePointV1 {
+                coord: [s as f32, 0.0],
+                vel_m_s: [u as f32, 0.0, 0.0],
+                phase_fraction: fraction,
+                ..ProfilePointV1::ZEROED
+            }
+        })
+        .collect()
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("upstream: error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), Error> {
+    let o = parse()?;
+    let node = NodeBuilder::new()
+        .name(&NodeName::new("upstream")?)
+        .create::<ipc::Service>()?;
+    let deadline = Instant::now() + Duration::from_secs_f64(o.timeout_s);
+    // The solver creates the services, the control service last: retry until they all exist
+    // (either process may start first).
+    let name = |channel| -> Result<ServiceName, Error> {
+        Ok(ServiceName::new(&service_name(&o.case, channel)?)?)
+    };
+    let control = loop {
+        match node
+            .service_builder(&name(Channel::Control)?)
+            .request_response::<HelloV1, WelcomeV1>()
+            .open()
+        {
+            Ok(s) => break s,
+            Err(_) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+            Err(e) => return Err(format!("no solver on {}: {e:?}", o.case).into()),
+        }
+    };
+    let inlet = node
+        .service_builder(&name(Channel::InletProfile)?)
+        .publish_subscribe::<[ProfilePointV1]>()
+        .user_header::<MsgHeaderV1>()
+        .open()?;
+    let publisher = inlet
+        .publisher_builder()
+        .initial_max_slice_len(o.points.max(64))
+        .create()?;
+    let inlet_event = node
+        .service_builder(&name(Channel::InletProfile)?)
+        .event()
+        .open()?;
+    let notifier = inlet_event.notifier_builder().create()?;
+    let outlet = node
+        .service_builder(&name(Channel::OutletProfile)?)
+        .publish_subscribe::<[ProfilePointV1]>()
+        .user_header::<MsgHeaderV1>()
+        .open()?;
+    let subscriber = outlet.subscriber_builder().create()?;
+
+    // Handshake.
+    let mut hello = HelloV1 {
+        schema_major: SCHEMA_MAJOR,
+        schema_minor: SCHEMA_MINOR,
+        role: role::INLET_PROVIDER,
+        sync_mode: sync_mode::LOCK_STEP,
+        units: units::SI,
+        coord_kind: coord_kind::Y_OVER_D,
+        n_phases: o.phases.len() as u16,
+        inflow_kind: inflow_kind::PROFILE,
+        profile_model: profile_model::CASE,
+        max_points: o.points as u32,
+        window_dt_s: o.window_s,
+        t_start_s: 0.0,
+        t_end_s: o.end_s,
+        pipe_diameter_m: o.diameter_m,
+        participant: text_field("upstream"),
+        ..HelloV1::ZEROED
+    };
+    for (k, (name, rho)) in o.phases.iter().enumerate() {
+        hello.phase_names[k] = text_field(name);
+        hello.phase_density_kg_m3[k] = *rho;
+    }
+    let client = control.client_builder().create()?;
+    let pending = client.send_copy(hello)?;
+    let welcome = loop {
+        if let Some(r) = pending.receive()? {
+            break *r.payload();
+        }
+        if Instant::now() > deadline {
+            return Err("no Welcome from the solver".into());
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    if welcome.accepted != 1 {
+        return Err(format!(
+            "rejected (reason {}): {}",
+            welcome.reason,
+            read_text(&welcome.message).unwrap_or("?")
+        )
+        .into());
+    }
+    eprintln!(
+        "upstream: accepted, window {} s, {} to {} s",
+        welcome.window_dt_s, welcome.t_start_s, welcome.t_end_s
+    );
+    let windows =
+        ((welcome.t_end_s - welcome.t_start_s) / welcome.window_dt_s - 1e-6).ceil() as u64;
+    let t = |k: u64| (welcome.t_start_s + k as f64 * welcome.window_dt_s).min(welcome.t_end_s);
+
+    let send = |header: MsgHeaderV1, points: &[ProfilePointV1]| -> Result<(), Error> {
+        let mut sample = publisher.loan_slice_uninit(points.len())?;
+        *sample.user_header_mut() = header;
+        sample.write_from_fn(|i| points[i]).send()?;
+        notifier.notify_with_custom_event_id(EventId::new(event_id::DATA))?;
+        Ok(())
+    };
+    if let Some(kind_of_bad) = &o.malformed {
+        let mut points = profile(&o, t(1));
+        let mut header = MsgHeaderV1::new(kind::PROFILE, 0, t(0), t(0));
+        header.flags = flag::INITIAL;
+        match kind_of_bad.as_str() {
+            "nan" => points[3].vel_m_s[0] = f32::NAN,
+            "order" => points.swap(2, 5),
+            "fractions" => points[4].phase_fraction = [0.7, 0.7, 0.0, 0.0],
+            "schema" => header.schema_major = SCHEMA_MAJOR + 1,
+            "window" => header.window = 7,
+            "count" => header.n_points = points.len() as u32 + 3,
+            other => return Err(format!("--malformed {other}: unknown").into()),
+        }
+        if header.n_points == 0 {
+            header.n_points = points.len() as u32;
+        }
+        send(header, &points)?;
+    }
+    // INITIAL data at t_0, then window k valid at t_{k+1}; wait for outlet window k.
+    let initial = profile(&o, t(0));
+    let mut header = MsgHeaderV1::new(kind::PROFILE, 0, t(0), t(0));
+    header.flags = flag::INITIAL;
+    header.n_points = initial.len() as u32;
+    send(header, &initial)?;
+    for k in 0..windows {
+        if o.stop_after.is_some_and(|n| k >= n) {
+            eprintln!("upstream: stopping after {k} windows (--stop-after)");
+            std::thread::sleep(Duration::from_secs_f64(o.timeout_s));
+            return Ok(());
+        }
+        let points = profile(&o, t(k + 1));
+        let mut header = MsgHeaderV1::new(kind::PROFILE, k, t(k), t(k + 1));
+        header.n_points = points.len() as u32;
+        if k + 1 == windows {
+            header.flags = flag::FINAL;
+        }
+        send(header, &points)?;
+        // The solver's outflow of window k.
+        let got = loop {
+            if let Some(s) = subscriber.receive()? {
+                if s.user_header().window == k {
+                    break s;
+                }
+                continue;
+            }
+            if Instant::now() > deadline + Duration::from_secs_f64(o.timeout_s) {
+                return Err(format!("no outflow for window {k}").into());
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        };
+        let h = got.user_header();
+        let p = got.payload();
+        let mean_u = p.iter().map(|q| q.vel_m_s[0] as f64).sum::<f64>() / p.len().max(1) as f64;
+        let slug =
+            p.iter().map(|q| q.phase_fraction[1] as f64).sum::<f64>() / p.len().max(1) as f64;
+        println!(
+            "window {k} t_end {:.4} s: inflow U {:.5} m/s | outflow {} points, mean u {mean_u:.5} m/s, second-phase holdup {slug:.3}",
+            h.t_end_s,
+            points[0].vel_m_s[0],
+            p.len()
+        );
+        if h.has(flag::FINAL) {
+            eprintln!("upstream: the solver finished");
+            return Ok(());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,134 @@
+//! Resolution of the `[coupling]` section (`interfaces/README.md`, [`crate::coupling`]).
+
+use super::schema::{CaseFile, CouplingRoleSpec, CouplingSyncSpec, PartnerLossSpec};
+use super::{CaseError, ResolvedPhase};
+use crate::boundaries::open::OpenBoundary;
+use crate::coupling::{CouplingConfig, PartnerLoss, MIN_WINDOW_STEPS};
+use pipesph_interfaces::{role, service_name, sync_mode, Channel, MAX_PROFILE_POINTS};
+use std::path::Path;
+
+fn invalid(f: &Path, key: &str, message: impl Into<String>) -> CaseError {
+    CaseError::Invalid {
+        file: f.to_path_buf(),
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+/// The resolved coupling of `file`, or `None` without a `[coupling]` section.
+pub fn resolve(
+    f: &Path,
+    file: &CaseFile,
+    open: Option<&OpenBoundary>,
+    phases: &[ResolvedPhase],
+    dt_s: f64,
+) -> Result<Option<CouplingConfig>, CaseError> {
+    let Some(c) = &file.coupling else {
+        return Ok(None);
+    };
+    let Some(open) = open else {
+        return Err(invalid(
+            f,
+            "coupling",
+            "coupling exchanges the inflow and the outflow: the case needs an [open_boundary]",
+        ));
+    };
+    if file.dimension != 2 {
+        return Err(invalid(
+            f,
+            "coupling",
+            "coupling maps profiles across a 2-D channel; 3-D cases are not supported yet",
+        ));
+    }
+    let service = c.service.clone().unwrap_or_else(|| file.name.clone());
+    if let Err(e) = service_name(&service, Channel::Control) {
+        let key = if c.service.is_some() {
+            "coupling.service"
+        } else {
+            "name"
+        };
+        return Err(invalid(f, key, e.to_string()));
+    }
+    let end = file.time.end_s;
+    if !(c.window_s.is_finite() && c.window_s > 0.0 && c.window_s <= end) {
+        return Err(invalid(
+            f,
+            "coupling.window_s",
+            format!(
+                "must be positive and at most the end time {end} s, got {}",
+                c.window_s
+            ),
+        ));
+    }
+    if c.window_s < MIN_WINDOW_STEPS * dt_s {
+        return Err(invalid(
+            f,
+            "coupling.window_s",
+            format!(
+                "{} s is shorter than one time step ({dt_s:.3e} s)",
+                c.window_s
+            ),
+        ));
+    }
+    for (key, value) in [
+        ("coupling.handshake_timeout_s", c.handshake_timeout_s),
+        ("coupling.window_timeout_s", c.window_timeout_s),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(invalid(f, key, format!("must be positive, got {value}")));
+        }
+    }
+    if c.max_points == 0 || c.max_points > MAX_PROFILE_POINTS {
+        return Err(invalid(
+            f,
+            "coupling.max_points",
+            format!(
+                "must lie in [1, {MAX_PROFILE_POINTS}], got {}",
+                c.max_points
+            ),
+        ));
+    }
+    if phases.len() > pipesph_interfaces::MAX_PHASES {
+        return Err(invalid(
+            f,
+            "phase",
+            format!(
+                "coupling messages carry at most {} phases, the case has {}",
+                pipesph_interfaces::MAX_PHASES,
+                phases.len()
+            ),
+        ));
+    }
+    Ok(Some(CouplingConfig {
+        service,
+        role: match c.role {
+            CouplingRoleSpec::InletProvider => role::INLET_PROVIDER,
+            CouplingRoleSpec::OutletConsumer => role::OUTLET_CONSUMER,
+            CouplingRoleSpec::Both => role::BOTH,
+        },
+        sync: match c.sync {
+            CouplingSyncSpec::LockStep => sync_mode::LOCK_STEP,
+            CouplingSyncSpec::Parallel => sync_mode::PARALLEL,
+            CouplingSyncSpec::FreeRunning => sync_mode::FREE_RUNNING,
+        },
+        window_s: c.window_s,
+        handshake_timeout_s: c.handshake_timeout_s,
+        window_timeout_s: c.window_timeout_s,
+        on_partner_loss: match c.on_partner_loss {
+            PartnerLossSpec::Abort => PartnerLoss::Abort,
+            PartnerLossSpec::Hold => PartnerLoss::Hold,
+            PartnerLossSpec::Wait => PartnerLoss::Wait,
+        },
+        max_points: c.max_points,
+        t_start_s: 0.0,
+        t_end_s: end,
+        height_m: open.height_m,
+        y0_m: open.y0_m,
+        p_ref_pa: file.physics.background_pressure_pa,
+        phases: phases
+            .iter()
+            .map(|p| (p.name.clone(), p.rest_density_kg_m3))
+            .collect(),
+        outlet_points: ((open.height_m / open.dx_m).round() as u32).max(1),
+    }))
+}

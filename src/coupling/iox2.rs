@@ -1,0 +1,389 @@
+//! The iceoryx2 transport of the coupling (iceoryx2 0.10.0, pinned; `interfaces/README.md`).
+//!
+//! The solver creates every service of `pipesph/<case>/v1/...` (partners only open them) with
+//! the quality of service of [`pipesph_interfaces::qos`]:
+//!
+//! * `control`, request-response `HelloV1` → `WelcomeV1`: the solver is the server;
+//! * `inlet/profile` (`[ProfilePointV1]`) and `inlet/bulk` (`BulkStateV1`), header
+//!   `MsgHeaderV1`: the solver subscribes; no safe overflow in lock-step and parallel mode, so
+//!   a partner that runs more than `DATA_BUFFER_WINDOWS` windows ahead blocks (bounded by its
+//!   own send timeout) instead of losing a window; safe overflow with a buffer of one in
+//!   free-running mode (the newest wins);
+//! * `outlet/profile` and `outlet/bulk`: the solver publishes, with safe overflow (a reader
+//!   that falls behind loses old windows, it never blocks the solver);
+//! * `status`: each side's `StatusV1` heartbeat, newest wins;
+//! * an event service of the same name beside each data service: the sender notifies
+//!   `event_id::DATA` after each sample, which is what the solver's wait blocks on.
+//!
+//! A dead partner is found by the dead-node scan ([`Node::list`]) that
+//! [`Link::partner_alive`] runs: stale nodes are cleaned up, after which the partner's ports
+//! are gone from the services' dynamic configuration.
+
+use super::{CouplingError, InflowMessage, Link};
+use iceoryx2::node::NodeState;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use iceoryx2::service::port_factory::PortFactory as _;
+use pipesph_interfaces::{
+    event_id, qos, service_name, sync_mode, BulkStateV1, Channel, HelloV1, MsgHeaderV1,
+    ProfilePointV1, StatusV1, WelcomeV1,
+};
+use std::time::{Duration, Instant};
+
+type Ipc = ipc::Service;
+
+/// The solver's end of the shared-memory channel.
+pub struct Iox2Link {
+    node: Node<Ipc>,
+    server: Server<Ipc, HelloV1, (), WelcomeV1, ()>,
+    inlet_profile_service: PortFactory<Ipc, [ProfilePointV1], MsgHeaderV1>,
+    inlet_bulk_service: PortFactory<Ipc, BulkStateV1, MsgHeaderV1>,
+    outlet_profile_service: PortFactory<Ipc, [ProfilePointV1], MsgHeaderV1>,
+    inlet_profile: Subscriber<Ipc, [ProfilePointV1], MsgHeaderV1>,
+    inlet_bulk: Subscriber<Ipc, BulkStateV1, MsgHeaderV1>,
+    inlet_listener: Listener<Ipc>,
+    outlet_profile: Publisher<Ipc, [ProfilePointV1], MsgHeaderV1>,
+    outlet_bulk: Publisher<Ipc, BulkStateV1, MsgHeaderV1>,
+    outlet_notifier: Notifier<Ipc>,
+    status: Publisher<Ipc, StatusV1, MsgHeaderV1>,
+    /// Whether the partner is a provider of inflow (its liveness shows on the inlet).
+    partner_provides_inflow: bool,
+    /// Whether a partner ever connected its inflow publisher (before that, no port is no loss).
+    partner_seen: bool,
+}
+
+fn transport(what: &str) -> impl FnOnce(String) -> CouplingError + '_ {
+    move |e| CouplingError::Transport(format!("{what}: {e}"))
+}
+
+fn err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> CouplingError + '_ {
+    move |e| CouplingError::Transport(format!("{what}: {e:?}"))
+}
+
+fn name(case: &str, channel: Channel) -> Result<ServiceName, CouplingError> {
+    let n = service_name(case, channel).map_err(|e| transport("service name")(e.to_string()))?;
+    ServiceName::new(&n).map_err(err("service name"))
+}
+
+impl Iox2Link {
+    /// Creates every service of `case` for a run with sync mode `sync`, with room for inflow
+    /// profiles of `max_points` and outflow profiles of `outlet_points`.
+    pub fn create(
+        case: &str,
+        sync: u16,
+        max_points: u32,
+        outlet_points: u32,
+        partner_provides_inflow: bool,
+    ) -> Result<Self, CouplingError> {
+        let node = NodeBuilder::new()
+            .name(&NodeName::new("pipesph").map_err(err("node name"))?)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(err("creating the iceoryx2 node"))?;
+        // What a crashed earlier run left would otherwise hold the port limits.
+        let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+            if let NodeState::Dead(view) = state {
+                let _ = view.try_remove_stale_resources();
+            }
+            CallbackProgression::Continue
+        });
+        let free_running = sync == sync_mode::FREE_RUNNING;
+        let (buffer, safe_overflow) = if free_running {
+            (qos::FREE_RUNNING_BUFFER, true)
+        } else {
+            (qos::DATA_BUFFER_WINDOWS, false)
+        };
+        let inlet_profile_service = node
+            .service_builder(&name(case, Channel::InletProfile)?)
+            .publish_subscribe::<[ProfilePointV1]>()
+            .user_header::<MsgHeaderV1>()
+            .history_size(qos::DATA_HISTORY_SIZE)
+            .subscriber_max_buffer_size(buffer)
+            .enable_safe_overflow(safe_overflow)
+            .max_publishers(qos::DATA_MAX_PUBLISHERS)
+            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(err("inlet/profile service"))?;
+        let inlet_profile = inlet_profile_service
+            .subscriber_builder()
+            .create()
+            .map_err(err("inlet/profile subscriber"))?;
+        let inlet_bulk_service = node
+            .service_builder(&name(case, Channel::InletBulk)?)
+            .publish_subscribe::<BulkStateV1>()
+            .user_header::<MsgHeaderV1>()
+            .history_size(qos::DATA_HISTORY_SIZE)
+            .subscriber_max_buffer_size(buffer)
+            .enable_safe_overflow(safe_overflow)
+            .max_publishers(qos::DATA_MAX_PUBLISHERS)
+            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(err("inlet/bulk service"))?;
+        let inlet_bulk = inlet_bulk_service
+            .subscriber_builder()
+            .create()
+            .map_err(err("inlet/bulk subscriber"))?;
+        // One event service wakes the solver for either inlet channel.
+        let inlet_event = node
+            .service_builder(&name(case, Channel::InletProfile)?)
+            .event()
+            .notifier_dead_event(EventId::new(event_id::DIED))
+            .open_or_create()
+            .map_err(err("inlet event service"))?;
+        let inlet_listener = inlet_event
+            .listener_builder()
+            .create()
+            .map_err(err("inlet listener"))?;
+        let outlet_profile_service = node
+            .service_builder(&name(case, Channel::OutletProfile)?)
+            .publish_subscribe::<[ProfilePointV1]>()
+            .user_header::<MsgHeaderV1>()
+            .history_size(qos::DATA_HISTORY_SIZE)
+            .subscriber_max_buffer_size(qos::DATA_BUFFER_WINDOWS)
+            .enable_safe_overflow(true)
+            .max_publishers(qos::DATA_MAX_PUBLISHERS)
+            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(err("outlet/profile service"))?;
+        let outlet_profile = outlet_profile_service
+            .publisher_builder()
+            .initial_max_slice_len(outlet_points.max(1) as usize)
+            .create()
+            .map_err(err("outlet/profile publisher"))?;
+        let outlet_bulk_service = node
+            .service_builder(&name(case, Channel::OutletBulk)?)
+            .publish_subscribe::<BulkStateV1>()
+            .user_header::<MsgHeaderV1>()
+            .history_size(qos::DATA_HISTORY_SIZE)
+            .subscriber_max_buffer_size(qos::DATA_BUFFER_WINDOWS)
+            .enable_safe_overflow(true)
+            .max_publishers(qos::DATA_MAX_PUBLISHERS)
+            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(err("outlet/bulk service"))?;
+        let outlet_bulk = outlet_bulk_service
+            .publisher_builder()
+            .create()
+            .map_err(err("outlet/bulk publisher"))?;
+        let outlet_event = node
+            .service_builder(&name(case, Channel::OutletProfile)?)
+            .event()
+            .notifier_dead_event(EventId::new(event_id::DIED))
+            .open_or_create()
+            .map_err(err("outlet event service"))?;
+        let outlet_notifier = outlet_event
+            .notifier_builder()
+            .create()
+            .map_err(err("outlet notifier"))?;
+        let status_service = node
+            .service_builder(&name(case, Channel::Status)?)
+            .publish_subscribe::<StatusV1>()
+            .user_header::<MsgHeaderV1>()
+            .history_size(qos::STATUS_HISTORY_SIZE)
+            .subscriber_max_buffer_size(qos::STATUS_BUFFER)
+            .enable_safe_overflow(true)
+            .max_publishers(qos::STATUS_MAX_PUBLISHERS)
+            .max_subscribers(qos::STATUS_MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(err("status service"))?;
+        let status = status_service
+            .publisher_builder()
+            .create()
+            .map_err(err("status publisher"))?;
+        // The control service last: a partner that can open it finds every other service.
+        let control = node
+            .service_builder(&name(case, Channel::Control)?)
+            .request_response::<HelloV1, WelcomeV1>()
+            .max_servers(qos::CONTROL_MAX_SERVERS)
+            .max_clients(qos::CONTROL_MAX_CLIENTS)
+            .open_or_create()
+            .map_err(err("control service"))?;
+        let server = control
+            .server_builder()
+            .create()
+            .map_err(err("control server"))?;
+        let _ = max_points;
+        Ok(Self {
+            node,
+            server,
+            inlet_profile_service,
+            inlet_bulk_service,
+            outlet_profile_service,
+            inlet_profile,
+            inlet_bulk,
+            inlet_listener,
+            outlet_profile,
+            outlet_bulk,
+            outlet_notifier,
+            status,
+            partner_provides_inflow,
+            partner_seen: false,
+        })
+    }
+
+    /// The next inflow sample already in a queue, profile first.
+    fn try_receive(&mut self) -> Result<Option<InflowMessage>, CouplingError> {
+        if let Some(s) = self
+            .inlet_profile
+            .receive()
+            .map_err(err("receiving inlet/profile"))?
+        {
+            self.partner_seen = true;
+            return Ok(Some(InflowMessage {
+                header: *s.user_header(),
+                points: s.payload().to_vec(),
+                bulk: None,
+            }));
+        }
+        if let Some(s) = self
+            .inlet_bulk
+            .receive()
+            .map_err(err("receiving inlet/bulk"))?
+        {
+            self.partner_seen = true;
+            return Ok(Some(InflowMessage {
+                header: *s.user_header(),
+                points: Vec::new(),
+                bulk: Some(*s.payload()),
+            }));
+        }
+        Ok(None)
+    }
+}
+
+impl Link for Iox2Link {
+    fn handshake(
+        &mut self,
+        timeout: Duration,
+        answer: &mut dyn FnMut(&HelloV1) -> WelcomeV1,
+    ) -> Result<Option<(HelloV1, WelcomeV1)>, CouplingError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(request) = self.server.receive().map_err(err("receiving a hello"))? {
+                let hello = *request.payload();
+                let welcome = answer(&hello);
+                request
+                    .send_copy(welcome)
+                    .map_err(err("answering the hello"))?;
+                return Ok(Some((hello, welcome)));
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+            // The control service has no event: poll (the handshake happens once).
+            if self.node.wait(Duration::from_millis(2)).is_err() {
+                return Ok(None);
+            }
+        }
+    }
+
+    fn next_inflow(&mut self, timeout: Duration) -> Result<Option<InflowMessage>, CouplingError> {
+        if let Some(m) = self.try_receive()? {
+            return Ok(Some(m));
+        }
+        if timeout.is_zero() {
+            return Ok(None);
+        }
+        // Block on the DATA event (or any other), then look again; a notification may have
+        // been consumed by an earlier wait, so a short timeout re-checks the queues.
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            self.inlet_listener
+                .timed_wait(|_| {}, left.min(Duration::from_millis(50)))
+                .map_err(err("waiting for inflow"))?;
+            if let Some(m) = self.try_receive()? {
+                return Ok(Some(m));
+            }
+        }
+    }
+
+    fn publish_outflow(
+        &mut self,
+        header: &MsgHeaderV1,
+        points: &[ProfilePointV1],
+        bulk: &BulkStateV1,
+    ) -> Result<(), CouplingError> {
+        let mut sample = self
+            .outlet_profile
+            .loan_slice_uninit(points.len())
+            .map_err(err("loaning an outlet/profile sample"))?;
+        *sample.user_header_mut() = *header;
+        let sample = sample.write_from_fn(|i| points[i]);
+        sample.send().map_err(err("sending outlet/profile"))?;
+        let mut bulk_header = *header;
+        bulk_header.kind = pipesph_interfaces::kind::BULK;
+        bulk_header.n_points = 0;
+        let mut sample = self
+            .outlet_bulk
+            .loan_uninit()
+            .map_err(err("loaning an outlet/bulk sample"))?;
+        *sample.user_header_mut() = bulk_header;
+        sample
+            .write_payload(*bulk)
+            .send()
+            .map_err(err("sending outlet/bulk"))?;
+        self.outlet_notifier
+            .notify_with_custom_event_id(EventId::new(event_id::DATA))
+            .map_err(err("notifying the outflow"))?;
+        Ok(())
+    }
+
+    fn publish_status(
+        &mut self,
+        header: &MsgHeaderV1,
+        status: &StatusV1,
+    ) -> Result<(), CouplingError> {
+        let mut sample = self
+            .status
+            .loan_uninit()
+            .map_err(err("loaning a status sample"))?;
+        *sample.user_header_mut() = *header;
+        sample
+            .write_payload(*status)
+            .send()
+            .map_err(err("sending the status"))?;
+        Ok(())
+    }
+
+    fn partner_alive(&mut self) -> bool {
+        let mut found_dead = false;
+        let _ = Node::<Ipc>::list(self.node.config(), |state| {
+            if let NodeState::Dead(view) = state {
+                found_dead = true;
+                let _ = view.try_remove_stale_resources();
+            }
+            CallbackProgression::Continue
+        });
+        let publishers = self
+            .inlet_profile_service
+            .dynamic_config()
+            .number_of_publishers()
+            + self
+                .inlet_bulk_service
+                .dynamic_config()
+                .number_of_publishers();
+        let subscribers = self
+            .outlet_profile_service
+            .dynamic_config()
+            .number_of_subscribers();
+        let ports = if self.partner_provides_inflow {
+            publishers
+        } else {
+            subscribers
+        };
+        if ports > 0 {
+            self.partner_seen = true;
+        }
+        // A clean exit drops the ports too; before the first message, no port is no loss.
+        ports > 0 || !(self.partner_seen || found_dead)
+    }
+}

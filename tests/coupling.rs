@@ -1,0 +1,350 @@
+//! Coupling over iceoryx2 with a real partner process (`interfaces/examples/upstream.rs`):
+//! lock-step inflow, the outflow every window, a killed partner, a silent one under `hold`,
+//! malformed messages, and bad `[coupling]` input.
+
+mod common;
+
+use common::{pipesph, repo, unique_dir};
+use pipesph::io::snapshot::read_snapshot;
+use pipesph::particles::Kind;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CASE: &str = "cases/coupled/channel_slug.toml";
+/// The partner's upstream model (its defaults): U(t) = U0 (1 + a sin 2πt/T).
+const U0_M_S: f64 = 0.01;
+const AMPLITUDE: f64 = 0.3;
+const PERIOD_S: f64 = 1.0;
+
+fn partner_exe() -> PathBuf {
+    // target/<profile>/deps/coupling-<hash> → target/<profile>/examples/upstream
+    let exe = std::env::current_exe().unwrap();
+    let path = exe
+        .parent()
+        .and_then(Path::parent)
+        .unwrap()
+        .join("examples")
+        .join("upstream");
+    assert!(
+        path.exists(),
+        "the partner example {} is missing: cargo test builds it",
+        path.display()
+    );
+    path
+}
+
+/// A service name of its own per test (tests run in parallel).
+fn service(tag: &str) -> String {
+    format!("t{}_{tag}", std::process::id())
+}
+
+fn start_solver(out: &Path, service: &str, extra: &[&str]) -> Child {
+    let mut args: Vec<String> = vec![
+        "run".into(),
+        repo().join(CASE).display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+        "--threads".into(),
+        "1".into(),
+        "--quiet".into(),
+        "--set".into(),
+        format!("coupling.service=\"{service}\""),
+    ];
+    for e in extra {
+        args.push("--set".into());
+        args.push((*e).into());
+    }
+    Command::new(env!("CARGO_BIN_EXE_pipesph"))
+        .args(&args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start pipesph")
+}
+
+fn start_partner(service: &str, end_s: f64, extra: &[&str]) -> Child {
+    let end = end_s.to_string();
+    let mut args = vec![
+        "--case",
+        service,
+        "--phase",
+        "water:1000",
+        "--phase",
+        "oil:800",
+        "--window-s",
+        "0.05",
+        "--end-s",
+        &end,
+        "--diameter-m",
+        "0.01",
+        "--timeout-s",
+        "60",
+    ];
+    args.extend_from_slice(extra);
+    Command::new(partner_exe())
+        .args(&args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the partner")
+}
+
+struct Finished {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+fn finish(child: Child, what: &str) -> Finished {
+    let out = child.wait_with_output().expect(what);
+    Finished {
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+fn summary(out: &Path) -> Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).unwrap()
+}
+
+fn bulk_velocity(t_s: f64) -> f64 {
+    U0_M_S * (1.0 + AMPLITUDE * (std::f64::consts::TAU * t_s / PERIOD_S).sin())
+}
+
+#[test]
+fn a_partner_prescribes_the_inflow_in_lock_step_and_reads_every_window() {
+    let out = unique_dir("coupling", "lockstep");
+    let name = service("lock");
+    let end_s = 1.0;
+    // Partner first: it waits for the solver's services (either order works).
+    let partner = start_partner(&name, end_s, &[]);
+    std::thread::sleep(Duration::from_millis(300));
+    let solver = start_solver(
+        &out,
+        &name,
+        &["time.end_s=1.0", "time.output_interval_s=0.1"],
+    );
+    let solver = finish(solver, "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "partner: {}", partner.stderr);
+
+    // The outflow arrived every window (20 windows of 0.05 s), in order.
+    let windows: Vec<u64> = partner
+        .stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("window ")?.split(' ').next()?.parse().ok())
+        .collect();
+    assert_eq!(windows, (0..20).collect::<Vec<u64>>(), "{}", partner.stdout);
+
+    let s = summary(&out);
+    assert_eq!(s["status"], "completed");
+    let c = &s["coupling"];
+    assert_eq!(c["windows"], 20);
+    assert_eq!(c["inflow_accepted"], 21, "INITIAL and 20 windows: {c}");
+    assert_eq!(c["inflow_rejected"], 0);
+    assert_eq!(c["outflow_published"], 20);
+    assert_eq!(c["partner"], "upstream");
+    assert_eq!(c["partner_final"], true);
+
+    // At every snapshot (each one at a window end) the inflow particles move at the partner's
+    // velocity of that moment (f32 storage), and while the slug passes the inflow zone (0.5 s
+    // to 1 s, upper half) its upper rows are oil.
+    let mut checked = 0;
+    for entry in std::fs::read_dir(out.join("particles")).unwrap() {
+        let snap = read_snapshot(&entry.unwrap().path()).unwrap();
+        if snap.time_s == 0.0 {
+            continue;
+        }
+        // Linear in time inside the window between the partner's values at its ends; the
+        // inflow velocity is set at the start of a step (t − Δt), a recycled particle's at
+        // its end (t).
+        let window_s = 0.05;
+        let lerp = |t: f64| {
+            let k = ((t / window_s) - 1e-9).floor().max(0.0);
+            let (t0, t1) = (k * window_s, (k + 1.0) * window_s);
+            let w = (t - t0) / (t1 - t0);
+            (1.0 - w) * bulk_velocity(t0) + w * bulk_velocity(t1)
+        };
+        let (at_end, at_start) = (lerp(snap.time_s), lerp(snap.time_s - snap.dt_s));
+        let mut inflow = 0;
+        for i in 0..snap.kind.len() {
+            if snap.kind[i] != Kind::Inflow as u8 {
+                continue;
+            }
+            inflow += 1;
+            let u = snap.vel_m_s[0][i] as f64;
+            assert!(
+                (u - at_end).abs() <= 1e-6 * at_end || (u - at_start).abs() <= 1e-6 * at_start,
+                "t = {} s: inflow u {u} against the partner's {at_start} (t − Δt) or {at_end} (t)",
+                snap.time_s
+            );
+            let y = snap.pos_m[1][i];
+            // Rows recycled in [0.55, 0.95] s (the zone takes 0.2 s to recycle), away from
+            // the slug's lower edge at mid-height by more than the partner's point spacing
+            // (there the fractions are a half each).
+            if snap.time_s > 0.75 && snap.time_s < 0.95 && (y - 0.005).abs() > 5.0e-4 {
+                let oil = y > 0.005;
+                assert_eq!(
+                    snap.phase[i],
+                    u8::from(oil),
+                    "t = {} s, y = {y}: the slug fills the upper half",
+                    snap.time_s
+                );
+            }
+        }
+        assert!(inflow > 0);
+        checked += 1;
+    }
+    assert_eq!(checked, 10, "snapshots at 0.1 ... 1.0 s");
+}
+
+#[test]
+fn a_killed_partner_is_detected_within_the_window_timeout_and_the_run_aborts() {
+    let out = unique_dir("coupling", "kill");
+    let name = service("kill");
+    let timeout_s = 20.0;
+    let solver = start_solver(
+        &out,
+        &name,
+        &[&format!("coupling.window_timeout_s={timeout_s}")],
+    );
+    let mut partner = start_partner(&name, 4.0, &["--stop-after", "6"]);
+    // Let it publish six windows, then SIGKILL it while the solver waits for the seventh.
+    std::thread::sleep(Duration::from_millis(1500));
+    let killed_at = Instant::now();
+    partner.kill().expect("SIGKILL the partner");
+    let _ = partner.wait();
+    let solver = finish(solver, "solver");
+    let detected = killed_at.elapsed().as_secs_f64();
+    assert_eq!(
+        solver.code,
+        Some(4),
+        "exit 4 (coupling):\n{}",
+        solver.stderr
+    );
+    assert!(
+        detected < timeout_s,
+        "detected after {detected:.1} s, the window timeout is {timeout_s} s"
+    );
+    assert!(solver.stderr.contains("partner lost"), "{}", solver.stderr);
+    let s = summary(&out);
+    assert_eq!(s["status"], "coupling_failed");
+    assert!(
+        s["error"].as_str().unwrap().contains("died"),
+        "the dead-node scan names the death: {}",
+        s["error"]
+    );
+    // The final snapshot holds the state where the run stopped.
+    let t = s["simulated_time_s"].as_f64().unwrap();
+    assert!(t > 0.0 && t < 4.0);
+    let snaps: Vec<f64> = std::fs::read_dir(out.join("particles"))
+        .unwrap()
+        .map(|e| read_snapshot(&e.unwrap().path()).unwrap().time_s)
+        .collect();
+    assert!(
+        snaps.iter().any(|&x| x == t),
+        "final snapshot at {t}: {snaps:?}"
+    );
+}
+
+#[test]
+fn a_silent_partner_under_hold_leaves_the_last_inflow_and_the_run_completes() {
+    let out = unique_dir("coupling", "hold");
+    let name = service("hold");
+    let solver = start_solver(
+        &out,
+        &name,
+        &[
+            "time.end_s=0.5",
+            "coupling.window_timeout_s=1.0",
+            "coupling.on_partner_loss=\"hold\"",
+        ],
+    );
+    let partner = start_partner(&name, 0.5, &["--stop-after", "4", "--timeout-s", "8"]);
+    let solver = finish(solver, "solver");
+    let _ = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "{}", solver.stderr);
+    let s = summary(&out);
+    assert_eq!(s["status"], "completed");
+    let c = &s["coupling"];
+    assert_eq!(c["windows"], 10);
+    assert_eq!(c["inflow_accepted"], 5, "INITIAL and windows 0-3: {c}");
+    assert!(
+        c["held_since"].as_str().unwrap().contains("window 4"),
+        "{c}"
+    );
+    assert!(c["held_windows"].as_u64().unwrap() >= 5, "{c}");
+}
+
+#[test]
+fn each_malformed_message_is_rejected_with_its_reason_and_the_run_goes_on() {
+    for (kind, reason) in [
+        ("nan", "is nan"),
+        ("order", "increase strictly"),
+        ("fractions", "sums to"),
+        ("schema", "schema major version"),
+        ("window", "window 7"),
+        ("count", "header announces"),
+    ] {
+        let out = unique_dir("coupling", kind);
+        let name = service(kind);
+        let solver = start_solver(&out, &name, &["time.end_s=0.2"]);
+        let partner = start_partner(&name, 0.2, &["--malformed", kind]);
+        let solver = finish(solver, "solver");
+        let partner = finish(partner, "partner");
+        assert_eq!(solver.code, Some(0), "{kind}: {}", solver.stderr);
+        assert_eq!(partner.code, Some(0), "{kind}: {}", partner.stderr);
+        let s = summary(&out);
+        let c = &s["coupling"];
+        assert_eq!(c["inflow_rejected"], 1, "{kind}: {c}");
+        assert_eq!(c["inflow_accepted"], 5, "{kind}: {c}");
+        let why = c["rejections"][0].as_str().unwrap().to_lowercase();
+        assert!(why.contains(reason), "{kind}: {why}");
+        assert!(solver.stderr.contains("rejected inflow message"), "{kind}");
+    }
+}
+
+#[test]
+fn bad_coupling_input_is_rejected_with_the_key() {
+    let case = repo().join(CASE);
+    let case = case.to_str().unwrap();
+    for (set, needles) in [
+        ("coupling.window_s=-0.1", ["coupling.window_s", "positive"]),
+        ("coupling.window_s=1e-9", ["coupling.window_s", "time step"]),
+        (
+            "coupling.max_points=0",
+            ["coupling.max_points", "[1, 16384]"],
+        ),
+        (
+            "coupling.window_timeout_s=0",
+            ["coupling.window_timeout_s", "positive"],
+        ),
+        (
+            "coupling.service=\"a/b\"",
+            ["coupling.service", "cannot name"],
+        ),
+        ("coupling.role=\"sideways\"", ["coupling.role", "sideways"]),
+    ] {
+        pipesph(&["check", case, "--set", set])
+            .expect_code(2)
+            .expect_error(&needles);
+    }
+    // Coupling needs the open boundary it feeds.
+    let dir = unique_dir("coupling", "noopen");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(repo().join(CASE)).unwrap();
+    let start = text.find("[open_boundary]").unwrap();
+    let stop = text.find("[physics]").unwrap();
+    let closed = format!("{}{}", &text[..start], &text[stop..])
+        .replace("periodic = [false, false]", "periodic = [true, false]");
+    let path = dir.join("closed.toml");
+    std::fs::write(&path, closed).unwrap();
+    pipesph(&["check", path.to_str().unwrap()])
+        .expect_code(2)
+        .expect_error(&["coupling", "open_boundary"]);
+}
