@@ -30,6 +30,9 @@
 //! * The enum-like constant groups ([`kind`], [`flag`], [`role`], ...), service names
 //!   ([`service_name`], [`Channel`]), service attributes, [`qos`] and default [`timeouts`].
 
+// Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 pub mod payload;
 pub mod text;
 pub mod validate;
@@ -87,6 +90,10 @@ pub const WINDOW_TIME_TOLERANCE: f64 = 1e-6;
 /// Relative slack on the coordinate ranges (r/R ≤ 1 + this, |y/D| ≤ ½ (1 + this), ...).
 pub const COORD_TOLERANCE: f64 = 1e-6;
 
+/// The iceoryx2 version every side must use, exactly (`iceoryx2 = "=0.10.0"`,
+/// `iceoryx2==0.10.0`).
+pub const ICEORYX2_VERSION: &str = "0.10.0";
+
 /// Keys of the service attributes the solver sets on every service. Openers require
 /// `SCHEMA` and `UNITS` (a mismatch fails `open` with `IncompatibleAttributes`).
 pub mod attribute {
@@ -102,6 +109,8 @@ pub mod attribute {
     pub const SYNC_MODE: &str = "pipesph.sync_mode";
     /// The profile coordinate kind, by name (`"r_over_r"`, `"y_over_d"`, ...).
     pub const COORD: &str = "pipesph.coord";
+    /// The value of [`SCHEMA`]: the schema major version as decimal text.
+    pub const SCHEMA_VALUE: &str = "1";
 }
 
 /// Defines the enum-like constant groups and [`ENUMS`], the table of all of them.
@@ -158,9 +167,9 @@ enums! {
 
     /// [`HelloV1::role`], [`StatusV1::role`]: what a participant does (bits 0 and 1 combine).
     pub mod role: u16 {
-        /// Publishes the inflow (`inlet/*`).
+        /// Publishes the inflow (`inlet/profile` or `inlet/bulk`).
         INLET_PROVIDER = 1,
-        /// Subscribes to the outflow (`outlet/*`).
+        /// Subscribes to the outflow (`outlet/profile`, `outlet/bulk`).
         OUTLET_CONSUMER = 2,
         /// Both (a two-way coupled 1-D model).
         BOTH = 3,
@@ -469,7 +478,31 @@ pub const NUMBERS: &[(&str, f64)] = &[
     ("TIMEOUT_SEND_S", timeouts::SEND_S),
     ("TIMEOUT_HEARTBEAT_PERIOD_S", timeouts::HEARTBEAT_PERIOD_S),
     ("TIMEOUT_HEARTBEAT_TIMEOUT_S", timeouts::HEARTBEAT_TIMEOUT_S),
+    ("MAX_CASE_NAME_LEN", MAX_CASE_NAME_LEN as f64),
 ];
+
+/// Every text constant of the protocol as (name, value), for bindings and the layout test.
+/// The C header names them `PIPESPH_<NAME>`, the Python module `<NAME>`.
+pub const STRINGS: &[(&str, &str)] = &[
+    ("UNITS", UNITS),
+    ("ICEORYX2_VERSION", ICEORYX2_VERSION),
+    ("SERVICE_PREFIX", SERVICE_PREFIX),
+    ("ATTR_SCHEMA", attribute::SCHEMA),
+    ("ATTR_SCHEMA_VALUE", attribute::SCHEMA_VALUE),
+    ("ATTR_UNITS", attribute::UNITS),
+    ("ATTR_CASE", attribute::CASE),
+    ("ATTR_SYNC_MODE", attribute::SYNC_MODE),
+    ("ATTR_COORD", attribute::COORD),
+    ("CHANNEL_CONTROL", Channel::Control.path()),
+    ("CHANNEL_INLET_PROFILE", Channel::InletProfile.path()),
+    ("CHANNEL_INLET_BULK", Channel::InletBulk.path()),
+    ("CHANNEL_OUTLET_PROFILE", Channel::OutletProfile.path()),
+    ("CHANNEL_OUTLET_BULK", Channel::OutletBulk.path()),
+    ("CHANNEL_STATUS", Channel::Status.path()),
+];
+
+/// First part of every service name: `pipesph/<case>/v1/<channel>`.
+pub const SERVICE_PREFIX: &str = "pipesph/";
 
 /// One service of a coupled run; its name is `pipesph/<case>/v1/<path>`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -557,7 +590,10 @@ pub fn service_name(case: &str, channel: Channel) -> Result<String, CaseNameErro
             case: case.to_owned(),
         });
     }
-    Ok(format!("pipesph/{case}/v{SCHEMA_MAJOR}/{}", channel.path()))
+    Ok(format!(
+        "{SERVICE_PREFIX}{case}/v{SCHEMA_MAJOR}/{}",
+        channel.path()
+    ))
 }
 
 #[cfg(test)]
@@ -599,5 +635,6 @@ mod tests {
             }
         }
         assert_eq!(DEFINED_FLAGS, 0b1_1111);
+        assert_eq!(attribute::SCHEMA_VALUE, SCHEMA_MAJOR.to_string());
     }
 }

@@ -149,10 +149,10 @@ payload! {
     /// coord[1])` for the two-dimensional coordinate kinds).
     type_name = "pipesph_ProfilePointV1";
     pub struct ProfilePointV1 {
-        /// Section coordinate, meaning and unit set by the handshake's `coord_kind`
-        /// ([`crate::coord_kind`]): `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use
-        /// `coord[0]` only (`coord[1]` = 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½;
-        /// `Y_M` y [m] and `YZ_M` (y, z) [m] from the pipe axis. Dimensionless or m.
+        /// Section coordinate; `HelloV1::coord_kind` ([`crate::coord_kind`]) sets its meaning
+        /// and unit: `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use `coord[0]` only
+        /// (`coord[1]` = 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½; `Y_M` y [m] and
+        /// `YZ_M` (y, z) [m] from the pipe axis. Dimensionless or m.
         pub coord: [f32; 2],
         /// Velocity [m/s] in the pipe frame: axial (flow direction), transverse y (vertical,
         /// up), transverse z.
