@@ -294,7 +294,8 @@ def elem_shape(t):
 for s in pc.STRUCTS:
     if not isinstance(inspect.getattr_static(s, "type_name"), staticmethod):
         print(f"ERROR {s.__name__}.type_name is not a staticmethod")
-    print(f"T {s.__name__} size={ctypes.sizeof(s)} align={ctypes.alignment(s)} type_name={s.type_name()}")
+    size, align = ctypes.sizeof(s), ctypes.alignment(s)
+    print(f"T {s.__name__} size={size} align={align} type_name={s.type_name()}")
     for name, t in s._fields_:
         d = getattr(s, name)
         elem, shape = elem_shape(t)
@@ -325,7 +326,8 @@ else:
     fields = [(n, getattr(pc.ProfilePointV1, n)) for n, _ in pc.ProfilePointV1._fields_]
     ok = (dt.itemsize == ctypes.sizeof(pc.ProfilePointV1)
           and list(dt.names) == [n for n, _ in fields]
-          and all(dt.fields[n][1] == d.offset and dt.fields[n][0].itemsize == d.size for n, d in fields)
+          and all(dt.fields[n][1] == d.offset and dt.fields[n][0].itemsize == d.size
+                  for n, d in fields)
           and np.dtype(pc.ProfilePointV1).itemsize == dt.itemsize)
     points = (pc.ProfilePointV1 * 3)()
     points[2].vel_m_s[1] = 2.5
@@ -650,6 +652,54 @@ fn iceoryx2_is_pinned_exactly() {
         })
         .collect();
     assert_eq!(versions.get("iceoryx2"), Some(&ICEORYX2_VERSION));
+}
+
+/// The protocol document's tables state the same layouts: its summary table (size, alignment,
+/// type name) and, under each struct's heading, one row per field with its offset.
+#[test]
+fn readme_tables_match_the_layouts() {
+    let readme = std::fs::read_to_string(interfaces_dir().join("README.md")).unwrap();
+    let mut problems = Vec::new();
+    for l in all_layouts() {
+        let summary = format!(
+            "| `{}` | `{}` | {} | {} |",
+            l.name, l.type_name, l.size, l.align
+        );
+        if !readme.lines().any(|line| line.starts_with(&summary)) {
+            problems.push(format!("README: no summary row `{summary}`"));
+        }
+        let heading = format!(
+            "### `{}` — `{}`, {} bytes, align {}",
+            l.name, l.type_name, l.size, l.align
+        );
+        let Some(section) = readme.split(&heading).nth(1) else {
+            problems.push(format!("README: no heading `{heading}`"));
+            continue;
+        };
+        let rows: Vec<(usize, String)> = section
+            .split("\n#")
+            .next()
+            .unwrap_or("")
+            .lines()
+            .filter_map(|line| {
+                let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+                let offset = cells.get(1)?.parse().ok()?;
+                Some((offset, cells.get(2)?.trim_matches('`').to_owned()))
+            })
+            .collect();
+        let expected: Vec<(usize, String)> = l
+            .fields
+            .iter()
+            .map(|f| (f.offset, f.name.to_owned()))
+            .collect();
+        if rows != expected {
+            problems.push(format!(
+                "README: {} field rows {rows:?}, expected {expected:?}",
+                l.name
+            ));
+        }
+    }
+    assert_no_problems(problems);
 }
 
 /// Every payload declares no implicit padding: the fields tile the struct.

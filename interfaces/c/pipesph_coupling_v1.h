@@ -435,7 +435,7 @@ PIPESPH_STATIC_ASSERT(offsetof(pipesph_MsgHeaderV1, wall_clock_ns) == 48, "MsgHe
  * coordinate (lexicographically `(coord[0], coord[1])` for the two-dimensional coordinate kinds).
  */
 typedef struct pipesph_ProfilePointV1 {
-    /* Section coordinate; `HelloV1::coord_kind` (`coord_kind`) sets its meaning and unit:
+    /* Section coordinate; `HelloV1::coord_kind` sets its meaning and unit (`coord_kind`):
      * `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use `coord[0]` only (`coord[1]` =
      * 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½; `Y_M` y [m] and `YZ_M` (y, z) [m]
      * from the pipe axis. Dimensionless or m. Offset 0.
@@ -445,8 +445,9 @@ typedef struct pipesph_ProfilePointV1 {
      * transverse z. Offset 8.
      */
     float vel_m_s[3];
-    /* Static pressure relative to the handshake's `p_ref_pa` [Pa] (absolute pressure =
-     * `p_ref_pa + p_gauge_pa`; relative so that f32 keeps 1e-3 Pa resolution). Offset 20.
+    /* Static pressure relative to the agreed `WelcomeV1::p_ref_pa` [Pa] (absolute = `p_ref_pa +
+     * p_gauge_pa`). Relative, so that an f32 resolves the small differences across a section:
+     * its step is at most 1e-3 Pa below 8 kPa, against 8e-3 Pa at an absolute 1 bar. Offset 20.
      */
     float p_gauge_pa;
     /* Volume fraction of each phase, dimensionless, in [0, 1], summing to 1 within
@@ -475,7 +476,9 @@ PIPESPH_STATIC_ASSERT(offsetof(pipesph_ProfilePointV1, reserved) == 44, "Profile
  * field. Per-phase arrays use entries `0..n_phases`; the others are 0.
  */
 typedef struct pipesph_BulkStateV1 {
-    /* Mean static pressure over the section relative to `p_ref_pa` [Pa]. Offset 0. */
+    /* Mean static pressure over the section relative to the agreed `WelcomeV1::p_ref_pa` [Pa].
+     * Offset 0.
+     */
     double p_mean_gauge_pa;
     /* Mass flow rate of each phase through the section [kg/s] (positive downstream). Offset 8. */
     double mass_flow_kg_s[4];

@@ -424,14 +424,16 @@ class ProfilePointV1(ctypes.Structure):
     coordinate (lexicographically `(coord[0], coord[1])` for the two-dimensional coordinate kinds).
 
     Fields:
-        coord: Section coordinate; `HelloV1::coord_kind` (`coord_kind`) sets its meaning and
-            unit: `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use `coord[0]` only
-            (`coord[1]` = 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½; `Y_M` y [m] and
-            `YZ_M` (y, z) [m] from the pipe axis. Dimensionless or m.
+        coord: Section coordinate; `HelloV1::coord_kind` sets its meaning and unit
+            (`coord_kind`): `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use `coord[0]`
+            only (`coord[1]` = 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½; `Y_M` y [m]
+            and `YZ_M` (y, z) [m] from the pipe axis. Dimensionless or m.
         vel_m_s: Velocity [m/s] in the pipe frame: axial (flow direction), transverse y
             (vertical, up), transverse z.
-        p_gauge_pa: Static pressure relative to the handshake's `p_ref_pa` [Pa] (absolute
-            pressure = `p_ref_pa + p_gauge_pa`; relative so that f32 keeps 1e-3 Pa resolution).
+        p_gauge_pa: Static pressure relative to the agreed `WelcomeV1::p_ref_pa` [Pa] (absolute
+            = `p_ref_pa + p_gauge_pa`). Relative, so that an f32 resolves the small differences
+            across a section: its step is at most 1e-3 Pa below 8 kPa, against 8e-3 Pa at an
+            absolute 1 bar.
         phase_fraction: Volume fraction of each phase, dimensionless, in [0, 1], summing to 1
             within `PHASE_FRACTION_SUM_TOLERANCE`; entries from `n_phases` on are 0.
         temperature_k: Temperature [K]; 0 when not given (the solver is isothermal).
@@ -461,7 +463,8 @@ class BulkStateV1(ctypes.Structure):
     field. Per-phase arrays use entries `0..n_phases`; the others are 0.
 
     Fields:
-        p_mean_gauge_pa: Mean static pressure over the section relative to `p_ref_pa` [Pa].
+        p_mean_gauge_pa: Mean static pressure over the section relative to the agreed
+            `WelcomeV1::p_ref_pa` [Pa].
         mass_flow_kg_s: Mass flow rate of each phase through the section [kg/s] (positive
             downstream).
         vol_flow_m3_s: Volume flow rate of each phase at local conditions [m³/s] (positive

@@ -149,16 +149,18 @@ payload! {
     /// coord[1])` for the two-dimensional coordinate kinds).
     type_name = "pipesph_ProfilePointV1";
     pub struct ProfilePointV1 {
-        /// Section coordinate; `HelloV1::coord_kind` ([`crate::coord_kind`]) sets its meaning
-        /// and unit: `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use `coord[0]` only
-        /// (`coord[1]` = 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½; `Y_M` y [m] and
-        /// `YZ_M` (y, z) [m] from the pipe axis. Dimensionless or m.
+        /// Section coordinate; `HelloV1::coord_kind` sets its meaning and unit
+        /// ([`crate::coord_kind`]): `R_OVER_R` r/R ∈ [0, 1] and `Y_OVER_D` y/D ∈ [−½, ½] use
+        /// `coord[0]` only (`coord[1]` = 0); `YZ_OVER_D` (y, z)/D inside the disc of radius ½;
+        /// `Y_M` y [m] and `YZ_M` (y, z) [m] from the pipe axis. Dimensionless or m.
         pub coord: [f32; 2],
         /// Velocity [m/s] in the pipe frame: axial (flow direction), transverse y (vertical,
         /// up), transverse z.
         pub vel_m_s: [f32; 3],
-        /// Static pressure relative to the handshake's `p_ref_pa` [Pa] (absolute pressure =
-        /// `p_ref_pa + p_gauge_pa`; relative so that f32 keeps 1e-3 Pa resolution).
+        /// Static pressure relative to the agreed `WelcomeV1::p_ref_pa` [Pa] (absolute =
+        /// `p_ref_pa + p_gauge_pa`). Relative, so that an f32 resolves the small differences
+        /// across a section: its step is at most 1e-3 Pa below 8 kPa, against 8e-3 Pa at an
+        /// absolute 1 bar.
         pub p_gauge_pa: f32,
         /// Volume fraction of each phase, dimensionless, in [0, 1], summing to 1 within
         /// [`crate::PHASE_FRACTION_SUM_TOLERANCE`]; entries from `n_phases` on are 0.
@@ -179,7 +181,8 @@ payload! {
     /// Per-phase arrays use entries `0..n_phases`; the others are 0.
     type_name = "pipesph_BulkStateV1";
     pub struct BulkStateV1 {
-        /// Mean static pressure over the section relative to `p_ref_pa` [Pa].
+        /// Mean static pressure over the section relative to the agreed `WelcomeV1::p_ref_pa`
+        /// [Pa].
         pub p_mean_gauge_pa: f64,
         /// Mass flow rate of each phase through the section [kg/s] (positive downstream).
         pub mass_flow_kg_s: [f64; 4],
