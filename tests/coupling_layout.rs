@@ -520,28 +520,25 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
             );
         }
     }
+    let numbers: Vec<(&str, Value)> = NUMBERS.iter().map(|&(n, v)| (n, v.into())).collect();
+    let texts: Vec<(&str, Value)> = STRINGS.iter().map(|&(n, v)| (n, v.into())).collect();
+    for (section, expected) in [("constants", numbers), ("strings", texts)] {
+        let table = json[section].as_object().cloned().unwrap_or_default();
+        check(
+            table.len() == expected.len(),
+            format!("{} {section}, Rust {}", table.len(), expected.len()),
+        );
+        for (name, value) in expected {
+            let got = table.get(name).map_or(&Value::Null, |c| &c["value"]);
+            // Numbers compare as f64: the JSON writes 120 where Rust has 120.0.
+            let same = match (got.as_f64(), value.as_f64()) {
+                (Some(a), Some(b)) => a == b,
+                _ => *got == value,
+            };
+            check(same, format!("{section}.{name} is {got}, Rust {value}"));
+        }
+    }
     let constants = json["constants"].as_object().cloned().unwrap_or_default();
-    check(
-        constants.len() == NUMBERS.len(),
-        format!("{} constants, Rust {}", constants.len(), NUMBERS.len()),
-    );
-    for (name, value) in NUMBERS {
-        check(
-            constants.get(*name).and_then(|c| c["value"].as_f64()) == Some(*value),
-            format!("constants.{name} is not {value}"),
-        );
-    }
-    let strings = json["strings"].as_object().cloned().unwrap_or_default();
-    check(
-        strings.len() == STRINGS.len(),
-        format!("{} strings, Rust {}", strings.len(), STRINGS.len()),
-    );
-    for (name, value) in STRINGS {
-        check(
-            strings.get(*name).map(|s| &s["value"]) == Some(&Value::from(*value)),
-            format!("strings.{name} is not {value:?}"),
-        );
-    }
 
     // Services: every channel, known types, QoS names that are constants.
     let services = json["services"].as_array().cloned().unwrap_or_default();
