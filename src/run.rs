@@ -616,6 +616,9 @@ fn run_dim<const D: usize>(
         error = output.snapshot(&solver).err();
     }
     if let Some(c) = coupler.as_mut() {
+        if coupling_error.is_some() {
+            c.abort(solver.time_s);
+        }
         let _ = c.heartbeat(solver.time_s, true);
     }
     let mut validation = Vec::new();
@@ -810,6 +813,10 @@ fn start_coupling<const D: usize>(
         "pipesph: coupling: partner {:?} accepted",
         coupler.stats.partner
     );
+    if let Some(open) = solver.open.as_mut() {
+        open.update_outflow_profile(&solver.particles, solver.model.phases.len());
+        coupler.initial_outflow(&open.outflow, &open.totals.mass_outlet_kg)?;
+    }
     let inflow = coupler.inflow_for_window(solver.time_s)?;
     if let (Some(open), Some(inflow)) = (solver.open.as_mut(), inflow) {
         open.boundary.coupled = Some(inflow);

@@ -147,7 +147,7 @@ fn a_partner_prescribes_the_inflow_in_lock_step_and_reads_every_window() {
     assert_eq!(c["windows"], 20);
     assert_eq!(c["inflow_accepted"], 21, "INITIAL and 20 windows: {c}");
     assert_eq!(c["inflow_rejected"], 0);
-    assert_eq!(c["outflow_published"], 20);
+    assert_eq!(c["outflow_published"], 21, "INITIAL and 20 windows");
     assert_eq!(c["partner"], "upstream");
     assert_eq!(c["partner_final"], true);
 
@@ -246,10 +246,7 @@ fn a_killed_partner_is_detected_within_the_window_timeout_and_the_run_aborts() {
         .unwrap()
         .map(|e| read_snapshot(&e.unwrap().path()).unwrap().time_s)
         .collect();
-    assert!(
-        snaps.iter().any(|&x| x == t),
-        "final snapshot at {t}: {snaps:?}"
-    );
+    assert!(snaps.contains(&t), "final snapshot at {t}: {snaps:?}");
 }
 
 #[test]

@@ -275,7 +275,11 @@ fn run() -> Result<(), Error> {
         // The solver's outflow of window k.
         let got = loop {
             if let Some(s) = subscriber.receive()? {
-                if s.user_header().window == k {
+                let h = s.user_header();
+                if h.has(flag::ABORT) {
+                    return Err("the solver aborted".into());
+                }
+                if h.window == k && !h.has(flag::INITIAL) {
                     break s;
                 }
                 continue;

@@ -12,8 +12,15 @@
 //! * `outlet/profile` and `outlet/bulk`: the solver publishes, with safe overflow (a reader
 //!   that falls behind loses old windows, it never blocks the solver);
 //! * `status`: each side's `StatusV1` heartbeat, newest wins;
-//! * an event service of the same name beside each data service: the sender notifies
-//!   `event_id::DATA` after each sample, which is what the solver's wait blocks on.
+//! * an event service of the same name beside each service (iceoryx2's own `CONNECTED`,
+//!   `DISCONNECTED` and `DIED` events configured): the sender notifies `event_id::DATA` after
+//!   each sample, which is what the solver's wait blocks on; the solver notifies `ACK` on the
+//!   inlet service after it accepted a sample (a Python partner's flow control), `FINAL` after
+//!   its last outflow and `ABORT` after an abort message.
+//!
+//! Every service carries the attributes `pipesph.schema` = "1", `pipesph.units` = "SI",
+//! `pipesph.case`, `pipesph.sync_mode` and `pipesph.coord` = "y_over_d"; partners require the
+//! first two when they open.
 //!
 //! A dead partner is found by the dead-node scan ([`Node::list`]) that
 //! [`Link::partner_alive`] runs: stale nodes are cleaned up, after which the partner's ports
@@ -30,8 +37,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::service::port_factory::PortFactory as _;
 use pipesph_interfaces::{
-    event_id, qos, service_name, sync_mode, BulkStateV1, Channel, HelloV1, MsgHeaderV1,
-    ProfilePointV1, StatusV1, WelcomeV1,
+    attribute, event_id, flag, kind, qos, service_name, sync_mode, BulkStateV1, Channel, HelloV1,
+    MsgHeaderV1, ProfilePointV1, StatusV1, WelcomeV1, UNITS,
 };
 use std::time::{Duration, Instant};
 
@@ -50,7 +57,14 @@ pub struct Iox2Link {
     outlet_profile: Publisher<Ipc, [ProfilePointV1], MsgHeaderV1>,
     outlet_bulk: Publisher<Ipc, BulkStateV1, MsgHeaderV1>,
     outlet_notifier: Notifier<Ipc>,
+    outlet_bulk_notifier: Notifier<Ipc>,
+    inlet_notifier: Notifier<Ipc>,
+    inlet_bulk_notifier: Notifier<Ipc>,
+    inlet_bulk_listener: Listener<Ipc>,
     status: Publisher<Ipc, StatusV1, MsgHeaderV1>,
+    /// Whether the partner publishes bulk states (its Hello's inflow kind): the wait blocks
+    /// on the bulk service's events instead of the profile's.
+    pub inflow_is_bulk: bool,
     /// Whether the partner is a provider of inflow (its liveness shows on the inlet).
     partner_provides_inflow: bool,
     /// Whether a partner ever connected its inflow publisher (before that, no port is no loss).
@@ -68,6 +82,49 @@ fn err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> CouplingError + '_ {
 fn name(case: &str, channel: Channel) -> Result<ServiceName, CouplingError> {
     let n = service_name(case, channel).map_err(|e| transport("service name")(e.to_string()))?;
     ServiceName::new(&n).map_err(err("service name"))
+}
+
+/// The attributes of every service of `case`.
+fn attributes(case: &str, sync: u16) -> Result<AttributeSpecifier, CouplingError> {
+    let sync_name = match sync {
+        sync_mode::LOCK_STEP => "lock_step",
+        sync_mode::PARALLEL => "parallel",
+        _ => "free_running",
+    };
+    let mut spec = AttributeSpecifier::new();
+    for (key, value) in [
+        (attribute::SCHEMA, attribute::SCHEMA_VALUE),
+        (attribute::UNITS, UNITS),
+        (attribute::CASE, case),
+        (attribute::SYNC_MODE, sync_name),
+        (attribute::COORD, "y_over_d"),
+    ] {
+        let k = key.try_into().map_err(err("attribute key"))?;
+        let v = value.try_into().map_err(err("attribute value"))?;
+        spec = spec.define(&k, &v).map_err(err("attribute"))?;
+    }
+    Ok(spec)
+}
+
+/// The event service beside `channel`, with iceoryx2's connection events.
+fn events(
+    node: &Node<Ipc>,
+    case: &str,
+    channel: Channel,
+    spec: &AttributeSpecifier,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, CouplingError> {
+    node.service_builder(&name(case, channel)?)
+        .event()
+        .notifier_created_event(EventId::new(event_id::CONNECTED))
+        .notifier_dropped_event(EventId::new(event_id::DISCONNECTED))
+        .notifier_dead_event(EventId::new(event_id::DIED))
+        .create_with_attributes(spec)
+        .map_err(|e| {
+            CouplingError::Transport(format!(
+                "creating the event service of {}: {e:?} (another run of this case?)",
+                channel.path()
+            ))
+        })
 }
 
 impl Iox2Link {
@@ -92,6 +149,7 @@ impl Iox2Link {
             }
             CallbackProgression::Continue
         });
+        let spec = attributes(case, sync)?;
         let free_running = sync == sync_mode::FREE_RUNNING;
         let (buffer, safe_overflow) = if free_running {
             (qos::FREE_RUNNING_BUFFER, true)
@@ -107,7 +165,7 @@ impl Iox2Link {
             .enable_safe_overflow(safe_overflow)
             .max_publishers(qos::DATA_MAX_PUBLISHERS)
             .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .open_or_create()
+            .create_with_attributes(&spec)
             .map_err(err("inlet/profile service"))?;
         let inlet_profile = inlet_profile_service
             .subscriber_builder()
@@ -122,23 +180,32 @@ impl Iox2Link {
             .enable_safe_overflow(safe_overflow)
             .max_publishers(qos::DATA_MAX_PUBLISHERS)
             .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .open_or_create()
+            .create_with_attributes(&spec)
             .map_err(err("inlet/bulk service"))?;
         let inlet_bulk = inlet_bulk_service
             .subscriber_builder()
             .create()
             .map_err(err("inlet/bulk subscriber"))?;
-        // One event service wakes the solver for either inlet channel.
-        let inlet_event = node
-            .service_builder(&name(case, Channel::InletProfile)?)
-            .event()
-            .notifier_dead_event(EventId::new(event_id::DIED))
-            .open_or_create()
-            .map_err(err("inlet event service"))?;
+        // The inlet event services: the partner's DATA wakes the solver, the solver's ACK the
+        // partner.
+        let inlet_event = events(&node, case, Channel::InletProfile, &spec)?;
         let inlet_listener = inlet_event
             .listener_builder()
             .create()
-            .map_err(err("inlet listener"))?;
+            .map_err(err("inlet/profile listener"))?;
+        let inlet_notifier = inlet_event
+            .notifier_builder()
+            .create()
+            .map_err(err("inlet/profile notifier"))?;
+        let inlet_bulk_event = events(&node, case, Channel::InletBulk, &spec)?;
+        let inlet_bulk_listener = inlet_bulk_event
+            .listener_builder()
+            .create()
+            .map_err(err("inlet/bulk listener"))?;
+        let inlet_bulk_notifier = inlet_bulk_event
+            .notifier_builder()
+            .create()
+            .map_err(err("inlet/bulk notifier"))?;
         let outlet_profile_service = node
             .service_builder(&name(case, Channel::OutletProfile)?)
             .publish_subscribe::<[ProfilePointV1]>()
@@ -148,7 +215,7 @@ impl Iox2Link {
             .enable_safe_overflow(true)
             .max_publishers(qos::DATA_MAX_PUBLISHERS)
             .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .open_or_create()
+            .create_with_attributes(&spec)
             .map_err(err("outlet/profile service"))?;
         let outlet_profile = outlet_profile_service
             .publisher_builder()
@@ -164,22 +231,21 @@ impl Iox2Link {
             .enable_safe_overflow(true)
             .max_publishers(qos::DATA_MAX_PUBLISHERS)
             .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .open_or_create()
+            .create_with_attributes(&spec)
             .map_err(err("outlet/bulk service"))?;
         let outlet_bulk = outlet_bulk_service
             .publisher_builder()
             .create()
             .map_err(err("outlet/bulk publisher"))?;
-        let outlet_event = node
-            .service_builder(&name(case, Channel::OutletProfile)?)
-            .event()
-            .notifier_dead_event(EventId::new(event_id::DIED))
-            .open_or_create()
-            .map_err(err("outlet event service"))?;
-        let outlet_notifier = outlet_event
+        let outlet_notifier = events(&node, case, Channel::OutletProfile, &spec)?
             .notifier_builder()
             .create()
-            .map_err(err("outlet notifier"))?;
+            .map_err(err("outlet/profile notifier"))?;
+        let outlet_bulk_notifier = events(&node, case, Channel::OutletBulk, &spec)?
+            .notifier_builder()
+            .create()
+            .map_err(err("outlet/bulk notifier"))?;
+        let _status_events = events(&node, case, Channel::Status, &spec)?;
         let status_service = node
             .service_builder(&name(case, Channel::Status)?)
             .publish_subscribe::<StatusV1>()
@@ -189,7 +255,7 @@ impl Iox2Link {
             .enable_safe_overflow(true)
             .max_publishers(qos::STATUS_MAX_PUBLISHERS)
             .max_subscribers(qos::STATUS_MAX_SUBSCRIBERS)
-            .open_or_create()
+            .create_with_attributes(&spec)
             .map_err(err("status service"))?;
         let status = status_service
             .publisher_builder()
@@ -201,12 +267,13 @@ impl Iox2Link {
             .request_response::<HelloV1, WelcomeV1>()
             .max_servers(qos::CONTROL_MAX_SERVERS)
             .max_clients(qos::CONTROL_MAX_CLIENTS)
-            .open_or_create()
+            .create_with_attributes(&spec)
             .map_err(err("control service"))?;
         let server = control
             .server_builder()
             .create()
             .map_err(err("control server"))?;
+        let _control_events = events(&node, case, Channel::Control, &spec)?;
         let _ = max_points;
         Ok(Self {
             node,
@@ -220,7 +287,12 @@ impl Iox2Link {
             outlet_profile,
             outlet_bulk,
             outlet_notifier,
+            outlet_bulk_notifier,
+            inlet_notifier,
+            inlet_bulk_notifier,
+            inlet_bulk_listener,
             status,
+            inflow_is_bulk: false,
             partner_provides_inflow,
             partner_seen: false,
         })
@@ -297,7 +369,12 @@ impl Link for Iox2Link {
             if left.is_zero() {
                 return Ok(None);
             }
-            self.inlet_listener
+            let listener = if self.inflow_is_bulk {
+                &self.inlet_bulk_listener
+            } else {
+                &self.inlet_listener
+            };
+            listener
                 .timed_wait(|_| {}, left.min(Duration::from_millis(50)))
                 .map_err(err("waiting for inflow"))?;
             if let Some(m) = self.try_receive()? {
@@ -331,10 +408,33 @@ impl Link for Iox2Link {
             .write_payload(*bulk)
             .send()
             .map_err(err("sending outlet/bulk"))?;
-        self.outlet_notifier
-            .notify_with_custom_event_id(EventId::new(event_id::DATA))
-            .map_err(err("notifying the outflow"))?;
+        let id = EventId::new(if header.has(flag::FINAL) {
+            event_id::FINAL
+        } else if header.has(flag::ABORT) {
+            event_id::ABORT
+        } else {
+            event_id::DATA
+        });
+        for n in [&self.outlet_notifier, &self.outlet_bulk_notifier] {
+            n.notify_with_custom_event_id(id)
+                .map_err(err("notifying the outflow"))?;
+        }
         Ok(())
+    }
+
+    fn acknowledge(&mut self, message_kind: u16) -> Result<(), CouplingError> {
+        let n = if message_kind == kind::BULK {
+            &self.inlet_bulk_notifier
+        } else {
+            &self.inlet_notifier
+        };
+        n.notify_with_custom_event_id(EventId::new(event_id::ACK))
+            .map_err(err("acknowledging the inflow"))?;
+        Ok(())
+    }
+
+    fn set_bulk_inflow(&mut self, bulk: bool) {
+        self.inflow_is_bulk = bulk;
     }
 
     fn publish_status(

@@ -198,6 +198,10 @@ pub trait Link {
         points: &[ProfilePointV1],
         bulk: &BulkStateV1,
     ) -> Result<(), CouplingError>;
+    /// Tells the partner an inflow message of `kind` was accepted (`event_id::ACK`).
+    fn acknowledge(&mut self, kind: u16) -> Result<(), CouplingError>;
+    /// The partner publishes bulk states (not profiles).
+    fn set_bulk_inflow(&mut self, bulk: bool);
     /// Publishes the solver's heartbeat.
     fn publish_status(
         &mut self,
@@ -342,6 +346,7 @@ impl Coupler {
                 None => {}
             }
         };
+        link.set_bulk_inflow(hello.inflow_kind == pipesph_interfaces::inflow_kind::BULK);
         let mut stats = CouplingStats {
             partner: pipesph_interfaces::text::read_text(&hello.participant)
                 .unwrap_or("?")
@@ -471,6 +476,7 @@ impl Coupler {
                 );
                 warned_at = Instant::now();
             }
+            self.heartbeat(time_s, false)?;
             let slice = Duration::from_secs_f64(LIVENESS_CHECK_S)
                 .min(timeout.saturating_sub(waited).max(Duration::from_millis(1)));
             if let Some(msg) = self.link.next_inflow(slice)? {
@@ -547,6 +553,7 @@ impl Coupler {
                 window: msg.header.window,
             }),
             Ok(()) => {
+                self.link.acknowledge(msg.header.kind)?;
                 self.stats.inflow_accepted += 1;
                 self.last_accepted = Some(msg.header.window);
                 if msg.header.has(flag::FINAL) {
@@ -605,6 +612,18 @@ impl Coupler {
         }
     }
 
+    /// Publishes the outflow at the start of the run, flagged `INITIAL` (call once, after
+    /// [`start`](Self::start), with the outflow threshold's state at t_start).
+    pub fn initial_outflow(
+        &mut self,
+        profile: &crate::boundaries::open::OutflowProfile,
+        outlet_mass_kg: &[f64],
+    ) -> Result<(), CouplingError> {
+        let t0 = self.config.t_start_s;
+        self.outlet_mass_start_kg = outlet_mass_kg.to_vec();
+        self.publish(flag::INITIAL, t0, t0, profile, outlet_mass_kg)
+    }
+
     /// Publishes the outflow of the window just ended and moves to the next window.
     ///
     /// `profile` is the outflow threshold's profile (y [m], u [m/s], p [Pa], α per phase,
@@ -616,19 +635,55 @@ impl Coupler {
         profile: &crate::boundaries::open::OutflowProfile,
         outlet_mass_kg: &[f64],
     ) -> Result<(), CouplingError> {
-        let exchange = Instant::now();
-        let c = &self.config;
         let k = self.window;
-        let t0 = c.t_start_s + k as f64 * c.window_s;
-        let mut header = MsgHeaderV1::new(kind::PROFILE, k, t0, time_s);
+        let t0 = self.config.t_start_s + k as f64 * self.config.window_s;
+        let held = self.done && self.config.partner_provides_inflow() && !self.stats.partner_final;
+        let mut flags = 0;
+        if k + 1 >= self.config.windows() {
+            flags |= flag::FINAL;
+        }
+        if held {
+            // The inflow behind this outflow is the last one held (partner lost, `hold`).
+            flags |= flag::REPEAT;
+            self.stats.held_windows += 1;
+        }
+        self.publish(flags, t0, time_s, profile, outlet_mass_kg)?;
+        self.outlet_mass_start_kg = outlet_mass_kg.to_vec();
+        self.stats.windows += 1;
+        self.window += 1;
+        self.steps = steps;
+        self.heartbeat(time_s, false)
+    }
+
+    /// Tells the partner the solver aborts: an ABORT message on the outflow services.
+    pub fn abort(&mut self, time_s: f64) {
+        let mut header = MsgHeaderV1::new(kind::PROFILE, self.window, 0.0, 0.0);
+        header.flags = flag::ABORT;
         header.sender_time_s = time_s;
         header.wall_clock_ns = now_ns();
-        if k + 1 >= c.windows() {
-            header.flags |= flag::FINAL;
-        }
+        let _ = self
+            .link
+            .publish_outflow(&header, &[], &BulkStateV1::ZEROED);
+    }
+
+    /// One outflow message over [t0, t1]: the threshold's profile and the bulk state.
+    fn publish(
+        &mut self,
+        flags: u16,
+        t0: f64,
+        t1: f64,
+        profile: &crate::boundaries::open::OutflowProfile,
+        outlet_mass_kg: &[f64],
+    ) -> Result<(), CouplingError> {
+        let exchange = Instant::now();
+        let c = &self.config;
+        let mut header = MsgHeaderV1::new(kind::PROFILE, self.window, t0, t1);
+        header.flags = flags;
+        header.sender_time_s = t1;
+        header.wall_clock_ns = now_ns();
         let axis = c.y0_m + 0.5 * c.height_m;
         let points: Vec<ProfilePointV1> = (0..profile.y_m.len())
-            .filter(|&b| profile.samples[b] > 0)
+            .filter(|&b| profile.samples.get(b).is_some_and(|&n| n > 0))
             .map(|b| {
                 let mut fraction = [0.0f32; MAX_PHASES];
                 for (f, a) in fraction.iter_mut().zip(&profile.alpha[b]) {
@@ -644,18 +699,18 @@ impl Coupler {
             })
             .collect();
         header.n_points = points.len() as u32;
-        let bulk = outflow_bulk(c, profile, outlet_mass_kg, &self.outlet_mass_start_kg);
-        self.outlet_mass_start_kg = outlet_mass_kg.to_vec();
+        let window_s = if t1 > t0 { t1 - t0 } else { c.window_s };
+        let bulk = outflow_bulk(
+            c,
+            profile,
+            outlet_mass_kg,
+            &self.outlet_mass_start_kg,
+            window_s,
+        );
         self.link.publish_outflow(&header, &points, &bulk)?;
         self.stats.outflow_published += 1;
-        self.stats.windows += 1;
-        if self.done && self.config.partner_provides_inflow() && !self.stats.partner_final {
-            self.stats.held_windows += 1;
-        }
-        self.window += 1;
-        self.steps = steps;
         self.stats.exchange_s += exchange.elapsed().as_secs_f64();
-        self.heartbeat(time_s, false)
+        Ok(())
     }
 
     /// Publishes the heartbeat at most every second, or now when `force`.
@@ -775,6 +830,7 @@ fn outflow_bulk(
     profile: &crate::boundaries::open::OutflowProfile,
     outlet_mass_kg: &[f64],
     start_kg: &[f64],
+    window_s: f64,
 ) -> BulkStateV1 {
     let n = c.phases.len();
     let rows: Vec<usize> = (0..profile.y_m.len())
@@ -802,7 +858,7 @@ fn outflow_bulk(
         }
         let mass =
             outlet_mass_kg.get(k).copied().unwrap_or(0.0) - start_kg.get(k).copied().unwrap_or(0.0);
-        bulk.mass_flow_kg_s[k] = mass / c.window_s;
+        bulk.mass_flow_kg_s[k] = mass / window_s;
         bulk.vol_flow_m3_s[k] = bulk.mass_flow_kg_s[k] / c.phases[k].1;
     }
     bulk
