@@ -345,3 +345,77 @@ fn bad_coupling_input_is_rejected_with_the_key() {
         .expect_code(2)
         .expect_error(&["coupling", "open_boundary"]);
 }
+
+#[test]
+fn the_python_client_prescribes_the_inflow_and_reads_the_outflow() {
+    // CI installs the PyPI packages (`.ci/run`); without them this fails, it does not skip.
+    let probe = Command::new("python3")
+        .args(["-c", "import iceoryx2, numpy"])
+        .output()
+        .expect("python3 is required for the Python client test");
+    assert!(
+        probe.status.success(),
+        "the Python client needs `python3 -m pip install iceoryx2==0.10.0 numpy`: {}",
+        String::from_utf8_lossy(&probe.stderr)
+    );
+    let out = unique_dir("coupling", "python");
+    let name = service("py");
+    let solver = start_solver(
+        &out,
+        &name,
+        &["time.end_s=0.5", "time.output_interval_s=0.25"],
+    );
+    let client = Command::new("python3")
+        .arg(repo().join("interfaces/examples/python_client.py"))
+        .args([
+            "--case",
+            &name,
+            "--phase",
+            "water:1000",
+            "--phase",
+            "oil:800",
+            "--window-s",
+            "0.05",
+            "--end-s",
+            "0.5",
+            "--diameter-m",
+            "0.01",
+            "--u0-m-s",
+            "0.01",
+            "--u1-m-s",
+            "0.015",
+            "--step-s",
+            "0.1",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the Python client");
+    let solver = finish(solver, "solver");
+    let client = finish(client, "client");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(client.code, Some(0), "client: {}", client.stderr);
+    let windows = client
+        .stdout
+        .lines()
+        .filter(|l| l.starts_with("window "))
+        .count();
+    assert_eq!(windows, 10, "{}", client.stdout);
+    let s = summary(&out);
+    assert_eq!(s["coupling"]["partner"], "python_client");
+    assert_eq!(s["coupling"]["inflow_rejected"], 0);
+    // After the step (windows ending past 0.1 s carry 0.015 m/s), the inflow runs at it.
+    let snap = std::fs::read_dir(out.join("particles"))
+        .unwrap()
+        .map(|e| read_snapshot(&e.unwrap().path()).unwrap())
+        .find(|s| (s.time_s - 0.5).abs() < 1e-9)
+        .expect("snapshot at 0.5 s");
+    let inflow: Vec<f64> = (0..snap.kind.len())
+        .filter(|&i| snap.kind[i] == Kind::Inflow as u8)
+        .map(|i| snap.vel_m_s[0][i] as f64)
+        .collect();
+    assert!(!inflow.is_empty());
+    for u in inflow {
+        assert!((u - 0.015).abs() < 1e-7, "inflow u {u}");
+    }
+}
