@@ -127,6 +127,20 @@ fn events(
         })
 }
 
+/// The quality of service of a data service (`interfaces/README.md` section 2.1).
+fn data_qos<P: std::fmt::Debug + IceoryxSend + ?Sized>(
+    builder: iceoryx2::service::builder::publish_subscribe::Builder<P, MsgHeaderV1, Ipc>,
+    buffer: usize,
+    safe_overflow: bool,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<P, MsgHeaderV1, Ipc> {
+    builder
+        .history_size(qos::DATA_HISTORY_SIZE)
+        .subscriber_max_buffer_size(buffer)
+        .enable_safe_overflow(safe_overflow)
+        .max_publishers(qos::DATA_MAX_PUBLISHERS)
+        .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
+}
+
 impl Iox2Link {
     /// Creates every service of `case` for a run with sync mode `sync`, with room for inflow
     /// profiles of `max_points` and outflow profiles of `outlet_points`.
@@ -156,32 +170,28 @@ impl Iox2Link {
         } else {
             (qos::DATA_BUFFER_WINDOWS, false)
         };
-        let inlet_profile_service = node
-            .service_builder(&name(case, Channel::InletProfile)?)
-            .publish_subscribe::<[ProfilePointV1]>()
-            .user_header::<MsgHeaderV1>()
-            .history_size(qos::DATA_HISTORY_SIZE)
-            .subscriber_max_buffer_size(buffer)
-            .enable_safe_overflow(safe_overflow)
-            .max_publishers(qos::DATA_MAX_PUBLISHERS)
-            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .create_with_attributes(&spec)
-            .map_err(err("inlet/profile service"))?;
+        let inlet_profile_service = data_qos(
+            node.service_builder(&name(case, Channel::InletProfile)?)
+                .publish_subscribe::<[ProfilePointV1]>()
+                .user_header::<MsgHeaderV1>(),
+            buffer,
+            safe_overflow,
+        )
+        .create_with_attributes(&spec)
+        .map_err(err("inlet/profile service"))?;
         let inlet_profile = inlet_profile_service
             .subscriber_builder()
             .create()
             .map_err(err("inlet/profile subscriber"))?;
-        let inlet_bulk_service = node
-            .service_builder(&name(case, Channel::InletBulk)?)
-            .publish_subscribe::<BulkStateV1>()
-            .user_header::<MsgHeaderV1>()
-            .history_size(qos::DATA_HISTORY_SIZE)
-            .subscriber_max_buffer_size(buffer)
-            .enable_safe_overflow(safe_overflow)
-            .max_publishers(qos::DATA_MAX_PUBLISHERS)
-            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .create_with_attributes(&spec)
-            .map_err(err("inlet/bulk service"))?;
+        let inlet_bulk_service = data_qos(
+            node.service_builder(&name(case, Channel::InletBulk)?)
+                .publish_subscribe::<BulkStateV1>()
+                .user_header::<MsgHeaderV1>(),
+            buffer,
+            safe_overflow,
+        )
+        .create_with_attributes(&spec)
+        .map_err(err("inlet/bulk service"))?;
         let inlet_bulk = inlet_bulk_service
             .subscriber_builder()
             .create()
@@ -206,33 +216,29 @@ impl Iox2Link {
             .notifier_builder()
             .create()
             .map_err(err("inlet/bulk notifier"))?;
-        let outlet_profile_service = node
-            .service_builder(&name(case, Channel::OutletProfile)?)
-            .publish_subscribe::<[ProfilePointV1]>()
-            .user_header::<MsgHeaderV1>()
-            .history_size(qos::DATA_HISTORY_SIZE)
-            .subscriber_max_buffer_size(qos::DATA_BUFFER_WINDOWS)
-            .enable_safe_overflow(true)
-            .max_publishers(qos::DATA_MAX_PUBLISHERS)
-            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .create_with_attributes(&spec)
-            .map_err(err("outlet/profile service"))?;
+        let outlet_profile_service = data_qos(
+            node.service_builder(&name(case, Channel::OutletProfile)?)
+                .publish_subscribe::<[ProfilePointV1]>()
+                .user_header::<MsgHeaderV1>(),
+            qos::DATA_BUFFER_WINDOWS,
+            true,
+        )
+        .create_with_attributes(&spec)
+        .map_err(err("outlet/profile service"))?;
         let outlet_profile = outlet_profile_service
             .publisher_builder()
             .initial_max_slice_len(outlet_points.max(1) as usize)
             .create()
             .map_err(err("outlet/profile publisher"))?;
-        let outlet_bulk_service = node
-            .service_builder(&name(case, Channel::OutletBulk)?)
-            .publish_subscribe::<BulkStateV1>()
-            .user_header::<MsgHeaderV1>()
-            .history_size(qos::DATA_HISTORY_SIZE)
-            .subscriber_max_buffer_size(qos::DATA_BUFFER_WINDOWS)
-            .enable_safe_overflow(true)
-            .max_publishers(qos::DATA_MAX_PUBLISHERS)
-            .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
-            .create_with_attributes(&spec)
-            .map_err(err("outlet/bulk service"))?;
+        let outlet_bulk_service = data_qos(
+            node.service_builder(&name(case, Channel::OutletBulk)?)
+                .publish_subscribe::<BulkStateV1>()
+                .user_header::<MsgHeaderV1>(),
+            qos::DATA_BUFFER_WINDOWS,
+            true,
+        )
+        .create_with_attributes(&spec)
+        .map_err(err("outlet/bulk service"))?;
         let outlet_bulk = outlet_bulk_service
             .publisher_builder()
             .create()
