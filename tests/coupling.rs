@@ -419,3 +419,73 @@ fn the_python_client_prescribes_the_inflow_and_reads_the_outflow() {
         assert!((u - 0.015).abs() < 1e-7, "inflow u {u}");
     }
 }
+
+#[test]
+fn a_coupled_inflow_is_linear_in_time_and_in_y_and_takes_the_phase_of_the_larger_fraction() {
+    use pipesph::boundaries::profile::{CoupledInflow, InflowFrame};
+    let frame = |t_s: f64, u: [f64; 2], oil_top: bool| InflowFrame {
+        t_s,
+        y_m: vec![0.0, 1.0],
+        u_m_s: u.to_vec(),
+        p_gauge_pa: vec![0.0; 2],
+        alpha: vec![
+            [1.0, 0.0, 0.0, 0.0],
+            [f64::from(!oil_top), f64::from(oil_top), 0.0, 0.0],
+        ],
+    };
+    let c = CoupledInflow::linear(frame(1.0, [1.0, 3.0], false), frame(2.0, [2.0, 6.0], true));
+    // Bilinear: at y = 0.5 the frames give 2 and 4; a quarter into the window, 2.5.
+    assert!((c.velocity(0.5, 1.25) - 2.5).abs() < 1e-12);
+    // Held constant outside [0, 1] in y and outside the window in time.
+    assert!((c.velocity(-1.0, 0.0) - 1.0).abs() < 1e-12);
+    assert!((c.velocity(2.0, 9.0) - 6.0).abs() < 1e-12);
+    // At y = 1 the oil fraction goes 0 → 1 over the window: water before half-way, oil after.
+    assert_eq!(c.phase(1.0, 1.4, 2), 0);
+    assert_eq!(c.phase(1.0, 1.6, 2), 1);
+    assert_eq!(
+        c.phase(0.2, 1.9, 2),
+        0,
+        "water below, where the oil fraction is 0.2"
+    );
+    let held = CoupledInflow::held(frame(1.0, [1.0, 3.0], true));
+    assert!((held.velocity(1.0, 5.0) - 3.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_bulk_inflow_is_spread_into_layers_by_holdup_heaviest_at_the_bottom() {
+    use pipesph::coupling::{spread_bulk, CouplingConfig, PartnerLoss};
+    use pipesph_interfaces::{flow_basis, BulkStateV1};
+    let config = CouplingConfig {
+        service: "x".into(),
+        role: 1,
+        sync: 0,
+        window_s: 0.1,
+        handshake_timeout_s: 1.0,
+        window_timeout_s: 1.0,
+        on_partner_loss: PartnerLoss::Abort,
+        max_points: 16,
+        t_start_s: 0.0,
+        t_end_s: 1.0,
+        height_m: 0.2,
+        y0_m: 0.0,
+        p_ref_pa: 1e4,
+        // The light phase first in the case: the spread puts the heavy one at the bottom.
+        phases: vec![("gas".into(), 1.0), ("water".into(), 1000.0)],
+        outlet_points: 20,
+    };
+    let mut bulk = BulkStateV1 {
+        flow_basis: flow_basis::MASS_FLOW,
+        ..BulkStateV1::ZEROED
+    };
+    bulk.holdup[..2].copy_from_slice(&[0.25, 0.75]);
+    // Water: 0.15 m of 0.2 m at 2 m/s → 300 kg/s per metre; gas: 0.05 m at 4 m/s → 0.2 kg/s.
+    bulk.mass_flow_kg_s[..2].copy_from_slice(&[0.2, 300.0]);
+    let f = spread_bulk(&bulk, &config, 0.5);
+    assert_eq!(f.t_s, 0.5);
+    assert!((f.velocity(0.05) - 2.0).abs() < 1e-12, "water layer");
+    assert!((f.velocity(0.18) - 4.0).abs() < 1e-12, "gas layer");
+    assert_eq!(f.fraction(1, 0.1), 1.0);
+    assert_eq!(f.fraction(0, 0.17), 1.0);
+    assert_eq!(f.y_m.first(), Some(&0.0));
+    assert!((f.y_m.last().unwrap() - 0.2).abs() < 1e-12);
+}
