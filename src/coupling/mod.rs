@@ -53,8 +53,8 @@ pub const SUPPORTED_COORD_KINDS: [u16; 2] = [coord_kind::Y_OVER_D, coord_kind::Y
 /// How often the solver checks, while waiting, whether the partner's node died [s].
 pub const LIVENESS_CHECK_S: f64 = 1.0;
 
-/// Shortest window, in the case's initial time steps: a window must hold at least this many
-/// steps, or the exchange would cost more than the physics.
+/// Shortest window, in the case's initial time steps: the run loop lands on every window
+/// end, so a window must hold at least one step.
 pub const MIN_WINDOW_STEPS: f64 = 1.0;
 
 /// What the solver does when the partner is lost.
@@ -119,8 +119,7 @@ impl CouplingConfig {
         self.role & role::INLET_PROVIDER != 0
     }
 
-    /// Window index whose end is the first at or after `t_s` (floating-point slack of
-    /// [`pipesph_interfaces::WINDOW_TIME_TOLERANCE`] of a window).
+    /// End time of window `k` [s] (the run's end for the last one).
     fn window_end_s(&self, k: u64) -> f64 {
         (self.t_start_s + (k + 1) as f64 * self.window_s).min(self.t_end_s)
     }
@@ -347,13 +346,12 @@ impl Coupler {
             }
         };
         link.set_bulk_inflow(hello.inflow_kind == pipesph_interfaces::inflow_kind::BULK);
-        let mut stats = CouplingStats {
+        let stats = CouplingStats {
             partner: pipesph_interfaces::text::read_text(&hello.participant)
                 .unwrap_or("?")
                 .to_owned(),
             ..CouplingStats::default()
         };
-        stats.windows = 0;
         let n = config.phases.len();
         let provides = config.partner_provides_inflow();
         Ok(Self {
