@@ -64,9 +64,10 @@ fn start_solver(out: &Path, service: &str, extra: &[&str]) -> Child {
         .expect("start pipesph")
 }
 
-fn start_partner(service: &str, end_s: f64, extra: &[&str]) -> Child {
-    let end = end_s.to_string();
-    let mut args = vec![
+/// The options both example partners take: the case's service, phases, window, end time and
+/// channel height.
+fn partner_args(service: &str, end_s: f64) -> Vec<String> {
+    [
         "--case",
         service,
         "--phase",
@@ -76,15 +77,19 @@ fn start_partner(service: &str, end_s: f64, extra: &[&str]) -> Child {
         "--window-s",
         "0.05",
         "--end-s",
-        &end,
+        &end_s.to_string(),
         "--diameter-m",
         "0.01",
-        "--timeout-s",
-        "60",
-    ];
-    args.extend_from_slice(extra);
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn start_partner(service: &str, end_s: f64, extra: &[&str]) -> Child {
     Command::new(partner_exe())
-        .args(&args)
+        .args(partner_args(service, end_s))
+        .args(["--timeout-s", "60"])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -367,26 +372,8 @@ fn the_python_client_prescribes_the_inflow_and_reads_the_outflow() {
     );
     let client = Command::new("python3")
         .arg(repo().join("interfaces/examples/python_client.py"))
-        .args([
-            "--case",
-            &name,
-            "--phase",
-            "water:1000",
-            "--phase",
-            "oil:800",
-            "--window-s",
-            "0.05",
-            "--end-s",
-            "0.5",
-            "--diameter-m",
-            "0.01",
-            "--u0-m-s",
-            "0.01",
-            "--u1-m-s",
-            "0.015",
-            "--step-s",
-            "0.1",
-        ])
+        .args(partner_args(&name, 0.5))
+        .args(["--u0-m-s", "0.01", "--u1-m-s", "0.015", "--step-s", "0.1"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
