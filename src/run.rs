@@ -804,7 +804,6 @@ fn start_coupling<const D: usize>(
     let link = crate::coupling::iox2::Iox2Link::create(
         &config.service,
         config.sync,
-        config.max_points,
         config.outlet_points,
         config.partner_provides_inflow(),
     )?;

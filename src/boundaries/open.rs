@@ -214,8 +214,6 @@ pub struct OpenBoundary {
     /// The inflow a coupled partner prescribes (replaces the profile and its time factor, and
     /// the phase map), if any.
     pub coupled: Option<super::profile::CoupledInflow>,
-    /// Number of phases (for the coupled phase map).
-    pub phases: usize,
 }
 
 impl OpenBoundary {
@@ -227,10 +225,10 @@ impl OpenBoundary {
         self.velocity.at(y_m, self.y0_m, self.height_m) * self.time_function.at(t_s)
     }
 
-    /// Phase of the inflow at height `y_m` and time `t_s`.
-    pub fn phase_at(&self, y_m: f64, t_s: f64) -> u8 {
+    /// Phase of the inflow at height `y_m` and time `t_s`, among the case's `phases`.
+    pub fn phase_at(&self, y_m: f64, t_s: f64, phases: usize) -> u8 {
         if let Some(c) = &self.coupled {
-            return c.phase(y_m, t_s, self.phases);
+            return c.phase(y_m, t_s, phases);
         }
         self.phase_bands
             .iter()
@@ -278,6 +276,11 @@ impl OpenBoundary {
         } else {
             dy_m.min((hi - y_m).max(0.0))
         }
+    }
+
+    /// Lattice rows across the channel (the inflow plane's and the outflow profile's bins).
+    pub fn rows(&self) -> usize {
+        ((self.height_m / self.dx_m).round() as usize).max(1)
     }
 
     /// Lattice row (of `rows` across the channel) holding height `y_m`.
@@ -556,7 +559,7 @@ impl<const D: usize> OpenState<D> {
             .collect();
         self.pressures.clear();
         let b = &self.boundary;
-        let rows = ((b.height_m / b.dx_m).round() as usize).max(1);
+        let rows = b.rows();
         let mut plane = vec![(0.0f64, 0usize); rows];
         for (k, r) in results.into_iter().enumerate() {
             let i = self.inflow[k] as usize;
@@ -775,7 +778,7 @@ impl<const D: usize> OpenState<D> {
                     // Recycle: back by one zone length, phase from the map, prescribed state.
                     particles.pos_m[0][i] = x - l.inflow_length_m();
                     let y = particles.pos_m[1][i];
-                    let new_phase = self.boundary.phase_at(y, t_s);
+                    let new_phase = self.boundary.phase_at(y, t_s, model.phases.len());
                     let eos = model.eos(new_phase);
                     let rho = eos.density(particles.p_pa[i] as f64);
                     particles.phase[i] = new_phase;
@@ -869,7 +872,7 @@ impl<const D: usize> OpenState<D> {
     /// Recomputes the outflow state (profiles over y at the outflow threshold).
     pub fn update_outflow_profile(&mut self, particles: &Particles<D>, phases: usize) {
         let b = &self.boundary;
-        let bins = ((b.height_m / b.dx_m).round() as usize).max(1);
+        let bins = b.rows();
         let dy = b.height_m / bins as f64;
         let x0 = b.layout.x_o0_m;
         let dx = b.dx_m;

@@ -129,6 +129,6 @@ pub fn resolve(
             .iter()
             .map(|p| (p.name.clone(), p.rest_density_kg_m3))
             .collect(),
-        outlet_points: ((open.height_m / open.dx_m).round() as u32).max(1),
+        outlet_points: open.rows() as u32,
     }))
 }

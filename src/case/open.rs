@@ -44,7 +44,6 @@ pub fn resolve(
     file: &mut CaseFile,
     g: &Geometry<'_>,
 ) -> Result<Option<OpenBoundary>, CaseError> {
-    let phases = file.phases.len();
     let Some(spec) = file.open_boundary.as_mut() else {
         return Ok(None);
     };
@@ -295,7 +294,6 @@ pub fn resolve(
             ShiftingDampingSpec::Off => ShiftingDamping::Off,
         },
         coupled: None,
-        phases,
     }))
 }
 

@@ -62,6 +62,9 @@ pub struct Iox2Link {
     inlet_bulk_notifier: Notifier<Ipc>,
     inlet_bulk_listener: Listener<Ipc>,
     status: Publisher<Ipc, StatusV1, MsgHeaderV1>,
+    /// The event services of `control` and `status`, which the solver holds no port of: kept
+    /// so that they exist for the partners (a service lives while a handle to it does).
+    _idle_event_services: [iceoryx2::service::port_factory::event::PortFactory<Ipc>; 2],
     /// Whether the partner publishes bulk states (its Hello's inflow kind): the wait blocks
     /// on the bulk service's events instead of the profile's.
     pub inflow_is_bulk: bool,
@@ -142,12 +145,11 @@ fn data_qos<P: std::fmt::Debug + IceoryxSend + ?Sized>(
 }
 
 impl Iox2Link {
-    /// Creates every service of `case` for a run with sync mode `sync`, with room for inflow
-    /// profiles of `max_points` and outflow profiles of `outlet_points`.
+    /// Creates every service of `case` for a run with sync mode `sync`, with room for outflow
+    /// profiles of `outlet_points` (the partner's publisher sizes the inflow's).
     pub fn create(
         case: &str,
         sync: u16,
-        max_points: u32,
         outlet_points: u32,
         partner_provides_inflow: bool,
     ) -> Result<Self, CouplingError> {
@@ -251,7 +253,7 @@ impl Iox2Link {
             .notifier_builder()
             .create()
             .map_err(err("outlet/bulk notifier"))?;
-        let _status_events = events(&node, case, Channel::Status, &spec)?;
+        let status_events = events(&node, case, Channel::Status, &spec)?;
         let status_service = node
             .service_builder(&name(case, Channel::Status)?)
             .publish_subscribe::<StatusV1>()
@@ -279,8 +281,7 @@ impl Iox2Link {
             .server_builder()
             .create()
             .map_err(err("control server"))?;
-        let _control_events = events(&node, case, Channel::Control, &spec)?;
-        let _ = max_points;
+        let control_events = events(&node, case, Channel::Control, &spec)?;
         Ok(Self {
             node,
             server,
@@ -298,6 +299,7 @@ impl Iox2Link {
             inlet_bulk_notifier,
             inlet_bulk_listener,
             status,
+            _idle_event_services: [control_events, status_events],
             inflow_is_bulk: false,
             partner_provides_inflow,
             partner_seen: false,
