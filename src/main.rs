@@ -62,6 +62,10 @@ enum Command {
         /// No progress output.
         #[arg(long)]
         quiet: bool,
+        /// Replay the coupling of a coupled case from the message record of an earlier run
+        /// (its output directory or its series.h5), without the partner.
+        #[arg(long, value_name = "RUN_DIR")]
+        replay: Option<PathBuf>,
     },
     /// Run a parameter study: every point of a grid of overrides of one base case.
     Sweep(SweepArgs),
@@ -295,6 +299,34 @@ fn sweep_command(args: SweepArgs) -> ExitCode {
     }
 }
 
+/// Reads the record a `--replay` names, for a case that is coupled, into another directory.
+fn replay_record(
+    source: &std::path::Path,
+    case_path: &std::path::Path,
+    case: &case::ResolvedCase,
+    out_dir: &std::path::Path,
+) -> Result<pipesph::coupling::record::Record, String> {
+    if case.coupling.is_none() {
+        return Err(format!(
+            "{} has no [coupling] section: there is nothing to replay",
+            case_path.display()
+        ));
+    }
+    let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b);
+    let source_dir = if source.is_dir() {
+        source
+    } else {
+        source.parent().unwrap_or(source)
+    };
+    if same(source_dir, out_dir) {
+        return Err(format!(
+            "the replay would overwrite its own record: give another --out than {}",
+            out_dir.display()
+        ));
+    }
+    pipesph::coupling::record::read(source).map_err(|e| e.to_string())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -317,6 +349,7 @@ fn main() -> ExitCode {
             threads,
             overrides,
             quiet,
+            replay,
         } => {
             let resolved = match load(&case, &overrides) {
                 Ok(r) => r,
@@ -330,6 +363,14 @@ fn main() -> ExitCode {
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
             let out_dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&resolved.file.name));
+            let replay = match replay.map(|dir| replay_record(&dir, &case, &resolved, &out_dir)) {
+                None => None,
+                Some(Ok(record)) => Some(std::sync::Arc::new(record)),
+                Some(Err(message)) => {
+                    eprintln!("error: --replay: {message}");
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
+            };
             let options = RunOptions {
                 out_dir: out_dir.clone(),
                 threads,
@@ -338,6 +379,7 @@ fn main() -> ExitCode {
                 } else {
                     Progress::Auto
                 },
+                replay,
             };
             match run::run(&resolved, &options) {
                 Ok(summary) => {

@@ -60,6 +60,8 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Progress display.
     pub progress: Progress,
+    /// Replay the coupling from this record instead of talking to a partner (`--replay`).
+    pub replay: Option<std::sync::Arc<crate::coupling::record::Record>>,
 }
 
 /// Why a run did not complete.
@@ -475,21 +477,6 @@ fn run_dim<const D: usize>(
     let masses_start = phase_masses(&solver.particles, case.phases.len());
     let mut open_monitor = open_monitor(case, &solver);
     let phase_names: Vec<String> = case.phases.iter().map(|p| p.name.clone()).collect();
-    let mut series = match &open_monitor {
-        Some(m) => Some(SeriesWriter::create(
-            &dir.join("series.h5"),
-            &case.file.name,
-            SOLVER_VERSION,
-            m.columns(&phase_names)
-                .into_iter()
-                .map(|(name, unit)| SeriesColumn {
-                    path: format!("open_boundary/{name}"),
-                    unit,
-                })
-                .collect(),
-        )?),
-        None => None,
-    };
     let mut samples: Vec<ValidationSample> = Vec::new();
     let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
     output.snapshot(&solver)?;
@@ -498,12 +485,47 @@ fn run_dim<const D: usize>(
     let mut coupler = match case
         .coupling
         .as_ref()
-        .map(|c| start_coupling(c, &mut solver))
+        .map(|c| start_coupling(c, &mut solver, options.replay.as_deref()))
     {
         Some(Ok(c)) => Some(c),
         Some(Err(e)) => {
             coupling_error = Some(e);
             None
+        }
+        None => None,
+    };
+    // The series: the open boundary's per-step table, then (coupled) the message record's,
+    // with the handshake as root attributes.
+    let mut recorder = None;
+    let mut series = match &open_monitor {
+        Some(m) => {
+            let mut tables = vec![m
+                .columns(&phase_names)
+                .into_iter()
+                .map(|(name, unit)| SeriesColumn {
+                    path: format!("open_boundary/{name}"),
+                    unit,
+                })
+                .collect()];
+            let mut attrs = Vec::new();
+            if case.coupling.is_some() {
+                recorder = Some(crate::coupling::record::Recorder::new(tables.len()));
+                tables.extend(crate::coupling::record::tables());
+            }
+            if let Some(c) = &coupler {
+                attrs = crate::coupling::record::handshake_attrs(&c.hello, c.welcome());
+            }
+            let mut w = SeriesWriter::create_tables(
+                &dir.join("series.h5"),
+                &case.file.name,
+                SOLVER_VERSION,
+                &attrs,
+                tables,
+            )?;
+            if let (Some(r), Some(c)) = (recorder.as_mut(), coupler.as_mut()) {
+                r.write(&mut w, c.take_record())?;
+            }
+            Some(w)
         }
         None => None,
     };
@@ -551,6 +573,12 @@ fn run_dim<const D: usize>(
             if solver.time_s >= window_end {
                 if let Err(e) = next_window(c, &mut solver) {
                     coupling_error = Some(e);
+                }
+                if let (Some(r), Some(w)) = (recorder.as_mut(), series.as_mut()) {
+                    if let Err(e) = r.write(w, c.take_record()) {
+                        error = Some(e.into());
+                        break;
+                    }
                 }
             } else if let Err(e) = c.heartbeat(solver.time_s, false) {
                 coupling_error = Some(e);
@@ -608,18 +636,23 @@ fn run_dim<const D: usize>(
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     progress.finish();
+    if let Some(c) = coupler.as_mut() {
+        if coupling_error.is_some() {
+            c.abort(solver.time_s);
+        }
+        let _ = c.heartbeat(solver.time_s, true);
+        if let (Some(r), Some(w)) = (recorder.as_mut(), series.as_mut()) {
+            if let Err(e) = r.write(w, c.take_record()) {
+                error.get_or_insert(e.into());
+            }
+        }
+    }
     if let Some(Err(e)) = series.take().map(|mut w| w.flush()) {
         error.get_or_insert(e.into());
     }
 
     if (failure.is_some() || coupling_error.is_some()) && error.is_none() {
         error = output.snapshot(&solver).err();
-    }
-    if let Some(c) = coupler.as_mut() {
-        if coupling_error.is_some() {
-            c.abort(solver.time_s);
-        }
-        let _ = c.heartbeat(solver.time_s, true);
     }
     let mut validation = Vec::new();
     if let Some((reference, steady_from)) = &reference {
@@ -796,18 +829,31 @@ fn run_dim<const D: usize>(
 fn start_coupling<const D: usize>(
     config: &crate::coupling::CouplingConfig,
     solver: &mut Solver<D>,
+    replay: Option<&crate::coupling::record::Record>,
 ) -> Result<crate::coupling::Coupler, crate::coupling::CouplingError> {
-    eprintln!(
-        "pipesph: coupling: waiting up to {} s for a partner on pipesph/{}/v1/...",
-        config.handshake_timeout_s, config.service
-    );
-    let link = crate::coupling::iox2::Iox2Link::create(
-        &config.service,
-        config.sync,
-        config.outlet_points,
-        config.partner_provides_inflow(),
-    )?;
-    let mut coupler = crate::coupling::Coupler::start(config.clone(), Box::new(link))?;
+    let link: Box<dyn crate::coupling::Link> = match replay {
+        Some(record) => {
+            eprintln!(
+                "pipesph: coupling: replaying {} ({} inflow messages)",
+                record.path.display(),
+                record.inflow.len()
+            );
+            Box::new(crate::coupling::record::ReplayLink::new(record.clone()))
+        }
+        None => {
+            eprintln!(
+                "pipesph: coupling: waiting up to {} s for a partner on pipesph/{}/v1/...",
+                config.handshake_timeout_s, config.service
+            );
+            Box::new(crate::coupling::iox2::Iox2Link::create(
+                &config.service,
+                config.sync,
+                config.outlet_points,
+                config.partner_provides_inflow(),
+            )?)
+        }
+    };
+    let mut coupler = crate::coupling::Coupler::start(config.clone(), link)?;
     eprintln!(
         "pipesph: coupling: partner {:?} accepted",
         coupler.stats.partner

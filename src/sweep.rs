@@ -964,6 +964,7 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
         out_dir: dir.clone(),
         threads: Some(threads),
         progress: Progress::Quiet,
+        replay: None,
     };
     let outcome =
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run::run(&case, &options)));

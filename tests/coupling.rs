@@ -5,6 +5,7 @@
 mod common;
 
 use common::{pipesph, repo, unique_dir};
+use pipesph::coupling::record::read as read_record;
 use pipesph::io::snapshot::read_snapshot;
 use pipesph::particles::Kind;
 use serde_json::Value;
@@ -111,6 +112,22 @@ fn finish(child: Child, what: &str) -> Finished {
     }
 }
 
+/// Replays the coupled case from `record` into `out` (no partner, one thread) with the case
+/// overrides `sets`; it must complete.
+fn replay(record: &Path, out: &Path, sets: &[&str]) {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_pipesph"));
+    command
+        .args(["run", repo().join(CASE).to_str().unwrap(), "--quiet"])
+        .args(["--threads", "1", "--out", out.to_str().unwrap()])
+        .args(["--replay", record.to_str().unwrap()]);
+    for set in sets {
+        command.args(["--set", set]);
+    }
+    let done = command.output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(0), "replay: {stderr}");
+}
+
 fn summary(out: &Path) -> Value {
     let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).unwrap()
@@ -206,6 +223,140 @@ fn a_partner_prescribes_the_inflow_in_lock_step_and_reads_every_window() {
         checked += 1;
     }
     assert_eq!(checked, 10, "snapshots at 0.1 ... 1.0 s");
+
+    // Every message is in series.h5: the INITIAL inflow and one per window, each as the
+    // partner sent it (its velocity at the window's end), and the outflow of every window.
+    let record = read_record(&out).unwrap();
+    assert_eq!(record.inflow.len(), 21);
+    for (k, (solver_window, code, m)) in record.inflow.iter().enumerate() {
+        assert_eq!(*code, 0, "message {k} accepted");
+        // INITIAL and window 0 are both taken before window 0.
+        assert_eq!(*solver_window, k.saturating_sub(1) as u64);
+        let expected = bulk_velocity(m.header.t_end_s) as f32;
+        assert!(m.points.iter().all(|p| p.vel_m_s[0] == expected), "{k}");
+    }
+    assert_eq!(record.outflow.len(), 21);
+    assert_eq!(record.outflow[20].0.window, 19);
+    assert_eq!(
+        pipesph_interfaces::text::read_text(&record.hello.participant).ok(),
+        Some("upstream")
+    );
+
+    // Replayed from that record without the partner, the run publishes the same outflow, bit
+    // for bit, in every window.
+    let again = unique_dir("coupling", "lockstep_replay");
+    replay(
+        &out,
+        &again,
+        &["time.end_s=1.0", "time.output_interval_s=0.1"],
+    );
+    let r = &summary(&again)["coupling"]["replay"];
+    assert_eq!(r["inflow_replayed"], 21, "{r}");
+    assert_eq!(r["outflow_compared"], 21, "{r}");
+    assert_eq!(r["outflow_identical"], 21, "{r}");
+    assert_eq!(r["max_velocity_difference_m_s"], 0.0, "{r}");
+}
+
+/// Inflow particle velocities of every snapshot after t = 0: (time, dt, u of each).
+fn inflow_velocities(out: &Path) -> Vec<(f64, f64, Vec<f64>)> {
+    let mut snaps: Vec<_> = std::fs::read_dir(out.join("particles"))
+        .unwrap()
+        .map(|e| read_snapshot(&e.unwrap().path()).unwrap())
+        .filter(|s| s.time_s > 0.0)
+        .map(|s| {
+            let u = (0..s.kind.len())
+                .filter(|&i| s.kind[i] == Kind::Inflow as u8)
+                .map(|i| s.vel_m_s[0][i] as f64)
+                .collect();
+            (s.time_s, s.dt_s, u)
+        })
+        .collect();
+    snaps.sort_by(|a, b| a.0.total_cmp(&b.0));
+    snaps
+}
+
+#[test]
+fn in_parallel_mode_each_window_holds_the_partners_previous_window() {
+    let out = unique_dir("coupling", "parallel");
+    let name = service("par");
+    let sync = "coupling.sync=\"parallel\"";
+    let solver = start_solver(
+        &out,
+        &name,
+        &["time.end_s=0.5", "time.output_interval_s=0.1", sync],
+    );
+    let partner = start_partner(&name, 0.5, &["--sync", "parallel"]);
+    let solver = finish(solver, "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "partner: {}", partner.stderr);
+    let c = &summary(&out)["coupling"];
+    assert_eq!(
+        (&c["windows"], &c["inflow_rejected"]),
+        (&10.into(), &0.into())
+    );
+    // Window k runs on the partner's window k − 1, valid at t_k: at a snapshot at the end of
+    // window k (t = t_{k+1}) every inflow particle moves at U(t − window), held (f32).
+    let snaps = inflow_velocities(&out);
+    assert_eq!(snaps.len(), 5, "snapshots at 0.1 ... 0.5 s");
+    for (t, _, u) in snaps {
+        let held = bulk_velocity(t - 0.05) as f32 as f64;
+        assert!(
+            !u.is_empty() && u.iter().all(|&u| u == held),
+            "t = {t}: {u:?} against {held}"
+        );
+    }
+}
+
+#[test]
+fn free_running_holds_the_newest_message_and_replays_exactly_from_the_record() {
+    let out = unique_dir("coupling", "free");
+    let name = service("free");
+    let sync = "coupling.sync=\"free_running\"";
+    let partner = start_partner(&name, 0.5, &["--sync", "free_running"]);
+    let solver = start_solver(
+        &out,
+        &name,
+        &["time.end_s=0.5", "time.output_interval_s=0.1", sync],
+    );
+    let solver = finish(solver, "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "partner: {}", partner.stderr);
+    // Which message the solver held in each window depends on timing; the record says: the
+    // newest accepted one taken in or before that window. The inflow at each snapshot (end of
+    // window k, t = t_{k+1}) moves at that message's velocity.
+    let record = read_record(&out).unwrap();
+    assert!(record.inflow.iter().all(|m| m.1 == 0));
+    let held_in = |k: u64| {
+        record
+            .inflow
+            .iter()
+            .rfind(|m| m.0 <= k)
+            .map(|m| m.2.points[0].vel_m_s[0] as f64)
+            .unwrap()
+    };
+    let snaps = inflow_velocities(&out);
+    assert_eq!(snaps.len(), 5);
+    for (t, _, u) in &snaps {
+        let k = (t / 0.05).round() as u64 - 1;
+        let held = held_in(k);
+        assert!(
+            u.iter().all(|&u| u == held),
+            "t = {t}, window {k}: {u:?} against {held}"
+        );
+    }
+    // The replay takes the same message in the same window: the same outflow, bit for bit.
+    let again = unique_dir("coupling", "free_replay");
+    replay(
+        &out,
+        &again,
+        &["time.end_s=0.5", "time.output_interval_s=0.1", sync],
+    );
+    let r = &summary(&again)["coupling"]["replay"];
+    assert_eq!(r["outflow_identical"], r["outflow_recorded"], "{r}");
+    assert_eq!(r["outflow_compared"], 11, "{r}");
+    assert_eq!(inflow_velocities(&again), snaps);
 }
 
 #[test]
@@ -308,6 +459,22 @@ fn each_malformed_message_is_rejected_with_its_reason_and_the_run_goes_on() {
         let why = c["rejections"][0].as_str().unwrap().to_lowercase();
         assert!(why.contains(reason), "{kind}: {why}");
         assert!(solver.stderr.contains("rejected inflow message"), "{kind}");
+        // The record keeps the hostile message as it came, with its rejection code.
+        let record = read_record(&out).unwrap();
+        let rejected: Vec<_> = record.inflow.iter().filter(|m| m.1 != 0).collect();
+        assert_eq!(rejected.len(), 1, "{kind}");
+        if kind == "nan" {
+            assert!(rejected[0].2.points[3].vel_m_s[0].is_nan());
+            // A replay rejects it again, for the same reason, and completes.
+            let again = unique_dir("coupling", "nan_replay");
+            replay(&out.join("series.h5"), &again, &["time.end_s=0.2"]);
+            let c = &summary(&again)["coupling"];
+            assert_eq!(
+                (&c["inflow_rejected"], &c["inflow_accepted"]),
+                (&1.into(), &5.into())
+            );
+            assert_eq!(c["rejections"][0], s["coupling"]["rejections"][0]);
+        }
     }
 }
 
@@ -349,6 +516,30 @@ fn bad_coupling_input_is_rejected_with_the_key() {
     pipesph(&["check", path.to_str().unwrap()])
         .expect_code(2)
         .expect_error(&["coupling", "open_boundary"]);
+
+    // --replay needs a coupled case, a record, and another output directory.
+    let record_dir = dir.join("norecord");
+    std::fs::create_dir_all(&record_dir).unwrap();
+    let poiseuille = repo().join("cases/poiseuille_2d.toml");
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let norecord = record_dir.to_str().unwrap();
+    pipesph(&[
+        "run",
+        poiseuille.to_str().unwrap(),
+        "--replay",
+        norecord,
+        "--out",
+        out,
+    ])
+    .expect_code(2)
+    .expect_error(&["--replay", "no [coupling] section"]);
+    pipesph(&["run", case, "--replay", norecord, "--out", out])
+        .expect_code(2)
+        .expect_error(&["--replay", "series.h5"]);
+    pipesph(&["run", case, "--replay", norecord, "--out", norecord])
+        .expect_code(2)
+        .expect_error(&["--replay", "overwrite its own record"]);
 }
 
 #[test]

@@ -365,6 +365,7 @@ fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
         out_dir: out_dir(name),
         threads: None,
         progress: Progress::Quiet,
+        replay: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -441,6 +442,7 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
         out_dir: out_dir("cc1000"),
         threads: None,
         progress: Progress::Quiet,
+        replay: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -472,6 +474,7 @@ fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
         out_dir: out_dir("hydrostatic_short"),
         threads: None,
         progress: Progress::Quiet,
+        replay: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -514,6 +517,7 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
         out_dir: out_dir("cc1000_mc"),
         threads: None,
         progress: Progress::Quiet,
+        replay: None,
     };
     let result = run::run(&case, &options);
     let _ = std::fs::remove_dir_all(&options.out_dir);

@@ -16,19 +16,19 @@
 //! (0.5), `--slug-duration-s` (0.5), `--slug-holdup` (0.5), `--timeout-s` (60), `--stop-after
 //! K` (publish K windows, then stop sending: for the partner-loss tests), `--malformed KIND`
 //! (send one malformed window-0 message first: `nan`, `order`, `fractions`, `schema`,
-//! `window`, `count`).
+//! `window`, `count`), `--sync MODE` (`lock_step`, default, `parallel` or `free_running`, as
+//! the case's `coupling.sync`; the partner behaves the same in each: it sends window k, then
+//! reads the outflow of window k).
 //!
 //! Exit status 0 when the run ended (FINAL received), 1 on any failure.
 
 use core::time::Duration;
-use iceoryx2::prelude::*;
-use pipesph_interfaces::text::{read_text, text_field};
+use pipesph_interfaces::partner::Partner;
+use pipesph_interfaces::text::text_field;
 use pipesph_interfaces::{
-    coord_kind, event_id, flag, inflow_kind, kind, profile_model, role, service_name, sync_mode,
-    units, Channel, HelloV1, MsgHeaderV1, ProfilePointV1, WelcomeV1, MAX_PHASES, SCHEMA_MAJOR,
-    SCHEMA_MINOR,
+    coord_kind, flag, inflow_kind, kind, profile_model, role, sync_mode, units, HelloV1,
+    MsgHeaderV1, ProfilePointV1, MAX_PHASES, SCHEMA_MAJOR, SCHEMA_MINOR,
 };
-use std::time::Instant;
 
 type Error = Box<dyn core::error::Error>;
 
@@ -48,6 +48,7 @@ struct Options {
     timeout_s: f64,
     stop_after: Option<u64>,
     malformed: Option<String>,
+    sync: u16,
 }
 
 fn parse() -> Result<Options, Error> {
@@ -67,6 +68,7 @@ fn parse() -> Result<Options, Error> {
         timeout_s: 60.0,
         stop_after: None,
         malformed: None,
+        sync: sync_mode::LOCK_STEP,
     };
     let mut args = std::env::args().skip(1);
     while let Some(key) = args.next() {
@@ -97,6 +99,14 @@ fn parse() -> Result<Options, Error> {
             "--timeout-s" => o.timeout_s = num()?,
             "--stop-after" => o.stop_after = Some(value.parse()?),
             "--malformed" => o.malformed = Some(value.clone()),
+            "--sync" => {
+                o.sync = match value.as_str() {
+                    "lock_step" => sync_mode::LOCK_STEP,
+                    "parallel" => sync_mode::PARALLEL,
+                    "free_running" => sync_mode::FREE_RUNNING,
+                    other => return Err(format!("--sync {other}: unknown").into()),
+                }
+            }
             _ => return Err(format!("unknown option {key}").into()),
         }
     }
@@ -137,53 +147,11 @@ fn main() {
 
 fn run() -> Result<(), Error> {
     let o = parse()?;
-    let node = NodeBuilder::new()
-        .name(&NodeName::new("upstream")?)
-        .create::<ipc::Service>()?;
-    let deadline = Instant::now() + Duration::from_secs_f64(o.timeout_s);
-    // The solver creates the services, the control service last: retry until they all exist
-    // (either process may start first).
-    let name = |channel| -> Result<ServiceName, Error> {
-        Ok(ServiceName::new(&service_name(&o.case, channel)?)?)
-    };
-    let control = loop {
-        match node
-            .service_builder(&name(Channel::Control)?)
-            .request_response::<HelloV1, WelcomeV1>()
-            .open()
-        {
-            Ok(s) => break s,
-            Err(_) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
-            Err(e) => return Err(format!("no solver on {}: {e:?}", o.case).into()),
-        }
-    };
-    let inlet = node
-        .service_builder(&name(Channel::InletProfile)?)
-        .publish_subscribe::<[ProfilePointV1]>()
-        .user_header::<MsgHeaderV1>()
-        .open()?;
-    let publisher = inlet
-        .publisher_builder()
-        .initial_max_slice_len(o.points.max(64))
-        .create()?;
-    let inlet_event = node
-        .service_builder(&name(Channel::InletProfile)?)
-        .event()
-        .open()?;
-    let notifier = inlet_event.notifier_builder().create()?;
-    let outlet = node
-        .service_builder(&name(Channel::OutletProfile)?)
-        .publish_subscribe::<[ProfilePointV1]>()
-        .user_header::<MsgHeaderV1>()
-        .open()?;
-    let subscriber = outlet.subscriber_builder().create()?;
-
-    // Handshake.
     let mut hello = HelloV1 {
         schema_major: SCHEMA_MAJOR,
         schema_minor: SCHEMA_MINOR,
         role: role::INLET_PROVIDER,
-        sync_mode: sync_mode::LOCK_STEP,
+        sync_mode: o.sync,
         units: units::SI,
         coord_kind: coord_kind::Y_OVER_D,
         n_phases: o.phases.len() as u16,
@@ -201,25 +169,10 @@ fn run() -> Result<(), Error> {
         hello.phase_names[k] = text_field(name);
         hello.phase_density_kg_m3[k] = *rho;
     }
-    let client = control.client_builder().create()?;
-    let pending = client.send_copy(hello)?;
-    let welcome = loop {
-        if let Some(r) = pending.receive()? {
-            break *r.payload();
-        }
-        if Instant::now() > deadline {
-            return Err("no Welcome from the solver".into());
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    if welcome.accepted != 1 {
-        return Err(format!(
-            "rejected (reason {}): {}",
-            welcome.reason,
-            read_text(&welcome.message).unwrap_or("?")
-        )
-        .into());
-    }
+    // Either process may start first: `connect` retries until the solver's services exist.
+    let timeout = Duration::from_secs_f64(o.timeout_s);
+    let partner = Partner::connect(&o.case, "upstream", &hello, o.points.max(64), timeout)?;
+    let welcome = *partner.welcome();
     eprintln!(
         "upstream: accepted, window {} s, {} to {} s",
         welcome.window_dt_s, welcome.t_start_s, welcome.t_end_s
@@ -227,14 +180,8 @@ fn run() -> Result<(), Error> {
     let windows =
         ((welcome.t_end_s - welcome.t_start_s) / welcome.window_dt_s - 1e-6).ceil() as u64;
     let t = |k: u64| (welcome.t_start_s + k as f64 * welcome.window_dt_s).min(welcome.t_end_s);
-
-    let send = |header: MsgHeaderV1, points: &[ProfilePointV1]| -> Result<(), Error> {
-        let mut sample = publisher.loan_slice_uninit(points.len())?;
-        *sample.user_header_mut() = header;
-        sample.write_from_fn(|i| points[i]).send()?;
-        notifier.notify_with_custom_event_id(EventId::new(event_id::DATA))?;
-        Ok(())
-    };
+    let send =
+        |header: MsgHeaderV1, points: &[ProfilePointV1]| partner.send_profile(&header, points);
     if let Some(kind_of_bad) = &o.malformed {
         let mut points = profile(&o, t(1));
         let mut header = MsgHeaderV1::new(kind::PROFILE, 0, t(0), t(0));
@@ -273,24 +220,18 @@ fn run() -> Result<(), Error> {
         }
         send(header, &points)?;
         // The solver's outflow of window k.
-        let got = loop {
-            if let Some(s) = subscriber.receive()? {
-                let h = s.user_header();
-                if h.has(flag::ABORT) {
-                    return Err("the solver aborted".into());
-                }
-                if h.window == k && !h.has(flag::INITIAL) {
-                    break s;
-                }
-                continue;
-            }
-            if Instant::now() > deadline + Duration::from_secs_f64(o.timeout_s) {
+        let (h, p) = loop {
+            let Some((h, p)) = partner.receive_outflow(2 * timeout)? else {
                 return Err(format!("no outflow for window {k}").into());
+            };
+            if h.has(flag::ABORT) {
+                return Err("the solver aborted".into());
             }
-            std::thread::sleep(Duration::from_micros(200));
+            // Window k, or a later one when the solver runs ahead (free-running).
+            if h.window >= k && !h.has(flag::INITIAL) {
+                break (h, p);
+            }
         };
-        let h = got.user_header();
-        let p = got.payload();
         let mean_u = p.iter().map(|q| q.vel_m_s[0] as f64).sum::<f64>() / p.len().max(1) as f64;
         let slug =
             p.iter().map(|q| q.phase_fraction[1] as f64).sum::<f64>() / p.len().max(1) as f64;

@@ -27,12 +27,15 @@
 //!   [`validate::validate_status`] return a [`validate::Rejection`] that names the problem;
 //!   [`validate::validate_hello`] returns the Welcome reason code.
 //! * [`text`]: the fixed-size UTF-8 text fields.
+//! * [`partner`]: the partner's end of the channel for a Rust inflow provider (connect, Hello,
+//!   send profiles, read the outflow).
 //! * The enum-like constant groups ([`kind`], [`flag`], [`role`], ...), service names
 //!   ([`service_name`], [`Channel`]), service attributes, [`qos`] and default [`timeouts`].
 
 // Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
+pub mod partner;
 pub mod payload;
 pub mod text;
 pub mod validate;

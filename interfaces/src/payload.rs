@@ -40,6 +40,23 @@ pub trait Payload: ZeroCopySend + Copy + Default + 'static {
     const TYPE_NAME: &'static str;
     /// Every field in declaration order, with offsets that tile the struct without gaps.
     const FIELDS: &'static [FieldLayout];
+
+    /// The C layout's bytes (little-endian), field by field: what the struct holds in shared
+    /// memory on a little-endian machine, written without `unsafe`.
+    fn to_le_bytes(&self) -> Vec<u8>;
+    /// The struct back from [`to_le_bytes`](Self::to_le_bytes); `None` unless `bytes` holds
+    /// exactly `size_of::<Self>()` bytes.
+    fn from_le_bytes(bytes: &[u8]) -> Option<Self>;
+    /// One name per scalar of the struct, with the field it belongs to: the field name for a
+    /// scalar field, `field_i` for an array (`field_i_j` nested), in declaration order.
+    fn value_names() -> Vec<(String, &'static str)>;
+    /// Appends every scalar as an `f64`, in [`value_names`](Self::value_names) order (exact for
+    /// every field type except `u64` values above 2^53, which round to the nearest `f64`).
+    fn to_values(&self, out: &mut Vec<f64>);
+    /// The struct back from [`to_values`](Self::to_values); `None` unless `values` holds
+    /// exactly one value per scalar and every integer field's value is a whole number in its
+    /// type's range.
+    fn from_values(values: &[f64]) -> Option<Self>;
 }
 
 /// Zero value of a field type, for the all-zero default of every payload.
@@ -51,6 +68,95 @@ macro_rules! impl_zero {
     ($($t:ty),*) => { $(impl Zero for $t { const ZERO: Self = 0 as $t; })* };
 }
 impl_zero!(u8, u16, u32, u64, f32, f64);
+
+/// The flat encodings of one field type, for [`Payload`]'s byte and value codecs.
+trait FieldCodec: Zero + Copy {
+    fn put_le(&self, out: &mut Vec<u8>);
+    fn take_le(bytes: &mut &[u8]) -> Option<Self>;
+    fn put_values(&self, out: &mut Vec<f64>);
+    fn take_values(values: &mut &[f64]) -> Option<Self>;
+    fn names(name: String, field: &'static str, out: &mut Vec<(String, &'static str)>);
+}
+
+/// Splits the first `n` items off `items`.
+fn split<'a, T>(items: &mut &'a [T], n: usize) -> Option<&'a [T]> {
+    if items.len() < n {
+        return None;
+    }
+    let (head, tail) = items.split_at(n);
+    *items = tail;
+    Some(head)
+}
+
+/// The scalar codecs; `$from` turns a recorded `f64` back into the type (`None`: it cannot be
+/// one).
+macro_rules! impl_codec {
+    ($($t:ty => $from:expr),* $(,)?) => { $(
+        impl FieldCodec for $t {
+            fn put_le(&self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+            fn take_le(bytes: &mut &[u8]) -> Option<Self> {
+                Some(<$t>::from_le_bytes(split(bytes, size_of::<$t>())?.try_into().ok()?))
+            }
+            fn put_values(&self, out: &mut Vec<f64>) {
+                out.push(*self as f64);
+            }
+            fn take_values(values: &mut &[f64]) -> Option<Self> {
+                let from: fn(f64) -> Option<$t> = $from;
+                from(split(values, 1)?[0])
+            }
+            fn names(name: String, field: &'static str, out: &mut Vec<(String, &'static str)>) {
+                out.push((name, field));
+            }
+        }
+    )* };
+}
+
+/// An integer field takes a whole number in its range (`MAX as f64` rounds up for `u64`: `<`
+/// keeps the cast in range).
+macro_rules! whole {
+    ($t:ty) => {
+        |v| (v.fract() == 0.0 && v >= 0.0 && v < <$t>::MAX as f64 + 1.0).then(|| v as $t)
+    };
+}
+
+impl_codec!(
+    u8 => whole!(u8),
+    u16 => whole!(u16),
+    u32 => whole!(u32),
+    u64 => whole!(u64),
+    f32 => |v| Some(v as f32),
+    f64 => Some,
+);
+
+impl<T: FieldCodec, const N: usize> FieldCodec for [T; N] {
+    fn put_le(&self, out: &mut Vec<u8>) {
+        self.iter().for_each(|x| x.put_le(out));
+    }
+    fn take_le(bytes: &mut &[u8]) -> Option<Self> {
+        let mut array = [T::ZERO; N];
+        for x in &mut array {
+            *x = T::take_le(bytes)?;
+        }
+        Some(array)
+    }
+    fn put_values(&self, out: &mut Vec<f64>) {
+        self.iter().for_each(|x| x.put_values(out));
+    }
+    fn take_values(values: &mut &[f64]) -> Option<Self> {
+        let mut array = [T::ZERO; N];
+        for x in &mut array {
+            *x = T::take_values(values)?;
+        }
+        Some(array)
+    }
+    fn names(name: String, field: &'static str, out: &mut Vec<(String, &'static str)>) {
+        for i in 0..N {
+            T::names(format!("{name}_{i}"), field, out);
+        }
+    }
+}
 
 impl<T: Zero + Copy, const N: usize> Zero for [T; N] {
     const ZERO: Self = [T::ZERO; N];
@@ -91,6 +197,36 @@ macro_rules! payload {
                     rust_type: stringify!($ty),
                 }, )*
             ];
+
+            fn to_le_bytes(&self) -> Vec<u8> {
+                let mut out = Vec::with_capacity(size_of::<Self>());
+                $( FieldCodec::put_le(&self.$field, &mut out); )*
+                out
+            }
+
+            fn from_le_bytes(bytes: &[u8]) -> Option<Self> {
+                if bytes.len() != size_of::<Self>() {
+                    return None;
+                }
+                let mut rest = bytes;
+                Some(Self { $( $field: <$ty as FieldCodec>::take_le(&mut rest)?, )* })
+            }
+
+            fn value_names() -> Vec<(String, &'static str)> {
+                let mut out = Vec::new();
+                $( <$ty as FieldCodec>::names(stringify!($field).to_owned(), stringify!($field), &mut out); )*
+                out
+            }
+
+            fn to_values(&self, out: &mut Vec<f64>) {
+                $( FieldCodec::put_values(&self.$field, out); )*
+            }
+
+            fn from_values(values: &[f64]) -> Option<Self> {
+                let mut rest = values;
+                let value = Self { $( $field: <$ty as FieldCodec>::take_values(&mut rest)?, )* };
+                rest.is_empty().then_some(value)
+            }
         }
 
         impl $name {
@@ -503,6 +639,59 @@ mod tests {
             "u64" | "f64" => 8,
             other => panic!("unexpected element type {other}"),
         }
+    }
+
+    /// The byte codec writes each field where [`Payload::FIELDS`] places it, and both codecs
+    /// give back what they were given.
+    #[test]
+    fn codecs_round_trip_and_follow_the_layout() {
+        fn check<T: Payload + core::fmt::Debug + PartialEq>() {
+            let names = T::value_names();
+            // Distinct small whole numbers fit every field type.
+            let values: Vec<f64> = (0..names.len()).map(|i| (i % 250 + 1) as f64).collect();
+            let x = T::from_values(&values).expect("whole numbers in range");
+            let mut back = Vec::new();
+            x.to_values(&mut back);
+            assert_eq!(back, values, "{}", T::NAME);
+            let bytes = x.to_le_bytes();
+            assert_eq!(bytes.len(), size_of::<T>(), "{}", T::NAME);
+            assert_eq!(T::from_le_bytes(&bytes), Some(x), "{}", T::NAME);
+            assert_eq!(T::from_le_bytes(&bytes[1..]), None);
+            assert_eq!(T::from_values(&values[1..]), None);
+            for field in T::FIELDS {
+                let scalars = names.iter().filter(|(_, f)| *f == field.name).count();
+                let elem = field.size / scalars;
+                // Scalar j of the field is value number `first + j`: its first byte sits at
+                // `offset + j * elem` (little-endian; every test value fits in that byte).
+                let first = names.iter().position(|(_, f)| *f == field.name).unwrap();
+                for j in 0..scalars {
+                    let at = field.offset + j * elem;
+                    let expected = values[first + j];
+                    let got = match field.rust_type.trim_start_matches('[').split(';').next() {
+                        Some("f32") => {
+                            f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as f64
+                        }
+                        Some("f64") => f64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()),
+                        _ => bytes[at] as f64,
+                    };
+                    assert_eq!(got, expected, "{}.{} scalar {j}", T::NAME, field.name);
+                }
+            }
+        }
+        check::<MsgHeaderV1>();
+        check::<ProfilePointV1>();
+        check::<BulkStateV1>();
+        check::<HelloV1>();
+        check::<WelcomeV1>();
+        check::<StatusV1>();
+        // Integer fields refuse what they cannot hold.
+        let mut values = vec![0.0; MsgHeaderV1::value_names().len()];
+        values[0] = 1.5;
+        assert_eq!(MsgHeaderV1::from_values(&values), None);
+        values[0] = 65_536.0;
+        assert_eq!(MsgHeaderV1::from_values(&values), None);
+        values[0] = f64::NAN;
+        assert_eq!(MsgHeaderV1::from_values(&values), None);
     }
 
     #[test]

@@ -33,9 +33,13 @@
 //! node died (found by iceoryx2's dead-node scan, run every second while waiting) or that
 //! stays silent for a whole window timeout is lost, and `coupling.on_partner_loss` applies.
 //!
-//! Not yet built: the record of every message in `series.h5` and the replay from it.
+//! # Record and replay
+//!
+//! Every message taken or sent is kept ([`Coupler::take_record`]) for the run loop to write
+//! into `series.h5`; [`record`] describes the layout and replays a run from it.
 
 pub mod iox2;
+pub mod record;
 
 use crate::boundaries::profile::{CoupledInflow, InflowFrame};
 use crate::physics::MAX_PHASES;
@@ -210,6 +214,17 @@ pub trait Link {
     /// Whether the partner is still there: runs the dead-node scan (cleaning up what a dead
     /// partner left) and looks for the partner's ports.
     fn partner_alive(&mut self) -> bool;
+    /// The solver starts to compute `window` (a replay hands out what was taken in it).
+    fn enter_window(&mut self, _window: u64) {}
+    /// Whether waiting is pointless: nothing more will arrive for the current window (a
+    /// replay whose record is used up for it). A live transport always says `false`.
+    fn nothing_due(&self) -> bool {
+        false
+    }
+    /// How a replay's outflow compares with its record (`None`: not a replay).
+    fn replay_report(&self) -> Option<record::ReplayReport> {
+        None
+    }
 }
 
 /// Counters and timings of a coupled run (`summary.json` `coupling`).
@@ -237,6 +252,9 @@ pub struct CouplingStats {
     pub partner: String,
     /// Whether the partner sent FINAL.
     pub partner_final: bool,
+    /// For a replay (`--replay`): how its outflow compares with the record.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay: Option<record::ReplayReport>,
 }
 
 /// Rejections whose reason `summary.json` keeps (all are counted and logged).
@@ -266,6 +284,8 @@ pub struct Coupler {
     done: bool,
     last_status: Option<Instant>,
     steps: u64,
+    /// Messages taken or sent since the last [`take_record`](Self::take_record).
+    record: Vec<record::Recorded>,
 }
 
 fn now_ns() -> u64 {
@@ -344,6 +364,16 @@ impl Coupler {
                 }
                 None => {}
             }
+            if link.replay_report().is_some() {
+                // A replay has one Hello, answered: nobody else will come.
+                return Err(match rejection.take() {
+                    Some(r) => CouplingError::Rejected(r),
+                    None => CouplingError::NoPartner {
+                        service: config.service.clone(),
+                        timeout_s: 0.0,
+                    },
+                });
+            }
         };
         link.set_bulk_inflow(hello.inflow_kind == pipesph_interfaces::inflow_kind::BULK);
         let stats = CouplingStats {
@@ -368,7 +398,13 @@ impl Coupler {
             done: !provides,
             last_status: None,
             steps: 0,
+            record: Vec::new(),
         })
+    }
+
+    /// The messages taken or sent since the last call, in that order (for `series.h5`).
+    pub fn take_record(&mut self) -> Vec<record::Recorded> {
+        std::mem::take(&mut self.record)
     }
 
     /// The agreed Welcome.
@@ -396,8 +432,19 @@ impl Coupler {
         if !self.config.partner_provides_inflow() {
             return Ok(None);
         }
+        self.link.enter_window(self.window);
         if self.expect_initial {
-            let frame = self.wait_for(self.window, true, time_s)?;
+            // Free-running, the first message may already have replaced the INITIAL one in the
+            // inlet's buffer of one: any valid message starts the run.
+            let rule = if self.config.sync == sync_mode::FREE_RUNNING {
+                WindowRule::After { last: None }
+            } else {
+                WindowRule::Exactly {
+                    window: self.window,
+                    initial: true,
+                }
+            };
+            let frame = self.wait_for(self.window, rule, time_s)?;
             self.expect_initial = false;
             if let Some(f) = frame {
                 self.last_frame = Some(f);
@@ -413,7 +460,13 @@ impl Coupler {
         let before = self.last_frame.clone();
         let after = match (self.config.sync, wanted) {
             (sync_mode::FREE_RUNNING, _) => self.newest_available()?,
-            (_, Some(w)) if !self.done => self.wait_for(w, false, time_s)?,
+            (_, Some(w)) if !self.done => {
+                let rule = WindowRule::Exactly {
+                    window: w,
+                    initial: false,
+                };
+                self.wait_for(w, rule, time_s)?
+            }
             _ => None,
         };
         if let Some(f) = &after {
@@ -442,12 +495,12 @@ impl Coupler {
         Ok(newest)
     }
 
-    /// Waits for the valid inflow of window `k` (the INITIAL one when `initial`), dropping
+    /// Waits for the valid inflow of window `k` (a message that passes `rule`), dropping
     /// rejected messages, until the window timeout; then the partner-loss policy.
     fn wait_for(
         &mut self,
         k: u64,
-        initial: bool,
+        rule: WindowRule,
         time_s: f64,
     ) -> Result<Option<InflowFrame>, CouplingError> {
         let started = Instant::now();
@@ -478,7 +531,7 @@ impl Coupler {
             let slice = Duration::from_secs_f64(LIVENESS_CHECK_S)
                 .min(timeout.saturating_sub(waited).max(Duration::from_millis(1)));
             if let Some(msg) = self.link.next_inflow(slice)? {
-                if let Some(frame) = self.accept(msg, WindowRule::Exactly { window: k, initial })? {
+                if let Some(frame) = self.accept(msg, rule)? {
                     self.stats.wait_s += started.elapsed().as_secs_f64();
                     return Ok(Some(frame));
                 }
@@ -486,6 +539,13 @@ impl Coupler {
                     self.stats.wait_s += started.elapsed().as_secs_f64();
                     return Ok(None);
                 }
+            } else if self.link.nothing_due() {
+                self.stats.wait_s += started.elapsed().as_secs_f64();
+                return self.lost(
+                    k,
+                    time_s,
+                    format!("the replayed record holds no more inflow for window {k}"),
+                );
             }
             if last_liveness.elapsed().as_secs_f64() >= LIVENESS_CHECK_S {
                 last_liveness = Instant::now();
@@ -542,6 +602,11 @@ impl Coupler {
             Some(b) => validate::validate_bulk(&msg.header, b, &expected),
             None => validate::validate_profile(&msg.header, &msg.points, &expected),
         };
+        self.record.push(record::Recorded::Inflow {
+            solver_window: self.window,
+            rejection_code: checked.as_ref().err().map_or(0, Rejection::code),
+            message: msg.clone(),
+        });
         let result = match checked {
             Err(r) => {
                 self.reject(&msg, r);
@@ -662,6 +727,11 @@ impl Coupler {
         let _ = self
             .link
             .publish_outflow(&header, &[], &BulkStateV1::ZEROED);
+        self.record.push(record::Recorded::Outflow {
+            header,
+            points: Vec::new(),
+            bulk: BulkStateV1::ZEROED,
+        });
     }
 
     /// One outflow message over [t0, t1]: the threshold's profile and the bulk state.
@@ -706,6 +776,12 @@ impl Coupler {
             window_s,
         );
         self.link.publish_outflow(&header, &points, &bulk)?;
+        self.stats.replay = self.link.replay_report();
+        self.record.push(record::Recorded::Outflow {
+            header,
+            points,
+            bulk,
+        });
         self.stats.outflow_published += 1;
         self.stats.exchange_s += exchange.elapsed().as_secs_f64();
         Ok(())
@@ -740,6 +816,8 @@ impl Coupler {
             pipesph_interfaces::text::write_text(&mut status.last_error, r);
         }
         pipesph_interfaces::text::write_text(&mut status.participant, "pipesph");
+        self.record
+            .push(record::Recorded::Status { header, status });
         self.link.publish_status(&header, &status)
     }
 }

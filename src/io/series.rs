@@ -12,7 +12,10 @@
 //! ```
 //!
 //! Every column is a dataset named by its path, e.g. `open_boundary/time_s`; the groups along
-//! the path are created with the file. Row `i` of the series is element `i` of every dataset.
+//! the path are created with the file. The columns form one or more *tables*, each with its
+//! own row count (a run writes one row per step into `open_boundary/...` and one per coupling
+//! message into `coupling/...`): row `i` of a table is element `i` of each of its datasets.
+//! Extra root attributes (strings) may be given at creation.
 //!
 //! # Writing
 //!
@@ -137,8 +140,9 @@ pub enum SeriesError {
         /// What is wrong with the columns.
         message: String,
     },
-    /// A row handed to [`SeriesWriter::push`] does not have one value per column (not buffered).
-    #[error("row for {} has {got} values, the series has {expected} columns", .path.display())]
+    /// A row handed to [`SeriesWriter::push`] does not have one value per column of its table
+    /// (not buffered).
+    #[error("row for {} has {got} values, the table has {expected} columns", .path.display())]
     RowLength {
         /// File of the series.
         path: PathBuf,
@@ -157,19 +161,35 @@ pub enum SeriesError {
 /// uncompacted file. Compaction is skipped while unwinding from a panic.
 pub struct SeriesWriter {
     path: PathBuf,
+    /// Every column of every table, table after table.
     columns: Vec<SeriesColumn>,
     /// Open read-write session; `None` only once `Drop` has closed it.
     file: Option<File>,
     /// One handle per column, in column order.
     datasets: Vec<Dataset>,
+    /// The tables, each a run of consecutive columns with its own rows.
+    tables: Vec<Table>,
+    /// Reused gather buffer for one column.
+    scratch: Vec<f64>,
+}
+
+/// One table of a [`SeriesWriter`]: columns `first..first + width` of the writer.
+#[derive(Debug)]
+struct Table {
+    first: usize,
+    width: usize,
     /// Rows pushed since the last completed flush, row-major.
     buffer: Vec<f64>,
-    /// Rows every column holds in the file.
+    /// Rows every column of the table holds in the file.
     flushed: u64,
     /// Rows each column holds in the file (differs from `flushed` only after a failed flush).
     written: Vec<u64>,
-    /// Reused gather buffer for one column.
-    scratch: Vec<f64>,
+}
+
+impl Table {
+    fn rows(&self) -> usize {
+        self.flushed as usize + self.buffer.len() / self.width
+    }
 }
 
 impl fmt::Debug for SeriesWriter {
@@ -177,8 +197,7 @@ impl fmt::Debug for SeriesWriter {
         f.debug_struct("SeriesWriter")
             .field("path", &self.path)
             .field("columns", &self.columns.len())
-            .field("rows", &self.rows())
-            .field("flushed", &self.flushed)
+            .field("tables", &self.tables)
             .finish()
     }
 }
@@ -196,10 +215,53 @@ impl SeriesWriter {
         solver_version: &str,
         columns: Vec<SeriesColumn>,
     ) -> Result<Self, SeriesError> {
-        let tree = Node::build(&columns).map_err(|message| SeriesError::InvalidColumns {
+        Self::create_tables(path, case, solver_version, &[], vec![columns])
+    }
+
+    /// Creates (or replaces) the series file with several tables (table `t` is the `t`-th
+    /// column list; [`push_to`](Self::push_to) names it by that index) and extra root string
+    /// attributes. Every table needs at least one column; the paths of all tables together
+    /// follow the rules of [`SeriesColumn`]. Attribute names must not be the four built-in ones.
+    pub fn create_tables(
+        path: &Path,
+        case: &str,
+        solver_version: &str,
+        attrs: &[(&str, String)],
+        tables: Vec<Vec<SeriesColumn>>,
+    ) -> Result<Self, SeriesError> {
+        let invalid = |message: String| SeriesError::InvalidColumns {
             path: path.to_path_buf(),
             message,
-        })?;
+        };
+        if tables.is_empty() {
+            return Err(invalid("at least one table is required".into()));
+        }
+        if let Some(t) = tables.iter().position(Vec::is_empty) {
+            return Err(invalid(format!("table {t} has no columns")));
+        }
+        if let Some((name, _)) = attrs
+            .iter()
+            .find(|(name, _)| ["schema", "schema_version", "solver_version", "case"].contains(name))
+        {
+            return Err(invalid(format!("root attribute {name:?} is built in")));
+        }
+        let mut first = 0;
+        let table_states: Vec<Table> = tables
+            .iter()
+            .map(|t| {
+                let table = Table {
+                    first,
+                    width: t.len(),
+                    buffer: Vec::with_capacity(t.len() * CHUNK_ROWS as usize),
+                    flushed: 0,
+                    written: vec![0; t.len()],
+                };
+                first += t.len();
+                table
+            })
+            .collect();
+        let columns: Vec<SeriesColumn> = tables.into_iter().flatten().collect();
+        let tree = Node::build(&columns).map_err(invalid)?;
         let hdf = |what: &str| {
             let path = path.to_path_buf();
             let what = what.to_owned();
@@ -217,6 +279,9 @@ impl SeriesWriter {
             AttrValue::String(solver_version.to_owned()),
         );
         fb.set_attr("case", AttrValue::String(case.to_owned()));
+        for (name, value) in attrs {
+            fb.set_attr(name, AttrValue::String(value.clone()));
+        }
         for &(ref name, col) in &tree.datasets {
             empty_column(fb.create_dataset(name), &columns[col].unit);
         }
@@ -247,36 +312,44 @@ impl SeriesWriter {
                     .map_err(hdf(&format!("opening column {}", c.path)))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let n = columns.len();
         Ok(SeriesWriter {
             path: path.to_path_buf(),
             file: Some(file),
             datasets,
-            buffer: Vec::with_capacity(n * CHUNK_ROWS as usize),
-            flushed: 0,
-            written: vec![0; n],
+            tables: table_states,
             scratch: Vec::new(),
             columns,
         })
     }
 
-    /// The columns, in the order [`push`](Self::push) expects the values.
+    /// The columns of the first table, in the order [`push`](Self::push) expects the values.
     pub fn columns(&self) -> &[SeriesColumn] {
-        &self.columns
+        &self.columns[..self.tables[0].width]
     }
 
-    /// Buffers one row: one value per column, in column order. A memory copy, no I/O.
+    /// Buffers one row of the first table: one value per column, in column order. A memory
+    /// copy, no I/O.
     ///
     /// A row of the wrong length is rejected with [`SeriesError::RowLength`] and not buffered.
     pub fn push(&mut self, row: &[f64]) -> Result<(), SeriesError> {
-        if row.len() != self.columns.len() {
+        self.push_to(0, row)
+    }
+
+    /// Buffers one row of table `table` (as [`push`](Self::push) does for the first).
+    ///
+    /// # Panics
+    /// If `table` is not the index of one of the tables given to
+    /// [`create_tables`](Self::create_tables) (a programming error).
+    pub fn push_to(&mut self, table: usize, row: &[f64]) -> Result<(), SeriesError> {
+        let t = &mut self.tables[table];
+        if row.len() != t.width {
             return Err(SeriesError::RowLength {
                 path: self.path.clone(),
-                expected: self.columns.len(),
+                expected: t.width,
                 got: row.len(),
             });
         }
-        self.buffer.extend_from_slice(row);
+        t.buffer.extend_from_slice(row);
         Ok(())
     }
 
@@ -286,36 +359,43 @@ impl SeriesWriter {
     /// buffered and the next `flush` retries (columns that already hold them are skipped, so no
     /// row is written twice).
     pub fn flush(&mut self) -> Result<(), SeriesError> {
-        let n = self.columns.len();
-        let pending = (self.buffer.len() / n) as u64;
-        if pending == 0 {
-            return Ok(());
-        }
-        let total = self.flushed + pending;
-        for c in 0..n {
-            let have = self.written[c];
-            if have >= total {
+        let mut appended = false;
+        for t in &mut self.tables {
+            let n = t.width;
+            let pending = (t.buffer.len() / n) as u64;
+            if pending == 0 {
                 continue;
             }
-            let first = (have - self.flushed) as usize;
-            self.scratch.clear();
-            self.scratch
-                .extend(self.buffer[first * n + c..].iter().step_by(n));
-            let ds = &mut self.datasets[c];
-            if let Err(e) = ds.append(&self.scratch) {
-                // The file reports how far the append got; resume from there next time.
-                if let Ok(shape) = ds.shape() {
-                    if let Some(&len) = shape.first() {
-                        self.written[c] = len.clamp(have, total);
-                    }
+            appended = true;
+            let total = t.flushed + pending;
+            for c in 0..n {
+                let have = t.written[c];
+                if have >= total {
+                    continue;
                 }
-                let what = format!("appending to column {}", self.columns[c].path);
-                return Err(hdf5_error(&self.path, &what, e));
+                let first = (have - t.flushed) as usize;
+                self.scratch.clear();
+                self.scratch
+                    .extend(t.buffer[first * n + c..].iter().step_by(n));
+                let ds = &mut self.datasets[t.first + c];
+                if let Err(e) = ds.append(&self.scratch) {
+                    // The file reports how far the append got; resume from there next time.
+                    if let Ok(shape) = ds.shape() {
+                        if let Some(&len) = shape.first() {
+                            t.written[c] = len.clamp(have, total);
+                        }
+                    }
+                    let what = format!("appending to column {}", self.columns[t.first + c].path);
+                    return Err(hdf5_error(&self.path, &what, e));
+                }
+                t.written[c] = total;
             }
-            self.written[c] = total;
+            t.buffer.clear();
+            t.flushed = total;
         }
-        self.buffer.clear();
-        self.flushed = total;
+        if !appended {
+            return Ok(());
+        }
         if let Some(file) = &self.file {
             file.sync()
                 .map_err(|e| hdf5_error(&self.path, "syncing after a flush", e))?;
@@ -323,9 +403,17 @@ impl SeriesWriter {
         Ok(())
     }
 
-    /// Rows pushed so far (flushed or still buffered).
+    /// Rows of the first table pushed so far (flushed or still buffered).
     pub fn rows(&self) -> usize {
-        self.flushed as usize + self.buffer.len() / self.columns.len()
+        self.tables[0].rows()
+    }
+
+    /// Rows of table `table` pushed so far (flushed or still buffered).
+    ///
+    /// # Panics
+    /// If `table` is not the index of a table (a programming error).
+    pub fn rows_in(&self, table: usize) -> usize {
+        self.tables[table].rows()
     }
 }
 
@@ -356,7 +444,11 @@ impl SeriesWriter {
             move |source| SeriesError::Io { path: p, source }
         };
         let len = fs::metadata(&self.path).map_err(io_err(&self.path))?.len();
-        let data = self.flushed * self.columns.len() as u64 * 8;
+        let data: u64 = self
+            .tables
+            .iter()
+            .map(|t| t.flushed * t.width as u64 * 8)
+            .sum();
         if (len.saturating_sub(data) as f64) <= COMPACT_THRESHOLD * data as f64 + 65_536.0 {
             return Ok(());
         }
@@ -480,6 +572,62 @@ impl Node {
             node.fill(&mut sub, columns);
             g.add_group(sub.finish());
         }
+    }
+}
+
+/// Reads columns and root attributes back from a series file (the coupling's replay uses it;
+/// h5py is the reader for everything else).
+pub struct SeriesReader {
+    path: PathBuf,
+    file: File,
+}
+
+impl SeriesReader {
+    /// Opens `path` and checks it is a series file of a schema major version this reader knows.
+    pub fn open(path: &Path) -> Result<Self, SeriesError> {
+        fs::metadata(path).map_err(|source| SeriesError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let file = File::open(path).map_err(|e| hdf5_error(path, "opening", e))?;
+        let reader = Self {
+            path: path.to_path_buf(),
+            file,
+        };
+        let schema = reader.attr("schema")?;
+        let version = reader.attr("schema_version")?;
+        let major = |v: &str| v.split('.').next().map(str::to_owned);
+        if schema.as_deref() != Some(SCHEMA)
+            || version.as_deref().and_then(major) != major(SCHEMA_VERSION)
+        {
+            return Err(SeriesError::Hdf5 {
+                path: path.to_path_buf(),
+                message: format!(
+                    "not a {SCHEMA} {SCHEMA_VERSION} file (schema {schema:?}, version {version:?})"
+                ),
+            });
+        }
+        Ok(reader)
+    }
+
+    /// The root string attribute `name`, if the file has one.
+    pub fn attr(&self, name: &str) -> Result<Option<String>, SeriesError> {
+        let attrs = self
+            .file
+            .root()
+            .attrs()
+            .map_err(|e| hdf5_error(&self.path, "reading the root attributes", e))?;
+        Ok(attrs.get(name).and_then(|a| a.as_str()).map(str::to_owned))
+    }
+
+    /// Every value of the column at `path`; `Ok(None)` if the file has no such column.
+    pub fn column(&self, path: &str) -> Result<Option<Vec<f64>>, SeriesError> {
+        let Ok(ds) = self.file.dataset(path) else {
+            return Ok(None);
+        };
+        ds.read_f64()
+            .map(Some)
+            .map_err(|e| hdf5_error(&self.path, &format!("reading column {path}"), e))
     }
 }
 
@@ -640,6 +788,62 @@ mod tests {
         let entries: Vec<_> = fs::read_dir(&dir).unwrap().collect();
         assert_eq!(entries.len(), 1);
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Tables keep their own row counts; extra root attributes are written; the reader reads
+    /// both back.
+    #[test]
+    fn tables_have_their_own_rows() {
+        let dir = test_dir("tables");
+        let path = dir.join("series.h5");
+        let steps = vec![
+            col("open_boundary/time_s", "s"),
+            col("open_boundary/q", "1"),
+        ];
+        let messages = vec![col("coupling/inflow/window", "1")];
+        {
+            let mut w = SeriesWriter::create_tables(
+                &path,
+                "c",
+                "0",
+                &[("coupling_hello_v1_hex", "00ff".into())],
+                vec![steps.clone(), messages.clone()],
+            )
+            .unwrap();
+            assert_eq!(w.columns(), &steps[..]);
+            for r in 0..300 {
+                w.push(&[r as f64, 2.0 * r as f64]).unwrap();
+                if r % 100 == 0 {
+                    w.push_to(1, &[r as f64]).unwrap();
+                    w.flush().unwrap();
+                }
+            }
+            assert!(w.push_to(1, &[1.0, 2.0]).is_err());
+            assert_eq!((w.rows(), w.rows_in(1)), (300, 3));
+        }
+        let r = SeriesReader::open(&path).unwrap();
+        assert_eq!(
+            r.attr("coupling_hello_v1_hex").unwrap().as_deref(),
+            Some("00ff")
+        );
+        assert_eq!(r.attr("case").unwrap().as_deref(), Some("c"));
+        assert_eq!(r.attr("nothing").unwrap(), None);
+        let q = r.column("open_boundary/q").unwrap().unwrap();
+        assert_eq!((q.len(), q[299]), (300, 598.0));
+        assert_eq!(
+            r.column("coupling/inflow/window").unwrap(),
+            Some(vec![0.0, 100.0, 200.0])
+        );
+        assert_eq!(r.column("coupling/none").unwrap(), None);
+        // A table without columns, or a built-in attribute name, is refused.
+        for (attrs, tables) in [
+            (vec![], vec![steps.clone(), vec![]]),
+            (vec![("case", "x".to_string())], vec![steps.clone()]),
+        ] {
+            let e = SeriesWriter::create_tables(&path, "c", "0", &attrs, tables).unwrap_err();
+            assert!(matches!(e, SeriesError::InvalidColumns { .. }), "{e}");
+        }
+        assert!(SeriesReader::open(&dir.join("missing.h5")).is_err());
     }
 
     #[test]
