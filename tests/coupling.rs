@@ -309,6 +309,33 @@ fn in_parallel_mode_each_window_holds_the_partners_previous_window() {
 }
 
 #[test]
+fn an_outlet_consumer_reads_every_window_while_the_inflow_stays_the_case_s_own() {
+    let out = unique_dir("coupling", "consumer");
+    let name = service("cons");
+    let role = "coupling.role=\"outlet_consumer\"";
+    let partner = start_partner(&name, 0.5, &["--role", "outlet_consumer"]);
+    let solver = start_solver(&out, &name, &["time.end_s=0.5", role]);
+    let solver = finish(solver, "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "partner: {}", partner.stderr);
+    let windows = partner
+        .stdout
+        .lines()
+        .filter(|l| l.starts_with("window "))
+        .count();
+    assert_eq!(windows, 10, "{}", partner.stdout);
+    let c = &summary(&out)["coupling"];
+    assert_eq!(
+        (&c["inflow_accepted"], &c["outflow_published"]),
+        (&0.into(), &11.into())
+    );
+    let record = read_record(&out).unwrap();
+    assert!(record.inflow.is_empty());
+    assert_eq!(record.outflow.len(), 11);
+}
+
+#[test]
 fn free_running_holds_the_newest_message_and_replays_exactly_from_the_record() {
     let out = unique_dir("coupling", "free");
     let name = service("free");

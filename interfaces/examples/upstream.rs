@@ -18,7 +18,8 @@
 //! (send one malformed window-0 message first: `nan`, `order`, `fractions`, `schema`,
 //! `window`, `count`), `--sync MODE` (`lock_step`, default, `parallel` or `free_running`, as
 //! the case's `coupling.sync`; the partner behaves the same in each: it sends window k, then
-//! reads the outflow of window k).
+//! reads the outflow of window k), `--role ROLE` (`inlet_provider`, default, or
+//! `outlet_consumer`: it only reads the outflow).
 //!
 //! Exit status 0 when the run ended (FINAL received), 1 on any failure.
 
@@ -49,6 +50,7 @@ struct Options {
     stop_after: Option<u64>,
     malformed: Option<String>,
     sync: u16,
+    role: u16,
 }
 
 fn parse() -> Result<Options, Error> {
@@ -69,6 +71,7 @@ fn parse() -> Result<Options, Error> {
         stop_after: None,
         malformed: None,
         sync: sync_mode::LOCK_STEP,
+        role: role::INLET_PROVIDER,
     };
     let mut args = std::env::args().skip(1);
     while let Some(key) = args.next() {
@@ -99,6 +102,13 @@ fn parse() -> Result<Options, Error> {
             "--timeout-s" => o.timeout_s = num()?,
             "--stop-after" => o.stop_after = Some(value.parse()?),
             "--malformed" => o.malformed = Some(value.clone()),
+            "--role" => {
+                o.role = match value.as_str() {
+                    "inlet_provider" => role::INLET_PROVIDER,
+                    "outlet_consumer" => role::OUTLET_CONSUMER,
+                    other => return Err(format!("--role {other}: unknown").into()),
+                }
+            }
             "--sync" => {
                 o.sync = match value.as_str() {
                     "lock_step" => sync_mode::LOCK_STEP,
@@ -150,12 +160,16 @@ fn run() -> Result<(), Error> {
     let mut hello = HelloV1 {
         schema_major: SCHEMA_MAJOR,
         schema_minor: SCHEMA_MINOR,
-        role: role::INLET_PROVIDER,
+        role: o.role,
         sync_mode: o.sync,
         units: units::SI,
         coord_kind: coord_kind::Y_OVER_D,
         n_phases: o.phases.len() as u16,
-        inflow_kind: inflow_kind::PROFILE,
+        inflow_kind: if o.role == role::INLET_PROVIDER {
+            inflow_kind::PROFILE
+        } else {
+            inflow_kind::NONE
+        },
         profile_model: profile_model::CASE,
         max_points: o.points as u32,
         window_dt_s: o.window_s,
@@ -180,8 +194,15 @@ fn run() -> Result<(), Error> {
     let windows =
         ((welcome.t_end_s - welcome.t_start_s) / welcome.window_dt_s - 1e-6).ceil() as u64;
     let t = |k: u64| (welcome.t_start_s + k as f64 * welcome.window_dt_s).min(welcome.t_end_s);
-    let send =
-        |header: MsgHeaderV1, points: &[ProfilePointV1]| partner.send_profile(&header, points);
+    // An outlet consumer only reads: it sends nothing.
+    let provides = o.role == role::INLET_PROVIDER;
+    let send = |header: MsgHeaderV1, points: &[ProfilePointV1]| {
+        if provides {
+            partner.send_profile(&header, points)
+        } else {
+            Ok(())
+        }
+    };
     if let Some(kind_of_bad) = &o.malformed {
         let mut points = profile(&o, t(1));
         let mut header = MsgHeaderV1::new(kind::PROFILE, 0, t(0), t(0));
