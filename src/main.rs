@@ -3,7 +3,9 @@
 //! Exit status: 0 success, 2 bad input (case file, key or override), 3 the run went
 //! unphysical (final snapshot and summary written), 4 the coupling stopped the run (no
 //! partner, partner lost under `on_partner_loss = "abort"`, or the partner aborted; final
-//! snapshot and summary written), 1 any other failure (I/O).
+//! snapshot and summary written), 130 / 143 a SIGINT / SIGTERM ended the run (final
+//! snapshot, checkpoint and summary written; `--restart` continues it), 1 any other failure
+//! (I/O).
 //!
 //! `sweep` exits 0 when every grid point was attempted, whatever its outcome (completed,
 //! diverged, failed or invalid: all recorded in `sweep.csv`), 2 for a bad study file or
@@ -66,6 +68,11 @@ enum Command {
         /// (its output directory or its series.h5), without the partner.
         #[arg(long, value_name = "RUN_DIR")]
         replay: Option<PathBuf>,
+        /// Continue from a checkpoint: a run directory (its latest valid checkpoint) or a
+        /// checkpoint file. The case must be the one of the checkpoint (the end time may
+        /// differ); output goes on in that run directory unless --out says otherwise.
+        #[arg(long, value_name = "RUN_DIR|FILE")]
+        restart: Option<PathBuf>,
     },
     /// Run a parameter study: every point of a grid of overrides of one base case.
     Sweep(SweepArgs),
@@ -299,6 +306,39 @@ fn sweep_command(args: SweepArgs) -> ExitCode {
     }
 }
 
+/// Reads the checkpoint a `--restart` names and checks it belongs to this case: its resolved
+/// case must equal this one's with the checkpoint's end time.
+fn restart_checkpoint(
+    path: &std::path::Path,
+    case_path: &std::path::Path,
+    overrides: &[String],
+    case: &case::ResolvedCase,
+) -> Result<pipesph::io::checkpoint::Checkpoint, String> {
+    if case.coupling.is_some() {
+        return Err("restarting a coupled run is not supported yet".into());
+    }
+    let checkpoint = pipesph::io::checkpoint::read(path).map_err(|e| e.to_string())?;
+    let mut same_end = overrides.to_vec();
+    same_end.push(format!("time.end_s={:?}", checkpoint.end_s));
+    let as_checkpointed = load(case_path, &same_end).map_err(|e| e.to_string())?;
+    if report::resolved_case_toml(&as_checkpointed) != checkpoint.case_toml {
+        return Err(format!(
+            "{} is not the case of {} (only time.end_s may change on a restart)",
+            case_path.display(),
+            checkpoint.path.display()
+        ));
+    }
+    if checkpoint.clock.time_s >= case.file.time.end_s {
+        return Err(format!(
+            "{} is at t = {} s, at or after the case's end time {} s",
+            checkpoint.path.display(),
+            checkpoint.clock.time_s,
+            case.file.time.end_s
+        ));
+    }
+    Ok(checkpoint)
+}
+
 /// Reads the record a `--replay` names, for a case that is coupled, into another directory.
 fn replay_record(
     source: &std::path::Path,
@@ -350,6 +390,7 @@ fn main() -> ExitCode {
             overrides,
             quiet,
             replay,
+            restart,
         } => {
             let resolved = match load(&case, &overrides) {
                 Ok(r) => r,
@@ -362,7 +403,25 @@ fn main() -> ExitCode {
                 eprintln!("error: --threads must be at least 1");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
-            let out_dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&resolved.file.name));
+            let restart =
+                match restart.map(|path| restart_checkpoint(&path, &case, &overrides, &resolved)) {
+                    None => None,
+                    Some(Ok(c)) => Some(c),
+                    Some(Err(message)) => {
+                        eprintln!("error: --restart: {message}");
+                        return ExitCode::from(EXIT_BAD_INPUT);
+                    }
+                };
+            // A restart goes on in the checkpoint's run directory by default.
+            let restart_dir = restart.as_ref().and_then(|c| {
+                c.path
+                    .parent()
+                    .and_then(std::path::Path::parent)
+                    .map(std::path::Path::to_path_buf)
+            });
+            let out_dir = out
+                .or(restart_dir)
+                .unwrap_or_else(|| PathBuf::from("runs").join(&resolved.file.name));
             let replay = match replay.map(|dir| replay_record(&dir, &case, &resolved, &out_dir)) {
                 None => None,
                 Some(Ok(record)) => Some(std::sync::Arc::new(record)),
@@ -380,7 +439,11 @@ fn main() -> ExitCode {
                     Progress::Auto
                 },
                 replay,
+                restart: restart.map(std::sync::Arc::new),
             };
+            if let Err(e) = run::end_runs_on_signals() {
+                eprintln!("pipesph: warning: SIGINT/SIGTERM will not end the run cleanly: {e}");
+            }
             match run::run(&resolved, &options) {
                 Ok(summary) => {
                     eprintln!(
@@ -411,6 +474,15 @@ fn main() -> ExitCode {
                         out_dir.display()
                     );
                     ExitCode::from(EXIT_COUPLING)
+                }
+                Err(RunError::Interrupted { signal, time_s }) => {
+                    eprintln!(
+                        "pipesph: interrupted by signal {signal} at t = {time_s:.6e} s; final snapshot, checkpoint and summary.json in {} (continue with --restart {})",
+                        out_dir.display(),
+                        out_dir.display()
+                    );
+                    // The shell's convention: 128 + the signal (130 SIGINT, 143 SIGTERM).
+                    ExitCode::from(128 + signal.clamp(0, 127) as u8)
                 }
                 Err(RunError::Diverged(u)) => {
                     eprintln!(

@@ -69,21 +69,80 @@ impl Kind {
     }
 }
 
-/// A column type that can be written to a byte image (for determinism checks).
+/// A column type that can be written to a byte image and read back (determinism checks,
+/// checkpoints).
 pub trait ColumnBytes: Copy {
+    /// Bytes per value.
+    const SIZE: usize;
+    /// Type name in checkpoint headers.
+    const NAME: &'static str;
     /// Appends the little-endian bytes of `self`.
     fn append_le(self, out: &mut Vec<u8>);
+    /// The value of `SIZE` little-endian bytes.
+    fn from_le(bytes: &[u8]) -> Self;
 }
 
 macro_rules! column_bytes {
     ($($t:ty),*) => {$(
         impl ColumnBytes for $t {
+            const SIZE: usize = size_of::<$t>();
+            const NAME: &'static str = stringify!($t);
             #[inline]
             fn append_le(self, out: &mut Vec<u8>) {
                 out.extend_from_slice(&self.to_le_bytes());
             }
+            #[inline]
+            fn from_le(bytes: &[u8]) -> Self {
+                let mut b = [0u8; size_of::<$t>()];
+                b.copy_from_slice(bytes);
+                <$t>::from_le_bytes(b)
+            }
         }
     )*};
+}
+
+/// One column of the store as bytes: name (`pos_m_0` for axis 0 of a vector), type, values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnImage {
+    /// Column name.
+    pub name: String,
+    /// Value type ([`ColumnBytes::NAME`]).
+    pub type_name: String,
+    /// Little-endian values.
+    pub bytes: Vec<u8>,
+}
+
+fn column_image<T: ColumnBytes>(name: String, values: &[T]) -> ColumnImage {
+    let mut bytes = Vec::with_capacity(values.len() * T::SIZE);
+    for &x in values {
+        x.append_le(&mut bytes);
+    }
+    ColumnImage {
+        name,
+        type_name: T::NAME.to_owned(),
+        bytes,
+    }
+}
+
+/// The column `name` of `n` values of type `T` from `images`, checked.
+fn column_from<T: ColumnBytes>(
+    images: &[ColumnImage],
+    name: &str,
+    n: usize,
+) -> Result<Vec<T>, String> {
+    let image = images
+        .iter()
+        .find(|c| c.name == name)
+        .ok_or_else(|| format!("column {name} is missing"))?;
+    if image.type_name != T::NAME || image.bytes.len() != n * T::SIZE {
+        return Err(format!(
+            "column {name} holds {} bytes of {}, expected {n} values of {}",
+            image.bytes.len(),
+            image.type_name,
+            T::NAME
+        ));
+    }
+    Ok(image.bytes.chunks_exact(T::SIZE).map(T::from_le).collect())
 }
 column_bytes!(f64, f32, u8, i64);
 
@@ -171,6 +230,23 @@ macro_rules! particle_store {
             pub fn lengths_agree(&self) -> bool {
                 let n = self.len();
                 true $( && self.$v.iter().all(|c| c.len() == n) )* $( && self.$s.len() == n )*
+            }
+
+            /// Every column as a named byte image (a vector column: one per axis).
+            pub fn column_images(&self) -> Vec<ColumnImage> {
+                let mut out = Vec::new();
+                $( for a in 0..D { out.push(column_image(format!("{}_{a}", stringify!($v)), &self.$v[a])); } )*
+                $( out.push(column_image(stringify!($s).to_owned(), &self.$s)); )*
+                out
+            }
+
+            /// The store back from [`column_images`](Self::column_images) of `n` particles;
+            /// an error names the first missing or malformed column.
+            pub fn from_column_images(images: &[ColumnImage], n: usize) -> Result<Self, String> {
+                let mut p = Self::default();
+                $( for a in 0..D { p.$v[a] = column_from(images, &format!("{}_{a}", stringify!($v)), n)?; } )*
+                $( p.$s = column_from(images, stringify!($s), n)?; )*
+                Ok(p)
             }
 
             /// Little-endian byte image of every column, in declaration order.

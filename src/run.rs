@@ -11,6 +11,8 @@
 //! DIR/series.h5                              open boundaries: per-step time series (flushed at
 //!                                            every output time and every 1000 steps)
 //! DIR/charts/*.png, *.svg                    validation charts
+//! DIR/checkpoints/checkpoint_<step>.ckpt      the complete state at the last two output times
+//!                                            (`--restart`; see `io::checkpoint`)
 //! ```
 
 use crate::case::schema::{CoCurrentLayout, OpenReferenceSpec, ValidationSpec};
@@ -35,6 +37,29 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// SIGINT and SIGTERM: the signal number once one arrived (0: none). The time loop polls it
+/// after every step and ends the run cleanly: final snapshot and checkpoint, `summary.json`
+/// with status `interrupted`.
+static INTERRUPT: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::AtomicUsize>> =
+    std::sync::LazyLock::new(Default::default);
+
+/// Makes SIGINT and SIGTERM end runs cleanly instead of killing the process (the command line
+/// calls it once; a library user may not want it).
+pub fn end_runs_on_signals() -> std::io::Result<()> {
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_usize(signal, INTERRUPT.clone(), signal as usize)?;
+    }
+    Ok(())
+}
+
+/// The signal that asked the runs to end, if one did.
+fn interrupt_signal() -> Option<i32> {
+    match INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
+        0 => None,
+        s => Some(s as i32),
+    }
+}
 
 /// Rows of `series.h5` buffered at most between two flushes (besides every output time).
 const SERIES_FLUSH_ROWS: usize = 1000;
@@ -62,6 +87,8 @@ pub struct RunOptions {
     pub progress: Progress,
     /// Replay the coupling from this record instead of talking to a partner (`--replay`).
     pub replay: Option<std::sync::Arc<crate::coupling::record::Record>>,
+    /// Continue from this checkpoint (`--restart`).
+    pub restart: Option<std::sync::Arc<crate::io::checkpoint::Checkpoint>>,
 }
 
 /// Why a run did not complete.
@@ -96,6 +123,18 @@ pub enum RunError {
     /// and the summary were written.
     #[error("coupling stopped the run: {0}; final snapshot and summary.json written")]
     Coupling(#[from] crate::coupling::CouplingError),
+    /// A checkpoint could not be written or restored.
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] crate::io::checkpoint::CheckpointError),
+    /// SIGINT or SIGTERM ended the run; a final snapshot, checkpoint and the summary were
+    /// written.
+    #[error("interrupted by signal {signal} at t = {time_s} s; final snapshot, checkpoint and summary.json written")]
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+        /// Simulated time [s].
+        time_s: f64,
+    },
 }
 
 /// The content of `summary.json`.
@@ -442,6 +481,25 @@ impl Output<'_> {
     }
 }
 
+/// The XDMF entries of the snapshots already in `dir` up to `time_s` (a restart keeps them
+/// and writes the later ones again), in index order.
+fn snapshots_until(dir: &Path, time_s: f64) -> Vec<XdmfEntry> {
+    let mut entries = Vec::new();
+    for index in 0.. {
+        let file = format!("particles/{}", snapshot::snapshot_file_name(index));
+        match snapshot::read_snapshot_header(&dir.join(&file)) {
+            Ok(h) if h.time_s <= time_s => entries.push(XdmfEntry {
+                file,
+                time_s: h.time_s,
+                n_particles: h.n_particles as usize,
+                dimension: h.dimension,
+            }),
+            _ => break,
+        }
+    }
+    entries
+}
+
 /// Particle counts by kind name.
 pub fn counts_by_kind<const D: usize>(p: &Particles<D>) -> BTreeMap<String, usize> {
     let counts = p.count_by_kind();
@@ -471,6 +529,17 @@ fn run_dim<const D: usize>(
         case,
         entries: Vec::new(),
     };
+    let case_toml = report::resolved_case_toml(case);
+    if let Some(c) = &options.restart {
+        solver.restore(c)?;
+        output.entries = snapshots_until(dir, solver.time_s);
+        // The series restarts with the run; the one written before it is kept beside.
+        let series = dir.join("series.h5");
+        if series.exists() {
+            let kept = dir.join(format!("series_until_step_{}.h5", solver.step));
+            std::fs::rename(&series, &kept).map_err(io_error(&kept))?;
+        }
+    }
     let reference = poiseuille_reference(case);
     let co_current = co_current_reference(case);
     let hydrostatic = hydrostatic_reference(case);
@@ -479,7 +548,9 @@ fn run_dim<const D: usize>(
     let phase_names: Vec<String> = case.phases.iter().map(|p| p.name.clone()).collect();
     let mut samples: Vec<ValidationSample> = Vec::new();
     let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
-    output.snapshot(&solver)?;
+    if options.restart.is_none() {
+        output.snapshot(&solver)?;
+    }
 
     let mut coupling_error: Option<crate::coupling::CouplingError> = None;
     let mut coupler = match case
@@ -532,7 +603,8 @@ fn run_dim<const D: usize>(
 
     let end = case.file.time.end_s;
     let interval = case.file.time.output_interval_s;
-    let mut next_output = 1usize;
+    // A restart continues at an output time: the next one follows it.
+    let mut next_output = (solver.time_s / interval + 1e-9).floor() as usize + 1;
     let mut progress = report::ProgressReporter::new(
         options.progress == Progress::Auto && std::io::stderr().is_terminal(),
         options.progress == Progress::Quiet,
@@ -542,7 +614,12 @@ fn run_dim<const D: usize>(
     let mut particle_steps = 0.0f64;
     let mut failure = None;
     let mut error: Option<RunError> = None;
+    let mut interrupted = None;
     while solver.time_s < end && coupling_error.is_none() {
+        if let Some(signal) = interrupt_signal() {
+            interrupted = Some(signal);
+            break;
+        }
         let target = (next_output as f64 * interval).min(end);
         let window_end = coupler.as_ref().map_or(end, |c| c.window_end_s());
         let n = solver.particles.len() as f64;
@@ -589,6 +666,12 @@ fn run_dim<const D: usize>(
                 error = Some(e);
                 break;
             }
+            let checkpoint = solver.checkpoint(case_toml.clone(), end);
+            if let Err(e) = crate::io::checkpoint::write(dir, &checkpoint) {
+                error = Some(e.into());
+                break;
+            }
+            solver.invalidate_neighbours();
             if let Some((reference, _)) = &reference {
                 let profile = reference.profile(&solver.particles, case.dx_m);
                 samples.push(ValidationSample {
@@ -651,8 +734,14 @@ fn run_dim<const D: usize>(
         error.get_or_insert(e.into());
     }
 
-    if (failure.is_some() || coupling_error.is_some()) && error.is_none() {
+    if (failure.is_some() || coupling_error.is_some() || interrupted.is_some()) && error.is_none() {
         error = output.snapshot(&solver).err();
+    }
+    if interrupted.is_some() && error.is_none() {
+        let checkpoint = solver.checkpoint(case_toml.clone(), end);
+        error = crate::io::checkpoint::write(dir, &checkpoint)
+            .err()
+            .map(Into::into);
     }
     let mut validation = Vec::new();
     if let Some((reference, steady_from)) = &reference {
@@ -780,6 +869,8 @@ fn run_dim<const D: usize>(
         turbulence_reference,
         status: if error.is_some() {
             "failed"
+        } else if interrupted.is_some() {
+            "interrupted"
         } else if coupling_error.is_some() {
             "coupling_failed"
         } else if failure.is_some() {
@@ -816,6 +907,12 @@ fn run_dim<const D: usize>(
         source: std::io::Error::other(e),
     })?;
     write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
+    if let (None, Some(signal)) = (&error, interrupted) {
+        return Err(RunError::Interrupted {
+            signal,
+            time_s: solver.time_s,
+        });
+    }
     match (error, failure, coupling_error) {
         (Some(e), _, _) => Err(e),
         (None, _, Some(c)) => Err(RunError::Coupling(c)),

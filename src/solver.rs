@@ -171,6 +171,84 @@ impl<const D: usize> Solver<D> {
         solver
     }
 
+    /// The state a checkpoint holds (see [`crate::io::checkpoint`]): every particle column,
+    /// the clock and the open boundary's counters.
+    pub fn checkpoint(&self, case_toml: String, end_s: f64) -> crate::io::checkpoint::Checkpoint {
+        use crate::io::checkpoint::{Checkpoint, Clock, OpenCounters, ROW_PRESSURE_COLUMN};
+        let mut columns = self.particles.column_images();
+        if let Some(open) = &self.open {
+            columns.push(crate::particles::ColumnImage {
+                name: ROW_PRESSURE_COLUMN.into(),
+                type_name: "f64".into(),
+                bytes: open
+                    .row_pressures_pa()
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes())
+                    .collect(),
+            });
+        }
+        Checkpoint {
+            path: Default::default(),
+            dimension: D,
+            case_toml,
+            end_s,
+            clock: Clock {
+                time_s: self.time_s,
+                step: self.step,
+                dt_s: self.dt_s,
+                builds: self.builds,
+                sorted_at_step: self.sorted_at_step,
+            },
+            open: self.open.as_ref().map(|o| OpenCounters {
+                next_id: o.next_id,
+                totals: o.totals.clone(),
+            }),
+            particles: self.particles.len(),
+            columns,
+        }
+    }
+
+    /// Continues from a checkpoint of the same case: the particles, clock and counters are
+    /// replaced; the neighbour rows are rebuilt at the next step.
+    pub fn restore(
+        &mut self,
+        c: &crate::io::checkpoint::Checkpoint,
+    ) -> Result<(), crate::io::checkpoint::CheckpointError> {
+        let mut particles = c.particles::<D>()?;
+        // The open boundary's pool: room to spawn without reallocating, as at the start.
+        particles.reserve(self.particles.capacity().saturating_sub(particles.len()));
+        match (&mut self.open, &c.open) {
+            (Some(open), Some(counters)) => {
+                open.next_id = counters.next_id;
+                open.totals = counters.totals.clone();
+                open.set_row_pressures_pa(c.row_pressures_pa()?);
+            }
+            (None, None) => {}
+            _ => {
+                return Err(crate::io::checkpoint::CheckpointError::Format {
+                    path: c.path.clone(),
+                    message: "the checkpoint and the case disagree on the open boundary".into(),
+                })
+            }
+        }
+        self.particles = particles;
+        self.time_s = c.clock.time_s;
+        self.step = c.clock.step;
+        self.dt_s = c.clock.dt_s;
+        self.builds = c.clock.builds;
+        self.sorted_at_step = c.clock.sorted_at_step;
+        self.rates.clear();
+        self.invalidate_neighbours();
+        Ok(())
+    }
+
+    /// Rebuilds the neighbour rows at the next step whatever the Verlet skin says: called
+    /// after every checkpoint, so that a run restarted from it (which must rebuild) takes the
+    /// same steps as the uninterrupted one.
+    pub fn invalidate_neighbours(&mut self) {
+        self.rows_stale = true;
+    }
+
     /// Re-sorts the store by Morton code of the particles' cells.
     pub fn sort(&mut self) {
         let order = self.search.morton_order(&self.particles.pos_m);

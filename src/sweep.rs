@@ -965,6 +965,7 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
         threads: Some(threads),
         progress: Progress::Quiet,
         replay: None,
+        restart: None,
     };
     let outcome =
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run::run(&case, &options)));

@@ -366,6 +366,7 @@ fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
         threads: None,
         progress: Progress::Quiet,
         replay: None,
+        restart: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -443,6 +444,7 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
         threads: None,
         progress: Progress::Quiet,
         replay: None,
+        restart: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -475,6 +477,7 @@ fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
         threads: None,
         progress: Progress::Quiet,
         replay: None,
+        restart: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -518,6 +521,7 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
         threads: None,
         progress: Progress::Quiet,
         replay: None,
+        restart: None,
     };
     let result = run::run(&case, &options);
     let _ = std::fs::remove_dir_all(&options.out_dir);

@@ -347,7 +347,7 @@ impl OpenBoundary {
 }
 
 /// What crossed the boundaries so far (cumulative, per phase where it matters).
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BoundaryTotals {
     /// Mass that entered the buffer from the inflow zone, per phase [kg].
     pub mass_in_kg: Vec<f64>,
@@ -446,6 +446,16 @@ enum Extrapolated<const D: usize> {
 }
 
 impl<const D: usize> OpenState<D> {
+    /// The inflow plane's row pressures of the last step [Pa] (checkpoints).
+    pub fn row_pressures_pa(&self) -> &[f64] {
+        &self.row_pressure_pa
+    }
+
+    /// Restores the row pressures from a checkpoint.
+    pub fn set_row_pressures_pa(&mut self, rows: Vec<f64>) {
+        self.row_pressure_pa = rows;
+    }
+
     /// State for `boundary`, ids continuing after `next_id`.
     pub fn new(boundary: OpenBoundary, next_id: i64, support_m: f64, phases: usize) -> Self {
         Self {

@@ -7,6 +7,7 @@
 //! created that way and then grown in place by crash-atomic appends (see [`series`]).
 
 pub mod chart;
+pub mod checkpoint;
 pub mod series;
 pub mod snapshot;
 pub mod xdmf;

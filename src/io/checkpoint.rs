@@ -1,0 +1,455 @@
+//! Checkpoints: the complete state of a run at an output time, from which `pipesph run CASE
+//! --restart RUN_DIR|FILE` continues bit for bit.
+//!
+//! # What a checkpoint holds
+//!
+//! Every particle column in the store's order (positions and densities `f64`, velocities,
+//! pressures and masses `f32`, phase, kind, id: the order matters, since it is the order of
+//! every neighbour sum), the solver's clock (time, step, last time step, neighbour builds, the
+//! step of the last Morton sort), the open boundary's counters (next particle id, every
+//! cumulative crossing total, the inflow plane's row pressures), and the resolved case as
+//! `case.toml` renders it. Nothing else carries from one step to the next: the neighbour rows
+//! are rebuilt at the first step after a checkpoint in the uninterrupted run too
+//! ([`Solver::invalidate_neighbours`](crate::solver::Solver::invalidate_neighbours)), which is
+//! what makes the restarted run identical to it.
+//!
+//! # Format (version 1)
+//!
+//! ```text
+//! MAGIC (b"PIPESPH-CHECKPOINT\n")
+//! u64 LE  header length H
+//! H bytes JSON header (CheckpointHeader: schema, version, case, clock, counters, columns)
+//! the columns' little-endian bytes, in header order
+//! u64 LE  FNV-1a 64 of every byte before it
+//! ```
+//!
+//! Files are `DIR/checkpoints/checkpoint_<step>.ckpt`, written to a temporary name, fsynced
+//! and renamed, so a reader never sees a torn one; the last [`KEEP`] are kept. The latest
+//! checkpoint of a directory is the one of the highest step whose checksum holds.
+
+use crate::boundaries::open::BoundaryTotals;
+use crate::particles::{ColumnImage, Particles};
+use std::path::{Path, PathBuf};
+
+/// First bytes of every checkpoint.
+pub const MAGIC: &[u8] = b"PIPESPH-CHECKPOINT\n";
+/// Format version.
+pub const VERSION: u32 = 1;
+/// Checkpoints kept per run directory (older ones are removed after a new one is written).
+pub const KEEP: usize = 2;
+/// Subdirectory of the run directory.
+pub const DIR: &str = "checkpoints";
+
+/// The solver's clock.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Clock {
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Last time step [s].
+    pub dt_s: f64,
+    /// Neighbour builds so far.
+    pub builds: u64,
+    /// Step of the last Morton sort.
+    pub sorted_at_step: Option<u64>,
+}
+
+/// The open boundary's counters (its row pressures travel as a column).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OpenCounters {
+    /// Next free particle id.
+    pub next_id: i64,
+    /// Cumulative crossings.
+    pub totals: BoundaryTotals,
+}
+
+/// One column's entry in the header.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct ColumnEntry {
+    name: String,
+    type_name: String,
+    bytes: usize,
+}
+
+/// The JSON header.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Header {
+    schema: String,
+    version: u32,
+    solver_version: String,
+    dimension: usize,
+    /// The resolved case as `case.toml` holds it.
+    case_toml: String,
+    /// The case's end time [s] (a restart may change it).
+    end_s: f64,
+    clock: Clock,
+    open: Option<OpenCounters>,
+    particles: usize,
+    columns: Vec<ColumnEntry>,
+}
+
+/// A run's state at one moment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// The file it was read from (empty before it is written).
+    pub path: PathBuf,
+    /// Dimension of the run.
+    pub dimension: usize,
+    /// The resolved case as `case.toml` renders it.
+    pub case_toml: String,
+    /// The case's end time [s].
+    pub end_s: f64,
+    /// The clock.
+    pub clock: Clock,
+    /// The open boundary's counters, for an open-boundary case.
+    pub open: Option<OpenCounters>,
+    /// Number of particles.
+    pub particles: usize,
+    /// The particle columns, then `open_row_pressure_pa` for an open-boundary case.
+    pub columns: Vec<ColumnImage>,
+}
+
+/// Name of the open boundary's row-pressure column.
+pub const ROW_PRESSURE_COLUMN: &str = "open_row_pressure_pa";
+
+impl Checkpoint {
+    /// The particle store of the checkpoint.
+    pub fn particles<const D: usize>(&self) -> Result<Particles<D>, CheckpointError> {
+        if self.dimension != D {
+            return Err(self.format(format!(
+                "the checkpoint is {}-D, the case {D}-D",
+                self.dimension
+            )));
+        }
+        Particles::from_column_images(&self.columns, self.particles).map_err(|m| self.format(m))
+    }
+
+    /// The open boundary's row pressures [Pa] (NaN for a row without ghosts).
+    pub fn row_pressures_pa(&self) -> Result<Vec<f64>, CheckpointError> {
+        let Some(c) = self.columns.iter().find(|c| c.name == ROW_PRESSURE_COLUMN) else {
+            return Ok(Vec::new());
+        };
+        if c.type_name != "f64" || !c.bytes.len().is_multiple_of(8) {
+            return Err(self.format(format!("column {ROW_PRESSURE_COLUMN} is malformed")));
+        }
+        Ok(c.bytes
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .collect())
+    }
+
+    fn format(&self, message: String) -> CheckpointError {
+        CheckpointError::Format {
+            path: self.path.clone(),
+            message,
+        }
+    }
+}
+
+/// A checkpoint that cannot be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// Filesystem error.
+    #[error("{}: {source}", .path.display())]
+    Io {
+        /// File or directory concerned.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Not a usable checkpoint.
+    #[error("{}: {message}", .path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// FNV-1a, 64 bits: detects a truncated or altered file (not an attacker).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// File name of the checkpoint at `step`.
+pub fn file_name(step: u64) -> String {
+    format!("checkpoint_{step:012}.ckpt")
+}
+
+/// The bytes of a checkpoint file.
+pub fn encode(c: &Checkpoint) -> Vec<u8> {
+    let header = Header {
+        schema: "pipesph.checkpoint".into(),
+        version: VERSION,
+        solver_version: crate::run::SOLVER_VERSION.into(),
+        dimension: c.dimension,
+        case_toml: c.case_toml.clone(),
+        end_s: c.end_s,
+        clock: c.clock.clone(),
+        open: c.open.clone(),
+        particles: c.particles,
+        columns: c
+            .columns
+            .iter()
+            .map(|col| ColumnEntry {
+                name: col.name.clone(),
+                type_name: col.type_name.clone(),
+                bytes: col.bytes.len(),
+            })
+            .collect(),
+    };
+    let json = serde_json::to_vec(&header).expect("the header serialises");
+    let mut out = Vec::with_capacity(
+        MAGIC.len() + 16 + json.len() + c.columns.iter().map(|x| x.bytes.len()).sum::<usize>(),
+    );
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    out.extend_from_slice(&json);
+    for col in &c.columns {
+        out.extend_from_slice(&col.bytes);
+    }
+    let sum = fnv1a(&out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    out
+}
+
+/// A checkpoint from the bytes of a file (`path` for messages).
+pub fn decode(bytes: &[u8], path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let bad = |message: &str| CheckpointError::Format {
+        path: path.to_path_buf(),
+        message: message.to_owned(),
+    };
+    if bytes.len() < MAGIC.len() + 16 || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(bad("not a pipesph checkpoint"));
+    }
+    let (body, sum) = bytes.split_at(bytes.len() - 8);
+    if fnv1a(body) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
+        return Err(bad("checksum mismatch: the file is truncated or damaged"));
+    }
+    let mut at = MAGIC.len();
+    let header_len = u64::from_le_bytes(body[at..at + 8].try_into().expect("8 bytes"));
+    at += 8;
+    let header_end = usize::try_from(header_len)
+        .ok()
+        .and_then(|n| at.checked_add(n))
+        .filter(|&end| end <= body.len())
+        .ok_or_else(|| bad("header length beyond the file"))?;
+    let header: Header =
+        serde_json::from_slice(&body[at..header_end]).map_err(|e| bad(&format!("header: {e}")))?;
+    if header.schema != "pipesph.checkpoint" || header.version != VERSION {
+        return Err(bad(&format!(
+            "schema {} version {}, this solver reads pipesph.checkpoint version {VERSION}",
+            header.schema, header.version
+        )));
+    }
+    at = header_end;
+    let mut columns = Vec::with_capacity(header.columns.len());
+    for entry in &header.columns {
+        let end = at
+            .checked_add(entry.bytes)
+            .filter(|&end| end <= body.len())
+            .ok_or_else(|| bad(&format!("column {} beyond the file", entry.name)))?;
+        columns.push(ColumnImage {
+            name: entry.name.clone(),
+            type_name: entry.type_name.clone(),
+            bytes: body[at..end].to_vec(),
+        });
+        at = end;
+    }
+    if at != body.len() {
+        return Err(bad("bytes after the last column"));
+    }
+    Ok(Checkpoint {
+        path: path.to_path_buf(),
+        dimension: header.dimension,
+        case_toml: header.case_toml,
+        end_s: header.end_s,
+        clock: header.clock,
+        open: header.open,
+        particles: header.particles,
+        columns,
+    })
+}
+
+/// Writes `c` into `run_dir/checkpoints/` atomically and removes all but the newest [`KEEP`].
+pub fn write(run_dir: &Path, c: &Checkpoint) -> Result<PathBuf, CheckpointError> {
+    let dir = run_dir.join(DIR);
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| CheckpointError::Io { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let path = dir.join(file_name(c.clock.step));
+    crate::io::write_atomic(&path, &encode(c)).map_err(io(&path))?;
+    #[cfg(unix)]
+    std::fs::File::open(&dir)
+        .and_then(|d| d.sync_all())
+        .map_err(io(&dir))?;
+    let mut all = list(&dir).map_err(io(&dir))?;
+    all.sort();
+    let stale = all.len().saturating_sub(KEEP);
+    for old in &all[..stale] {
+        // A checkpoint that cannot be removed costs disk, not correctness.
+        let _ = std::fs::remove_file(old);
+    }
+    Ok(path)
+}
+
+/// The checkpoint files of a `checkpoints` folder.
+fn list(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with("checkpoint_") && name.ends_with(".ckpt") {
+            out.push(path);
+        }
+    }
+    Ok(out)
+}
+
+/// Reads a checkpoint: `path` is a checkpoint file, or a run directory (its latest valid
+/// checkpoint; a damaged newer one is skipped with a note on stderr).
+pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| CheckpointError::Io { path: p, source }
+    };
+    if !path.is_dir() {
+        let bytes = std::fs::read(path).map_err(io(path))?;
+        return decode(&bytes, path);
+    }
+    let dir = path.join(DIR);
+    let mut all = list(&dir).map_err(io(&dir))?;
+    all.sort();
+    let mut last_error = None;
+    for file in all.iter().rev() {
+        let bytes = std::fs::read(file).map_err(io(file))?;
+        match decode(&bytes, file) {
+            Ok(c) => return Ok(c),
+            Err(e) => {
+                eprintln!("pipesph: skipping {e}");
+                last_error = Some(e);
+            }
+        }
+    }
+    Err(last_error.unwrap_or(CheckpointError::Format {
+        path: dir,
+        message: "no checkpoint in this run directory".into(),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::ParticleRecord;
+
+    fn sample() -> Checkpoint {
+        let mut p = Particles::<2>::default();
+        for i in 0..5 {
+            p.push(ParticleRecord {
+                pos_m: [i as f64 * 0.1, 1.0 / 3.0],
+                vel_m_s: [f32::MIN_POSITIVE, -0.0],
+                rho_kg_m3: 1000.0 + i as f64,
+                p_pa: 1.0e5,
+                mass_kg: 0.01,
+                phase: (i % 2) as u8,
+                kind: 0,
+                id: 10 + i,
+            });
+        }
+        let mut columns = p.column_images();
+        columns.push(ColumnImage {
+            name: ROW_PRESSURE_COLUMN.into(),
+            type_name: "f64".into(),
+            bytes: [f64::NAN, 2.5]
+                .iter()
+                .flat_map(|x| x.to_le_bytes())
+                .collect(),
+        });
+        Checkpoint {
+            path: PathBuf::new(),
+            dimension: 2,
+            case_toml: "name = \"x\"\n".into(),
+            end_s: 0.1,
+            clock: Clock {
+                time_s: 0.05,
+                step: 123,
+                dt_s: 1.0e-4,
+                builds: 7,
+                sorted_at_step: Some(100),
+            },
+            open: Some(OpenCounters {
+                next_id: 15,
+                totals: BoundaryTotals {
+                    mass_in_kg: vec![0.1 + 0.2],
+                    spawned: 3,
+                    ..BoundaryTotals::default()
+                },
+            }),
+            particles: 5,
+            columns,
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_round_trips_bit_for_bit_and_refuses_damage() {
+        let c = sample();
+        let bytes = encode(&c);
+        let back = decode(&bytes, Path::new("c.ckpt")).unwrap();
+        assert_eq!(back.particles::<2>().unwrap(), c.particles::<2>().unwrap());
+        assert_eq!(
+            (back.clock.clone(), back.open.clone()),
+            (c.clock.clone(), c.open.clone())
+        );
+        let rows = back.row_pressures_pa().unwrap();
+        assert!(rows[0].is_nan() && rows[1] == 2.5);
+        assert!(back.particles::<3>().is_err());
+        for damaged in [
+            bytes[..bytes.len() - 1].to_vec(),
+            {
+                let mut b = bytes.clone();
+                b[bytes.len() / 2] ^= 1;
+                b
+            },
+            b"nothing".to_vec(),
+        ] {
+            let e = decode(&damaged, Path::new("c.ckpt"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("c.ckpt: "), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_latest_valid_checkpoint_is_read_and_old_ones_are_removed() {
+        let dir = std::env::temp_dir().join(format!("pipesph_ckpt_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut c = sample();
+        for step in [10, 20, 30] {
+            c.clock.step = step;
+            write(&dir, &c).unwrap();
+        }
+        let files = list(&dir.join(DIR)).unwrap();
+        assert_eq!(files.len(), KEEP);
+        assert_eq!(read(&dir).unwrap().clock.step, 30);
+        // A damaged newest one is skipped.
+        std::fs::write(
+            dir.join(DIR).join(file_name(40)),
+            b"PIPESPH-CHECKPOINT\ntorn",
+        )
+        .unwrap();
+        assert_eq!(read(&dir).unwrap().clock.step, 30);
+        let empty = dir.join("empty");
+        std::fs::create_dir_all(empty.join(DIR)).unwrap();
+        assert!(read(&empty)
+            .unwrap_err()
+            .to_string()
+            .contains("no checkpoint"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
