@@ -8,6 +8,12 @@
 
 use toml::{Table, Value};
 
+/// Most parts a KEY path may have. The deepest case key has six
+/// (`open_boundary.inflow.velocity.points.0.1`); a longer path only builds nested tables that
+/// every later pass (serialisation, drop) walks recursively, and tens of thousands of levels
+/// overflow the stack.
+pub const MAX_PATH_PARTS: usize = 16;
+
 /// Applies one `KEY=VALUE` assignment to `table`.
 pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String> {
     let (path, raw) = assignment
@@ -17,6 +23,12 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String>
     let parts: Vec<&str> = path.split('.').map(str::trim).collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(format!("`{path}` is not a dotted key path"));
+    }
+    if parts.len() > MAX_PATH_PARTS {
+        return Err(format!(
+            "the key path has {} parts; case keys are at most {MAX_PATH_PARTS} deep",
+            parts.len()
+        ));
     }
     let value = parse_value(raw.trim());
     let (last, parents) = parts.split_last().ok_or("the key is empty")?;
@@ -100,5 +112,8 @@ mod tests {
         assert_eq!(t["health"]["max_density_deviation"].as_float(), Some(0.5));
         assert!(apply_override(&mut t, "phase.3.name=x").is_err());
         assert!(apply_override(&mut t, "time.end_s").is_err());
+        let deep = vec!["a"; 100_000].join(".");
+        let err = apply_override(&mut t, &format!("{deep}=1")).unwrap_err();
+        assert!(err.contains("100000 parts"), "{err}");
     }
 }
