@@ -62,12 +62,31 @@ pub enum CaseError {
     },
 }
 
-/// Reads, overrides and deserialises a case file.
+/// Largest case file [bytes]. Cases are a few kilobytes; the cap stops a device, a pipe or a
+/// huge file named by mistake (`pipesph check /dev/zero`) before it fills the memory.
+pub const MAX_CASE_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Reads, overrides and deserialises a case file (a regular file of at most
+/// [`MAX_CASE_BYTES`]).
 pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Read {
+    let read_error = |source| CaseError::Read {
         file: path.to_path_buf(),
         source,
-    })?;
+    };
+    let meta = std::fs::metadata(path).map_err(read_error)?;
+    if !meta.is_file() {
+        return Err(read_error(std::io::Error::other("not a regular file")));
+    }
+    if meta.len() > MAX_CASE_BYTES {
+        return Err(read_error(std::io::Error::other(format!(
+            "{} bytes; a case file may have at most {MAX_CASE_BYTES}",
+            meta.len()
+        ))));
+    }
+    let mut text = String::new();
+    let file = std::fs::File::open(path).map_err(read_error)?;
+    std::io::Read::read_to_string(&mut std::io::Read::take(file, MAX_CASE_BYTES), &mut text)
+        .map_err(read_error)?;
     parse(&text, path, overrides)
 }
 

@@ -325,17 +325,42 @@ fn check_points(f: &Path, key: &str, points: &[[f64; 2]], what: &str) -> Result<
     Ok(())
 }
 
+/// Largest profile table file [bytes] (16 MiB: about a million points).
+pub const MAX_TABLE_BYTES: u64 = 16 * 1024 * 1024;
+
 /// Reads a two-column CSV table (`y_m,u_m_s`): blank lines and `#` comments skipped, a first
 /// non-numeric line taken as a header.
+///
+/// Only a regular file of at most [`MAX_TABLE_BYTES`] is read: a device, a pipe or a huge file
+/// named by mistake (`/dev/zero`, `/dev/stdin`) would never end or fill the memory.
 fn read_table(f: &Path, key: &str, name: &str) -> Result<Vec<[f64; 2]>, CaseError> {
     let path = f.parent().unwrap_or(Path::new(".")).join(name);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
+    let cannot = |why: String| {
         invalid(
             f,
             key,
-            format!("cannot read the profile table {}: {e}", path.display()),
+            format!("cannot read the profile table {}: {why}", path.display()),
         )
-    })?;
+    };
+    let meta = std::fs::metadata(&path).map_err(|e| cannot(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(cannot("not a regular file".into()));
+    }
+    if meta.len() > MAX_TABLE_BYTES {
+        return Err(cannot(format!(
+            "{} bytes; a profile table may have at most {MAX_TABLE_BYTES}",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    std::io::Read::read_to_string(
+        &mut std::io::Read::take(
+            std::fs::File::open(&path).map_err(|e| cannot(e.to_string()))?,
+            MAX_TABLE_BYTES,
+        ),
+        &mut text,
+    )
+    .map_err(|e| cannot(e.to_string()))?;
     let mut points = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
