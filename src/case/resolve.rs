@@ -918,6 +918,12 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
 
 /// Fill regions may not overlap, and when there are any they must cover every lattice point
 /// of the domain (a gap would silently leave the domain partly empty).
+///
+/// The lattice is not walked point by point: along an axis on which every region is a box
+/// (or a cylinder along that axis), which regions hold a point changes only at the boxes'
+/// edges, so the axis is cut into runs of lattice indices between edges and one point per run
+/// stands for the run. Only the axes across a cylinder are walked index by index. The first
+/// point in lattice order (x fastest) that no region or two regions hold is reported.
 fn check_fill_regions(
     f: &Path,
     file: &CaseFile,
@@ -928,49 +934,95 @@ fn check_fill_regions(
     if file.fills.is_empty() {
         return Ok(());
     }
-    // Every lattice point (the initial particle positions) must lie in exactly one region.
     let d = lower.len();
-    let n: Vec<usize> = (0..d)
-        .map(|a| ((upper[a] - lower[a]) / dx).round() as usize)
-        .collect();
-    let total: usize = n.iter().product();
-    for k in 0..total {
-        let mut rem = k;
-        let x: Vec<f64> = (0..d)
-            .map(|a| {
-                let c = rem % n[a];
-                rem /= n[a];
-                lower[a] + (c as f64 + 0.5) * dx
-            })
-            .collect();
-        let covering: Vec<usize> = file
+    let coordinate = |a: usize, c: usize| lower[a] + (c as f64 + 0.5) * dx;
+    // First index of 0..=n whose coordinate satisfies `pred` (monotone: false, then true).
+    let first = |a: usize, n: usize, pred: &dyn Fn(f64) -> bool| {
+        let (mut lo, mut hi) = (0, n);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if pred(coordinate(a, mid)) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        lo
+    };
+    // Per axis: the first index of each run (each run ends where the next starts, the last
+    // at n), or `None` for an axis walked index by index.
+    let mut runs: Vec<(usize, Option<Vec<usize>>)> = Vec::with_capacity(d);
+    for a in 0..d {
+        let n = ((upper[a] - lower[a]) / dx).round() as usize;
+        let walked = file.fills.iter().any(|fill| {
+            matches!(&fill.region, Some(RegionSpec::Cylinder { axis, .. }) if axis.index() != a)
+        });
+        if walked {
+            runs.push((n, None));
+            continue;
+        }
+        let mut starts = vec![0];
+        for fill in &file.fills {
+            if let Some(RegionSpec::Box { lower_m, upper_m }) = &fill.region {
+                starts.push(first(a, n, &|x| x >= lower_m[a]));
+                starts.push(first(a, n, &|x| x >= upper_m[a]));
+            }
+        }
+        starts.retain(|&c| c < n);
+        starts.sort_unstable();
+        starts.dedup();
+        runs.push((starts.len(), Some(starts)));
+    }
+    if runs.iter().any(|(count, _)| *count == 0) {
+        return Ok(());
+    }
+    let mut run = [0usize; 3];
+    let mut x = [0.0f64; 3];
+    loop {
+        for a in 0..d {
+            let c = runs[a].1.as_ref().map_or(run[a], |starts| starts[run[a]]);
+            x[a] = coordinate(a, c);
+        }
+        let point = &x[..d];
+        let mut covering = file
             .fills
             .iter()
             .enumerate()
-            .filter(|(_, fill)| fill.region.as_ref().is_none_or(|r| r.contains(&x)))
-            .map(|(i, _)| i)
-            .collect();
-        match covering.as_slice() {
-            [] => {
+            .filter(|(_, fill)| fill.region.as_ref().is_none_or(|r| r.contains(point)))
+            .map(|(i, _)| i);
+        match (covering.next(), covering.next()) {
+            (None, _) => {
                 return Err(invalid(
                     f,
                     "fill",
                     format!(
-                        "the fill regions leave a gap: no region covers the lattice point {x:?} m; cover the whole domain"
+                        "the fill regions leave a gap: no region covers the lattice point {point:?} m; cover the whole domain"
                     ),
                 ))
             }
-            [_] => {}
-            [j, k, ..] => {
+            (Some(_), None) => {}
+            (Some(j), Some(k)) => {
                 return Err(invalid(
                     f,
                     format!("fill[{k}].region"),
                     format!(
-                        "overlaps fill[{j}] at the lattice point {x:?} m: each point of the domain belongs to one phase"
+                        "overlaps fill[{j}] at the lattice point {point:?} m: each point of the domain belongs to one phase"
                     ),
                 ))
             }
         }
+        // Next run, x fastest.
+        let mut a = 0;
+        loop {
+            if a == d {
+                return Ok(());
+            }
+            run[a] += 1;
+            if run[a] < runs[a].0 {
+                break;
+            }
+            run[a] = 0;
+            a += 1;
+        }
     }
-    Ok(())
 }
