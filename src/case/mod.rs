@@ -131,16 +131,35 @@ pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, 
         message: e.to_string(),
     })?;
     toml::from_str::<CaseFile>(&canonical).map_err(|e| {
-        let key = e
-            .span()
-            .map(|s| key_path_at(&canonical, s.start))
+        let message = first_line(e.message());
+        let start = e.span().map(|s| s.start);
+        let mut key = start
+            .map(|s| key_path_at(&canonical, s))
             .unwrap_or_else(|| "(case)".into());
+        // The span of a missing field is its table (the whole text for a top-level key): name
+        // the field itself.
+        if let Some(field) = missing_field(&message) {
+            let top = start.is_none_or(|s| s == 0 && !canonical.starts_with('['));
+            key = if top || key == "(case)" {
+                field.to_string()
+            } else {
+                format!("{key}.{field}")
+            };
+        }
         CaseError::Invalid {
             file: path.to_path_buf(),
             key,
-            message: first_line(e.message()),
+            message,
         }
     })
+}
+
+/// The field of serde's "missing field `x`".
+fn missing_field(message: &str) -> Option<&str> {
+    message
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.split('`').next())
+        .filter(|f| !f.is_empty())
 }
 
 fn first_line(message: &str) -> String {
@@ -200,5 +219,31 @@ mod tests {
         assert_eq!(key_path_at(text, 0), "name");
         let at = text.find("name = \"w\"").unwrap_or(0);
         assert_eq!(key_path_at(text, at), "phase.name");
+    }
+
+    #[test]
+    fn missing_fields_are_named_with_their_table() {
+        let text = std::fs::read_to_string("cases/poiseuille_2d.toml").unwrap_or_default();
+        let without = |key: &str| {
+            let mut t: toml::Table = text.parse().unwrap_or_default();
+            match key.split_once('.') {
+                Some((table, field)) => {
+                    if let Some(toml::Value::Table(inner)) = t.get_mut(table) {
+                        inner.remove(field);
+                    }
+                }
+                None => {
+                    t.remove(key);
+                }
+            }
+            let text = toml::to_string(&t).unwrap_or_default();
+            match parse(&text, Path::new("p.toml"), &[]) {
+                Err(CaseError::Invalid { key, .. }) => key,
+                other => format!("{other:?}"),
+            }
+        };
+        assert_eq!(without("name"), "name");
+        assert_eq!(without("domain.lower_m"), "domain.lower_m");
+        assert_eq!(without("time.end_s"), "time.end_s");
     }
 }

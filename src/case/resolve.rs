@@ -26,6 +26,8 @@ pub const MAX_MEMORY_BYTES: f64 = 20.0 * 1024.0 * 1024.0 * 1024.0;
 pub const MAX_STEPS: f64 = 1e9;
 /// Largest number of snapshots a case may write.
 pub const MAX_SNAPSHOTS: f64 = 1e6;
+/// Most wall layers: the kernel support needs at most ceil(2 · 2.5) = 5.
+pub const MAX_WALL_LAYERS: usize = 64;
 /// Relative tolerance for "an integer number of spacings".
 const LATTICE_FIT_TOLERANCE: f64 = 1e-6;
 
@@ -343,6 +345,16 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 ),
             ));
         }
+        if !extent.is_finite() {
+            return Err(invalid(
+                f,
+                "domain.upper_m",
+                format!(
+                    "the {axis} extent from {:e} m to {:e} m overflows to infinity",
+                    lower[a], upper[a]
+                ),
+            ));
+        }
         if periodic[a] {
             if extent < 2.0 * support {
                 return Err(invalid(
@@ -615,6 +627,13 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 f,
                 format!("wall[{k}].layers"),
                 format!("{layers} layers do not cover the kernel support; at least {default_layers} are needed"),
+            ));
+        }
+        if layers > MAX_WALL_LAYERS {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].layers"),
+                format!("{layers} layers: at most {MAX_WALL_LAYERS} (the kernel support needs {default_layers}; more only cost particles)"),
             ));
         }
         wall.layers = Some(layers as u32);
