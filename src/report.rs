@@ -119,6 +119,7 @@ pub fn describe(case: &ResolvedCase) -> String {
         "memory          about {:.1} MiB",
         mem / (1024.0 * 1024.0)
     );
+    let _ = writeln!(s, "limits          {}", case.limits.describe());
     s
 }
 

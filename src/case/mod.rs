@@ -6,6 +6,7 @@
 //! names the file, the key and what is wrong, in one paragraph.
 
 mod coupling;
+pub mod limits;
 pub mod open;
 mod overrides;
 mod resolve;

@@ -20,12 +20,6 @@ use std::path::{Path, PathBuf};
 
 /// Largest Mach number of a weakly-compressible phase.
 pub const MAX_MACH: f64 = 0.1;
-/// Largest memory a case may ask for [bytes] (the machines have 24 GiB).
-pub const MAX_MEMORY_BYTES: f64 = 20.0 * 1024.0 * 1024.0 * 1024.0;
-/// Largest number of time steps a case may need.
-pub const MAX_STEPS: f64 = 1e9;
-/// Largest number of snapshots a case may write.
-pub const MAX_SNAPSHOTS: f64 = 1e6;
 /// Most wall layers: the kernel support needs at most ceil(2 · 2.5) = 5.
 pub const MAX_WALL_LAYERS: usize = 64;
 /// Relative tolerance for "an integer number of spacings".
@@ -111,6 +105,12 @@ pub struct ResolvedCase {
     pub time_step: TimeStepLimits,
     /// Estimated number of steps to the end time.
     pub steps_estimate: u64,
+    /// Estimated number of particles: lattice sites of the box grown by the wall layers.
+    pub particles_estimate: f64,
+    /// Estimated memory of the run [bytes].
+    pub memory_estimate_bytes: f64,
+    /// The size limits the case was checked against.
+    pub limits: super::limits::Limits,
     /// Open boundaries, if the case has them.
     pub open: Option<crate::boundaries::open::OpenBoundary>,
     /// Coupling with a partner process, if the case has it.
@@ -305,6 +305,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     if d != 2 && d != 3 {
         return Err(invalid(f, "dimension", format!("must be 2 or 3, got {d}")));
     }
+    let limits = super::limits::resolve(f, &file.limits)?;
     check_vector(f, "domain.lower_m", &file.domain.lower_m, d)?;
     check_vector(f, "domain.upper_m", &file.domain.upper_m, d)?;
     if file.domain.periodic.is_empty() {
@@ -655,17 +656,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         })
         .product();
     let memory = particles * crate::report::bytes_per_particle(d, ratio);
-    if memory > MAX_MEMORY_BYTES {
-        return Err(invalid(
-            f,
-            "particles.spacing_m",
-            format!(
-                "about {particles:.3e} particles would need {:.1} GiB; the limit is {:.0} GiB: use a coarser spacing or a smaller domain",
-                memory / 1024f64.powi(3),
-                MAX_MEMORY_BYTES / 1024f64.powi(3)
-            ),
-        ));
-    }
+    super::limits::check_size(f, &limits, particles, memory)?;
 
     check_fill_regions(f, &file, &lower, &upper, dx)?;
 
@@ -896,23 +887,8 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         },
     };
     let steps = (t.end_s / time_step.min()).ceil();
-    if steps > MAX_STEPS {
-        return Err(invalid(
-            f,
-            "time.end_s",
-            format!("the run would need about {steps:.3e} time steps (Δt = {:.3e} s); the limit is {MAX_STEPS:e}", time_step.min()),
-        ));
-    }
     let snapshots = t.end_s / t.output_interval_s;
-    if snapshots > MAX_SNAPSHOTS {
-        return Err(invalid(
-            f,
-            "time.output_interval_s",
-            format!(
-                "the run would write {snapshots:.3e} snapshots; the limit is {MAX_SNAPSHOTS:e}"
-            ),
-        ));
-    }
+    super::limits::check_time(f, &limits, steps, time_step.min(), snapshots)?;
     let steps_estimate = steps as u64;
 
     let coupling = super::coupling::resolve(f, &file, open.as_ref(), &phases, time_step.min())?;
@@ -930,6 +906,9 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         wall_layers,
         time_step,
         steps_estimate,
+        particles_estimate: particles,
+        memory_estimate_bytes: memory,
+        limits,
         open,
         file,
     })

@@ -53,6 +53,37 @@ pub struct CaseFile {
     /// Shared-memory coupling with a partner process (default: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coupling: Option<CouplingSpec>,
+    /// Largest run the resolver lets through ([`super::limits`]; default: generous, and the
+    /// machine's memory).
+    #[serde(default, skip_serializing_if = "LimitsSpec::is_default")]
+    pub limits: LimitsSpec,
+}
+
+/// Limits on the size of a run, checked before anything is allocated ([`super::limits`]).
+/// Unset keys take their defaults, which are not written to the resolved `case.toml` (the
+/// memory default belongs to the machine, not to the case).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// Most particles (default 1e9; at most 2^32 − 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_particles: Option<f64>,
+    /// Most memory [GiB] (default: this machine's physical memory, 20 GiB where unknown).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_memory_gib: Option<f64>,
+    /// Most time steps (default 1e9).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<f64>,
+    /// Most snapshots (default 1e6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_snapshots: Option<f64>,
+}
+
+impl LimitsSpec {
+    /// No key set.
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// The fluid domain: an axis-aligned box, each axis periodic or bounded.
