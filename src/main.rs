@@ -330,6 +330,15 @@ fn main() -> ExitCode {
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
             let out_dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&resolved.file.name));
+            // Before anything is built: a folder that cannot be created (under a regular file,
+            // or without permission) is named as what it is.
+            if let Err(e) = std::fs::create_dir_all(&out_dir) {
+                eprintln!(
+                    "error: cannot create the output directory {}: {e}",
+                    out_dir.display()
+                );
+                return ExitCode::from(EXIT_FAILED);
+            }
             let options = RunOptions {
                 out_dir: out_dir.clone(),
                 threads,
