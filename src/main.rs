@@ -430,6 +430,15 @@ fn main() -> ExitCode {
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
+            // Before anything is built: a folder that cannot be created (under a regular file,
+            // or without permission) is named as what it is.
+            if let Err(e) = std::fs::create_dir_all(&out_dir) {
+                eprintln!(
+                    "error: cannot create the output directory {}: {e}",
+                    out_dir.display()
+                );
+                return ExitCode::from(EXIT_FAILED);
+            }
             let options = RunOptions {
                 out_dir: out_dir.clone(),
                 threads,

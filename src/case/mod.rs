@@ -6,6 +6,7 @@
 //! names the file, the key and what is wrong, in one paragraph.
 
 mod coupling;
+pub mod limits;
 pub mod open;
 mod overrides;
 mod resolve;
@@ -62,12 +63,31 @@ pub enum CaseError {
     },
 }
 
-/// Reads, overrides and deserialises a case file.
+/// Largest case file [bytes]. Cases are a few kilobytes; the cap stops a device, a pipe or a
+/// huge file named by mistake (`pipesph check /dev/zero`) before it fills the memory.
+pub const MAX_CASE_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Reads, overrides and deserialises a case file (a regular file of at most
+/// [`MAX_CASE_BYTES`]).
 pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Read {
+    let read_error = |source| CaseError::Read {
         file: path.to_path_buf(),
         source,
-    })?;
+    };
+    let meta = std::fs::metadata(path).map_err(read_error)?;
+    if !meta.is_file() {
+        return Err(read_error(std::io::Error::other("not a regular file")));
+    }
+    if meta.len() > MAX_CASE_BYTES {
+        return Err(read_error(std::io::Error::other(format!(
+            "{} bytes; a case file may have at most {MAX_CASE_BYTES}",
+            meta.len()
+        ))));
+    }
+    let mut text = String::new();
+    let file = std::fs::File::open(path).map_err(read_error)?;
+    std::io::Read::read_to_string(&mut std::io::Read::take(file, MAX_CASE_BYTES), &mut text)
+        .map_err(read_error)?;
     parse(&text, path, overrides)
 }
 
@@ -112,16 +132,35 @@ pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, 
         message: e.to_string(),
     })?;
     toml::from_str::<CaseFile>(&canonical).map_err(|e| {
-        let key = e
-            .span()
-            .map(|s| key_path_at(&canonical, s.start))
+        let message = first_line(e.message());
+        let start = e.span().map(|s| s.start);
+        let mut key = start
+            .map(|s| key_path_at(&canonical, s))
             .unwrap_or_else(|| "(case)".into());
+        // The span of a missing field is its table (the whole text for a top-level key): name
+        // the field itself.
+        if let Some(field) = missing_field(&message) {
+            let top = start.is_none_or(|s| s == 0 && !canonical.starts_with('['));
+            key = if top || key == "(case)" {
+                field.to_string()
+            } else {
+                format!("{key}.{field}")
+            };
+        }
         CaseError::Invalid {
             file: path.to_path_buf(),
             key,
-            message: first_line(e.message()),
+            message,
         }
     })
+}
+
+/// The field of serde's "missing field `x`".
+fn missing_field(message: &str) -> Option<&str> {
+    message
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.split('`').next())
+        .filter(|f| !f.is_empty())
 }
 
 fn first_line(message: &str) -> String {
@@ -181,5 +220,31 @@ mod tests {
         assert_eq!(key_path_at(text, 0), "name");
         let at = text.find("name = \"w\"").unwrap_or(0);
         assert_eq!(key_path_at(text, at), "phase.name");
+    }
+
+    #[test]
+    fn missing_fields_are_named_with_their_table() {
+        let text = std::fs::read_to_string("cases/poiseuille_2d.toml").unwrap_or_default();
+        let without = |key: &str| {
+            let mut t: toml::Table = text.parse().unwrap_or_default();
+            match key.split_once('.') {
+                Some((table, field)) => {
+                    if let Some(toml::Value::Table(inner)) = t.get_mut(table) {
+                        inner.remove(field);
+                    }
+                }
+                None => {
+                    t.remove(key);
+                }
+            }
+            let text = toml::to_string(&t).unwrap_or_default();
+            match parse(&text, Path::new("p.toml"), &[]) {
+                Err(CaseError::Invalid { key, .. }) => key,
+                other => format!("{other:?}"),
+            }
+        };
+        assert_eq!(without("name"), "name");
+        assert_eq!(without("domain.lower_m"), "domain.lower_m");
+        assert_eq!(without("time.end_s"), "time.end_s");
     }
 }

@@ -20,12 +20,8 @@ use std::path::{Path, PathBuf};
 
 /// Largest Mach number of a weakly-compressible phase.
 pub const MAX_MACH: f64 = 0.1;
-/// Largest memory a case may ask for [bytes] (the machines have 24 GiB).
-pub const MAX_MEMORY_BYTES: f64 = 20.0 * 1024.0 * 1024.0 * 1024.0;
-/// Largest number of time steps a case may need.
-pub const MAX_STEPS: f64 = 1e9;
-/// Largest number of snapshots a case may write.
-pub const MAX_SNAPSHOTS: f64 = 1e6;
+/// Most wall layers: the kernel support needs at most ceil(2 · 2.5) = 5.
+pub const MAX_WALL_LAYERS: usize = 64;
 /// Relative tolerance for "an integer number of spacings".
 const LATTICE_FIT_TOLERANCE: f64 = 1e-6;
 
@@ -109,6 +105,12 @@ pub struct ResolvedCase {
     pub time_step: TimeStepLimits,
     /// Estimated number of steps to the end time.
     pub steps_estimate: u64,
+    /// Estimated number of particles: lattice sites of the box grown by the wall layers.
+    pub particles_estimate: f64,
+    /// Estimated memory of the run [bytes].
+    pub memory_estimate_bytes: f64,
+    /// The size limits the case was checked against.
+    pub limits: super::limits::Limits,
     /// Open boundaries, if the case has them.
     pub open: Option<crate::boundaries::open::OpenBoundary>,
     /// Coupling with a partner process, if the case has it.
@@ -303,6 +305,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     if d != 2 && d != 3 {
         return Err(invalid(f, "dimension", format!("must be 2 or 3, got {d}")));
     }
+    let limits = super::limits::resolve(f, &file.limits)?;
     check_vector(f, "domain.lower_m", &file.domain.lower_m, d)?;
     check_vector(f, "domain.upper_m", &file.domain.upper_m, d)?;
     if file.domain.periodic.is_empty() {
@@ -340,6 +343,16 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 format!(
                     "upper {axis} ({}) must exceed lower {axis} ({})",
                     upper[a], lower[a]
+                ),
+            ));
+        }
+        if !extent.is_finite() {
+            return Err(invalid(
+                f,
+                "domain.upper_m",
+                format!(
+                    "the {axis} extent from {:e} m to {:e} m overflows to infinity",
+                    lower[a], upper[a]
                 ),
             ));
         }
@@ -617,6 +630,13 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 format!("{layers} layers do not cover the kernel support; at least {default_layers} are needed"),
             ));
         }
+        if layers > MAX_WALL_LAYERS {
+            return Err(invalid(
+                f,
+                format!("wall[{k}].layers"),
+                format!("{layers} layers: at most {MAX_WALL_LAYERS} (the kernel support needs {default_layers}; more only cost particles)"),
+            ));
+        }
         wall.layers = Some(layers as u32);
         wall_layers.push(layers);
     }
@@ -636,17 +656,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         })
         .product();
     let memory = particles * crate::report::bytes_per_particle(d, ratio);
-    if memory > MAX_MEMORY_BYTES {
-        return Err(invalid(
-            f,
-            "particles.spacing_m",
-            format!(
-                "about {particles:.3e} particles would need {:.1} GiB; the limit is {:.0} GiB: use a coarser spacing or a smaller domain",
-                memory / 1024f64.powi(3),
-                MAX_MEMORY_BYTES / 1024f64.powi(3)
-            ),
-        ));
-    }
+    super::limits::check_size(f, &limits, particles, memory)?;
 
     check_fill_regions(f, &file, &lower, &upper, dx)?;
 
@@ -877,23 +887,8 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         },
     };
     let steps = (t.end_s / time_step.min()).ceil();
-    if steps > MAX_STEPS {
-        return Err(invalid(
-            f,
-            "time.end_s",
-            format!("the run would need about {steps:.3e} time steps (Δt = {:.3e} s); the limit is {MAX_STEPS:e}", time_step.min()),
-        ));
-    }
     let snapshots = t.end_s / t.output_interval_s;
-    if snapshots > MAX_SNAPSHOTS {
-        return Err(invalid(
-            f,
-            "time.output_interval_s",
-            format!(
-                "the run would write {snapshots:.3e} snapshots; the limit is {MAX_SNAPSHOTS:e}"
-            ),
-        ));
-    }
+    super::limits::check_time(f, &limits, steps, time_step.min(), snapshots)?;
     let steps_estimate = steps as u64;
 
     let coupling = super::coupling::resolve(f, &file, open.as_ref(), &phases, time_step.min())?;
@@ -911,6 +906,9 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         wall_layers,
         time_step,
         steps_estimate,
+        particles_estimate: particles,
+        memory_estimate_bytes: memory,
+        limits,
         open,
         file,
     })
@@ -918,6 +916,12 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
 
 /// Fill regions may not overlap, and when there are any they must cover every lattice point
 /// of the domain (a gap would silently leave the domain partly empty).
+///
+/// The lattice is not walked point by point: along an axis on which every region is a box
+/// (or a cylinder along that axis), which regions hold a point changes only at the boxes'
+/// edges, so the axis is cut into runs of lattice indices between edges and one point per run
+/// stands for the run. Only the axes across a cylinder are walked index by index. The first
+/// point in lattice order (x fastest) that no region or two regions hold is reported.
 fn check_fill_regions(
     f: &Path,
     file: &CaseFile,
@@ -928,49 +932,95 @@ fn check_fill_regions(
     if file.fills.is_empty() {
         return Ok(());
     }
-    // Every lattice point (the initial particle positions) must lie in exactly one region.
     let d = lower.len();
-    let n: Vec<usize> = (0..d)
-        .map(|a| ((upper[a] - lower[a]) / dx).round() as usize)
-        .collect();
-    let total: usize = n.iter().product();
-    for k in 0..total {
-        let mut rem = k;
-        let x: Vec<f64> = (0..d)
-            .map(|a| {
-                let c = rem % n[a];
-                rem /= n[a];
-                lower[a] + (c as f64 + 0.5) * dx
-            })
-            .collect();
-        let covering: Vec<usize> = file
+    let coordinate = |a: usize, c: usize| lower[a] + (c as f64 + 0.5) * dx;
+    // First index of 0..=n whose coordinate satisfies `pred` (monotone: false, then true).
+    let first = |a: usize, n: usize, pred: &dyn Fn(f64) -> bool| {
+        let (mut lo, mut hi) = (0, n);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if pred(coordinate(a, mid)) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        lo
+    };
+    // Per axis: the first index of each run (each run ends where the next starts, the last
+    // at n), or `None` for an axis walked index by index.
+    let mut runs: Vec<(usize, Option<Vec<usize>>)> = Vec::with_capacity(d);
+    for a in 0..d {
+        let n = ((upper[a] - lower[a]) / dx).round() as usize;
+        let walked = file.fills.iter().any(|fill| {
+            matches!(&fill.region, Some(RegionSpec::Cylinder { axis, .. }) if axis.index() != a)
+        });
+        if walked {
+            runs.push((n, None));
+            continue;
+        }
+        let mut starts = vec![0];
+        for fill in &file.fills {
+            if let Some(RegionSpec::Box { lower_m, upper_m }) = &fill.region {
+                starts.push(first(a, n, &|x| x >= lower_m[a]));
+                starts.push(first(a, n, &|x| x >= upper_m[a]));
+            }
+        }
+        starts.retain(|&c| c < n);
+        starts.sort_unstable();
+        starts.dedup();
+        runs.push((starts.len(), Some(starts)));
+    }
+    if runs.iter().any(|(count, _)| *count == 0) {
+        return Ok(());
+    }
+    let mut run = [0usize; 3];
+    let mut x = [0.0f64; 3];
+    loop {
+        for a in 0..d {
+            let c = runs[a].1.as_ref().map_or(run[a], |starts| starts[run[a]]);
+            x[a] = coordinate(a, c);
+        }
+        let point = &x[..d];
+        let mut covering = file
             .fills
             .iter()
             .enumerate()
-            .filter(|(_, fill)| fill.region.as_ref().is_none_or(|r| r.contains(&x)))
-            .map(|(i, _)| i)
-            .collect();
-        match covering.as_slice() {
-            [] => {
+            .filter(|(_, fill)| fill.region.as_ref().is_none_or(|r| r.contains(point)))
+            .map(|(i, _)| i);
+        match (covering.next(), covering.next()) {
+            (None, _) => {
                 return Err(invalid(
                     f,
                     "fill",
                     format!(
-                        "the fill regions leave a gap: no region covers the lattice point {x:?} m; cover the whole domain"
+                        "the fill regions leave a gap: no region covers the lattice point {point:?} m; cover the whole domain"
                     ),
                 ))
             }
-            [_] => {}
-            [j, k, ..] => {
+            (Some(_), None) => {}
+            (Some(j), Some(k)) => {
                 return Err(invalid(
                     f,
                     format!("fill[{k}].region"),
                     format!(
-                        "overlaps fill[{j}] at the lattice point {x:?} m: each point of the domain belongs to one phase"
+                        "overlaps fill[{j}] at the lattice point {point:?} m: each point of the domain belongs to one phase"
                     ),
                 ))
             }
         }
+        // Next run, x fastest.
+        let mut a = 0;
+        loop {
+            if a == d {
+                return Ok(());
+            }
+            run[a] += 1;
+            if run[a] < runs[a].0 {
+                break;
+            }
+            run[a] = 0;
+            a += 1;
+        }
     }
-    Ok(())
 }
