@@ -387,6 +387,8 @@ mod tests {
                 next_id: 15,
                 totals: BoundaryTotals {
                     mass_in_kg: vec![0.1 + 0.2],
+                    // Read back 1 ulp off by serde_json without `float_roundtrip`.
+                    mass_into_fluid_kg: vec![13.305531769990923, 13.90000072494149],
                     spawned: 3,
                     ..BoundaryTotals::default()
                 },
