@@ -41,10 +41,13 @@ pub enum WindowRule {
         initial: bool,
     },
     /// Free-running mode: any window after `last` (gaps allowed, never one already seen);
-    /// `None` before the first message, which may be `INITIAL`.
+    /// `None` before the first message, which may be `INITIAL`. The `INITIAL` message of window
+    /// k comes before the window-k data, so after it window k itself is still accepted.
     After {
         /// The last window accepted, if any.
         last: Option<u64>,
+        /// Whether that last accepted message was the `INITIAL` one.
+        last_initial: bool,
     },
 }
 
@@ -536,9 +539,10 @@ fn check_window(header: &MsgHeaderV1, rule: WindowRule) -> Result<(), Rejection>
                 });
             }
         }
-        WindowRule::After { last } => {
+        WindowRule::After { last, last_initial } => {
             if let Some(last) = last {
-                if got <= last {
+                let data_after_its_initial = got == last && last_initial && !initial;
+                if got < last || (got == last && !data_after_its_initial) {
                     return Err(Rejection::WindowDuplicate {
                         got,
                         expected: last.saturating_add(1),

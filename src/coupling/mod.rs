@@ -272,8 +272,8 @@ pub struct Coupler {
     last_frame: Option<InflowFrame>,
     /// Whether the `INITIAL` frame is still expected.
     expect_initial: bool,
-    /// Last window accepted (free-running).
-    last_accepted: Option<u64>,
+    /// Last window accepted and whether it was the `INITIAL` message (free-running).
+    last_accepted: Option<(u64, bool)>,
     /// Mass that had left through the outlet by the start of the window, per phase [kg].
     outlet_mass_start_kg: Vec<f64>,
     /// The partner's Hello.
@@ -437,7 +437,10 @@ impl Coupler {
             // Free-running, the first message may already have replaced the INITIAL one in the
             // inlet's buffer of one: any valid message starts the run.
             let rule = if self.config.sync == sync_mode::FREE_RUNNING {
-                WindowRule::After { last: None }
+                WindowRule::After {
+                    last: None,
+                    last_initial: false,
+                }
             } else {
                 WindowRule::Exactly {
                     window: self.window,
@@ -486,7 +489,8 @@ impl Coupler {
         let mut newest = None;
         while let Some(msg) = self.link.next_inflow(Duration::ZERO)? {
             let rule = WindowRule::After {
-                last: self.last_accepted,
+                last: self.last_accepted.map(|(w, _)| w),
+                last_initial: self.last_accepted.is_some_and(|(_, initial)| initial),
             };
             if let Some(frame) = self.accept(msg, rule)? {
                 newest = Some(frame);
@@ -618,7 +622,7 @@ impl Coupler {
             Ok(()) => {
                 self.link.acknowledge(msg.header.kind)?;
                 self.stats.inflow_accepted += 1;
-                self.last_accepted = Some(msg.header.window);
+                self.last_accepted = Some((msg.header.window, msg.header.has(flag::INITIAL)));
                 if msg.header.has(flag::FINAL) {
                     self.stats.partner_final = true;
                     self.done = true;

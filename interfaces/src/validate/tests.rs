@@ -125,9 +125,15 @@ fn initial_data_and_free_running_windows() {
     check(profile_err(&h, &points()), rejection_code::INITIAL);
 
     // Free-running: later windows with gaps pass, earlier or equal ones do not.
-    e.window = WindowRule::After { last: Some(1) };
+    e.window = WindowRule::After {
+        last: Some(1),
+        last_initial: false,
+    };
     validate_profile(&plain, &points(), &e).unwrap();
-    e.window = WindowRule::After { last: Some(3) };
+    e.window = WindowRule::After {
+        last: Some(3),
+        last_initial: false,
+    };
     let r = validate_profile(&plain, &points(), &e).unwrap_err();
     assert!(
         matches!(
@@ -139,8 +145,22 @@ fn initial_data_and_free_running_windows() {
         ),
         "{r}"
     );
-    e.window = WindowRule::After { last: None };
+    e.window = WindowRule::After {
+        last: None,
+        last_initial: false,
+    };
     validate_profile(&h, &points(), &e).unwrap();
+    // After the INITIAL message of window 3, the window-3 data still passes, a second INITIAL
+    // does not.
+    e.window = WindowRule::After {
+        last: Some(3),
+        last_initial: true,
+    };
+    validate_profile(&plain, &points(), &e).unwrap();
+    check(
+        validate_profile(&h, &points(), &e).unwrap_err(),
+        rejection_code::WINDOW_DUPLICATE,
+    );
 }
 
 #[test]
