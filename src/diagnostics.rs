@@ -1,9 +1,12 @@
 //! Health checks and deterministic reductions.
 //!
 //! [`health_check`] runs after every step: a NaN or infinite field, a density outside
-//! `ρ0 (1 ± max_density_deviation)`, or a particle outside the domain grown by the wall layers
-//! stops the run with the first offending particle (lowest array index, so the report does not
-//! depend on the thread count) named by its stable id.
+//! `ρ0 (1 ± max_density_deviation)`, a particle outside the domain grown by the wall layers, a
+//! particle beyond the surface of a wall (the domain face the wall stands on), or, with open
+//! boundaries, a fluid-like particle count N with |N/N0 − 1| above `max_particle_count_drift`
+//! stops the run. A particle's failure names the first offending particle (lowest array index,
+//! so the report does not depend on the thread count) by its stable id; a count failure has
+//! particle id −1 and the count as its value.
 
 use crate::particles::{Kind, Particles};
 use crate::physics::Model;
@@ -16,9 +19,9 @@ pub struct Unphysical {
     pub step: u64,
     /// Simulated time [s].
     pub time_s: f64,
-    /// Stable id of the first offending particle.
+    /// Stable id of the first offending particle (−1 for the particle count).
     pub particle_id: i64,
-    /// Field name (`rho_kg_m3`, `p_pa`, `vel_m_s`, `pos_m`).
+    /// Field name (`rho_kg_m3`, `p_pa`, `vel_m_s`, `pos_m`, `particle_count`).
     pub field: String,
     /// The offending value.
     pub value: f64,
@@ -45,9 +48,26 @@ pub struct HealthLimits<const D: usize> {
     pub lower_m: [f64; D],
     /// Upper corner [m].
     pub upper_m: [f64; D],
+    /// Wall surfaces: `walls[a][0]` the lower face of axis a at `wall_lower_m[a]`, `[a][1]` the
+    /// upper at `wall_upper_m[a]`; `None` where there is no wall or its check is off.
+    pub walls: [[Option<f64>; 2]; D],
+    /// Allowed count drift of the fluid-like particles against N0, for open boundaries.
+    pub count: Option<CountLimit>,
 }
 
-type Finding = (usize, &'static str, f64, &'static str);
+/// The fluid-like particle count an open-boundary run must keep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CountLimit {
+    /// N0: the count at step 0 (from the case's setup, so a restarted run has the same).
+    pub reference: usize,
+    /// Largest allowed |N/N0 − 1|.
+    pub max_drift: f64,
+}
+
+/// Names of the faces, `[axis][upper]`, for the report.
+const FACE_NAMES: [[&str; 2]; 3] = [["x-", "x+"], ["y-", "y+"], ["z-", "z+"]];
+
+type Finding = (usize, &'static str, f64, String);
 
 /// First unphysical particle, if any (checks fluid-like particles).
 pub fn health_check<const D: usize>(
@@ -62,13 +82,35 @@ pub fn health_check<const D: usize>(
         .with_min_len(1024)
         .filter_map(|i| check_particle(particles, model, limits, i))
         .min_by_key(|f| f.0);
-    found.map(|(i, field, value, reason)| Unphysical {
+    if let Some((i, field, value, reason)) = found {
+        return Some(Unphysical {
+            step,
+            time_s,
+            particle_id: particles.id[i],
+            field: field.into(),
+            value,
+            reason,
+        });
+    }
+    let limit = limits.count?;
+    let n = particles
+        .kind
+        .iter()
+        .filter(|&&k| k != Kind::Wall as u8)
+        .count();
+    let drift = n as f64 / limit.reference.max(1) as f64 - 1.0;
+    (drift.abs() > limit.max_drift).then(|| Unphysical {
         step,
         time_s,
-        particle_id: particles.id[i],
-        field: field.into(),
-        value,
-        reason: reason.into(),
+        particle_id: -1,
+        field: "particle_count".into(),
+        value: n as f64,
+        reason: format!(
+            "the fluid-like particle count drifted by {:+.2} % from {} (allowed ±{} %)",
+            100.0 * drift,
+            limit.reference,
+            100.0 * limit.max_drift
+        ),
     })
 }
 
@@ -83,27 +125,37 @@ fn check_particle<const D: usize>(
     }
     let rho = p.rho_kg_m3[i];
     if !rho.is_finite() {
-        return Some((i, "rho_kg_m3", rho, "not finite"));
+        return Some((i, "rho_kg_m3", rho, "not finite".into()));
     }
     if !p.p_pa[i].is_finite() {
-        return Some((i, "p_pa", p.p_pa[i] as f64, "not finite"));
+        return Some((i, "p_pa", p.p_pa[i] as f64, "not finite".into()));
     }
     for a in 0..D {
         let v = p.vel_m_s[a][i];
         if !v.is_finite() {
-            return Some((i, "vel_m_s", v as f64, "not finite"));
+            return Some((i, "vel_m_s", v as f64, "not finite".into()));
         }
         let x = p.pos_m[a][i];
         if !x.is_finite() {
-            return Some((i, "pos_m", x, "not finite"));
+            return Some((i, "pos_m", x, "not finite".into()));
         }
         if x < limits.lower_m[a] || x > limits.upper_m[a] {
-            return Some((i, "pos_m", x, "left the domain"));
+            return Some((i, "pos_m", x, "left the domain".into()));
+        }
+        let [lower_wall, upper_wall] = limits.walls[a];
+        if lower_wall.is_some_and(|w| x < w) || upper_wall.is_some_and(|w| x > w) {
+            let face = FACE_NAMES[a][usize::from(upper_wall.is_some_and(|w| x > w))];
+            return Some((i, "pos_m", x, format!("inside the wall on face {face}")));
         }
     }
     let rho0 = model.eos(p.phase[i]).rest_density_kg_m3;
     if (rho / rho0 as f64 - 1.0).abs() > limits.max_density_deviation {
-        return Some((i, "rho_kg_m3", rho, "density outside the allowed band"));
+        return Some((
+            i,
+            "rho_kg_m3",
+            rho,
+            "density outside the allowed band".into(),
+        ));
     }
     None
 }

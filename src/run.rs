@@ -17,7 +17,7 @@
 
 use crate::case::schema::{CoCurrentLayout, OpenReferenceSpec, ValidationSpec};
 use crate::case::ResolvedCase;
-use crate::diagnostics::{HealthLimits, Unphysical};
+use crate::diagnostics::{CountLimit, HealthLimits, Unphysical};
 use crate::integrate::TimeStepFactors;
 use crate::io::series::{SeriesColumn, SeriesWriter};
 use crate::io::snapshot::{self, SnapshotError, SnapshotMeta, SnapshotView};
@@ -277,11 +277,39 @@ pub fn solver_options<const D: usize>(
         ),
         sort_interval_steps: case.file.numerics.sort_interval_steps as u64,
         skin_m: case.file.numerics.neighbour_skin_ratio * case.support_m,
-        health: HealthLimits {
-            max_density_deviation: case.file.health.max_density_deviation,
-            lower_m: s.bounds_lower_m,
-            upper_m: s.bounds_upper_m,
-        },
+        health: health_limits(case, s),
+    }
+}
+
+/// The health checks of a resolved case (see [`crate::diagnostics`]).
+fn health_limits<const D: usize>(case: &ResolvedCase, s: &setup::Setup<D>) -> HealthLimits<D> {
+    let health = &case.file.health;
+    let mut walls = [[None; 2]; D];
+    if health.stop_on_wall_penetration {
+        for wall in &case.file.walls {
+            let a = wall.face.axis();
+            walls[a][usize::from(wall.face.is_upper())] = Some(if wall.face.is_upper() {
+                case.upper_m[a]
+            } else {
+                case.lower_m[a]
+            });
+        }
+    }
+    let count = s.open.as_ref().map(|_| CountLimit {
+        reference: s
+            .particles
+            .kind
+            .iter()
+            .filter(|&&k| k != Kind::Wall as u8)
+            .count(),
+        max_drift: health.max_particle_count_drift,
+    });
+    HealthLimits {
+        max_density_deviation: health.max_density_deviation,
+        lower_m: s.bounds_lower_m,
+        upper_m: s.bounds_upper_m,
+        walls,
+        count,
     }
 }
 
@@ -906,7 +934,14 @@ fn run_dim<const D: usize>(
         path: summary_path.clone(),
         source: std::io::Error::other(e),
     })?;
-    write_atomic(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
+    if let Err(e) = write_atomic(&summary_path, json.as_bytes()) {
+        let e = io_error(&summary_path)(e);
+        match &error {
+            // The first failure (a full disk, say) is the one to report; say what else is lost.
+            Some(first) => eprintln!("pipesph: {e} (after: {first})"),
+            None => return Err(e),
+        }
+    }
     if let (None, Some(signal)) = (&error, interrupted) {
         return Err(RunError::Interrupted {
             signal,

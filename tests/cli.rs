@@ -26,7 +26,7 @@ const SHORT_RUN: [&str; 2] = ["time.end_s=0.01", "time.output_interval_s=0.005"]
 /// A body force 5e6 times the case's: the density leaves its band within a few steps.
 const DIVERGING: &str = "phase.0.body_acceleration_m_s2=[1e3,0.0]";
 /// Fields a health-check failure can name (src/diagnostics.rs).
-const FAILURE_FIELDS: [&str; 4] = ["rho_kg_m3", "p_pa", "vel_m_s", "pos_m"];
+const FAILURE_FIELDS: [&str; 5] = ["rho_kg_m3", "p_pa", "vel_m_s", "pos_m", "particle_count"];
 
 fn poiseuille() -> PathBuf {
     repo().join("cases").join("poiseuille_2d.toml")

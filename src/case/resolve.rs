@@ -777,6 +777,14 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             format!("must lie in (0, 1), got {dev}"),
         ));
     }
+    let drift = file.health.max_particle_count_drift;
+    if !(drift.is_finite() && drift > 0.0 && drift < 1.0) {
+        return Err(invalid(
+            f,
+            "health.max_particle_count_drift",
+            format!("must lie in (0, 1), got {drift}"),
+        ));
+    }
     let channel = faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0];
     match &file.validation {
         None

@@ -656,18 +656,33 @@ pub struct HealthSpec {
     /// Largest allowed |ρ/ρ0 − 1| of any fluid particle (default 0.2).
     #[serde(default = "default_density_deviation")]
     pub max_density_deviation: f64,
+    /// Stop when a fluid-like particle is beyond the face of a wall (default true). Off, the
+    /// run goes on and only the open-boundary validation counts the crossings.
+    #[serde(default = "default_true")]
+    pub stop_on_wall_penetration: bool,
+    /// Largest allowed |N/N0 − 1| of the fluid-like particle count of an open-boundary case
+    /// (N0 the count at step 0; default 0.1). A healthy run drifts by about 1 %; this catches
+    /// an outlet draining the domain or an inlet flooding it.
+    #[serde(default = "default_count_drift")]
+    pub max_particle_count_drift: f64,
 }
 
 impl Default for HealthSpec {
     fn default() -> Self {
         Self {
             max_density_deviation: default_density_deviation(),
+            stop_on_wall_penetration: true,
+            max_particle_count_drift: default_count_drift(),
         }
     }
 }
 
 fn default_density_deviation() -> f64 {
     0.2
+}
+
+fn default_count_drift() -> f64 {
+    0.1
 }
 
 /// Reference solutions.

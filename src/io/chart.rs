@@ -48,7 +48,7 @@
 
 use std::fmt;
 use std::fs;
-use std::io::{self, Write};
+use std::io;
 use std::path::{Path, PathBuf};
 
 mod colormap;
@@ -2563,7 +2563,7 @@ fn svg_document(scene: &Scene) -> String {
 // Files
 // ---------------------------------------------------------------------------------------------
 
-/// Writes `bytes` to `path.tmp`, then renames it over `path`; creates missing directories.
+/// [`crate::io::write_atomic`], creating missing directories first.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ChartError> {
     let io_err = |source| ChartError::Io {
         path: path.to_path_buf(),
@@ -2572,21 +2572,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ChartError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         fs::create_dir_all(dir).map_err(io_err)?;
     }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let result = fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        })
-        .and_then(|()| fs::rename(&tmp, path));
-    if let Err(e) = result {
-        // Best effort: the temporary file may not exist.
-        let _ = fs::remove_file(&tmp);
-        return Err(io_err(e));
-    }
-    Ok(())
+    crate::io::write_atomic(path, bytes).map_err(io_err)
 }
 
 // ---------------------------------------------------------------------------------------------

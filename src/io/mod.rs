@@ -13,17 +13,55 @@ pub mod snapshot;
 pub mod xdmf;
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Writes `bytes` to `path` atomically (temporary file in the same folder, fsync, rename).
+/// Distinguishes the temporary files of concurrent writers within one process.
+static TMP_SEQ: AtomicU64 = AtomicU64::new(0);
+
+/// A hidden temporary name next to `path`: `.NAME.tmp-<pid>-<seq>` (no reader of the output
+/// folder picks it up: snapshots, checkpoints and the XDMF index are found by their own names).
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let seq = TMP_SEQ.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.tmp-{}-{seq}", std::process::id()))
+}
+
+/// Writes `bytes` to `path` so that a reader sees the old file or the whole new one, never a
+/// part: a hidden temporary file in the same folder ([`temp_path`]), fsync, rename, fsync of the
+/// folder. On error the temporary file is removed (a full disk keeps no half-written file and
+/// gets its space back) and `path` is untouched; the caller names `path` in its error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    {
+    let tmp = temp_path(path);
+    let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        // Best effort: the original error is the one worth reporting.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    std::fs::rename(&tmp, path)
+    sync_parent(path)
+}
+
+/// Makes a rename into `path`'s folder durable (fsync of the folder); a no-op off Unix.
+pub(crate) fn sync_parent(path: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        std::fs::File::open(dir)?.sync_all()?;
+    }
+    #[cfg(not(unix))]
+    let _ = path;
+    Ok(())
 }

@@ -69,9 +69,7 @@
 
 use std::fmt;
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use hdf5_pure::{
     AttrValue, Dataset, DatasetBuilder, File, FileAccessProperties, FileBuilder, GroupBuilder,
@@ -452,7 +450,7 @@ impl SeriesWriter {
         if (len.saturating_sub(data) as f64) <= COMPACT_THRESHOLD * data as f64 + 65_536.0 {
             return Ok(());
         }
-        let tmp = temp_path(&self.path);
+        let tmp = crate::io::temp_path(&self.path);
         let result = (|| {
             hdf5_pure::repack(&self.path, &tmp, &hdf5_pure::RepackOptions::new())
                 .map_err(|e| hdf5_error(&self.path, "compacting", e))?;
@@ -631,60 +629,20 @@ impl SeriesReader {
     }
 }
 
-/// Distinguishes temporary files of concurrent writers within one process.
-static TMP_SEQ: AtomicU64 = AtomicU64::new(0);
-
-/// Hidden temporary name next to `path`: `.series.h5.tmp-<pid>-<seq>`.
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let seq = TMP_SEQ.fetch_add(1, Ordering::Relaxed);
-    path.with_file_name(format!(".{name}.tmp-{}-{seq}", std::process::id()))
-}
-
-/// Writes `bytes` to `path` via a hidden temporary file in the same directory: write, fsync,
-/// rename, fsync the directory. Removes the temporary on error.
+/// [`crate::io::write_atomic`] with the error naming `path`.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SeriesError> {
-    let io_err = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| SeriesError::Io { path: p, source }
-    };
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut f = fs::File::create(&tmp).map_err(io_err(&tmp))?;
-        f.write_all(bytes).map_err(io_err(&tmp))?;
-        f.sync_all().map_err(io_err(&tmp))?;
-        drop(f);
-        fs::rename(&tmp, path).map_err(io_err(path))
-    })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = fs::remove_file(&tmp);
-        return result;
-    }
-    sync_parent(path)
+    crate::io::write_atomic(path, bytes).map_err(|source| SeriesError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
-/// Makes a rename into `path`'s directory durable (directory fsync); a no-op off Unix.
+/// [`crate::io::sync_parent`] with the error naming `path`'s folder.
 fn sync_parent(path: &Path) -> Result<(), SeriesError> {
-    #[cfg(unix)]
-    {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        fs::File::open(dir)
-            .and_then(|f| f.sync_all())
-            .map_err(|source| SeriesError::Io {
-                path: dir.to_path_buf(),
-                source,
-            })?;
-    }
-    #[cfg(not(unix))]
-    let _ = path;
-    Ok(())
+    crate::io::sync_parent(path).map_err(|source| SeriesError::Io {
+        path: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        source,
+    })
 }
 
 #[cfg(test)]

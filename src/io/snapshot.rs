@@ -57,9 +57,7 @@
 
 use std::collections::HashMap;
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use hdf5_pure::{AttrValue, DType, Dataset, DatasetBuilder, FileBuilder, Group, GroupBuilder};
 
@@ -392,52 +390,12 @@ fn encode(
     fb.finish().map_err(|e| e.to_string())
 }
 
-/// Distinguishes temporary files of concurrent writers within one process.
-static TMP_SEQ: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `bytes` to `path` via a hidden temporary file in the same directory:
-/// write, fsync, rename, fsync the directory. Removes the temporary on error.
+/// [`crate::io::write_atomic`] with the error naming `path`.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SnapshotError> {
-    let io_err = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| SnapshotError::Io { path: p, source }
-    };
-    let dir = path.parent().unwrap_or_else(|| Path::new("."));
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let seq = TMP_SEQ.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{name}.tmp-{}-{seq}", std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp).map_err(io_err(&tmp))?;
-        f.write_all(bytes).map_err(io_err(&tmp))?;
-        f.sync_all().map_err(io_err(&tmp))?;
-        drop(f);
-        fs::rename(&tmp, path).map_err(io_err(path))
-    })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = fs::remove_file(&tmp);
-        return result;
-    }
-    sync_dir(dir).map_err(io_err(dir))
-}
-
-/// Makes the rename durable (directory entry fsync); a no-op off Unix.
-fn sync_dir(dir: &Path) -> std::io::Result<()> {
-    #[cfg(unix)]
-    {
-        let d = if dir.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            dir
-        };
-        fs::File::open(d)?.sync_all()?;
-    }
-    #[cfg(not(unix))]
-    let _ = dir;
-    Ok(())
+    crate::io::write_atomic(path, bytes).map_err(|source| SnapshotError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 // ---------------------------------------------------------------- reading

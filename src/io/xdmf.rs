@@ -52,9 +52,8 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::io::{self, Write as _};
+use std::io;
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// HDF5 group holding the particle datasets in each snapshot file.
 const STEP_GROUP: &str = "Step#0";
@@ -270,54 +269,10 @@ fn escape(s: &str) -> String {
     out
 }
 
-/// Distinguishes temporary files of concurrent writers within one process.
-static TMP_SEQ: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `bytes` to `path` via a hidden temporary file in the same directory:
-/// write, fsync, rename, fsync the directory. Removes the temporary on error.
-/// Errors carry the offending path in their message.
+/// [`crate::io::write_atomic`] with the error message naming `path`.
 fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let ctx = |p: &Path| {
-        let p = p.display().to_string();
-        move |e: io::Error| io::Error::new(e.kind(), format!("{p}: {e}"))
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .ok_or_else(|| {
-            io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!("{}: not a file path", path.display()),
-            )
-        })?;
-    let seq = TMP_SEQ.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{name}.tmp-{}-{seq}", std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp).map_err(ctx(&tmp))?;
-        f.write_all(bytes).map_err(ctx(&tmp))?;
-        f.sync_all().map_err(ctx(&tmp))?;
-        drop(f);
-        fs::rename(&tmp, path).map_err(ctx(path))
-    })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = fs::remove_file(&tmp);
-        return result;
-    }
-    sync_dir(dir).map_err(ctx(dir))
-}
-
-/// Makes the rename durable (directory entry fsync); a no-op off Unix.
-fn sync_dir(dir: &Path) -> io::Result<()> {
-    #[cfg(unix)]
-    fs::File::open(dir)?.sync_all()?;
-    #[cfg(not(unix))]
-    let _ = dir;
-    Ok(())
+    crate::io::write_atomic(path, bytes)
+        .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
 }
 
 #[cfg(test)]
