@@ -537,6 +537,137 @@ pub fn counts_by_kind<const D: usize>(p: &Particles<D>) -> BTreeMap<String, usiz
         .collect()
 }
 
+/// What the run loop has observed up to a checkpoint, carried in it
+/// ([`Checkpoint::run_record`](crate::io::checkpoint::Checkpoint::run_record)) so that a
+/// restarted run's validation and `series.h5` cover the whole run.
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
+struct RunRecord {
+    /// The validation samples taken at the output times: name, time [s] and the bits of the
+    /// error (it may be infinite, which JSON cannot hold).
+    samples: Vec<(String, f64, u64)>,
+    /// The Poiseuille profiles at the output times, for the chart.
+    profiles: Vec<(f64, Vec<(f64, f64)>)>,
+    /// Each phase's fluid mass at step 0 [kg].
+    masses_start_kg: Option<Vec<f64>>,
+    /// The open-boundary monitor's sums.
+    open_monitor: Option<open_channel::OpenMonitorState>,
+    /// Rows of the series' open-boundary table (uncoupled runs).
+    series_rows: Option<usize>,
+}
+
+impl RunRecord {
+    fn to_checkpoint(
+        samples: &[ValidationSample],
+        profiles: &[(f64, Vec<(f64, f64)>)],
+        masses_start_kg: &[f64],
+        open_monitor: Option<&OpenMonitor>,
+        series_rows: Option<usize>,
+    ) -> Option<serde_json::Value> {
+        serde_json::to_value(RunRecord {
+            samples: samples
+                .iter()
+                .map(|v| (v.name.clone(), v.time_s, v.relative_l2.to_bits()))
+                .collect(),
+            profiles: profiles.to_vec(),
+            masses_start_kg: Some(masses_start_kg.to_vec()),
+            open_monitor: open_monitor.map(OpenMonitor::state),
+            series_rows,
+        })
+        .ok()
+    }
+
+    /// The record a checkpoint carries, if it has a readable one. JSON has no NaN or infinity:
+    /// a record holding one does not read back, and the restarted run then judges only its own
+    /// part (said on stderr).
+    fn from_checkpoint(c: &crate::io::checkpoint::Checkpoint) -> Option<Self> {
+        let value = c.run_record.as_ref()?;
+        match serde_json::from_value(value.clone()) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                eprintln!(
+                    "pipesph: warning: {}: the validation record does not read back ({e}); \
+                     summary.json and series.h5 cover the restarted part only",
+                    c.path.display()
+                );
+                None
+            }
+        }
+    }
+}
+
+/// A series file holding at least `rows` rows of a run restarted into `dir` from a checkpoint
+/// of the run in `origin`: the one set aside at this restart, then any set aside before (a run
+/// killed during a restart), then `origin`'s own. Rows are compared by count only: every file
+/// here comes from the same deterministic run.
+fn series_source(dir: &Path, origin: Option<&Path>, rows: usize) -> Option<PathBuf> {
+    let mut candidates = Vec::new();
+    for d in std::iter::once(dir).chain(origin.filter(|&o| o != dir)) {
+        let mut kept: Vec<PathBuf> = std::fs::read_dir(d)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("series_until_step_") && n.ends_with(".h5"))
+            })
+            .collect();
+        // Newest first, by step number.
+        kept.sort_by_key(|p| {
+            std::cmp::Reverse(p.file_stem().and_then(|n| n.to_str()).and_then(|n| {
+                n.trim_start_matches("series_until_step_")
+                    .parse::<u64>()
+                    .ok()
+            }))
+        });
+        candidates.extend(kept);
+        candidates.push(d.join("series.h5"));
+    }
+    candidates.into_iter().find(|path| {
+        crate::io::series::SeriesReader::open(path)
+            .ok()
+            .and_then(|r| r.column(OPEN_SERIES_PROBE).ok().flatten())
+            .is_some_and(|c| c.len() >= rows)
+    })
+}
+
+/// A column every open-boundary series has (one value per step).
+const OPEN_SERIES_PROBE: &str = "open_boundary/dt_s";
+
+/// Copies the first `rows` rows of the open-boundary table of the series `from` into `to` (a
+/// restart: the rows after the checkpoint are computed again).
+fn copy_series_rows(from: &Path, to: &mut SeriesWriter, rows: usize) -> Result<(), RunError> {
+    let old = crate::io::series::SeriesReader::open(from)?;
+    let mut columns = Vec::with_capacity(to.columns().len());
+    for c in to.columns() {
+        let values = old.column(&c.path)?.unwrap_or_default();
+        if values.len() < rows {
+            return Err(RunError::Io {
+                path: from.to_path_buf(),
+                source: std::io::Error::other(format!(
+                    "{} holds {} rows, the checkpoint counts {rows}",
+                    c.path,
+                    values.len()
+                )),
+            });
+        }
+        columns.push(values);
+    }
+    let mut row = vec![0.0; columns.len()];
+    for r in 0..rows {
+        for (value, column) in row.iter_mut().zip(&columns) {
+            *value = column[r];
+        }
+        to.push(&row)?;
+        if to.rows().is_multiple_of(SERIES_FLUSH_ROWS) {
+            to.flush()?;
+        }
+    }
+    to.flush()?;
+    Ok(())
+}
+
 fn run_dim<const D: usize>(
     case: &ResolvedCase,
     options: &RunOptions,
@@ -558,24 +689,55 @@ fn run_dim<const D: usize>(
         entries: Vec::new(),
     };
     let case_toml = report::resolved_case_toml(case);
+    let mut record = RunRecord::default();
+    let mut restored_series: Option<(PathBuf, usize)> = None;
     if let Some(c) = &options.restart {
         solver.restore(c)?;
         output.entries = snapshots_until(dir, solver.time_s);
-        // The series restarts with the run; the one written before it is kept beside.
+        let carried = RunRecord::from_checkpoint(c);
+        // The series written before is kept beside; its rows up to the checkpoint are copied
+        // into the new one below when the checkpoint says how many there were.
         let series = dir.join("series.h5");
+        let kept = dir.join(format!("series_until_step_{}.h5", solver.step));
         if series.exists() {
-            let kept = dir.join(format!("series_until_step_{}.h5", solver.step));
             std::fs::rename(&series, &kept).map_err(io_error(&kept))?;
+        }
+        if let Some(rows) = carried.as_ref().and_then(|r| r.series_rows) {
+            // The checkpoint's own run directory (`RUN/checkpoints/FILE`) may be another one.
+            let origin = c.path.parent().and_then(Path::parent);
+            restored_series = series_source(dir, origin, rows).map(|from| (from, rows));
+            if restored_series.is_none() {
+                eprintln!(
+                    "pipesph: warning: no series file holds the {rows} rows up to the \
+                     checkpoint; series.h5 starts at the restart"
+                );
+            }
+        }
+        if let Some(r) = carried {
+            record = r;
         }
     }
     let reference = poiseuille_reference(case);
     let co_current = co_current_reference(case);
     let hydrostatic = hydrostatic_reference(case);
-    let masses_start = phase_masses(&solver.particles, case.phases.len());
+    let masses_start = record
+        .masses_start_kg
+        .clone()
+        .unwrap_or_else(|| phase_masses(&solver.particles, case.phases.len()));
     let mut open_monitor = open_monitor(case, &solver);
+    if let (Some(m), Some(state)) = (open_monitor.as_mut(), record.open_monitor.take()) {
+        m.restore(state);
+    }
     let phase_names: Vec<String> = case.phases.iter().map(|p| p.name.clone()).collect();
-    let mut samples: Vec<ValidationSample> = Vec::new();
-    let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = Vec::new();
+    let mut samples: Vec<ValidationSample> = std::mem::take(&mut record.samples)
+        .into_iter()
+        .map(|(name, time_s, bits)| ValidationSample {
+            name,
+            time_s,
+            relative_l2: f64::from_bits(bits),
+        })
+        .collect();
+    let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = std::mem::take(&mut record.profiles);
     if options.restart.is_none() {
         output.snapshot(&solver)?;
     }
@@ -623,6 +785,18 @@ fn run_dim<const D: usize>(
             )?;
             if let (Some(r), Some(c)) = (recorder.as_mut(), coupler.as_mut()) {
                 r.write(&mut w, c.take_record())?;
+            }
+            if let Some((from, rows)) = &restored_series {
+                copy_series_rows(from, &mut w, *rows)?;
+                // Set aside in this directory and now copied: no longer needed.
+                for set_aside in [
+                    from,
+                    &dir.join(format!("series_until_step_{}.h5", solver.step)),
+                ] {
+                    if set_aside.parent() == Some(dir) {
+                        let _ = std::fs::remove_file(set_aside);
+                    }
+                }
             }
             Some(w)
         }
@@ -694,12 +868,6 @@ fn run_dim<const D: usize>(
                 error = Some(e);
                 break;
             }
-            let checkpoint = solver.checkpoint(case_toml.clone(), end);
-            if let Err(e) = crate::io::checkpoint::write(dir, &checkpoint) {
-                error = Some(e.into());
-                break;
-            }
-            solver.invalidate_neighbours();
             if let Some((reference, _)) = &reference {
                 let profile = reference.profile(&solver.particles, case.dx_m);
                 samples.push(ValidationSample {
@@ -729,10 +897,6 @@ fn run_dim<const D: usize>(
                     });
                 }
             }
-            if let Some(Err(e)) = series.as_mut().map(SeriesWriter::flush) {
-                error = Some(e.into());
-                break;
-            }
             if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
                 for (name, e) in m.interval_errors(solver.time_s, &open.totals) {
                     samples.push(ValidationSample {
@@ -742,6 +906,27 @@ fn run_dim<const D: usize>(
                     });
                 }
             }
+            // The series first: it then holds at least the rows the checkpoint counts.
+            if let Some(Err(e)) = series.as_mut().map(SeriesWriter::flush) {
+                error = Some(e.into());
+                break;
+            }
+            let mut checkpoint = solver.checkpoint(case_toml.clone(), end);
+            checkpoint.run_record = RunRecord::to_checkpoint(
+                &samples,
+                &profiles,
+                &masses_start,
+                open_monitor.as_ref(),
+                series
+                    .as_ref()
+                    .filter(|_| recorder.is_none())
+                    .map(SeriesWriter::rows),
+            );
+            if let Err(e) = crate::io::checkpoint::write(dir, &checkpoint) {
+                error = Some(e.into());
+                break;
+            }
+            solver.invalidate_neighbours();
             next_output += 1;
         }
     }
@@ -758,6 +943,10 @@ fn run_dim<const D: usize>(
             }
         }
     }
+    let series_rows = series
+        .as_ref()
+        .filter(|_| recorder.is_none())
+        .map(SeriesWriter::rows);
     if let Some(Err(e)) = series.take().map(|mut w| w.flush()) {
         error.get_or_insert(e.into());
     }
@@ -766,7 +955,14 @@ fn run_dim<const D: usize>(
         error = output.snapshot(&solver).err();
     }
     if interrupted.is_some() && error.is_none() {
-        let checkpoint = solver.checkpoint(case_toml.clone(), end);
+        let mut checkpoint = solver.checkpoint(case_toml.clone(), end);
+        checkpoint.run_record = RunRecord::to_checkpoint(
+            &samples,
+            &profiles,
+            &masses_start,
+            open_monitor.as_ref(),
+            series_rows,
+        );
         error = crate::io::checkpoint::write(dir, &checkpoint)
             .err()
             .map(Into::into);
@@ -882,10 +1078,10 @@ fn run_dim<const D: usize>(
             pressure_fluctuation_rms_pa: rms,
             pressure_fluctuation_rms_over_dynamic: rms / (0.5 * rho0 * u_in * u_in),
             outflow_speed_ratio_max: speed,
-            particle_count_drift_max: m.count_drift_max,
-            particle_count_steady_drift_max: m.count_steady_drift_max,
-            wall_crossings_max: m.wall_crossings_max,
-            first_wall_crossing: m.first_wall_crossing.clone(),
+            particle_count_drift_max: m.acc.count_drift_max,
+            particle_count_steady_drift_max: m.acc.count_steady_drift_max,
+            wall_crossings_max: m.acc.wall_crossings_max,
+            first_wall_crossing: m.acc.first_wall_crossing.clone(),
             profile_error_at_bin_centres: m
                 .steady_profile_errors_at_bin_centres(solver.time_s, &open.totals)
                 .into_iter()

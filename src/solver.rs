@@ -205,6 +205,7 @@ impl<const D: usize> Solver<D> {
             }),
             particles: self.particles.len(),
             columns,
+            run_record: None,
         }
     }
 

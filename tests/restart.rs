@@ -6,6 +6,7 @@ mod common;
 
 use common::{pipesph, repo, unique_dir};
 use pipesph::io::checkpoint::{self, Checkpoint};
+use pipesph::io::series::SeriesReader;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -86,11 +87,53 @@ fn a_restarted_run_is_bit_identical_to_the_uninterrupted_one_with_one_and_two_th
             String::from_utf8_lossy(&done.stderr)
         );
         assert_same_state(&end, &latest(&again), &format!("{threads} threads"));
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(again.join("summary.json")).unwrap())
-                .unwrap();
+        let s = summary(&again);
         assert_eq!(s["status"], "completed");
         assert_eq!(s["steps"], end.clock.step);
+        assert_same_record(&whole, &again, &format!("{threads} threads"));
+    }
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Columns of the open boundary's table in `series.h5` compared after a restart.
+const SERIES_COLUMNS: [&str; 5] = [
+    "open_boundary/time_s",
+    "open_boundary/dt_s",
+    "open_boundary/count_fluid",
+    "open_boundary/mass_out_kg_water",
+    "open_boundary/p_mean_pa_buffer",
+];
+
+/// The restarted run judged the whole run: the same validation in `summary.json` and the same
+/// rows in `series.h5` as the uninterrupted run.
+fn assert_same_record(whole: &Path, restarted: &Path, what: &str) {
+    let (a, b) = (summary(whole), summary(restarted));
+    for key in [
+        "validation",
+        "validation_series",
+        "open_boundary",
+        "simulated_time_s",
+    ] {
+        assert_eq!(a[key], b[key], "{what}: summary.json {key}");
+    }
+    let column = |dir: &Path, name: &str| {
+        SeriesReader::open(&dir.join("series.h5"))
+            .unwrap()
+            .column(name)
+            .unwrap()
+            .unwrap()
+    };
+    for name in SERIES_COLUMNS {
+        let (x, y) = (column(whole, name), column(restarted, name));
+        assert_eq!(
+            x.len(),
+            b["steps"].as_u64().unwrap() as usize,
+            "{what}: {name}"
+        );
+        assert!(x == y, "{what}: series.h5 {name} differs");
     }
 }
 
@@ -165,6 +208,7 @@ fn a_run_killed_at_random_moments_and_restarted_each_time_ends_in_the_same_state
     assert!(kills >= 1, "seed {seed}: the run ended before any kill");
     assert!(restarts >= 1, "seed {seed}");
     assert_same_state(&end, &latest(&dir), &format!("seed {seed}, {kills} kills"));
+    assert_same_record(&whole, &dir, &format!("seed {seed}, {kills} kills"));
 }
 
 #[test]

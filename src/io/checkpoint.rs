@@ -87,6 +87,10 @@ struct Header {
     open: Option<OpenCounters>,
     particles: usize,
     columns: Vec<ColumnEntry>,
+    /// What the run has observed so far (validation sums, samples, series rows); see
+    /// [`Checkpoint::run_record`].
+    #[serde(default)]
+    run_record: Option<serde_json::Value>,
 }
 
 /// A run's state at one moment.
@@ -108,6 +112,10 @@ pub struct Checkpoint {
     pub particles: usize,
     /// The particle columns, then `open_row_pressure_pa` for an open-boundary case.
     pub columns: Vec<ColumnImage>,
+    /// What the run loop has observed up to the checkpoint (its validation monitors, samples
+    /// and the rows of `series.h5`), so that a restarted run's `summary.json` and series are the
+    /// uninterrupted run's; opaque here (`crate::run` writes and reads it).
+    pub run_record: Option<serde_json::Value>,
 }
 
 /// Name of the open boundary's row-pressure column.
@@ -201,6 +209,7 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
                 bytes: col.bytes.len(),
             })
             .collect(),
+        run_record: c.run_record.clone(),
     };
     let json = serde_json::to_vec(&header).expect("the header serialises");
     let mut out = Vec::with_capacity(
@@ -272,6 +281,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Checkpoint, CheckpointError> 
         open: header.open,
         particles: header.particles,
         columns,
+        run_record: header.run_record,
     })
 }
 
@@ -285,10 +295,6 @@ pub fn write(run_dir: &Path, c: &Checkpoint) -> Result<PathBuf, CheckpointError>
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let path = dir.join(file_name(c.clock.step));
     crate::io::write_atomic(&path, &encode(c)).map_err(io(&path))?;
-    #[cfg(unix)]
-    std::fs::File::open(&dir)
-        .and_then(|d| d.sync_all())
-        .map_err(io(&dir))?;
     let mut all = list(&dir).map_err(io(&dir))?;
     all.sort();
     let stale = all.len().saturating_sub(KEEP);
@@ -395,6 +401,7 @@ mod tests {
             }),
             particles: 5,
             columns,
+            run_record: Some(serde_json::json!({ "samples": [0.1 + 0.2, 1.0e-300] })),
         }
     }
 

@@ -75,7 +75,7 @@ pub enum Reference {
 }
 
 /// Cumulative crossings at one time.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct MassRecord {
     time_s: f64,
     mass_in_kg: Vec<f64>,
@@ -83,7 +83,7 @@ struct MassRecord {
 }
 
 /// Running sums of the outflow profile.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct ProfileSums {
     y: Vec<f64>,
     u: Vec<f64>,
@@ -132,7 +132,7 @@ impl ProfileSums {
 
 /// Per-step sums of the pressure per Eulerian cell, and the accumulated squared deviations
 /// from the cell means.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct PressureCells {
     sum: Vec<f64>,
     sum2: Vec<f64>,
@@ -143,7 +143,7 @@ struct PressureCells {
 
 /// Per-step sums of the pressure per x bin of the fluid region, and the running sum of the
 /// fitted slopes (turbulent channel only).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct GradientSums {
     x: Vec<f64>,
     p: Vec<f64>,
@@ -155,14 +155,14 @@ struct GradientSums {
 }
 
 /// A particle found beyond a wall surface: when, which, where and how fast.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct WallCrossing {
     /// Time of the step after which it was seen [s].
     pub time_s: f64,
     /// Stable particle id.
     pub id: i64,
     /// Its kind at that step (`fluid`, `buffer`, `outflow`, ...).
-    pub kind: &'static str,
+    pub kind: String,
     /// Its phase index.
     pub phase: u8,
     /// Position [m].
@@ -180,6 +180,14 @@ pub struct OpenMonitor {
     bulk_inflow_m_s: f64,
     flow_through_s: f64,
     phases: usize,
+    /// What it has accumulated (a checkpoint carries it).
+    pub acc: OpenMonitorState,
+}
+
+/// What an [`OpenMonitor`] has accumulated: everything but its configuration (a checkpoint
+/// carries it, so a restarted run judges the whole run).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct OpenMonitorState {
     count_start: f64,
     count_steady: Option<f64>,
     /// Largest |N/N0 − 1| so far (N0 the initial count).
@@ -198,7 +206,7 @@ pub struct OpenMonitor {
     interval_mass: Option<MassRecord>,
     pressure: PressureCells,
     gradient: GradientSums,
-    /// Last row of the time series (see [`Self::columns`]).
+    /// Last row of the time series (see [`OpenMonitor::columns`]).
     row: Vec<f64>,
 }
 
@@ -209,6 +217,16 @@ struct ZoneStats {
 }
 
 impl OpenMonitor {
+    /// What the monitor has accumulated so far.
+    pub fn state(&self) -> OpenMonitorState {
+        self.acc.clone()
+    }
+
+    /// Continues from `state` (of a monitor of the same case).
+    pub fn restore(&mut self, state: OpenMonitorState) {
+        self.acc = state;
+    }
+
     /// A monitor for `boundary` with `reference` judged from `steady_from_s`; `section_m2` is
     /// the channel's cross-section (H in 2D, H × depth in 3D).
     pub fn new<const D: usize>(
@@ -239,20 +257,22 @@ impl OpenMonitor {
                 f64::INFINITY
             },
             phases,
-            count_start: count,
-            count_steady: None,
-            count_drift_max: 0.0,
-            count_steady_drift_max: 0.0,
-            wall_crossings_max: 0,
-            first_wall_crossing: None,
-            outflow_speed_ratio_max: 0.0,
-            record: Vec::new(),
-            steady: ProfileSums::default(),
-            interval: ProfileSums::default(),
-            interval_mass: None,
-            pressure: PressureCells::default(),
-            gradient: GradientSums::default(),
-            row: Vec::new(),
+            acc: OpenMonitorState {
+                count_start: count,
+                count_steady: None,
+                count_drift_max: 0.0,
+                count_steady_drift_max: 0.0,
+                wall_crossings_max: 0,
+                first_wall_crossing: None,
+                outflow_speed_ratio_max: 0.0,
+                record: Vec::new(),
+                steady: ProfileSums::default(),
+                interval: ProfileSums::default(),
+                interval_mass: None,
+                pressure: PressureCells::default(),
+                gradient: GradientSums::default(),
+                row: Vec::new(),
+            },
         }
     }
 
@@ -290,7 +310,7 @@ impl OpenMonitor {
 
     /// The row of the last observed step, matching [`Self::columns`].
     pub fn row(&self) -> &[f64] {
-        &self.row
+        &self.acc.row
     }
 
     /// Observes the state after a step.
@@ -308,12 +328,16 @@ impl OpenMonitor {
             .filter(|&k| k != Kind::Wall as usize)
             .map(|k| counts[k])
             .sum::<usize>() as f64;
-        self.count_drift_max = self.count_drift_max.max((n / self.count_start - 1.0).abs());
+        self.acc.count_drift_max = self
+            .acc
+            .count_drift_max
+            .max((n / self.acc.count_start - 1.0).abs());
         let (y_lo, y_hi) = (b.y0_m, b.y0_m + b.height_m);
         let steady = self.reference.is_some_and(|(_, t0)| time_s >= t0);
         if steady {
-            let n_s = *self.count_steady.get_or_insert(n);
-            self.count_steady_drift_max = self.count_steady_drift_max.max((n / n_s - 1.0).abs());
+            let n_s = *self.acc.count_steady.get_or_insert(n);
+            self.acc.count_steady_drift_max =
+                self.acc.count_steady_drift_max.max((n / n_s - 1.0).abs());
         }
         let mut crossings = 0usize;
         let mut speed_max = 0.0f64;
@@ -330,14 +354,14 @@ impl OpenMonitor {
                 Some((Reference::TurbulentChannel { .. }, _))
             );
         if steady {
-            let c = &mut self.pressure;
+            let c = &mut self.acc.pressure;
             for v in [&mut c.sum, &mut c.sum2, &mut c.count] {
                 v.clear();
                 v.resize(cols * rows, 0.0);
             }
         }
         if gradient {
-            let g = &mut self.gradient;
+            let g = &mut self.acc.gradient;
             for v in [&mut g.x, &mut g.p, &mut g.count] {
                 v.clear();
                 v.resize(gradient_bins, 0.0);
@@ -354,11 +378,11 @@ impl OpenMonitor {
             let y = particles.pos_m[1][i];
             if y < y_lo || y > y_hi {
                 crossings += 1;
-                if self.first_wall_crossing.is_none() {
-                    self.first_wall_crossing = Some(WallCrossing {
+                if self.acc.first_wall_crossing.is_none() {
+                    self.acc.first_wall_crossing = Some(WallCrossing {
                         time_s,
                         id: particles.id[i],
-                        kind: kind.name(),
+                        kind: kind.name().into(),
                         phase: particles.phase[i],
                         pos_m: (0..D).map(|a| particles.pos_m[a][i]).collect(),
                         vel_m_s: (0..D).map(|a| particles.vel_m_s[a][i] as f64).collect(),
@@ -388,22 +412,22 @@ impl OpenMonitor {
             }
             if gradient && kind == Kind::Fluid && x >= l.x_b1_m && x < l.x_o0_m {
                 let k = (((x - l.x_b1_m) / gradient_bin) as usize).min(gradient_bins - 1);
-                self.gradient.x[k] += x;
-                self.gradient.p[k] += p;
-                self.gradient.count[k] += 1.0;
+                self.acc.gradient.x[k] += x;
+                self.acc.gradient.p[k] += p;
+                self.acc.gradient.count[k] += 1.0;
             }
             if steady && x < region_end && x >= l.x_in0_m {
                 let cx = (((x - l.x_in0_m) / cell) as usize).min(cols - 1);
                 let cy = (((y - y_lo).max(0.0) / cell) as usize).min(rows - 1);
                 let c = cy * cols + cx;
-                self.pressure.sum[c] += p;
-                self.pressure.sum2[c] += p * p;
-                self.pressure.count[c] += 1.0;
+                self.acc.pressure.sum[c] += p;
+                self.acc.pressure.sum2[c] += p * p;
+                self.acc.pressure.count[c] += 1.0;
             }
         }
         if steady {
             // Σ (p − p̄_cell)² = Σ p² − n p̄² per cell, at this step.
-            let c = &mut self.pressure;
+            let c = &mut self.acc.pressure;
             for k in 0..c.count.len() {
                 if c.count[k] > 1.0 {
                     let mean = c.sum[k] / c.count[k];
@@ -413,7 +437,7 @@ impl OpenMonitor {
             }
         }
         if gradient {
-            let g = &mut self.gradient;
+            let g = &mut self.acc.gradient;
             g.means.clear();
             g.means.extend(
                 (0..g.count.len())
@@ -425,36 +449,37 @@ impl OpenMonitor {
                 g.steps += 1;
             }
         }
-        self.wall_crossings_max = self.wall_crossings_max.max(crossings);
+        self.acc.wall_crossings_max = self.acc.wall_crossings_max.max(crossings);
         let ratio = if self.bulk_inflow_m_s > 0.0 {
             speed_max / self.bulk_inflow_m_s
         } else {
             0.0
         };
-        self.outflow_speed_ratio_max = self.outflow_speed_ratio_max.max(ratio);
+        self.acc.outflow_speed_ratio_max = self.acc.outflow_speed_ratio_max.max(ratio);
 
         let totals = &open.totals;
         let due = self
+            .acc
             .record
             .last()
             .is_none_or(|r| time_s - r.time_s >= self.flow_through_s / RECORD_PER_FLOW_THROUGH);
         if due {
-            self.record.push(MassRecord {
+            self.acc.record.push(MassRecord {
                 time_s,
                 mass_in_kg: totals.mass_into_fluid_kg.clone(),
                 mass_out_kg: totals.mass_out_kg.clone(),
             });
         }
-        self.interval.add(&open.outflow);
-        if self.interval_mass.is_none() {
-            self.interval_mass = Some(MassRecord {
+        self.acc.interval.add(&open.outflow);
+        if self.acc.interval_mass.is_none() {
+            self.acc.interval_mass = Some(MassRecord {
                 time_s: time_s - dt_s,
                 mass_in_kg: totals.mass_into_fluid_kg.clone(),
                 mass_out_kg: totals.mass_out_kg.clone(),
             });
         }
         if steady {
-            self.steady.add(&open.outflow);
+            self.acc.steady.add(&open.outflow);
         }
 
         let stats = zones.map(|(s, s2, c)| {
@@ -471,22 +496,22 @@ impl OpenMonitor {
                 }
             }
         });
-        self.row.clear();
-        self.row.push(time_s);
-        self.row.push(dt_s);
-        self.row.extend(counts.iter().map(|&c| c as f64));
+        self.acc.row.clear();
+        self.acc.row.push(time_s);
+        self.acc.row.push(dt_s);
+        self.acc.row.extend(counts.iter().map(|&c| c as f64));
         for k in 0..self.phases {
-            self.row.push(totals.mass_in_kg[k]);
-            self.row.push(totals.mass_into_fluid_kg[k]);
-            self.row.push(totals.mass_out_kg[k]);
-            self.row.push(totals.mass_outlet_kg[k]);
+            self.acc.row.push(totals.mass_in_kg[k]);
+            self.acc.row.push(totals.mass_into_fluid_kg[k]);
+            self.acc.row.push(totals.mass_out_kg[k]);
+            self.acc.row.push(totals.mass_outlet_kg[k]);
         }
         for s in &stats {
-            self.row.push(s.mean);
-            self.row.push(s.rms);
+            self.acc.row.push(s.mean);
+            self.acc.row.push(s.rms);
         }
-        self.row.push(ratio);
-        self.row.push(crossings as f64);
+        self.acc.row.push(ratio);
+        self.acc.row.push(crossings as f64);
     }
 
     /// The error of the profile averaged since the last call (for `validation_series`), per
@@ -496,8 +521,8 @@ impl OpenMonitor {
         time_s: f64,
         totals: &crate::boundaries::open::BoundaryTotals,
     ) -> Vec<(String, f64)> {
-        let sums = std::mem::take(&mut self.interval);
-        let start = self.interval_mass.take();
+        let sums = std::mem::take(&mut self.acc.interval);
+        let start = self.acc.interval_mass.take();
         let mass_in: f64 = match &start {
             Some(s) => {
                 totals.mass_into_fluid_kg.iter().sum::<f64>() - s.mass_in_kg.iter().sum::<f64>()
@@ -572,7 +597,8 @@ impl OpenMonitor {
         totals: &crate::boundaries::open::BoundaryTotals,
     ) -> Option<f64> {
         let (_, steady_from) = self.reference.as_ref()?;
-        self.record
+        self.acc
+            .record
             .iter()
             .find(|r| r.time_s >= *steady_from)
             .filter(|r| time_s > r.time_s)
@@ -590,7 +616,7 @@ impl OpenMonitor {
         totals: &crate::boundaries::open::BoundaryTotals,
     ) -> Vec<(String, f64)> {
         match self.steady_mass_flux_kg_s(time_s, totals) {
-            Some(flux) => self.profile_errors(&self.steady, flux, true),
+            Some(flux) => self.profile_errors(&self.acc.steady, flux, true),
             None => Vec::new(),
         }
     }
@@ -617,7 +643,7 @@ impl OpenMonitor {
         };
         // Mass balance over the last flow-through (or the steady window if shorter).
         let window_start = (time_s - self.flow_through_s).max(*steady_from);
-        let first = self.record.iter().find(|r| r.time_s >= window_start);
+        let first = self.acc.record.iter().find(|r| r.time_s >= window_start);
         let last = MassRecord {
             time_s,
             mass_in_kg: totals.mass_into_fluid_kg.clone(),
@@ -669,7 +695,7 @@ impl OpenMonitor {
         let steady_flux = self
             .steady_mass_flux_kg_s(time_s, totals)
             .unwrap_or(flux_in_total);
-        for (name, e) in self.profile_errors(&self.steady, steady_flux, false) {
+        for (name, e) in self.profile_errors(&self.acc.steady, steady_flux, false) {
             entry(
                 name,
                 "relative_l2_velocity_profile_at_outflow_threshold",
@@ -684,7 +710,7 @@ impl OpenMonitor {
         if let Reference::Stacked(c) = reference {
             if let crate::validation::co_current::Layout::Stacked { interface_height_m } = c.layout
             {
-                let s = &self.steady;
+                let s = &self.acc.steady;
                 let dy = self.boundary.height_m / s.u.len().max(1) as f64;
                 let thickness: f64 = (0..s.u.len())
                     .filter(|&k| s.samples[k] > 0.0)
@@ -701,13 +727,13 @@ impl OpenMonitor {
         entry(
             "open_particle_count".into(),
             "max_relative_drift_over_the_steady_window",
-            self.count_steady_drift_max,
+            self.acc.count_steady_drift_max,
             COUNT_TOLERANCE,
         );
         entry(
             "open_wall_crossings".into(),
             "max_particles_beyond_a_wall",
-            self.wall_crossings_max as f64,
+            self.acc.wall_crossings_max as f64,
             0.0,
         );
         // The developed channel's count check covers at least ten flow-through times.
@@ -742,8 +768,8 @@ impl OpenMonitor {
             return None;
         };
         let flux = self.steady_mass_flux_kg_s(time_s, totals)?;
-        let rho = self.steady.mean_density_kg_m3();
-        let g = &self.gradient;
+        let rho = self.acc.steady.mean_density_kg_m3();
+        let g = &self.acc.gradient;
         let channel = turbulent_channel::Channel {
             y0_m: self.boundary.y0_m,
             height_m: self.boundary.height_m,
@@ -753,7 +779,7 @@ impl OpenMonitor {
             exponent,
         };
         Some(channel.compare(
-            &self.steady.rows(),
+            &self.acc.steady.rows(),
             (g.steps > 0).then(|| g.slope_sum_pa_m / g.steps as f64),
             g.steps,
         ))
@@ -762,13 +788,13 @@ impl OpenMonitor {
     /// The ablation metrics: RMS pressure fluctuation over the inflow, buffer and first
     /// channel height [Pa], and the largest outflow |u|/U_in.
     pub fn ablation(&self) -> (f64, f64) {
-        let c = &self.pressure;
+        let c = &self.acc.pressure;
         let rms = if c.samples > 0.0 {
             (c.deviation2 / c.samples).sqrt()
         } else {
             f64::NAN
         };
-        (rms, self.outflow_speed_ratio_max)
+        (rms, self.acc.outflow_speed_ratio_max)
     }
 }
 
