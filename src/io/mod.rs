@@ -31,9 +31,10 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Writes `bytes` to `path` so that a reader sees the old file or the whole new one, never a
-/// part: a hidden temporary file in the same folder (`.NAME.tmp-<pid>-<seq>`), fsync, rename, fsync of the
-/// folder. On error the temporary file is removed (a full disk keeps no half-written file and
-/// gets its space back) and `path` is untouched; the caller names `path` in its error.
+/// part: a hidden temporary file in the same folder (`.NAME.tmp-<pid>-<seq>`), fsync, rename,
+/// fsync of the folder. On error the temporary file is removed (a full disk keeps no
+/// half-written file and gets its space back) and `path` is untouched; the caller names `path`
+/// in its error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = temp_path(path);
     let result = (|| {
