@@ -17,11 +17,7 @@ use pipesph::boundaries::open::OutflowProfile;
 use pipesph::coupling::iox2::Iox2Link;
 use pipesph::coupling::{Coupler, CouplingConfig, PartnerLoss};
 use pipesph_interfaces::partner::Partner;
-use pipesph_interfaces::text::text_field;
-use pipesph_interfaces::{
-    coord_kind, flag, inflow_kind, kind, profile_model, role, sync_mode, units, HelloV1,
-    MsgHeaderV1, ProfilePointV1, SCHEMA_MAJOR, SCHEMA_MINOR,
-};
+use pipesph_interfaces::{flag, kind, role, sync_mode, HelloV1, MsgHeaderV1, ProfilePointV1};
 use std::time::Duration;
 
 fn main() {
@@ -88,27 +84,13 @@ fn outflow(n: usize) -> OutflowProfile {
 
 /// The partner: Hello, INITIAL and window 0, then window k + 1 after each outflow of window k.
 fn partner(service: String, points: usize) {
-    let mut hello = HelloV1 {
-        schema_major: SCHEMA_MAJOR,
-        schema_minor: SCHEMA_MINOR,
-        role: role::INLET_PROVIDER,
-        sync_mode: sync_mode::LOCK_STEP,
-        units: units::SI,
-        coord_kind: coord_kind::Y_OVER_D,
-        n_phases: PHASES.len() as u16,
-        inflow_kind: inflow_kind::PROFILE,
-        profile_model: profile_model::CASE,
+    let hello = HelloV1 {
         max_points: points as u32,
         window_dt_s: WINDOW_S,
         t_end_s: END_S,
         pipe_diameter_m: HEIGHT_M,
-        participant: text_field("bench"),
-        ..HelloV1::ZEROED
+        ..HelloV1::inlet_provider("bench", &PHASES)
     };
-    for (k, (name, rho)) in PHASES.iter().enumerate() {
-        hello.phase_names[k] = text_field(name);
-        hello.phase_density_kg_m3[k] = *rho;
-    }
     let Ok(p) = Partner::connect(&service, "bench_partner", &hello, points, TIMEOUT) else {
         return;
     };

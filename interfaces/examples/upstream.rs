@@ -25,10 +25,9 @@
 
 use core::time::Duration;
 use pipesph_interfaces::partner::Partner;
-use pipesph_interfaces::text::text_field;
 use pipesph_interfaces::{
-    coord_kind, flag, inflow_kind, kind, profile_model, role, sync_mode, units, HelloV1,
-    MsgHeaderV1, ProfilePointV1, MAX_PHASES, SCHEMA_MAJOR, SCHEMA_MINOR,
+    flag, inflow_kind, kind, role, sync_mode, HelloV1, MsgHeaderV1, ProfilePointV1, MAX_PHASES,
+    SCHEMA_MAJOR,
 };
 
 type Error = Box<dyn core::error::Error>;
@@ -157,32 +156,22 @@ fn main() {
 
 fn run() -> Result<(), Error> {
     let o = parse()?;
-    let mut hello = HelloV1 {
-        schema_major: SCHEMA_MAJOR,
-        schema_minor: SCHEMA_MINOR,
+    let phases: Vec<(&str, f64)> = o.phases.iter().map(|(n, rho)| (n.as_str(), *rho)).collect();
+    let hello = HelloV1 {
         role: o.role,
         sync_mode: o.sync,
-        units: units::SI,
-        coord_kind: coord_kind::Y_OVER_D,
-        n_phases: o.phases.len() as u16,
         inflow_kind: if o.role == role::INLET_PROVIDER {
             inflow_kind::PROFILE
         } else {
             inflow_kind::NONE
         },
-        profile_model: profile_model::CASE,
         max_points: o.points as u32,
         window_dt_s: o.window_s,
         t_start_s: 0.0,
         t_end_s: o.end_s,
         pipe_diameter_m: o.diameter_m,
-        participant: text_field("upstream"),
-        ..HelloV1::ZEROED
+        ..HelloV1::inlet_provider("upstream", &phases)
     };
-    for (k, (name, rho)) in o.phases.iter().enumerate() {
-        hello.phase_names[k] = text_field(name);
-        hello.phase_density_kg_m3[k] = *rho;
-    }
     // Either process may start first: `connect` retries until the solver's services exist.
     let timeout = Duration::from_secs_f64(o.timeout_s);
     let partner = Partner::connect(&o.case, "upstream", &hello, o.points.max(64), timeout)?;

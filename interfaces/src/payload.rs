@@ -518,6 +518,34 @@ impl MsgHeaderV1 {
     }
 }
 
+impl HelloV1 {
+    /// The Hello of an inflow provider of this schema version: lock-step, SI units, profile
+    /// coordinate y/D, profile inflow spread by the solver's case model, `phases` as (name,
+    /// reference density [kg/m³]) in the solver's order (at most [`MAX_PHASES`]; names cut to
+    /// [`PHASE_NAME_LEN`] − 1 bytes). Set the window, end time, diameter, point capacity and
+    /// anything else with struct update: `HelloV1 { max_points: 64, ..HelloV1::inlet_provider(..) }`.
+    pub fn inlet_provider(participant: &str, phases: &[(&str, f64)]) -> Self {
+        let mut hello = Self {
+            schema_major: SCHEMA_MAJOR,
+            schema_minor: SCHEMA_MINOR,
+            role: crate::role::INLET_PROVIDER,
+            sync_mode: crate::sync_mode::LOCK_STEP,
+            units: crate::units::SI,
+            coord_kind: crate::coord_kind::Y_OVER_D,
+            n_phases: phases.len().min(MAX_PHASES) as u16,
+            inflow_kind: crate::inflow_kind::PROFILE,
+            profile_model: crate::profile_model::CASE,
+            participant: crate::text::text_field(participant),
+            ..Self::ZEROED
+        };
+        for (k, (name, rho)) in phases.iter().take(MAX_PHASES).enumerate() {
+            hello.phase_names[k] = crate::text::text_field(name);
+            hello.phase_density_kg_m3[k] = *rho;
+        }
+        hello
+    }
+}
+
 /// Layout of every v1 payload type, in the order of the protocol document.
 pub fn all_layouts() -> [PayloadLayout; 6] {
     [

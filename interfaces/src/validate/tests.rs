@@ -698,15 +698,6 @@ fn solver() -> SolverExpectations<'static> {
 
 fn hello() -> HelloV1 {
     HelloV1 {
-        schema_major: SCHEMA_MAJOR,
-        schema_minor: SCHEMA_MINOR,
-        role: role::INLET_PROVIDER,
-        sync_mode: sync_mode::LOCK_STEP,
-        units: units::SI,
-        coord_kind: coord_kind::Y_OVER_D,
-        n_phases: 2,
-        inflow_kind: inflow_kind::PROFILE,
-        profile_model: profile_model::CASE,
         max_points: 64,
         window_dt_s: 0.01,
         t_start_s: 0.0,
@@ -715,10 +706,7 @@ fn hello() -> HelloV1 {
         p_ref_pa: 101_325.0,
         heartbeat_period_s: 1.0,
         heartbeat_timeout_s: 10.0,
-        phase_density_kg_m3: [1000.0, 1.2, 0.0, 0.0],
-        phase_names: [text_field("water"), text_field("air"), [0; 16], [0; 16]],
-        participant: text_field("upstream-1d"),
-        ..HelloV1::ZEROED
+        ..HelloV1::inlet_provider("upstream-1d", &[("water", 1000.0), ("air", 1.2)])
     }
 }
 
