@@ -96,6 +96,54 @@ mod tests {
     use super::*;
     use crate::simd::{lane, LANES};
 
+    /// Smallest eigenvalue over wave vectors k ∈ [0, π/Δx]² of the dynamical matrix of a 2D
+    /// square lattice (Δx = 1) under the pair potential W, D(k) = Σ_j (1 − cos k·r_j) ∇∇W(r_j),
+    /// with ∇∇W = F I + (F'/r) r ⊗ r (F from [`WendlandC2::grad_factor`], F' analytic).
+    fn square_lattice_min_stiffness(h_over_dx: f64) -> f64 {
+        let k = WendlandC2::new(h_over_dx, 2);
+        let alpha = WendlandC2::normalisation(h_over_dx, 2);
+        let reach = (2.0 * h_over_dx).ceil() as i32;
+        let steps = 64;
+        let mut min = f64::INFINITY;
+        for (ix, iy) in (0..=steps).flat_map(|a| (0..=steps).map(move |b| (a, b))) {
+            let (kx, ky) = (PI * ix as f64 / steps as f64, PI * iy as f64 / steps as f64);
+            let mut d = [[0.0f64; 2]; 2];
+            for (x, y) in (-reach..=reach).flat_map(|a| (-reach..=reach).map(move |b| (a, b))) {
+                let (x, y) = (x as f64, y as f64);
+                let r = (x * x + y * y).sqrt();
+                if r == 0.0 || r >= 2.0 * h_over_dx {
+                    continue;
+                }
+                let t = 1.0 - r / (2.0 * h_over_dx);
+                let f = k.grad_factor(r as f32) as f64;
+                let df_dr = 7.5 * alpha / h_over_dx.powi(3) * t * t;
+                let weight = 1.0 - (kx * x + ky * y).cos();
+                let e = [x, y];
+                for a in 0..2 {
+                    for b in 0..2 {
+                        let identity = if a == b { f } else { 0.0 };
+                        d[a][b] += weight * (identity + df_dr / r * e[a] * e[b]);
+                    }
+                }
+            }
+            let (tr, det) = (d[0][0] + d[1][1], d[0][0] * d[1][1] - d[0][1] * d[1][0]);
+            min = min.min(0.5 * tr - (0.25 * tr * tr - det).max(0.0).sqrt());
+        }
+        min
+    }
+
+    #[test]
+    fn square_lattice_shear_is_unstable_at_1_5_and_not_at_2() {
+        // At uniform p the sum-form pressure force is that of the potential p V W (∇W = F r):
+        // the square lattice is stable only where D(k) ≥ 0 for every k. At h/Δx = 1.5 a shear
+        // mode (x displacements varying along y, k ≈ 0.44 π/Δx) has negative stiffness, which
+        // is what made the hydrostatic tank's bottom rows slide (cases/hydrostatic_two_layer.toml).
+        let at_1_5 = square_lattice_min_stiffness(1.5);
+        let at_2 = square_lattice_min_stiffness(2.0);
+        assert!(at_1_5 < -1e-3, "{at_1_5}");
+        assert!(at_2 > -1e-6, "{at_2}");
+    }
+
     /// ∫ W dV over a fine midpoint quadrature of the support.
     fn integral(k: &WendlandC2) -> f64 {
         let n = 400;
