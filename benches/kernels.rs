@@ -343,6 +343,7 @@ impl<const D: usize> Fixture<D> {
             periodicity: &self.periodicity,
             model: &self.model,
             wall_by_phase: &[],
+            interface_by_phase: &[],
             turbulent_diffusivity: &[],
         }
     }

@@ -92,6 +92,7 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
         tensile_instability_control: case.file.physics.tensile_instability_control,
         shifting: shifting(case),
         hydrostatic_interface: case.file.physics.hydrostatic_interface,
+        interface_extrapolation: case.file.physics.interface_extrapolation,
         turbulence: match case.file.physics.turbulence {
             TurbulenceSpec::None => None,
             TurbulenceSpec::DeltaLes {

@@ -109,6 +109,7 @@ pub struct Solver<const D: usize> {
     rates: Vec<Rate<D>>,
     wall_states: Vec<WallState<D>>,
     wall_by_phase: Vec<WallPhaseState>,
+    interface_by_phase: Vec<WallPhaseState>,
     walls: Vec<u32>,
     shift_sums: Vec<ShiftSums<f32, D>>,
     les: LesFields,
@@ -155,6 +156,7 @@ impl<const D: usize> Solver<D> {
             rates: Vec::new(),
             wall_states: Vec::new(),
             wall_by_phase: Vec::new(),
+            interface_by_phase: Vec::new(),
             walls: Vec::new(),
             shift_sums: Vec::new(),
             les: LesFields::default(),
@@ -312,6 +314,18 @@ impl<const D: usize> Solver<D> {
             self.model.phases.len(),
             &mut self.wall_by_phase,
         );
+        if self.model.interface_extrapolated() {
+            let inputs = WallInputs {
+                particles: &self.particles,
+                records: &self.records,
+                neighbours: &self.neighbours,
+                periodicity: &self.periodicity,
+                model: &self.model,
+            };
+            walls::interface_states(&inputs, &mut self.interface_by_phase);
+        } else {
+            self.interface_by_phase.clear();
+        }
         self.stage_times.walls_s += seconds(t);
         if let Some(les) = &self.model.turbulence {
             let t = Instant::now();
@@ -336,6 +350,7 @@ impl<const D: usize> Solver<D> {
             periodicity: &self.periodicity,
             model: &self.model,
             wall_by_phase: &self.wall_by_phase,
+            interface_by_phase: &self.interface_by_phase,
             turbulent_diffusivity: &self.les.density_diffusivity_m2_s,
         };
         if shift_sums {

@@ -120,6 +120,7 @@ fn rate_inputs<'a, const D: usize>(s: &'a Solver<D>, w: &'a WallPass<D>) -> Rate
         periodicity: &s.periodicity,
         model: &s.model,
         wall_by_phase: &w.by_phase,
+        interface_by_phase: &[],
         turbulent_diffusivity: s.les_fields().density_diffusivity_m2_s.as_slice(),
     }
 }
@@ -503,6 +504,35 @@ fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
         p < 0.05,
         "binned pressure error {p} of rho_1 g H_1 at 0.1 s"
     );
+}
+
+/// Largest |du/dt| [m/s²] of the light particles of the tank case at t = 0 (hydrostatic
+/// pressure on the lattice), with `overrides`.
+fn tank_light_acceleration_at_rest(overrides: &[&str]) -> f32 {
+    let case = resolve(HYDROSTATIC, overrides);
+    let mut s = solver::<2>(&case);
+    s.build_neighbours();
+    s.evaluate();
+    let p = &s.particles;
+    (0..p.len())
+        .filter(|&i| p.kind[i] == 0 && p.phase[i] == 1)
+        .map(|i| s.rates()[i].acc.iter().map(|a| a * a).sum::<f32>().sqrt())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn interface_continuation_from_the_interface_balances_the_tank_at_rest() {
+    // At h/Δx = 2 the light rows' pairs with the second and third water rows do not straddle
+    // the interface symmetrically, so the midpoint continuation misplaces their pressure by up
+    // to (ρ1 − ρ2) g Δx; continued from the interface (`interface_extrapolation`) they are
+    // exact. Measured: 778 m/s² on the first light row against 1.1 m/s² (a pressure-gradient
+    // residual of 1.1 Pa/m, 10⁻⁴ of the water's ρ g).
+    let h = "particles.smoothing_length_ratio=2.0";
+    let midpoint = tank_light_acceleration_at_rest(&[h, "physics.interface_extrapolation=false"]);
+    let continued = tank_light_acceleration_at_rest(&[h, "physics.interface_extrapolation=true"]);
+    let g = 9.81;
+    assert!(continued < 0.2 * g, "continued: |a| = {continued} m/s²");
+    assert!(midpoint > 50.0 * g, "midpoint: |a| = {midpoint} m/s²");
 }
 
 #[test]

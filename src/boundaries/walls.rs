@@ -22,6 +22,27 @@
 //! phase the extrapolation is exact for a hydrostatic field. The mixed p_w is kept for output
 //! and for single-phase cases, which skip the per-phase pass.
 //!
+//! Interfaces (`physics.interface_extrapolation`, an option): an owner of phase k sees a
+//! neighbour j of another phase through j's own pressure continued hydrostatically from the
+//! interface to j through phase k,
+//!
+//! ```text
+//! p_j^(k) = p_j + (ρ_j − ρ0_k) |g| z_j^(k),   ρ_j^(k) = EoS_k^{-1}(p_j^(k))
+//! z_j^(k) = ±(min_f |ê_up·(r_j − r_f)| − Δx/2)   over j's phase-k neighbours f (all on one side)
+//! ```
+//!
+//! z_j^(k) is j's height above the interface with phase k, placed half a particle spacing
+//! beyond the nearest k particle (exact for a layered lattice; a j with k neighbours both above
+//! and below it, e.g. at a vertical interface, keeps its own state and the rate loop applies
+//! the midpoint continuation). Why: the midpoint continuation of [`crate::physics::pressure`]
+//! is exact only for pairs whose midpoint lies on the interface; at h/Δx = 1.5 the top water
+//! row's pairs with the second light row are off by ½ (ρ_1 − ρ_2) g Δx, at h/Δx = 2 pairs are
+//! off by up to (ρ_1 − ρ_2) g Δx. The pair force is no longer antisymmetric across the
+//! interface (momentum is not conserved there). An extrapolation from phase k's particles
+//! alone (Adami's wall formula) is exact at rest too but decouples the phases: nothing then
+//! holds the pressure continuous, and the water's pressure drifted up against the light
+//! phase's by 6 % of ρ_1 g H_1 in 0.1 s.
+//!
 //! Walls are fixed (a_w = 0). A wall with no fluid neighbour is inactive: p_w = p_b, ρ_w = ρ0
 //! and its ghost velocity is its own velocity. Wall rows in the neighbour list hold fluid-like
 //! neighbours only; their padding lanes point at the wall itself and are weighted out by the
@@ -249,6 +270,72 @@ pub fn wall_states_scalar<const D: usize>(
     out: &mut Vec<WallState<D>>,
 ) {
     states(walls, out, |w| inputs.state_scalar(w));
+}
+
+/// Per-phase states of every fluid-like particle seen by the other phases' owners, indexed by
+/// particle (walls, and particles whose height above phase k is undefined, keep their own
+/// (p, ρ) there; the rate loop then applies the midpoint continuation).
+pub fn interface_states<const D: usize>(inputs: &WallInputs<'_, D>, out: &mut Vec<WallPhaseState>) {
+    let p = inputs.particles;
+    let model = inputs.model;
+    let g = model.gravity_m_s2;
+    let g_norm = g.iter().map(|x| x * x).sum::<f32>().sqrt();
+    let up: [f32; D] = std::array::from_fn(|a| -g[a] / g_norm);
+    let half_dx = 0.5 * model.dx_m as f32;
+    let support = model.kernel.support_m() as f32;
+    out.clear();
+    out.par_extend(
+        (0..p.len())
+            .into_par_iter()
+            .with_min_len(PARTICLE_CHUNK)
+            .map(|j| {
+                let rec = &inputs.records[j];
+                let own = [rec.head[P], rec.head[RHO]];
+                let mut state = [own; MAX_PHASES];
+                if p.kind[j] == crate::particles::Kind::Wall as u8 {
+                    return state;
+                }
+                // Per phase k: the smallest height of j above a k neighbour and the smallest depth
+                // below one (both ≥ 0; infinite when there is none).
+                let mut above = [f32::INFINITY; MAX_PHASES];
+                let mut below = [f32::INFINITY; MAX_PHASES];
+                for &f in inputs.neighbours.row(j) {
+                    let f = f as usize;
+                    let k = p.phase[f] as usize;
+                    if inputs.records[f].head[MU] < 0.0
+                        || k == p.phase[j] as usize
+                        || k >= MAX_PHASES
+                    {
+                        continue;
+                    }
+                    let dx: [f32; D] = std::array::from_fn(|a| {
+                        inputs.periodicity.delta(p.pos_m[a][j], p.pos_m[a][f], a) as f32
+                    });
+                    if dx.iter().map(|x| x * x).sum::<f32>() >= support * support {
+                        continue;
+                    }
+                    let z: f32 = (0..D).map(|a| up[a] * dx[a]).sum();
+                    if z > 0.0 {
+                        above[k] = above[k].min(z);
+                    } else {
+                        below[k] = below[k].min(-z);
+                    }
+                }
+                let rho_j = own[1];
+                for (k, ph) in model.phases.iter().enumerate() {
+                    // Height of j above the interface with phase k: half a spacing beyond the nearest
+                    // k particle, when all of them lie on one side.
+                    let height = match (above[k].is_finite(), below[k].is_finite()) {
+                        (true, false) => (above[k] - half_dx).max(0.0),
+                        (false, true) => -(below[k] - half_dx).max(0.0),
+                        _ => continue,
+                    };
+                    let p_k = own[0] + (rho_j - ph.eos.rest_density_kg_m3) * g_norm * height;
+                    state[k] = [p_k, ph.eos.density(p_k as f64) as f32];
+                }
+                state
+            }),
+    );
 }
 
 /// Writes wall states into the store (p, ρ) and the neighbour records (p, ρ, ghost velocity),

@@ -346,6 +346,13 @@ pub struct PhysicsSpec {
     /// true; no effect without gravity or with one phase).
     #[serde(default = "default_true")]
     pub hydrostatic_interface: bool,
+    /// Show a particle of phase k each neighbour j of another phase with j's pressure
+    /// continued through phase k from the interface, p_j + (ρ_j − ρ0_k) |g| z_j, z_j the height
+    /// of j above the interface (half a spacing beyond j's nearest phase-k neighbour), instead
+    /// of the midpoint continuation of `hydrostatic_interface` (default false; with gravity
+    /// and several phases only; see [`crate::boundaries::walls`]).
+    #[serde(default)]
+    pub interface_extrapolation: bool,
     /// Turbulence closure: `{ model = "none" }` (the default: laminar, no closure pass) or
     /// `{ model = "delta_les", smagorinsky_constant, diffusivity_constant,
     /// filter_length_ratio }` (METHOD G).

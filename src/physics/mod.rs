@@ -93,6 +93,9 @@ pub struct Model<const D: usize> {
     pub shifting: shifting::Shifting,
     /// Continue a cross-phase neighbour's pressure hydrostatically in the pressure gradient.
     pub hydrostatic_interface: bool,
+    /// Show a cross-phase neighbour's pressure continued through the owner's phase from the
+    /// interface (see [`crate::boundaries::walls::interface_states`]).
+    pub interface_extrapolation: bool,
     /// δ-LES closure (None: laminar, no closure pass).
     pub turbulence: Option<turbulence::Les>,
     /// Log-law wall function (None: the paper's no-slip walls, no wall-shear pass).
@@ -155,6 +158,14 @@ impl<const D: usize> Model<D> {
     /// with gravity and more than one phase).
     pub fn interface_hydrostatic(&self) -> bool {
         self.hydrostatic_interface
+            && self.phases.len() > 1
+            && self.gravity_m_s2.iter().any(|&g| g != 0.0)
+    }
+
+    /// Whether cross-phase neighbours are seen through the owner's phase's extrapolation
+    /// (only with gravity and more than one phase).
+    pub fn interface_extrapolated(&self) -> bool {
+        self.interface_extrapolation
             && self.phases.len() > 1
             && self.gravity_m_s2.iter().any(|&g| g != 0.0)
     }

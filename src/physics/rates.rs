@@ -11,7 +11,9 @@
 //! [`compute_rates_and_shift_sums`] is the same pass with the particle-shifting sums of
 //! [`super::shifting`] (∇C, the colour gradient, the own-phase kernel fraction, ∇u, ∇p)
 //! accumulated alongside (a const generic: the plain pass carries none of it). With several
-//! phases a wall neighbour's (p, ρ) is replaced by its per-phase state for the owner's phase.
+//! phases a wall neighbour's (p, ρ) is replaced by its per-phase state for the owner's phase,
+//! and with `physics.interface_extrapolation` so is a neighbour of another phase (its
+//! pressure continued through the owner's phase from the interface).
 //!
 //! [`compute_rates`] is the SIMD version (rows padded to [`LANES`], padding lanes point at i
 //! itself and contribute exactly zero); [`compute_rates_scalar`] is the reference with the
@@ -352,6 +354,11 @@ pub struct RateInputs<'a, const D: usize> {
     /// Per-phase wall states by particle index (empty for a single phase): a wall neighbour
     /// shows the owner's phase its own extrapolation (see [`crate::boundaries::walls`]).
     pub wall_by_phase: &'a [WallPhaseState],
+    /// Per-phase states of fluid particles by particle index (empty unless
+    /// `physics.interface_extrapolation`): a neighbour of another phase shows the owner's
+    /// phase its pressure continued from the interface (see
+    /// [`crate::boundaries::walls::interface_states`]).
+    pub interface_by_phase: &'a [WallPhaseState],
     /// Turbulent density diffusivity ν_δ by particle index [m²/s] (empty without a
     /// turbulence closure): the owner's diffusion coefficient is max(2δ h c, 2ν_δ,i).
     pub turbulent_diffusivity: &'a [f32],
@@ -365,6 +372,8 @@ impl<const D: usize> RateInputs<'_, D> {
             if let Some(s) = self.wall_by_phase.get(j) {
                 return s[phase as usize];
             }
+        } else if let Some(s) = self.interface_by_phase.get(j) {
+            return s[phase as usize];
         }
         [rec.head[P], rec.head[RHO]]
     }
@@ -430,7 +439,9 @@ impl<const D: usize> RateInputs<'_, D> {
         for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
             let dx = gather_deltas(self.periodicity, p, &xi, js);
             let mut rec = gather_records(self.records, js);
-            if !self.wall_by_phase.is_empty() && rec.mu.simd_lt(Lane::ZERO).any() {
+            if !self.interface_by_phase.is_empty()
+                || (!self.wall_by_phase.is_empty() && rec.mu.simd_lt(Lane::ZERO).any())
+            {
                 let (mut pj, mut rhoj) = (rec.p.to_array(), rec.rho.to_array());
                 for l in 0..LANES {
                     let j = js[l] as usize;
