@@ -128,7 +128,7 @@ fn lock_step_window(bencher: Bencher, points: u32) {
     std::thread::spawn(move || partner(partner_service, points as usize));
     let config = config(&service, points);
     let link = Iox2Link::create(&service, config.sync, points, true).expect("solver services");
-    let mut coupler = Coupler::start(config, Box::new(link)).expect("handshake");
+    let mut coupler = Coupler::start(config, Box::new(link), 0).expect("handshake");
     let profile = outflow(points as usize);
     let mass = [0.0, 0.0];
     coupler

@@ -314,10 +314,20 @@ fn restart_checkpoint(
     overrides: &[String],
     case: &case::ResolvedCase,
 ) -> Result<pipesph::io::checkpoint::Checkpoint, String> {
-    if case.coupling.is_some() {
-        return Err("restarting a coupled run is not supported yet".into());
-    }
-    let checkpoint = pipesph::io::checkpoint::read(path).map_err(|e| e.to_string())?;
+    // A coupled run goes on where a window starts: the new partner resumes there
+    // (`first_window` of the Welcome). A checkpoint inside a window (one written at SIGTERM)
+    // is passed over for the newest one on a window boundary.
+    let on_window_boundary = |c: &pipesph::io::checkpoint::Checkpoint| match &case.coupling {
+        Some(coupling) if coupling.window_starting_at(c.clock.time_s).is_none() => Err(format!(
+            "t = {} s is inside a coupling window (coupling.window_s = {} s): a coupled run \
+             restarts only where a window starts (set time.output_interval_s to a multiple \
+             of the window)",
+            c.clock.time_s, coupling.window_s
+        )),
+        _ => Ok(()),
+    };
+    let checkpoint =
+        pipesph::io::checkpoint::read_where(path, on_window_boundary).map_err(|e| e.to_string())?;
     let mut same_end = overrides.to_vec();
     same_end.push(format!("time.end_s={:?}", checkpoint.end_s));
     let as_checkpointed = load(case_path, &same_end).map_err(|e| e.to_string())?;
@@ -401,6 +411,10 @@ fn main() -> ExitCode {
             };
             if threads == Some(0) {
                 eprintln!("error: --threads must be at least 1");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            if restart.is_some() && replay.is_some() {
+                eprintln!("error: --restart and --replay: a replay runs from the start");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
             let restart =

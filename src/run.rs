@@ -551,17 +551,22 @@ struct RunRecord {
     masses_start_kg: Option<Vec<f64>>,
     /// The open-boundary monitor's sums.
     open_monitor: Option<open_channel::OpenMonitorState>,
-    /// Rows of the series' open-boundary table (uncoupled runs).
+    /// Rows of the series' open-boundary table (the first one).
     series_rows: Option<usize>,
+    /// Rows of the series' coupling tables (after the first one) at the start of the window
+    /// the checkpoint is in: where a restart goes on (coupled runs).
+    coupling_rows: Option<Vec<usize>>,
 }
 
 impl RunRecord {
+    /// `series_rows`: the rows of each table of the series to keep on a restart (the first
+    /// table's alone for an uncoupled run).
     fn to_checkpoint(
         samples: &[ValidationSample],
         profiles: &[(f64, Vec<(f64, f64)>)],
         masses_start_kg: &[f64],
         open_monitor: Option<&OpenMonitor>,
-        series_rows: Option<usize>,
+        series_rows: Option<&[usize]>,
     ) -> Option<serde_json::Value> {
         serde_json::to_value(RunRecord {
             samples: samples
@@ -571,9 +576,18 @@ impl RunRecord {
             profiles: profiles.to_vec(),
             masses_start_kg: Some(masses_start_kg.to_vec()),
             open_monitor: open_monitor.map(OpenMonitor::state),
-            series_rows,
+            series_rows: series_rows.and_then(|r| r.first().copied()),
+            coupling_rows: series_rows.filter(|r| r.len() > 1).map(|r| r[1..].to_vec()),
         })
         .ok()
+    }
+
+    /// The rows of each series table a restart keeps (see [`to_checkpoint`](Self::to_checkpoint)).
+    fn kept_series_rows(&self) -> Option<Vec<usize>> {
+        let first = self.series_rows?;
+        let mut rows = vec![first];
+        rows.extend(self.coupling_rows.iter().flatten());
+        Some(rows)
     }
 
     /// The record a checkpoint carries, if it has a readable one. JSON has no NaN or infinity:
@@ -635,33 +649,35 @@ fn series_source(dir: &Path, origin: Option<&Path>, rows: usize) -> Option<PathB
 /// A column every open-boundary series has (one value per step).
 const OPEN_SERIES_PROBE: &str = "open_boundary/dt_s";
 
-/// Copies the first `rows` rows of the open-boundary table of the series `from` into `to` (a
-/// restart: the rows after the checkpoint are computed again).
-fn copy_series_rows(from: &Path, to: &mut SeriesWriter, rows: usize) -> Result<(), RunError> {
+/// Copies the first `rows[t]` rows of each table t of the series `from` into `to` (a restart:
+/// the rows after the checkpoint are computed again).
+fn copy_series_rows(from: &Path, to: &mut SeriesWriter, rows: &[usize]) -> Result<(), RunError> {
     let old = crate::io::series::SeriesReader::open(from)?;
-    let mut columns = Vec::with_capacity(to.columns().len());
-    for c in to.columns() {
-        let values = old.column(&c.path)?.unwrap_or_default();
-        if values.len() < rows {
-            return Err(RunError::Io {
-                path: from.to_path_buf(),
-                source: std::io::Error::other(format!(
-                    "{} holds {} rows, the checkpoint counts {rows}",
-                    c.path,
-                    values.len()
-                )),
-            });
+    for (table, &rows) in rows.iter().enumerate() {
+        let mut columns = Vec::new();
+        for c in to.table_columns(table) {
+            let values = old.column(&c.path)?.unwrap_or_default();
+            if values.len() < rows {
+                return Err(RunError::Io {
+                    path: from.to_path_buf(),
+                    source: std::io::Error::other(format!(
+                        "{} holds {} rows, the checkpoint counts {rows}",
+                        c.path,
+                        values.len()
+                    )),
+                });
+            }
+            columns.push(values);
         }
-        columns.push(values);
-    }
-    let mut row = vec![0.0; columns.len()];
-    for r in 0..rows {
-        for (value, column) in row.iter_mut().zip(&columns) {
-            *value = column[r];
-        }
-        to.push(&row)?;
-        if to.rows().is_multiple_of(SERIES_FLUSH_ROWS) {
-            to.flush()?;
+        let mut row = vec![0.0; columns.len()];
+        for r in 0..rows {
+            for (value, column) in row.iter_mut().zip(&columns) {
+                *value = column[r];
+            }
+            to.push_to(table, &row)?;
+            if (r + 1).is_multiple_of(SERIES_FLUSH_ROWS) {
+                to.flush()?;
+            }
         }
     }
     to.flush()?;
@@ -690,7 +706,7 @@ fn run_dim<const D: usize>(
     };
     let case_toml = report::resolved_case_toml(case);
     let mut record = RunRecord::default();
-    let mut restored_series: Option<(PathBuf, usize)> = None;
+    let mut restored_series: Option<(PathBuf, Vec<usize>)> = None;
     if let Some(c) = &options.restart {
         solver.restore(c)?;
         output.entries = snapshots_until(dir, solver.time_s);
@@ -702,14 +718,14 @@ fn run_dim<const D: usize>(
         if series.exists() {
             std::fs::rename(&series, &kept).map_err(io_error(&kept))?;
         }
-        if let Some(rows) = carried.as_ref().and_then(|r| r.series_rows) {
+        if let Some(rows) = carried.as_ref().and_then(RunRecord::kept_series_rows) {
             // The checkpoint's own run directory (`RUN/checkpoints/FILE`) may be another one.
             let origin = c.path.parent().and_then(Path::parent);
-            restored_series = series_source(dir, origin, rows).map(|from| (from, rows));
+            restored_series = series_source(dir, origin, rows[0]).map(|from| (from, rows));
             if restored_series.is_none() {
                 eprintln!(
-                    "pipesph: warning: no series file holds the {rows} rows up to the \
-                     checkpoint; series.h5 starts at the restart"
+                    "pipesph: warning: no series file holds the rows up to the checkpoint; \
+                     series.h5 starts at the restart"
                 );
             }
         }
@@ -743,11 +759,19 @@ fn run_dim<const D: usize>(
     }
 
     let mut coupling_error: Option<crate::coupling::CouplingError> = None;
-    let mut coupler = match case
-        .coupling
-        .as_ref()
-        .map(|c| start_coupling(c, &mut solver, options.replay.as_deref()))
-    {
+    let mut coupler = match case.coupling.as_ref().map(|c| {
+        // A restart goes on at the window that starts at the checkpoint.
+        let first_window = match options.restart {
+            None => Some(0),
+            Some(_) => c.window_starting_at(solver.time_s),
+        };
+        first_window
+            .ok_or(crate::coupling::CouplingError::RestartInsideWindow {
+                time_s: solver.time_s,
+                window_s: c.window_s,
+            })
+            .and_then(|k| start_coupling(c, &mut solver, options.replay.as_deref(), k))
+    }) {
         Some(Ok(c)) => Some(c),
         Some(Err(e)) => {
             coupling_error = Some(e);
@@ -783,11 +807,8 @@ fn run_dim<const D: usize>(
                 &attrs,
                 tables,
             )?;
-            if let (Some(r), Some(c)) = (recorder.as_mut(), coupler.as_mut()) {
-                r.write(&mut w, c.take_record())?;
-            }
             if let Some((from, rows)) = &restored_series {
-                copy_series_rows(from, &mut w, *rows)?;
+                copy_series_rows(from, &mut w, rows)?;
                 // Set aside in this directory and now copied: no longer needed.
                 for set_aside in [
                     from,
@@ -797,6 +818,10 @@ fn run_dim<const D: usize>(
                         let _ = std::fs::remove_file(set_aside);
                     }
                 }
+            }
+            // The handshake and first messages of this run follow the kept rows.
+            if let (Some(r), Some(c)) = (recorder.as_mut(), coupler.as_mut()) {
+                r.write(&mut w, c.take_record())?;
             }
             Some(w)
         }
@@ -814,6 +839,8 @@ fn run_dim<const D: usize>(
     );
     let loop_start = Instant::now();
     let mut particle_steps = 0.0f64;
+    // Rows of each series table at the start of the current coupling window.
+    let mut window_start_rows: Option<Vec<usize>> = restored_series.map(|(_, rows)| rows);
     let mut failure = None;
     let mut error: Option<RunError> = None;
     let mut interrupted = None;
@@ -850,7 +877,17 @@ fn run_dim<const D: usize>(
         }
         if let Some(c) = coupler.as_mut() {
             if solver.time_s >= window_end {
-                if let Err(e) = next_window(c, &mut solver) {
+                // The record up to the window's outflow is what a restart from this window
+                // boundary keeps; the next window's inflow is taken again then.
+                let ended = end_window(c, &mut solver);
+                if let (Some(r), Some(w)) = (recorder.as_mut(), series.as_mut()) {
+                    if let Err(e) = r.write(w, c.take_record()) {
+                        error = Some(e.into());
+                        break;
+                    }
+                    window_start_rows = Some((0..w.tables()).map(|t| w.rows_in(t)).collect());
+                }
+                if let Err(e) = ended.and_then(|()| next_inflow(c, &mut solver)) {
                     coupling_error = Some(e);
                 }
                 if let (Some(r), Some(w)) = (recorder.as_mut(), series.as_mut()) {
@@ -917,10 +954,7 @@ fn run_dim<const D: usize>(
                 &profiles,
                 &masses_start,
                 open_monitor.as_ref(),
-                series
-                    .as_ref()
-                    .filter(|_| recorder.is_none())
-                    .map(SeriesWriter::rows),
+                kept_rows(&series, &recorder, &window_start_rows).as_deref(),
             );
             if let Err(e) = crate::io::checkpoint::write(dir, &checkpoint) {
                 error = Some(e.into());
@@ -933,7 +967,8 @@ fn run_dim<const D: usize>(
     let loop_time = loop_start.elapsed().as_secs_f64();
     progress.finish();
     if let Some(c) = coupler.as_mut() {
-        if coupling_error.is_some() {
+        // Interrupted too: the partner learns at once that the solver stops (it may restart).
+        if coupling_error.is_some() || interrupted.is_some() {
             c.abort(solver.time_s);
         }
         let _ = c.heartbeat(solver.time_s, true);
@@ -943,10 +978,7 @@ fn run_dim<const D: usize>(
             }
         }
     }
-    let series_rows = series
-        .as_ref()
-        .filter(|_| recorder.is_none())
-        .map(SeriesWriter::rows);
+    let series_rows = kept_rows(&series, &recorder, &window_start_rows);
     if let Some(Err(e)) = series.take().map(|mut w| w.flush()) {
         error.get_or_insert(e.into());
     }
@@ -954,14 +986,17 @@ fn run_dim<const D: usize>(
     if (failure.is_some() || coupling_error.is_some() || interrupted.is_some()) && error.is_none() {
         error = output.snapshot(&solver).err();
     }
-    if interrupted.is_some() && error.is_none() {
+    // A partner lost or aborting stops a coupled run where it waits for a window's inflow,
+    // at a window boundary: its checkpoint there is where a restart goes on (protocol 6.6).
+    let coupling_stopped = coupling_error.is_some() && coupler.is_some();
+    if (interrupted.is_some() || coupling_stopped) && error.is_none() {
         let mut checkpoint = solver.checkpoint(case_toml.clone(), end);
         checkpoint.run_record = RunRecord::to_checkpoint(
             &samples,
             &profiles,
             &masses_start,
             open_monitor.as_ref(),
-            series_rows,
+            series_rows.as_deref(),
         );
         error = crate::io::checkpoint::write(dir, &checkpoint)
             .err()
@@ -1158,6 +1193,7 @@ fn start_coupling<const D: usize>(
     config: &crate::coupling::CouplingConfig,
     solver: &mut Solver<D>,
     replay: Option<&crate::coupling::record::Record>,
+    first_window: u64,
 ) -> Result<crate::coupling::Coupler, crate::coupling::CouplingError> {
     let link: Box<dyn crate::coupling::Link> = match replay {
         Some(record) => {
@@ -1181,7 +1217,7 @@ fn start_coupling<const D: usize>(
             )?)
         }
     };
-    let mut coupler = crate::coupling::Coupler::start(config.clone(), link)?;
+    let mut coupler = crate::coupling::Coupler::start(config.clone(), link, first_window)?;
     eprintln!(
         "pipesph: coupling: partner {:?} accepted",
         coupler.stats.partner
@@ -1197,8 +1233,21 @@ fn start_coupling<const D: usize>(
     Ok(coupler)
 }
 
-/// At a window end: publishes the outflow and takes the next window's inflow.
-fn next_window<const D: usize>(
+/// The rows of each series table a checkpoint keeps for a restart: the open-boundary table's
+/// rows (uncoupled), or every table's at the start of the current window (coupled).
+fn kept_rows(
+    series: &Option<SeriesWriter>,
+    recorder: &Option<crate::coupling::record::Recorder>,
+    window_start_rows: &Option<Vec<usize>>,
+) -> Option<Vec<usize>> {
+    match recorder {
+        Some(_) => window_start_rows.clone(),
+        None => series.as_ref().map(|w| vec![w.rows()]),
+    }
+}
+
+/// At a window end: publishes the window's outflow.
+fn end_window<const D: usize>(
     coupler: &mut crate::coupling::Coupler,
     solver: &mut Solver<D>,
 ) -> Result<(), crate::coupling::CouplingError> {
@@ -1210,7 +1259,17 @@ fn next_window<const D: usize>(
         solver.step,
         &open.outflow,
         &open.totals.mass_outlet_kg,
-    )?;
+    )
+}
+
+/// After a window end: takes the next window's inflow.
+fn next_inflow<const D: usize>(
+    coupler: &mut crate::coupling::Coupler,
+    solver: &mut Solver<D>,
+) -> Result<(), crate::coupling::CouplingError> {
+    let Some(open) = solver.open.as_mut() else {
+        return Ok(());
+    };
     if solver.time_s < coupler.config.t_end_s {
         if let Some(inflow) = coupler.inflow_for_window(solver.time_s)? {
             open.boundary.coupled = Some(inflow);

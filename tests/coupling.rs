@@ -42,6 +42,13 @@ fn service(tag: &str) -> String {
 }
 
 fn start_solver(out: &Path, service: &str, extra: &[&str]) -> Child {
+    solver_command(out, service, extra)
+        .spawn()
+        .expect("start pipesph")
+}
+
+/// `pipesph run` of the coupled case into `out` on `service`, with the overrides `extra`.
+fn solver_command(out: &Path, service: &str, extra: &[&str]) -> Command {
     let mut args: Vec<String> = vec![
         "run".into(),
         repo().join(CASE).display().to_string(),
@@ -57,12 +64,12 @@ fn start_solver(out: &Path, service: &str, extra: &[&str]) -> Child {
         args.push("--set".into());
         args.push((*e).into());
     }
-    Command::new(env!("CARGO_BIN_EXE_pipesph"))
+    let mut command = Command::new(env!("CARGO_BIN_EXE_pipesph"));
+    command
         .args(&args)
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start pipesph")
+        .stderr(Stdio::piped());
+    command
 }
 
 /// The options both example partners take: the case's service, phases, window, end time and
@@ -386,6 +393,136 @@ fn free_running_holds_the_newest_message_and_replays_exactly_from_the_record() {
     assert_eq!(inflow_velocities(&again), snaps);
 }
 
+/// The windows a partner printed ("window K ..."), in order.
+fn partner_windows(stdout: &str) -> Vec<u64> {
+    stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("window ")?.split(' ').next()?.parse().ok())
+        .collect()
+}
+
+#[test]
+fn a_coupled_run_stopped_by_sigterm_restarts_at_a_window_with_a_new_partner_bit_identical() {
+    let end_s = 0.5;
+    let sets = ["time.end_s=0.5", "time.output_interval_s=0.1"];
+    // Uninterrupted, in lock-step with the partner.
+    let whole = unique_dir("coupling", "restart_whole");
+    let name = service("rs_whole");
+    let partner = start_partner(&name, end_s, &[]);
+    let solver = finish(start_solver(&whole, &name, &sets), "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "partner: {}", partner.stderr);
+
+    // SIGTERM once the checkpoints at 0.1 and 0.2 s (ends of windows 1 and 3) are written: a
+    // final checkpoint inside a window, ABORT to the partner, exit 143.
+    let cut = unique_dir("coupling", "restart_cut");
+    let name = service("rs_cut");
+    let partner = start_partner(&name, end_s, &[]);
+    let solver = start_solver(&cut, &name, &sets);
+    let checkpoints = |dir: &Path| -> usize {
+        std::fs::read_dir(dir.join("checkpoints"))
+            .map(|d| d.filter(|e| e.is_ok()).count())
+            .unwrap_or(0)
+    };
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while checkpoints(&cut) < 2 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let sent = Command::new("kill")
+        .args(["-TERM", &solver.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let solver = finish(solver, "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(143), "solver: {}", solver.stderr);
+    assert_eq!(summary(&cut)["status"], "interrupted");
+    assert!(
+        partner.stderr.contains("the solver aborted"),
+        "the partner is told: {}",
+        partner.stderr
+    );
+    let stopped_s = summary(&cut)["simulated_time_s"].as_f64().unwrap();
+    assert!(stopped_s < end_s, "stopped at {stopped_s} s");
+
+    // The final checkpoint, inside a window, is refused by name; so is a restart of a replay.
+    let mut files: Vec<PathBuf> = std::fs::read_dir(cut.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let inside = files.last().unwrap().to_str().unwrap().to_owned();
+    let case = repo().join(CASE);
+    let mut args = vec!["run", case.to_str().unwrap(), "--restart", &inside];
+    let service_set = format!("coupling.service=\"{name}\"");
+    for set in sets.iter().chain([&service_set.as_str()]) {
+        args.extend(["--set", set]);
+    }
+    // (Unless the signal came just at a window's end, which it practically never does.)
+    let windows_done = stopped_s / 0.05;
+    if (windows_done - windows_done.round()).abs() > 1e-6 {
+        pipesph(&args).expect_code(2).expect_error(&[
+            "--restart",
+            "inside a coupling window",
+            "multiple of the window",
+        ]);
+    }
+    args.extend(["--replay", cut.to_str().unwrap()]);
+    pipesph(&args)
+        .expect_code(2)
+        .expect_error(&["--restart and --replay"]);
+
+    // A new partner; the solver goes on from the newest checkpoint on a window boundary and
+    // says so in the Welcome (first_window).
+    let partner = start_partner(&name, end_s, &[]);
+    let mut command = solver_command(&cut, &name, &sets);
+    command.args(["--restart", cut.to_str().unwrap()]);
+    let solver = finish(command.spawn().expect("restart"), "restarted solver");
+    let partner = finish(partner, "new partner");
+    assert_eq!(solver.code, Some(0), "restart: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "new partner: {}", partner.stderr);
+    let windows = partner_windows(&partner.stdout);
+    let first = *windows.first().expect("the new partner's windows");
+    assert!(
+        (2..10).contains(&first),
+        "resumed at window {first}: {}",
+        partner.stdout
+    );
+    assert_eq!(windows, (first..10).collect::<Vec<u64>>());
+    let restart_s = first as f64 * 0.05;
+    assert!(restart_s <= stopped_s + 1e-12, "{restart_s} vs {stopped_s}");
+    let c = &summary(&cut)["coupling"];
+    assert_eq!(
+        c["inflow_accepted"],
+        1 + 10 - first,
+        "INITIAL and the rest: {c}"
+    );
+    assert_eq!(c["inflow_rejected"], 0);
+
+    // Every particle bit-identical at the end.
+    let a = pipesph::io::checkpoint::read(&whole).unwrap();
+    let b = pipesph::io::checkpoint::read(&cut).unwrap();
+    assert_eq!(a.clock, b.clock, "clock");
+    assert_eq!(a.open, b.open, "open-boundary counters");
+    assert_eq!(a.columns.len(), b.columns.len());
+    for (x, y) in a.columns.iter().zip(&b.columns) {
+        assert!(x == y, "column {} differs after the restart", x.name);
+    }
+
+    // The record covers the whole run: a replay of it from t = 0 takes the restart's INITIAL
+    // message as window `first`'s start value and reproduces every outflow message bit for bit.
+    let replayed = unique_dir("coupling", "restart_replay");
+    replay(&cut.join("series.h5"), &replayed, &sets);
+    let r = &summary(&replayed)["coupling"]["replay"];
+    assert_eq!(r["outflow_compared"], 11, "INITIAL and 10 windows: {r}");
+    assert_eq!(r["outflow_identical"], 11, "{r}");
+    let c = pipesph::io::checkpoint::read(&replayed).unwrap();
+    for (x, y) in a.columns.iter().zip(&c.columns) {
+        assert!(x == y, "column {} differs in the replay", x.name);
+    }
+}
+
 #[test]
 fn a_killed_partner_is_detected_within_the_window_timeout_and_the_run_aborts() {
     let out = unique_dir("coupling", "kill");
@@ -430,6 +567,12 @@ fn a_killed_partner_is_detected_within_the_window_timeout_and_the_run_aborts() {
         .map(|e| read_snapshot(&e.unwrap().path()).unwrap().time_s)
         .collect();
     assert!(snaps.contains(&t), "final snapshot at {t}: {snaps:?}");
+    // And a checkpoint there, on the boundary of the window it waited for: where a restart
+    // with a new partner goes on.
+    let last = pipesph::io::checkpoint::read(&out).unwrap();
+    assert_eq!(last.clock.time_s, t);
+    let windows = t / 0.05;
+    assert!((windows - windows.round()).abs() < 1e-9, "t = {t} s");
 }
 
 #[test]

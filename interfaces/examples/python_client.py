@@ -162,9 +162,11 @@ def main():
             raise SystemExit(f"python_client: no outflow for window {k}")
         return profile, bulk
 
-    publish(0, pc.FLAG_INITIAL, t(0), t(0))
+    # A restarted solver resumes at first_window (0 for a new run): start there.
+    first = welcome.first_window
+    publish(first, pc.FLAG_INITIAL, t(first), t(first))
     wait_for_ack()
-    for k in range(windows):
+    for k in range(first, windows):
         publish(k, pc.FLAG_FINAL if k == windows - 1 else 0, t(k), t(k + 1))
         wait_for_ack()
         (t_end, flags, points), bulk = outflow(k)

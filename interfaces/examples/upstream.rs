@@ -177,9 +177,11 @@ fn run() -> Result<(), Error> {
     let partner = Partner::connect(&o.case, "upstream", &hello, o.points.max(64), timeout)?;
     let welcome = *partner.welcome();
     eprintln!(
-        "upstream: accepted, window {} s, {} to {} s",
-        welcome.window_dt_s, welcome.t_start_s, welcome.t_end_s
+        "upstream: accepted, window {} s, {} to {} s, from window {}",
+        welcome.window_dt_s, welcome.t_start_s, welcome.t_end_s, welcome.first_window
     );
+    // A restarted solver resumes at `first_window` (0 for a new run): start there.
+    let first = welcome.first_window;
     let windows =
         ((welcome.t_end_s - welcome.t_start_s) / welcome.window_dt_s - 1e-6).ceil() as u64;
     let t = |k: u64| (welcome.t_start_s + k as f64 * welcome.window_dt_s).min(welcome.t_end_s);
@@ -193,8 +195,8 @@ fn run() -> Result<(), Error> {
         }
     };
     if let Some(kind_of_bad) = &o.malformed {
-        let mut points = profile(&o, t(1));
-        let mut header = MsgHeaderV1::new(kind::PROFILE, 0, t(0), t(0));
+        let mut points = profile(&o, t(first + 1));
+        let mut header = MsgHeaderV1::new(kind::PROFILE, first, t(first), t(first));
         header.flags = flag::INITIAL;
         match kind_of_bad.as_str() {
             "nan" => points[3].vel_m_s[0] = f32::NAN,
@@ -210,13 +212,13 @@ fn run() -> Result<(), Error> {
         }
         send(header, &points)?;
     }
-    // INITIAL data at t_0, then window k valid at t_{k+1}; wait for outlet window k.
-    let initial = profile(&o, t(0));
-    let mut header = MsgHeaderV1::new(kind::PROFILE, 0, t(0), t(0));
+    // INITIAL data at t_first, then window k valid at t_{k+1}; wait for outlet window k.
+    let initial = profile(&o, t(first));
+    let mut header = MsgHeaderV1::new(kind::PROFILE, first, t(first), t(first));
     header.flags = flag::INITIAL;
     header.n_points = initial.len() as u32;
     send(header, &initial)?;
-    for k in 0..windows {
+    for k in first..windows {
         if o.stop_after.is_some_and(|n| k >= n) {
             eprintln!("upstream: stopping after {k} windows (--stop-after)");
             std::thread::sleep(Duration::from_secs_f64(o.timeout_s));

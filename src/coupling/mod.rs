@@ -125,7 +125,22 @@ impl CouplingConfig {
 
     /// End time of window `k` [s] (the run's end for the last one).
     fn window_end_s(&self, k: u64) -> f64 {
-        (self.t_start_s + (k + 1) as f64 * self.window_s).min(self.t_end_s)
+        self.window_start_s(k + 1).min(self.t_end_s)
+    }
+
+    /// Start time of window `k` [s]: t_k = t_start + k Δt_window.
+    pub fn window_start_s(&self, k: u64) -> f64 {
+        self.t_start_s + k as f64 * self.window_s
+    }
+
+    /// The window that starts at `time_s`, if `time_s` is a window boundary before the end
+    /// (within [`WINDOW_TIME_TOLERANCE`](pipesph_interfaces::WINDOW_TIME_TOLERANCE) of a window):
+    /// where a coupled run can restart.
+    pub fn window_starting_at(&self, time_s: f64) -> Option<u64> {
+        let windows = (time_s - self.t_start_s) / self.window_s;
+        let k = windows.round();
+        let on_boundary = (windows - k).abs() <= pipesph_interfaces::WINDOW_TIME_TOLERANCE;
+        (on_boundary && k >= 0.0 && (k as u64) < self.windows()).then_some(k as u64)
     }
 
     /// Number of windows of the run.
@@ -169,6 +184,17 @@ pub enum CouplingError {
     PartnerAborted {
         /// The window of the ABORT message.
         window: u64,
+    },
+    /// A coupled run restarts only where a window starts.
+    #[error(
+        "a coupled run restarts only at the start of a coupling window: t = {time_s} s is not \
+         a multiple of coupling.window_s = {window_s} s before the end"
+    )]
+    RestartInsideWindow {
+        /// The checkpoint's time [s].
+        time_s: f64,
+        /// The window length [s].
+        window_s: f64,
     },
 }
 
@@ -216,6 +242,12 @@ pub trait Link {
     fn partner_alive(&mut self) -> bool;
     /// The solver starts to compute `window` (a replay hands out what was taken in it).
     fn enter_window(&mut self, _window: u64) {}
+    /// Whether the run this link replays restarted at `window`: its record holds an accepted
+    /// `INITIAL` message of that window, the start value of its interpolation. A live transport
+    /// always says `false`.
+    fn restarted_at(&self, _window: u64) -> bool {
+        false
+    }
     /// Whether waiting is pointless: nothing more will arrive for the current window (a
     /// replay whose record is used up for it). A live transport always says `false`.
     fn nothing_due(&self) -> bool {
@@ -296,7 +328,14 @@ fn now_ns() -> u64 {
 
 impl Coupler {
     /// Waits for the partner's handshake on `link`, answers it, and takes the first inflow.
-    pub fn start(config: CouplingConfig, mut link: Box<dyn Link>) -> Result<Self, CouplingError> {
+    ///
+    /// `first_window` is 0 for a new run; a run restarted from a checkpoint at the start of
+    /// window k passes k, which the Welcome tells the partner (interfaces README 6.7).
+    pub fn start(
+        config: CouplingConfig,
+        mut link: Box<dyn Link>,
+        first_window: u64,
+    ) -> Result<Self, CouplingError> {
         let names: Vec<String> = config.phases.iter().map(|p| p.0.clone()).collect();
         let phase_specs: Vec<validate::PhaseSpec> = config
             .phases
@@ -338,7 +377,7 @@ impl Coupler {
                 }
                 Ok(()) => {
                     *rejection.borrow_mut() = None;
-                    welcome(&config, hello)
+                    welcome(&config, hello, first_window)
                 }
             }
         };
@@ -388,7 +427,7 @@ impl Coupler {
             config,
             link,
             welcome,
-            window: 0,
+            window: first_window,
             last_frame: None,
             expect_initial: provides,
             last_accepted: None,
@@ -433,7 +472,7 @@ impl Coupler {
             return Ok(None);
         }
         self.link.enter_window(self.window);
-        if self.expect_initial {
+        if self.expect_initial || self.link.restarted_at(self.window) {
             // Free-running, the first message may already have replaced the INITIAL one in the
             // inlet's buffer of one: any valid message starts the run.
             let rule = if self.config.sync == sync_mode::FREE_RUNNING {
@@ -680,13 +719,13 @@ impl Coupler {
     }
 
     /// Publishes the outflow at the start of the run, flagged `INITIAL` (call once, after
-    /// [`start`](Self::start), with the outflow threshold's state at t_start).
+    /// [`start`](Self::start), with the outflow threshold's state at the first window's start).
     pub fn initial_outflow(
         &mut self,
         profile: &crate::boundaries::open::OutflowProfile,
         outlet_mass_kg: &[f64],
     ) -> Result<(), CouplingError> {
-        let t0 = self.config.t_start_s;
+        let t0 = self.config.window_start_s(self.window);
         self.outlet_mass_start_kg = outlet_mass_kg.to_vec();
         self.publish(flag::INITIAL, t0, t0, profile, outlet_mass_kg)
     }
@@ -703,7 +742,7 @@ impl Coupler {
         outlet_mass_kg: &[f64],
     ) -> Result<(), CouplingError> {
         let k = self.window;
-        let t0 = self.config.t_start_s + k as f64 * self.config.window_s;
+        let t0 = self.config.window_start_s(k);
         let held = self.done && self.config.partner_provides_inflow() && !self.stats.partner_final;
         let mut flags = 0;
         if k + 1 >= self.config.windows() {
@@ -826,8 +865,8 @@ impl Coupler {
     }
 }
 
-/// The Welcome that accepts `hello` for this case.
-fn welcome(c: &CouplingConfig, hello: &HelloV1) -> WelcomeV1 {
+/// The Welcome that accepts `hello` for this case, the partner starting at `first_window`.
+fn welcome(c: &CouplingConfig, hello: &HelloV1, first_window: u64) -> WelcomeV1 {
     let pick = |asked: f64, default: f64| if asked > 0.0 { asked } else { default };
     let mut w = WelcomeV1 {
         accepted: 1,
@@ -837,7 +876,7 @@ fn welcome(c: &CouplingConfig, hello: &HelloV1) -> WelcomeV1 {
         sync_mode: c.sync,
         peer_loss: c.on_partner_loss.code(),
         profile_model: profile_model::STRATIFIED,
-        first_window: 0,
+        first_window,
         window_dt_s: c.window_s,
         t_start_s: c.t_start_s,
         t_end_s: c.t_end_s,

@@ -36,11 +36,20 @@
 //! partner counts as lost, as it was in the recorded run. Each outflow message the replay
 //! publishes is compared with the recorded one; `summary.json` `coupling.replay` reports how
 //! many matched bit for bit and the largest differences.
+//!
+//! # A restarted run's record
+//!
+//! A coupled run restarted at the start of window k keeps the record up to the end of window
+//! k − 1 (the rows the checkpoint counts) and appends its own: the new partner's `INITIAL`
+//! message of window k, the solver's `INITIAL` outflow at t_k, then the windows. A replay from
+//! the start takes that `INITIAL` inflow as window k's start value, as the restarted run did
+//! ([`Link::restarted_at`]), and skips the `INITIAL` outflow in its comparison.
 
 use super::{CouplingError, InflowMessage, Link};
 use crate::io::series::{SeriesColumn, SeriesError, SeriesReader, SeriesWriter};
 use pipesph_interfaces::{
-    BulkStateV1, HelloV1, MsgHeaderV1, Payload, ProfilePointV1, StatusV1, WelcomeV1,
+    flag, rejection_code, BulkStateV1, HelloV1, MsgHeaderV1, Payload, ProfilePointV1, StatusV1,
+    WelcomeV1,
 };
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -486,6 +495,8 @@ pub struct ReplayLink {
     record: Record,
     /// Next inflow message to hand out.
     next: usize,
+    /// Next recorded outflow message to compare with.
+    next_outflow: usize,
     /// The window the solver computes.
     window: u64,
     answered: bool,
@@ -504,6 +515,7 @@ impl ReplayLink {
         Self {
             record,
             next: 0,
+            next_outflow: 0,
             window: 0,
             answered: false,
             report,
@@ -511,13 +523,22 @@ impl ReplayLink {
     }
 
     fn compare(&mut self, header: &MsgHeaderV1, points: &[ProfilePointV1], bulk: &BulkStateV1) {
-        let Some((h, p, b)) = self
+        // A run restarted at window k published an INITIAL outflow there that a replay from
+        // the start does not: skip it.
+        while self
             .record
             .outflow
-            .get(self.report.outflow_compared as usize)
-        else {
+            .get(self.next_outflow)
+            .is_some_and(|(h, _, _)| {
+                h.has(flag::INITIAL) && h.window > 0 && !header.has(flag::INITIAL)
+            })
+        {
+            self.next_outflow += 1;
+        }
+        let Some((h, p, b)) = self.record.outflow.get(self.next_outflow) else {
             return;
         };
+        self.next_outflow += 1;
         self.report.outflow_compared += 1;
         let r = &mut self.report;
         let grow = |max: &mut f64, a: f64, b: f64| {
@@ -634,6 +655,15 @@ impl Link for ReplayLink {
 
     fn partner_alive(&mut self) -> bool {
         !self.nothing_due()
+    }
+
+    fn restarted_at(&self, window: u64) -> bool {
+        window > 0
+            && self.record.inflow.iter().any(|(_, rejection, m)| {
+                *rejection == rejection_code::NONE
+                    && m.header.window == window
+                    && m.header.has(flag::INITIAL)
+            })
     }
 
     fn enter_window(&mut self, window: u64) {

@@ -321,13 +321,30 @@ fn list(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
 /// Reads a checkpoint: `path` is a checkpoint file, or a run directory (its latest valid
 /// checkpoint; a damaged newer one is skipped with a note on stderr).
 pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    read_where(path, |_| Ok(()))
+}
+
+/// As [`read`], with checkpoints that `usable` refuses (its reason) treated like damaged ones:
+/// a run directory gives its latest usable checkpoint, a file is refused.
+pub fn read_where(
+    path: &Path,
+    usable: impl Fn(&Checkpoint) -> Result<(), String>,
+) -> Result<Checkpoint, CheckpointError> {
     let io = |p: &Path| {
         let p = p.to_path_buf();
         move |source| CheckpointError::Io { path: p, source }
     };
+    let checked = |bytes: &[u8], file: &Path| {
+        let c = decode(bytes, file)?;
+        usable(&c).map_err(|message| CheckpointError::Format {
+            path: file.to_path_buf(),
+            message,
+        })?;
+        Ok(c)
+    };
     if !path.is_dir() {
         let bytes = std::fs::read(path).map_err(io(path))?;
-        return decode(&bytes, path);
+        return checked(&bytes, path);
     }
     let dir = path.join(DIR);
     let mut all = list(&dir).map_err(io(&dir))?;
@@ -335,7 +352,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     let mut last_error = None;
     for file in all.iter().rev() {
         let bytes = std::fs::read(file).map_err(io(file))?;
-        match decode(&bytes, file) {
+        match checked(&bytes, file) {
             Ok(c) => return Ok(c),
             Err(e) => {
                 eprintln!("pipesph: skipping {e}");

@@ -325,6 +325,15 @@ impl SeriesWriter {
         &self.columns[..self.tables[0].width]
     }
 
+    /// The columns of table `table`, in the order [`push_to`](Self::push_to) expects them.
+    ///
+    /// # Panics
+    /// If `table` is not the index of a table (a programming error).
+    pub fn table_columns(&self, table: usize) -> &[SeriesColumn] {
+        let t = &self.tables[table];
+        &self.columns[t.first..t.first + t.width]
+    }
+
     /// Buffers one row of the first table: one value per column, in column order. A memory
     /// copy, no I/O.
     ///
@@ -404,6 +413,11 @@ impl SeriesWriter {
     /// Rows of the first table pushed so far (flushed or still buffered).
     pub fn rows(&self) -> usize {
         self.tables[0].rows()
+    }
+
+    /// Number of tables.
+    pub fn tables(&self) -> usize {
+        self.tables.len()
     }
 
     /// Rows of table `table` pushed so far (flushed or still buffered).
