@@ -403,12 +403,24 @@ fn partner_windows(stdout: &str) -> Vec<u64> {
 
 #[test]
 fn a_coupled_run_stopped_by_sigterm_restarts_at_a_window_with_a_new_partner_bit_identical() {
+    restarts_bit_identical("rs", &|name, end_s| start_partner(name, end_s, &[]));
+}
+
+#[test]
+fn a_coupled_run_restarts_with_a_new_python_client_bit_identical() {
+    require_python_client();
+    restarts_bit_identical("py", &|name, end_s| start_python_client(name, end_s));
+}
+
+/// A lock-step run with `partner` to the end, against one SIGTERMed mid-window and restarted
+/// with a new partner: the same final state, and a record that replays it.
+fn restarts_bit_identical(tag: &str, start_partner: &dyn Fn(&str, f64) -> Child) {
     let end_s = 0.5;
     let sets = ["time.end_s=0.5", "time.output_interval_s=0.1"];
     // Uninterrupted, in lock-step with the partner.
     let whole = unique_dir("coupling", "restart_whole");
-    let name = service("rs_whole");
-    let partner = start_partner(&name, end_s, &[]);
+    let name = service(&format!("{tag}_whole"));
+    let partner = start_partner(&name, end_s);
     let solver = finish(start_solver(&whole, &name, &sets), "solver");
     let partner = finish(partner, "partner");
     assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
@@ -417,8 +429,8 @@ fn a_coupled_run_stopped_by_sigterm_restarts_at_a_window_with_a_new_partner_bit_
     // SIGTERM once the checkpoints at 0.1 and 0.2 s (ends of windows 1 and 3) are written: a
     // final checkpoint inside a window, ABORT to the partner, exit 143.
     let cut = unique_dir("coupling", "restart_cut");
-    let name = service("rs_cut");
-    let partner = start_partner(&name, end_s, &[]);
+    let name = service(&format!("{tag}_cut"));
+    let partner = start_partner(&name, end_s);
     let solver = start_solver(&cut, &name, &sets);
     let checkpoints = |dir: &Path| -> usize {
         std::fs::read_dir(dir.join("checkpoints"))
@@ -475,7 +487,7 @@ fn a_coupled_run_stopped_by_sigterm_restarts_at_a_window_with_a_new_partner_bit_
 
     // A new partner; the solver goes on from the newest checkpoint on a window boundary and
     // says so in the Welcome (first_window).
-    let partner = start_partner(&name, end_s, &[]);
+    let partner = start_partner(&name, end_s);
     let mut command = solver_command(&cut, &name, &sets);
     command.args(["--restart", cut.to_str().unwrap()]);
     let solver = finish(command.spawn().expect("restart"), "restarted solver");
@@ -714,16 +726,7 @@ fn bad_coupling_input_is_rejected_with_the_key() {
 
 #[test]
 fn the_python_client_prescribes_the_inflow_and_reads_the_outflow() {
-    // CI installs the PyPI packages (`.ci/run`); without them this fails, it does not skip.
-    let probe = Command::new("python3")
-        .args(["-c", "import iceoryx2, numpy"])
-        .output()
-        .expect("python3 is required for the Python client test");
-    assert!(
-        probe.status.success(),
-        "the Python client needs `python3 -m pip install iceoryx2==0.10.0 numpy`: {}",
-        String::from_utf8_lossy(&probe.stderr)
-    );
+    require_python_client();
     let out = unique_dir("coupling", "python");
     let name = service("py");
     let solver = start_solver(
@@ -731,14 +734,7 @@ fn the_python_client_prescribes_the_inflow_and_reads_the_outflow() {
         &name,
         &["time.end_s=0.5", "time.output_interval_s=0.25"],
     );
-    let client = Command::new("python3")
-        .arg(repo().join("interfaces/examples/python_client.py"))
-        .args(partner_args(&name, 0.5))
-        .args(["--u0-m-s", "0.01", "--u1-m-s", "0.015", "--step-s", "0.1"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the Python client");
+    let client = start_python_client(&name, 0.5);
     let solver = finish(solver, "solver");
     let client = finish(client, "client");
     assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
@@ -766,6 +762,32 @@ fn the_python_client_prescribes_the_inflow_and_reads_the_outflow() {
     for u in inflow {
         assert!((u - 0.015).abs() < 1e-7, "inflow u {u}");
     }
+}
+
+/// CI installs the PyPI packages (`.ci/run`); without them the Python tests fail, they do not
+/// skip.
+fn require_python_client() {
+    let probe = Command::new("python3")
+        .args(["-c", "import iceoryx2, numpy"])
+        .output()
+        .expect("python3 is required for the Python client test");
+    assert!(
+        probe.status.success(),
+        "the Python client needs `python3 -m pip install iceoryx2==0.10.0 numpy`: {}",
+        String::from_utf8_lossy(&probe.stderr)
+    );
+}
+
+/// The Python example client on `service`: 0.01 m/s, then 0.015 m/s from t = 0.1 s.
+fn start_python_client(service: &str, end_s: f64) -> Child {
+    Command::new("python3")
+        .arg(repo().join("interfaces/examples/python_client.py"))
+        .args(partner_args(service, end_s))
+        .args(["--u0-m-s", "0.01", "--u1-m-s", "0.015", "--step-s", "0.1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the Python client")
 }
 
 #[test]
