@@ -345,6 +345,7 @@ impl<const D: usize> Fixture<D> {
             wall_by_phase: &[],
             interface_by_phase: &[],
             turbulent_diffusivity: &[],
+            interface_distance_m: &[],
         }
     }
 

@@ -7,8 +7,8 @@
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
 use crate::case::schema::{
-    DiffusionSpec, EosSpec, InitialPressure, PressureGradientSpec, ShiftingKindSpec,
-    TurbulenceSpec, WallFunctionSpec,
+    DiffusionSpec, EosSpec, InitialPressure, InterfaceViscositySpec, PressureGradientSpec,
+    ShiftingKindSpec, TurbulenceSpec, WallFunctionSpec,
 };
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
@@ -19,6 +19,7 @@ use crate::physics::eos::{Eos, EosKind};
 use crate::physics::pressure::PressureGradient;
 use crate::physics::shifting::{Shifting, ShiftingKind};
 use crate::physics::turbulence::Les;
+use crate::physics::viscosity::InterfaceViscosity;
 use crate::physics::wall_function::{Spalding, WallFace, WallFunction, MIN_WALL_DISTANCE_OVER_DX};
 use crate::physics::{DensityDiffusion, Model, Phase};
 
@@ -93,6 +94,10 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
         shifting: shifting(case),
         hydrostatic_interface: case.file.physics.hydrostatic_interface,
         interface_extrapolation: case.file.physics.interface_extrapolation,
+        interface_viscosity: match case.file.physics.interface_viscosity {
+            InterfaceViscositySpec::Harmonic => InterfaceViscosity::Harmonic,
+            InterfaceViscositySpec::DistanceWeighted => InterfaceViscosity::DistanceWeighted,
+        },
         turbulence: match case.file.physics.turbulence {
             TurbulenceSpec::None => None,
             TurbulenceSpec::DeltaLes {

@@ -32,6 +32,7 @@ use crate::physics::rates::{
 };
 use crate::physics::shifting::{self, Shift, ShiftSums, StepState};
 use crate::physics::turbulence::{self, LesFields};
+use crate::physics::viscosity;
 use crate::physics::Model;
 use crate::setup::Setup;
 use rayon::prelude::*;
@@ -110,6 +111,8 @@ pub struct Solver<const D: usize> {
     wall_states: Vec<WallState<D>>,
     wall_by_phase: Vec<WallPhaseState>,
     interface_by_phase: Vec<WallPhaseState>,
+    /// Interface distances d_i [m] (empty unless the distance-weighted interface viscosity).
+    interface_distance_m: Vec<f32>,
     walls: Vec<u32>,
     shift_sums: Vec<ShiftSums<f32, D>>,
     les: LesFields,
@@ -157,6 +160,7 @@ impl<const D: usize> Solver<D> {
             wall_states: Vec::new(),
             wall_by_phase: Vec::new(),
             interface_by_phase: Vec::new(),
+            interface_distance_m: Vec::new(),
             walls: Vec::new(),
             shift_sums: Vec::new(),
             les: LesFields::default(),
@@ -327,6 +331,18 @@ impl<const D: usize> Solver<D> {
         } else {
             self.interface_by_phase.clear();
         }
+        if self.model.interface_distance_weighted() {
+            let inputs = WallInputs {
+                particles: &self.particles,
+                records: &self.records,
+                neighbours: &self.neighbours,
+                periodicity: &self.periodicity,
+                model: &self.model,
+            };
+            viscosity::interface_distances(&inputs, &mut self.interface_distance_m);
+        } else {
+            self.interface_distance_m.clear();
+        }
         self.stage_times.walls_s += seconds(t);
         if let Some(les) = &self.model.turbulence {
             let t = Instant::now();
@@ -353,6 +369,7 @@ impl<const D: usize> Solver<D> {
             wall_by_phase: &self.wall_by_phase,
             interface_by_phase: &self.interface_by_phase,
             turbulent_diffusivity: &self.les.density_diffusivity_m2_s,
+            interface_distance_m: &self.interface_distance_m,
         };
         if shift_sums {
             compute_rates_and_shift_sums(&inputs, &mut self.rates, &mut self.shift_sums);

@@ -12,6 +12,7 @@ use pipesph::physics::rates::{
     compute_rates_scalar, prepare_records, RateInputs,
 };
 use pipesph::physics::turbulence;
+use pipesph::physics::viscosity;
 use pipesph::run::{self, poiseuille_reference, Progress, RunOptions};
 use pipesph::setup;
 use pipesph::solver::Solver;
@@ -69,6 +70,8 @@ struct WallPass<const D: usize> {
     /// SIMD wall states.
     states: Vec<pipesph::boundaries::walls::WallState<D>>,
     by_phase: Vec<pipesph::boundaries::walls::WallPhaseState>,
+    /// Interface distances (empty unless the distance-weighted interface viscosity).
+    distances_m: Vec<f32>,
 }
 
 /// Builds the rows, the records and the (SIMD) wall states of the current state.
@@ -91,11 +94,16 @@ fn wall_pass<const D: usize>(s: &mut Solver<D>) -> WallPass<D> {
         phases,
         &mut by_phase,
     );
+    let mut distances_m = Vec::new();
+    if s.model.interface_distance_weighted() {
+        viscosity::interface_distances(&wall_inputs(s, &records), &mut distances_m);
+    }
     WallPass {
         records,
         wall_ids,
         states,
         by_phase,
+        distances_m,
     }
 }
 
@@ -122,6 +130,7 @@ fn rate_inputs<'a, const D: usize>(s: &'a Solver<D>, w: &'a WallPass<D>) -> Rate
         wall_by_phase: &w.by_phase,
         interface_by_phase: &[],
         turbulent_diffusivity: s.les_fields().density_diffusivity_m2_s.as_slice(),
+        interface_distance_m: &w.distances_m,
     }
 }
 
@@ -238,6 +247,76 @@ fn simd_rates_and_walls_match_scalar_reference_2d() {
     simd_matches_scalar::<2>(HYDROSTATIC, &[]);
     // The wall function's instantiation of the loop and its shear pass.
     simd_matches_scalar::<2>(POISEUILLE_2D, &["physics.wall_function={kind=\"log_law\"}"]);
+    // Two phases at 1:1000 across flat interfaces: the distance-weighted interface viscosity.
+    simd_matches_scalar::<2>(
+        CORE_ANNULAR_1000,
+        &["physics.interface_viscosity=distance_weighted"],
+    );
+}
+
+const CORE_ANNULAR_1000: &str =
+    include_str!("../cases/co_current/core_annular_force1_ratio1000.toml");
+
+/// On the layered lattice of the core-annular case the interface distances of the rows next
+/// to each flat interface are 0.5 Δx, 1.5 Δx, ... (as far as the kernel support reaches the
+/// other phase; infinite beyond), and the pair mean of a film row 1.5 Δx from the interface
+/// with a core row beyond it is the series viscosity.
+#[test]
+fn interface_distances_of_a_layered_lattice() {
+    for ratio in ["1.5", "2.0"] {
+        let h = format!("particles.smoothing_length_ratio={ratio}");
+        let case = resolve(
+            CORE_ANNULAR_1000,
+            &[&h, "physics.interface_viscosity=distance_weighted"],
+        );
+        let mut s = solver::<2>(&case);
+        assert!(s.model.interface_distance_weighted());
+        let w = wall_pass(&mut s);
+        let dx = case.dx_m;
+        let support = s.model.kernel.support_m();
+        let interfaces = [0.25e-3, 0.75e-3];
+        let p = &s.particles;
+        let mut checked = 0;
+        for i in 0..p.len() {
+            if p.kind[i] != 0 {
+                assert!(w.distances_m[i].is_infinite());
+                continue;
+            }
+            let y = p.pos_m[1][i];
+            let delta = interfaces
+                .iter()
+                .map(|yi| (y - yi).abs())
+                .fold(f64::INFINITY, f64::min);
+            // The nearest particle of the other phase lies Δx/2 beyond the interface.
+            let expected = if delta + 0.5 * dx < support * (1.0 - 1e-6) {
+                delta
+            } else {
+                f64::INFINITY
+            };
+            let d = w.distances_m[i] as f64;
+            if expected.is_finite() {
+                assert!(
+                    (d - expected).abs() <= 1e-4 * dx,
+                    "y = {y}: {d} vs {expected}"
+                );
+                checked += 1;
+            } else {
+                assert!(
+                    d.is_infinite() || d >= support - 0.5 * dx - 1e-4 * dx,
+                    "y = {y}: {d}"
+                );
+            }
+        }
+        // Both sides of both interfaces, at least two rows each, 10 particles a row.
+        assert!(checked >= 2 * 2 * 2 * 10, "{checked}");
+        // A film row 1.5 Δx from the interface and a core row 0.5 Δx beyond it: the series
+        // viscosity (2 Δx)/(1.5 Δx/μ_2 + 0.5 Δx/μ_1).
+        let (mu_1, mu_2) = (s.model.viscosity(0), s.model.viscosity(1));
+        let weight = viscosity::pair_weight((1.5 * dx) as f32, (0.5 * dx) as f32);
+        let series = 2.0 / (1.5 / mu_2 + 0.5 / mu_1);
+        let mean = viscosity::weighted_mean(mu_2, mu_1, weight);
+        assert!((mean - series).abs() <= 1e-5 * series, "{mean} vs {series}");
+    }
 }
 
 #[test]
@@ -829,4 +908,50 @@ region = { shape = "cylinder", axis = "x", centre_m = [5.0e-4, 1.0e-4], radius_m
         }
     }
     assert!(core > 0 && water > 0, "core {core}, water {water}");
+}
+
+/// Largest |du_x/dt| over the film particles of the core-annular lattice carrying the analytic
+/// steady profile (zero for an exact operator; the walls' ghost velocities from the profile).
+fn core_annular_steady_residual(overrides: &[&str]) -> f32 {
+    use pipesph::validation::co_current::{CoCurrent, Layout};
+    let case = resolve(CORE_ANNULAR_1000, overrides);
+    let mut s = solver::<2>(&case);
+    let exact = CoCurrent {
+        layout: Layout::CoreAnnular {
+            core_half_width_m: 2.5e-4,
+        },
+        y0_m: 0.0,
+        gap_m: 1e-3,
+        force_n_m3: [1000.0 * 3.998001e-7, 0.0],
+        mu_pa_s: [1e-3, 1e-6],
+    };
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] == 0 {
+            s.particles.vel_m_s[0][i] = exact.velocity(s.particles.pos_m[1][i]).0 as f32;
+        }
+    }
+    let w = wall_pass(&mut s);
+    let mut rates = Vec::new();
+    compute_rates(&rate_inputs(&s, &w), &mut rates);
+    let p = &s.particles;
+    (0..p.len())
+        .filter(|&i| p.kind[i] == 0 && p.phase[i] == 1)
+        .map(|i| rates[i].acc[0].abs())
+        .fold(0.0, f32::max)
+}
+
+/// The hypothesis behind the distance-weighted interface viscosity: with the harmonic mean the
+/// film rows next to the interface are out of balance in the exact steady profile; the series
+/// viscosity balances them better.
+#[test]
+fn distance_weighted_viscosity_reduces_the_film_residual_of_the_steady_profile() {
+    for ratio in ["1.5", "2.0"] {
+        let h = format!("particles.smoothing_length_ratio={ratio}");
+        let harmonic = core_annular_steady_residual(&[&h, "physics.interface_viscosity=harmonic"]);
+        let weighted =
+            core_annular_steady_residual(&[&h, "physics.interface_viscosity=distance_weighted"]);
+        println!("h/dx = {ratio}: film residual harmonic {harmonic:e}, distance_weighted {weighted:e} m/s2");
+        assert!(harmonic > 0.0);
+        assert!(weighted < 0.5 * harmonic, "{weighted} vs {harmonic}");
+    }
 }

@@ -353,6 +353,12 @@ pub struct PhysicsSpec {
     /// and several phases only; see [`crate::boundaries::walls`]).
     #[serde(default)]
     pub interface_extrapolation: bool,
+    /// Pair viscosity of cross-phase fluid pairs: `harmonic`, 2 μ_i μ_j/(μ_i + μ_j) (the
+    /// default), or `distance_weighted`, the series viscosity (d_i + d_j)/(d_i/μ_i + d_j/μ_j)
+    /// with d the particles' distances to the interface (half a spacing beyond the nearest
+    /// particle of another phase; see [`crate::physics::viscosity`]).
+    #[serde(default)]
+    pub interface_viscosity: InterfaceViscositySpec,
     /// Turbulence closure: `{ model = "none" }` (the default: laminar, no closure pass) or
     /// `{ model = "delta_les", smagorinsky_constant, diffusivity_constant,
     /// filter_length_ratio }` (METHOD G).
@@ -515,6 +521,17 @@ pub enum ShiftingKindSpec {
     /// ξ_i = 2A max(|u_i|, ε_u U_ref) Δt/h · f_i^m (METHOD D.2).
     #[default]
     Adaptive,
+}
+
+/// Pair viscosity of cross-phase fluid pairs.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum InterfaceViscositySpec {
+    /// 2 μ_i μ_j / (μ_i + μ_j).
+    #[default]
+    Harmonic,
+    /// (d_i + d_j) / (d_i/μ_i + d_j/μ_j), d the distance to the interface.
+    DistanceWeighted,
 }
 
 /// Pressure-gradient form.

@@ -96,6 +96,8 @@ pub struct Model<const D: usize> {
     /// Show a cross-phase neighbour's pressure continued through the owner's phase from the
     /// interface (see [`crate::boundaries::walls::interface_states`]).
     pub interface_extrapolation: bool,
+    /// Pair viscosity of cross-phase fluid pairs (see [`viscosity`]).
+    pub interface_viscosity: viscosity::InterfaceViscosity,
     /// δ-LES closure (None: laminar, no closure pass).
     pub turbulence: Option<turbulence::Les>,
     /// Log-law wall function (None: the paper's no-slip walls, no wall-shear pass).
@@ -168,6 +170,13 @@ impl<const D: usize> Model<D> {
         self.interface_extrapolation
             && self.phases.len() > 1
             && self.gravity_m_s2.iter().any(|&g| g != 0.0)
+    }
+
+    /// Whether cross-phase fluid pairs use the distance-weighted viscosity (only with more
+    /// than one phase; the rate loop then needs [`viscosity::interface_distances`]).
+    pub fn interface_distance_weighted(&self) -> bool {
+        self.interface_viscosity == viscosity::InterfaceViscosity::DistanceWeighted
+            && self.phases.len() > 1
     }
 
     /// Largest sound speed over all phases [m/s].

@@ -19,6 +19,10 @@
 //! itself and contribute exactly zero); [`compute_rates_scalar`] is the reference with the
 //! same pair functions over the unpadded rows.
 //!
+//! With `physics.interface_viscosity = "distance_weighted"`, a cross-phase fluid pair's
+//! viscosity is the series viscosity split by the particles' interface distances
+//! ([`RateInputs::interface_distance_m`], see [`super::viscosity`]).
+//!
 //! With a wall function ([`super::wall_function`]) the loop is instantiated with the wall
 //! pairs' viscous term left out (a second const generic; the default instantiation is the
 //! plain loop) and the wall shear is added by a small pass over the near-wall particles.
@@ -229,6 +233,9 @@ struct Owner<T, const D: usize> {
     diffusion_hydrostatic: bool,
     /// The pressure gradient continues cross-phase pressures hydrostatically.
     interface_hydrostatic: bool,
+    /// Cross-phase fluid pairs use the distance-weighted viscosity with
+    /// [`Neighbour::mu_weight`] (see [`viscosity`]).
+    distance_weighted: bool,
 }
 
 /// Row sums of one particle: ρ_i a_i without body force, and dρ_i/dt.
@@ -251,6 +258,9 @@ struct Neighbour<T, const D: usize> {
     real: T,
     /// Shifting only: 1 for a neighbour of the owner's phase or a wall, 0 otherwise.
     own_side: T,
+    /// Distance-weighted viscosity only: the owner's segment fraction w_i of the pair
+    /// ([`viscosity::pair_weight`]; ½ for same-phase and wall pairs).
+    mu_weight: T,
 }
 
 /// One pair's contributions (generic: the scalar and the lane loop share it).
@@ -330,7 +340,15 @@ fn accumulate<T: Real, const D: usize, const SHIFT: bool, const WALL_FUNCTION: b
     );
     // A wall neighbour takes the owner's viscosity (METHOD C.2).
     let mu_j = nb.mu.negative_select(own.mu, nb.mu);
-    let mut vf = viscosity::pair(own.mu, mu_j, nb.vol, s);
+    let mut vf = if own.distance_weighted {
+        viscosity::pair_with_mean(
+            viscosity::weighted_mean(own.mu, mu_j, nb.mu_weight),
+            nb.vol,
+            s,
+        )
+    } else {
+        viscosity::pair(own.mu, mu_j, nb.vol, s)
+    };
     if WALL_FUNCTION {
         vf = nb.mu.negative_select(T::splat(0.0), vf);
     }
@@ -362,6 +380,10 @@ pub struct RateInputs<'a, const D: usize> {
     /// Turbulent density diffusivity ν_δ by particle index [m²/s] (empty without a
     /// turbulence closure): the owner's diffusion coefficient is max(2δ h c, 2ν_δ,i).
     pub turbulent_diffusivity: &'a [f32],
+    /// Interface distances d_i by particle index [m] (empty unless
+    /// `physics.interface_viscosity = "distance_weighted"`; see
+    /// [`viscosity::interface_distances`]): cross-phase fluid pairs use the series viscosity.
+    pub interface_distance_m: &'a [f32],
 }
 
 impl<const D: usize> RateInputs<'_, D> {
@@ -376,6 +398,23 @@ impl<const D: usize> RateInputs<'_, D> {
             return s[phase as usize];
         }
         [rec.head[P], rec.head[RHO]]
+    }
+
+    /// The owner's segment fraction w_i of its pair with neighbour j for the viscous term
+    /// ([`viscosity::pair_weight`] for a cross-phase fluid pair, ½ otherwise).
+    #[inline(always)]
+    fn mu_weight(&self, i: usize, j: usize) -> f32 {
+        let p = self.particles;
+        if p.phase[j] == p.phase[i] || self.records[j].head[MU] < 0.0 {
+            return viscosity::HARMONIC_WEIGHT;
+        }
+        match (
+            self.interface_distance_m.get(i),
+            self.interface_distance_m.get(j),
+        ) {
+            (Some(&d_i), Some(&d_j)) => viscosity::pair_weight(d_i, d_j),
+            _ => viscosity::HARMONIC_WEIGHT,
+        }
     }
 
     /// The owner's density-diffusion coefficient (see [`Self::turbulent_diffusivity`]).
@@ -406,6 +445,7 @@ impl<const D: usize> RateInputs<'_, D> {
             gravity: self.model.hydrostatic_gravity().map(|g| g.map(T::splat)),
             diffusion_hydrostatic: self.model.diffusion_hydrostatic(),
             interface_hydrostatic: self.model.interface_hydrostatic(),
+            distance_weighted: !self.interface_distance_m.is_empty(),
         }
     }
 
@@ -463,6 +503,11 @@ impl<const D: usize> RateInputs<'_, D> {
             } else {
                 (Lane::ZERO, Lane::ZERO)
             };
+            let mu_weight = if own.distance_weighted {
+                lane(std::array::from_fn(|l| self.mu_weight(i, js[l] as usize)))
+            } else {
+                Lane::splat(viscosity::HARMONIC_WEIGHT)
+            };
             let nb = Neighbour {
                 dx: dx.map(lane),
                 vel: rec.vel,
@@ -473,6 +518,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 mu: rec.mu,
                 real,
                 own_side,
+                mu_weight,
             };
             accumulate::<Lane, D, SHIFT, WALL_FUNCTION>(
                 self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
@@ -525,6 +571,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 mu: r.head[MU],
                 real: 1.0,
                 own_side: self.own_side(p.phase[i], j),
+                mu_weight: self.mu_weight(i, j),
             };
             accumulate::<f32, D, SHIFT, WALL_FUNCTION>(
                 self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
