@@ -18,11 +18,12 @@ WIDTH = 10 * DX     # periodic x extent
 G_MAX = 2.0e-4      # largest driving acceleration of the driven phase [m/s^2]
 U_TARGET = 2.5e-5   # the force is scaled down so that the analytic peak velocity stays at this
 NU2 = 1.0e-6        # kinematic viscosity of phase 2 [m^2/s]
-# Cases that use the distance-weighted (series) interface viscosity, as (geometry, ratio): the
-# core-annular layout at 1000:1, where the harmonic mean left the films' last row too stiff
-# (force on the core: 2.54 / 2.06 % -> 1.83 / 1.83 %; NOTES-visc.md). The other cases keep the
-# default harmonic mean (stacked: mixed or no gain; core-annular 1-100: not measured).
-DISTANCE_WEIGHTED = {("core_annular", 1000)}
+# Geometries that use the distance-weighted (series) interface viscosity: the core-annular
+# layout, where the harmonic mean left the films' last row too stiff (force on the core at
+# 1000:1: 2.54 / 2.06 % -> 1.83 / 1.83 %; at 10:1 and 100:1 1.30 / 1.02 and 1.44 / 1.01 % ->
+# 0.81 / 0.83 and 0.79 / 0.78 %; identical at 1:1, where the viscosities are equal; README). The
+# stacked layout keeps the default harmonic mean (one phase gains, the other loses).
+DISTANCE_WEIGHTED = {"core_annular"}
 
 
 def fills(geometry):
@@ -74,8 +75,8 @@ def case(geometry, driven, ratio):
         for p, lo, hi in fills(geometry)
     )
     interface_viscosity = (
-        '\ninterface_viscosity = "distance_weighted"   # series viscosity across the interface (NOTES-visc.md)'
-        if (geometry, ratio) in DISTANCE_WEIGHTED
+        '\ninterface_viscosity = "distance_weighted"   # series viscosity across the interface (src/physics/viscosity.rs)'
+        if geometry in DISTANCE_WEIGHTED
         else ""
     )
     where = "phase 1 below y = H/2, phase 2 above" if geometry == "stacked" else "phase 1 in the core |y - H/2| < H/4, phase 2 in the wall films"
