@@ -319,26 +319,20 @@ impl<const D: usize> Solver<D> {
             self.model.phases.len(),
             &mut self.wall_by_phase,
         );
+        // The interface passes read the records with the wall states applied.
+        let inputs = WallInputs {
+            particles: &self.particles,
+            records: &self.records,
+            neighbours: &self.neighbours,
+            periodicity: &self.periodicity,
+            model: &self.model,
+        };
         if self.model.interface_extrapolated() {
-            let inputs = WallInputs {
-                particles: &self.particles,
-                records: &self.records,
-                neighbours: &self.neighbours,
-                periodicity: &self.periodicity,
-                model: &self.model,
-            };
             walls::interface_states(&inputs, &mut self.interface_by_phase);
         } else {
             self.interface_by_phase.clear();
         }
         if self.model.interface_distance_weighted() {
-            let inputs = WallInputs {
-                particles: &self.particles,
-                records: &self.records,
-                neighbours: &self.neighbours,
-                periodicity: &self.periodicity,
-                model: &self.model,
-            };
             viscosity::interface_distances(&inputs, &mut self.interface_distance_m);
         } else {
             self.interface_distance_m.clear();
