@@ -497,6 +497,8 @@ pub struct ReplayLink {
     next: usize,
     /// Next recorded outflow message to compare with.
     next_outflow: usize,
+    /// Windows the recorded run restarted at, ascending ([`Link::restarted_at`]).
+    restarts: Vec<u64>,
     /// The window the solver computes.
     window: u64,
     answered: bool,
@@ -512,8 +514,21 @@ impl ReplayLink {
             outflow_recorded: record.outflow.len() as u64,
             ..ReplayReport::default()
         };
+        // The windows the recorded run restarted at: those of its accepted INITIAL messages
+        // after the first window.
+        let mut restarts: Vec<u64> = record
+            .inflow
+            .iter()
+            .filter(|(_, rejection, m)| {
+                *rejection == rejection_code::NONE && m.header.has(flag::INITIAL)
+            })
+            .map(|(_, _, m)| m.header.window)
+            .filter(|&k| k > 0)
+            .collect();
+        restarts.sort_unstable();
         Self {
             record,
+            restarts,
             next: 0,
             next_outflow: 0,
             window: 0,
@@ -658,12 +673,7 @@ impl Link for ReplayLink {
     }
 
     fn restarted_at(&self, window: u64) -> bool {
-        window > 0
-            && self.record.inflow.iter().any(|(_, rejection, m)| {
-                *rejection == rejection_code::NONE
-                    && m.header.window == window
-                    && m.header.has(flag::INITIAL)
-            })
+        self.restarts.binary_search(&window).is_ok()
     }
 
     fn enter_window(&mut self, window: u64) {
