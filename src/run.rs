@@ -198,6 +198,9 @@ pub struct OpenSummary {
     pub pressure_fluctuation_rms_pa: f64,
     /// The same over ½ ρ0 U_in² of the first phase.
     pub pressure_fluctuation_rms_over_dynamic: f64,
+    /// The same per zone [Pa] (the paper's Fig. 5 compares the inflow region).
+    pub pressure_fluctuation_rms_by_zone_pa:
+        crate::validation::open_channel::PressureFluctuationByZone,
     /// Largest |u|/U_in of an outflow particle over the run.
     pub outflow_speed_ratio_max: f64,
     /// Largest relative drift of the non-wall particle count from the initial count.
@@ -1112,6 +1115,7 @@ fn run_dim<const D: usize>(
             totals: open.totals.clone(),
             pressure_fluctuation_rms_pa: rms,
             pressure_fluctuation_rms_over_dynamic: rms / (0.5 * rho0 * u_in * u_in),
+            pressure_fluctuation_rms_by_zone_pa: m.pressure_fluctuation_by_zone(),
             outflow_speed_ratio_max: speed,
             particle_count_drift_max: m.acc.count_drift_max,
             particle_count_steady_drift_max: m.acc.count_steady_drift_max,

@@ -182,5 +182,22 @@ fn coarse_ratio_3_turbulent_pipe_runs_stably() {
     assert!(drift < 0.01, "particle count drift {drift}");
     let rms = open["pressure_fluctuation_rms_pa"].as_f64().unwrap();
     assert!(rms.is_finite() && rms > 0.0, "pressure fluctuation {rms}");
+    // The total is the sample-weighted RMS of the three zones, so it lies between them.
+    let by_zone = &open["pressure_fluctuation_rms_by_zone_pa"];
+    let zones: Vec<f64> = ["inflow", "buffer", "first_height"]
+        .iter()
+        .map(|z| by_zone[z].as_f64().unwrap_or(f64::NAN))
+        .collect();
+    assert!(
+        zones.iter().all(|z| z.is_finite() && *z > 0.0),
+        "{by_zone:#}"
+    );
+    let (lo, hi) = zones
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(lo, hi), &z| (lo.min(z), hi.max(z)));
+    assert!(
+        lo <= rms * (1.0 + 1e-9) && rms <= hi * (1.0 + 1e-9),
+        "{rms} not within {zones:?}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -130,6 +130,17 @@ impl ProfileSums {
     }
 }
 
+/// The Fig. 5 metric split by zone [Pa].
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct PressureFluctuationByZone {
+    /// Inflow zone, [x_in0, x_in1).
+    pub inflow: f64,
+    /// Buffer, [x_in1, x_b1).
+    pub buffer: f64,
+    /// First channel height of the fluid region, [x_b1, x_b1 + H).
+    pub first_height: f64,
+}
+
 /// Per-step sums of the pressure per Eulerian cell, and the accumulated squared deviations
 /// from the cell means.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
@@ -139,6 +150,12 @@ struct PressureCells {
     count: Vec<f64>,
     deviation2: f64,
     samples: f64,
+    /// `deviation2` and `samples` split by the zone of each cell's centre: inflow, buffer,
+    /// first channel height (absent from checkpoints written before the split).
+    #[serde(default)]
+    deviation2_by_zone: [f64; 3],
+    #[serde(default)]
+    samples_by_zone: [f64; 3],
 }
 
 /// Per-step sums of the pressure per x bin of the fluid region, and the running sum of the
@@ -431,8 +448,19 @@ impl OpenMonitor {
             for k in 0..c.count.len() {
                 if c.count[k] > 1.0 {
                     let mean = c.sum[k] / c.count[k];
-                    c.deviation2 += (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
+                    let deviation2 = (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
+                    c.deviation2 += deviation2;
                     c.samples += c.count[k];
+                    let centre_x = l.x_in0_m + ((k % cols) as f64 + 0.5) * cell;
+                    let zone = if centre_x < l.x_in1_m {
+                        0
+                    } else if centre_x < l.x_b1_m {
+                        1
+                    } else {
+                        2
+                    };
+                    c.deviation2_by_zone[zone] += deviation2;
+                    c.samples_by_zone[zone] += c.count[k];
                 }
             }
         }
@@ -795,6 +823,25 @@ impl OpenMonitor {
             f64::NAN
         };
         (rms, self.acc.outflow_speed_ratio_max)
+    }
+
+    /// The RMS pressure fluctuation of [`Self::ablation`] per zone [Pa]: inflow, buffer,
+    /// first channel height (each cell counted in the zone of its centre; NaN where no
+    /// sample was taken).
+    pub fn pressure_fluctuation_by_zone(&self) -> PressureFluctuationByZone {
+        let c = &self.acc.pressure;
+        let rms = |z: usize| {
+            if c.samples_by_zone[z] > 0.0 {
+                (c.deviation2_by_zone[z] / c.samples_by_zone[z]).sqrt()
+            } else {
+                f64::NAN
+            }
+        };
+        PressureFluctuationByZone {
+            inflow: rms(0),
+            buffer: rms(1),
+            first_height: rms(2),
+        }
     }
 }
 
