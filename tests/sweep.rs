@@ -281,3 +281,35 @@ fn stability_smoke_study_shows_where_plain_delta_sph_fails() {
     }
     assert!(out.join("sweep.png").is_file() && out.join("sweep.svg").is_file());
 }
+
+#[test]
+fn every_study_file_resolves_in_a_dry_run() {
+    let dir = repo().join("cases").join("studies");
+    let mut studies: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    studies.sort();
+    assert!(studies.len() >= 10, "{studies:?}");
+    for study in &studies {
+        let out = unique_dir("dry-every");
+        let r = sweep(study, &out, &["--dry-run"]);
+        r.expect_code(EXIT_OK);
+        // "<name>: N grid points, N valid": every point of every committed study is valid.
+        let last = r.stdout.lines().last().unwrap_or_default().to_string();
+        let counts: Vec<&str> = last
+            .split(|c: char| !c.is_ascii_digit())
+            .filter(|s| !s.is_empty())
+            .collect();
+        assert!(
+            last.contains("grid points")
+                && counts.len() >= 2
+                && counts[counts.len() - 2] == counts[counts.len() - 1],
+            "{}: {last}",
+            study.display()
+        );
+        assert!(!out.exists(), "a dry run wrote {}", out.display());
+    }
+}
