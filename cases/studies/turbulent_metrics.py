@@ -8,9 +8,11 @@ Reads DIR/sweep.json and each run's summary.json and prints, in markdown:
      inflow, the buffer and the first diameter (steady window, Pa) and the largest outflow
      |u|/U_in over the run, with the wall crossings.
 
-  3. with h5py and numpy installed, the same pressure fluctuation split by zone (inflow,
-     buffer, first diameter), recomputed from the snapshots of the steady window: each
-     non-wall particle's deviation from the mean of its 2 dx Eulerian cell at that instant.
+  3. the same pressure fluctuation split by zone (inflow, buffer, first diameter): the
+     solver's per-step split (summary.json open_boundary.pressure_fluctuation_rms_by_zone_pa)
+     where the run has it, else, with h5py and numpy installed, recomputed from the snapshots
+     of the steady window (each non-wall particle's deviation from the mean of its 2 dx
+     Eulerian cell at that instant); snapshot values are marked with *.
 
   4. with h5py, the oscillation in time of each zone's mean pressure: the standard deviation
      over the steady window of the per-step zone means in DIR/runs/*/series.h5 (acoustic
@@ -35,10 +37,22 @@ ZONES = ("inflow", "buffer", "first diameter")
 
 
 def zone_noise(run_dir, summary):
-    """RMS pressure fluctuation per zone [Pa] over the snapshots of the steady window."""
+    """RMS pressure fluctuation per zone [Pa] and whether it comes from the snapshots."""
     ob = summary.get("open_boundary")
-    if h5py is None or not ob:
+    if not ob:
         return None
+    split = ob.get("pressure_fluctuation_rms_by_zone_pa")
+    if split:
+        # null: no steady window reached
+        return [split.get(z) if split.get(z) is not None else float("nan")
+                for z in ("inflow", "buffer", "first_height")], False
+    if h5py is None:
+        return None
+    return snapshot_zone_noise(run_dir, ob), True
+
+
+def snapshot_zone_noise(run_dir, ob):
+    """RMS pressure fluctuation per zone [Pa] over the snapshots of the steady window."""
     case = tomllib.loads((run_dir / "case.toml").read_text())
     x_in0, x_in1, x_b1 = ob["zones_m"][:3]
     dx = case["particles"]["spacing_m"]
@@ -142,9 +156,9 @@ def main():
             rms = "—" if rms is None else f"{rms:.1f}"
             row.append(f"{rms} / {ob['outflow_speed_ratio_max']:.3f} / {ob['wall_crossings_max']}")
         print(f"| {m} | " + " | ".join(row) + f" | {wall:.0f} |")
+    zone_table(axes[0], methods, ratios, cells, dirs, "p' RMS [Pa]", zone_noise, ".1f")
     if h5py is None:
         return
-    zone_table(axes[0], methods, ratios, cells, dirs, "p' RMS [Pa]", zone_noise, ".1f")
     zone_table(axes[0], methods, ratios, cells, dirs, "std of zone-mean p [Pa]",
                zone_oscillation, ".0f")
 
@@ -160,7 +174,10 @@ def zone_table(axis, methods, ratios, cells, dirs, what, measure, fmt):
         for r in ratios:
             _, s = cells.get((m, r), ({}, {}))
             z = measure(dirs[(m, r)], s) if s else None
-            row.append(" / ".join(format(v, fmt) for v in z) if z else "—")
+            starred = isinstance(z, tuple) and z[1]
+            z = z[0] if isinstance(z, tuple) else z
+            text = " / ".join(format(v, fmt) for v in z) if z else "—"
+            row.append(text + ("*" if z and starred else ""))
         print(f"| {m} | " + " | ".join(row) + " |")
 
 if __name__ == "__main__":
