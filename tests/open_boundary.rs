@@ -386,6 +386,62 @@ fn a_relaxed_outlet_takes_its_weight_of_the_step_to_the_outlet_pressure() {
 }
 
 #[test]
+fn a_density_weighted_outlet_gives_each_phase_its_density_share_of_the_step() {
+    // The two-layer pipe at 1:100, coarse: water below, the light phase above.
+    let case = resolve(
+        include_str!("../cases/turbulent_pipe/ratio_100.toml"),
+        &[
+            "particles.spacing_m=1.0e-2",
+            "open_boundary.outflow_length_m=5.0e-2",
+            "domain.upper_m=[1.05, 0.2]",
+            "open_boundary.outflow.pressure={kind=\"relaxed\",gauge_pa=0.0,weight=0.5,density_weighted=true}",
+        ],
+    );
+    let mut s = solver(&case);
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let dx = s.model.dx_m;
+    let at_threshold = |s: &Solver<2>, phase: u8| {
+        (0..s.particles.len())
+            .find(|&i| {
+                s.particles.kind[i] == Kind::Fluid as u8
+                    && s.particles.phase[i] == phase
+                    && s.particles.pos_m[0][i] > l.x_o0_m - dx
+            })
+            .expect("a particle of the phase next to the threshold")
+    };
+    let model = s.model.clone();
+    let mut expected = Vec::new();
+    for phase in [0u8, 1] {
+        let i = at_threshold(&s, phase);
+        s.particles.rho_kg_m3[i] *= 1.003;
+        s.particles.pos_m[0][i] = l.x_o0_m;
+        let eos = model.eos(phase);
+        let p_own = eos.pressure(s.particles.rho_kg_m3[i]);
+        let p_outlet = eos.background_pressure_pa as f64;
+        // w ρ0_k / ρ0_max: 0.5 for water, 0.005 for the light phase.
+        let w = 0.5 * eos.rest_density_kg_m3 as f64 / 1000.0;
+        expected.push((
+            s.particles.id[i],
+            p_own + w * (p_outlet - p_own),
+            p_own - p_outlet,
+        ));
+    }
+    s.open
+        .as_mut()
+        .unwrap()
+        .transitions(&mut s.particles, &model, 0.0, false);
+    for (phase, (id, p_expected, step)) in expected.into_iter().enumerate() {
+        let i = index_of(&s, id).unwrap();
+        assert_eq!(s.particles.kind[i], Kind::Outflow as u8);
+        let p = model.eos(phase as u8).pressure(s.particles.rho_kg_m3[i]);
+        assert!(
+            (p - p_expected).abs() < 1e-6 * step.abs(),
+            "phase {phase}: p {p} against {p_expected}"
+        );
+    }
+}
+
+#[test]
 fn a_frozen_transverse_velocity_never_carries_an_outflow_particle_into_a_wall() {
     let mut s = coarse();
     let l = s.open.as_ref().unwrap().boundary.layout;

@@ -33,6 +33,10 @@
 //!   the step between the fluid's level and p_b on every new outflow particle; w < 1 lets
 //!   most of a wave leave and still pulls the level towards p_b, like the relaxation
 //!   coefficient of a partially non-reflecting characteristic outlet (Poinsot & Lele 1992).
+//!   A step Δp accelerates the fluid next to the threshold to about sqrt(2Δp/ρ), so with
+//!   `density_weighted` phase k takes only w ρ0_k/ρ0_max of it: every phase then sees the
+//!   heaviest one's velocity scale, and the heaviest still references the level (measured at
+//!   1:100, D/dx = 50: the outflow maximum 5.1 → 2.3 U_in).
 //!   A frozen transverse velocity that would carry a particle to within Δx/2 of a wall before
 //!   the outlet is dropped (a frozen particle no longer feels the wall). Their shift's axial
 //!   component is damped by eq. (4), δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid
@@ -153,6 +157,9 @@ pub enum OutflowPressure {
         gauge_pa: f64,
         /// w, the fraction of the step to the outlet pressure taken at the threshold.
         weight: f64,
+        /// Phase k takes w ρ0_k / ρ0_max: the step's velocity scale sqrt(2Δp/ρ0) is then the
+        /// heaviest phase's in every phase.
+        density_weighted: bool,
     },
 }
 
@@ -848,10 +855,18 @@ impl<const D: usize> OpenState<D> {
                 particles.kind[i] = Kind::Outflow as u8;
                 totals.mass_out_kg[phase] += mass;
                 totals.fluid_to_outflow += 1;
-                if let OutflowPressure::Uniform { gauge_pa, weight } =
-                    self.boundary.outflow_pressure
+                if let OutflowPressure::Uniform {
+                    gauge_pa,
+                    weight,
+                    density_weighted,
+                } = self.boundary.outflow_pressure
                 {
                     let eos = model.eos(particles.phase[i]);
+                    let weight = if density_weighted {
+                        weight * eos.rest_density_kg_m3 as f64 / model.heaviest_rest_density()
+                    } else {
+                        weight
+                    };
                     let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
                     let p_own = eos.pressure(particles.rho_kg_m3[i]);
                     // This form is exactly p_outlet at w = 1 (the pressure outlet).

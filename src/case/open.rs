@@ -195,7 +195,10 @@ pub fn resolve(
     };
     let outflow_pressure = match spec.outflow.pressure {
         OutflowPressureSpec::Frozen => OutflowPressure::Frozen,
-        OutflowPressureSpec::Uniform { gauge_pa } => {
+        OutflowPressureSpec::Uniform {
+            gauge_pa,
+            density_weighted,
+        } => {
             if !gauge_pa.is_finite() {
                 return Err(invalid(
                     f,
@@ -206,9 +209,14 @@ pub fn resolve(
             OutflowPressure::Uniform {
                 gauge_pa,
                 weight: 1.0,
+                density_weighted,
             }
         }
-        OutflowPressureSpec::Relaxed { gauge_pa, weight } => {
+        OutflowPressureSpec::Relaxed {
+            gauge_pa,
+            weight,
+            density_weighted,
+        } => {
             if !gauge_pa.is_finite() {
                 return Err(invalid(
                     f,
@@ -223,7 +231,11 @@ pub fn resolve(
                     format!("must lie in (0, 1] (1 is kind = \"uniform\"), got {weight}"),
                 ));
             }
-            OutflowPressure::Uniform { gauge_pa, weight }
+            OutflowPressure::Uniform {
+                gauge_pa,
+                weight,
+                density_weighted,
+            }
         }
     };
     let b = &spec.buffer;

@@ -1128,6 +1128,10 @@ pub enum OutflowPressureSpec {
     Uniform {
         /// Gauge pressure [Pa].
         gauge_pa: f64,
+        /// Each phase k takes only ρ0_k / ρ0_max of the step: see `density_weighted` of
+        /// `relaxed`.
+        #[serde(default)]
+        density_weighted: bool,
     },
     /// A partially reflecting outlet: a particle crossing the outflow threshold takes the
     /// density of p_own + weight (p_b + gauge − p_own), its mass kept. `weight` in (0, 1]
@@ -1138,6 +1142,11 @@ pub enum OutflowPressureSpec {
         gauge_pa: f64,
         /// Weight w in (0, 1].
         weight: f64,
+        /// Each phase k takes only w ρ0_k / ρ0_max of the step. A step Δp accelerates a phase
+        /// to about sqrt(2Δp/ρ0_k); so weighted, every phase sees the heaviest one's scale and
+        /// the light phase no longer surges at the outlet.
+        #[serde(default)]
+        density_weighted: bool,
     },
 }
 

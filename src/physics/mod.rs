@@ -111,6 +111,14 @@ impl<const D: usize> Model<D> {
         &self.phases[(phase as usize).min(self.phases.len() - 1)].eos
     }
 
+    /// The largest rest density over the phases [kg/m³].
+    pub fn heaviest_rest_density(&self) -> f64 {
+        self.phases
+            .iter()
+            .map(|p| p.eos.rest_density_kg_m3 as f64)
+            .fold(0.0, f64::max)
+    }
+
     /// Dynamic viscosity of `phase` [Pa s].
     #[inline]
     pub fn viscosity(&self, phase: u8) -> f32 {
