@@ -1143,8 +1143,8 @@ pub enum OutflowPressureSpec {
         /// Weight w in (0, 1].
         weight: f64,
         /// Each phase k takes only w ρ0_k / ρ0_max of the step. A step Δp accelerates a phase
-        /// to about sqrt(2Δp/ρ0_k); so weighted, every phase sees the heaviest one's scale and
-        /// the light phase no longer surges at the outlet.
+        /// to about sqrt(2Δp/ρ0_k); so weighted, every phase sees the heaviest one's scale
+        /// (measured at 1:100: the outflow maximum cut 2.2× at D/dx = 50, not at D/dx = 100).
         #[serde(default)]
         density_weighted: bool,
     },
