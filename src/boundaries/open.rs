@@ -36,7 +36,7 @@
 //!   A step Δp accelerates the fluid next to the threshold to about sqrt(2Δp/ρ), so with
 //!   `density_weighted` phase k takes only w ρ0_k/ρ0_max of it: every phase then sees the
 //!   heaviest one's velocity scale, and the heaviest still references the level (measured at
-//!   1:100: the outflow maximum 5.1 → 2.3 U_in at D/dx = 50, 4.3 → 4.6 at D/dx = 100).
+//!   1:100: the outflow maximum 5.1 → 2.3 U_in at D/dx = 50, 4.3 → 5.1 at D/dx = 100).
 //!   A frozen transverse velocity that would carry a particle to within Δx/2 of a wall before
 //!   the outlet is dropped (a frozen particle no longer feels the wall). Their shift's axial
 //!   component is damped by eq. (4), δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid
