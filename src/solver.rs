@@ -468,6 +468,7 @@ impl<const D: usize> Solver<D> {
         if let Some(open) = &mut self.open {
             let t = Instant::now();
             open.prescribe_inflow(&mut self.particles, &self.model, self.time_s);
+            open.prescribe_outflow(&mut self.particles, &self.model);
             self.stage_times.open_s += seconds(t);
         }
 

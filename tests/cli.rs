@@ -766,6 +766,14 @@ fn bad_open_boundaries_are_rejected_with_the_key() {
         &["open_boundary.outflow.pressure.weight", "(0, 1]"],
     );
     bad(
+        &["open_boundary.outflow.pressure={kind=\"extrapolated\",gauge_pa=0.0,weight=1.5}"],
+        &["open_boundary.outflow.pressure.weight", "[0, 1]"],
+    );
+    bad(
+        &["open_boundary.outflow.velocity=\"mirrored\""],
+        &["open_boundary.outflow.velocity"],
+    );
+    bad(
         &["validation.reference={profile=\"turbulent_channel\",exponent=0.5}"],
         &["validation.reference.exponent", "[2, 20]"],
     );

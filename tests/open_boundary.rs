@@ -385,18 +385,23 @@ fn a_relaxed_outlet_takes_its_weight_of_the_step_to_the_outlet_pressure() {
     assert_eq!(p.mass_kg[i], mass, "the mass is kept");
 }
 
-#[test]
-fn a_density_weighted_outlet_gives_each_phase_its_density_share_of_the_step() {
-    // The two-layer pipe at 1:100, coarse: water below, the light phase above.
-    let case = resolve(
+/// The two-layer pipe at 1:100 at D/dx = 20 (water below, the light phase above), with one
+/// more override.
+fn coarse_pipe_ratio_100(set: &str) -> ResolvedCase {
+    resolve(
         include_str!("../cases/turbulent_pipe/ratio_100.toml"),
         &[
             "particles.spacing_m=1.0e-2",
             "open_boundary.outflow_length_m=5.0e-2",
             "domain.upper_m=[1.05, 0.2]",
-            "open_boundary.outflow.pressure={kind=\"relaxed\",gauge_pa=0.0,weight=0.5,density_weighted=true}",
+            set,
         ],
-    );
+    )
+}
+
+#[test]
+fn a_density_weighted_outlet_gives_each_phase_its_density_share_of_the_step() {
+    let case = coarse_pipe_ratio_100("open_boundary.outflow.pressure={kind=\"relaxed\",gauge_pa=0.0,weight=0.5,density_weighted=true}");
     let mut s = solver(&case);
     let l = s.open.as_ref().unwrap().boundary.layout;
     let dx = s.model.dx_m;
@@ -439,6 +444,90 @@ fn a_density_weighted_outlet_gives_each_phase_its_density_share_of_the_step() {
             "phase {phase}: p {p} against {p_expected}"
         );
     }
+}
+
+#[test]
+fn an_extrapolated_outlet_carries_the_fluids_pressure_at_the_threshold() {
+    // The two-layer pipe at 1:100, coarse, with a linear pressure field along x in both
+    // phases: the mirrored first-order extrapolation is exact for it, so every outflow
+    // particle must carry p_f = p(x_o0), moved by w ρ0_k / ρ0_max towards p_b.
+    let case = coarse_pipe_ratio_100("open_boundary.outflow.pressure={kind=\"extrapolated\",gauge_pa=0.0,weight=0.25,density_weighted=true}");
+    let mut s = solver(&case);
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let model = s.model.clone();
+    let gradient_pa_m = 1.0e3;
+    let x_ref_m = l.x_o0_m - 0.3;
+    let p_b = |phase: u8| model.eos(phase).background_pressure_pa as f64;
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] == Kind::Wall as u8 {
+            continue;
+        }
+        let phase = s.particles.phase[i];
+        let p = p_b(phase) + gradient_pa_m * (s.particles.pos_m[0][i] - x_ref_m);
+        s.particles.rho_kg_m3[i] = model.eos(phase).density(p);
+        s.particles.p_pa[i] = p as f32;
+    }
+    s.open
+        .as_mut()
+        .unwrap()
+        .prescribe_outflow(&mut s.particles, &model);
+    let offset_pa = gradient_pa_m * (l.x_o0_m - x_ref_m);
+    let mut checked = [0usize; 2];
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] != Kind::Outflow as u8 {
+            continue;
+        }
+        let phase = s.particles.phase[i];
+        let eos = model.eos(phase);
+        let w = 0.25 * eos.rest_density_kg_m3 as f64 / 1000.0;
+        let expected = p_b(phase) + (1.0 - w) * offset_pa;
+        let p = eos.pressure(s.particles.rho_kg_m3[i]);
+        assert!(
+            (p - expected).abs() < 1e-2 * offset_pa,
+            "phase {phase} at x = {}: p {p} against {expected}",
+            s.particles.pos_m[0][i]
+        );
+        checked[phase as usize] += 1;
+    }
+    assert!(
+        checked.iter().all(|&n| n > 0),
+        "outflow particles of both phases: {checked:?}"
+    );
+}
+
+#[test]
+fn an_extrapolated_outflow_velocity_is_the_fluids_at_the_threshold() {
+    // A linear axial velocity field in the fluid: each outflow particle must move with
+    // u(x_o0), whatever it froze in; the frozen default keeps its own.
+    let case = coarse_pipe_ratio_100("open_boundary.outflow.velocity=\"extrapolated\"");
+    let mut s = solver(&case);
+    let l = s.open.as_ref().unwrap().boundary.layout;
+    let model = s.model.clone();
+    let u = |x_m: f64| 2.0 + 3.0 * (x_m - l.x_o0_m);
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] != Kind::Wall as u8 {
+            s.particles.vel_m_s[0][i] = u(s.particles.pos_m[0][i]) as f32;
+            s.particles.vel_m_s[1][i] = 0.0;
+        }
+    }
+    s.open
+        .as_mut()
+        .unwrap()
+        .prescribe_outflow(&mut s.particles, &model);
+    let mut checked = 0;
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] == Kind::Outflow as u8 {
+            let got = s.particles.vel_m_s[0][i] as f64;
+            assert!(
+                (got - u(l.x_o0_m)).abs() < 1e-4,
+                "u {got} at x = {}, against {}",
+                s.particles.pos_m[0][i],
+                u(l.x_o0_m)
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 0);
 }
 
 #[test]

@@ -36,7 +36,12 @@
 //!   A step Δp accelerates the fluid next to the threshold to about sqrt(2Δp/ρ), so with
 //!   `density_weighted` phase k takes only w ρ0_k/ρ0_max of it: every phase then sees the
 //!   heaviest one's velocity scale, and the heaviest still references the level (measured at
-//!   1:100: the outflow maximum 5.1 → 2.3 U_in at D/dx = 50, 4.3 → 5.1 at D/dx = 100).
+//!   1:100, D/dx = 50, with the cases' buffer: outflow maximum 2.26 U_in against the full
+//!   step's 2.34, no gain). `extrapolated` recomputes every outflow particle's pressure each
+//!   step as p_f + w (p_b + gauge − p_f), p_f the fluid's pressure at x_o0 by the mirrored
+//!   first-order extrapolation of the inflow (Tafuni et al. 2018) with mirror plane x_o0: a
+//!   zero-gradient outlet at w = 0. The velocity may be extrapolated the same way every step
+//!   (`velocity = "extrapolated"`) instead of frozen.
 //!   A frozen transverse velocity that would carry a particle to within Δx/2 of a wall before
 //!   the outlet is dropped (a frozen particle no longer feels the wall). Their shift's axial
 //!   component is damped by eq. (4), δr_x ← δr_x χ ((x_max − x)/L_out)², χ = L_out/L_fluid
@@ -161,6 +166,54 @@ pub enum OutflowPressure {
         /// heaviest phase's in every phase.
         density_weighted: bool,
     },
+    /// Every step, the density of p = p_f + w (p_b + gauge − p_f), p_f the fluid's pressure
+    /// continued to the outflow threshold by the mirrored first-order extrapolation (as at
+    /// the inflow, mirror plane x_o0): the outflow particles carry the fluid's smooth field
+    /// instead of the frozen particle-scale noise, and w < 1 of the fluid's offset from the
+    /// outlet pressure pulls its level towards p_b.
+    Extrapolated {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+        /// w in [0, 1]: 0 is a zero-gradient outlet (no level reference), 1 a uniform one.
+        weight: f64,
+        /// Phase k takes w ρ0_k / ρ0_max.
+        density_weighted: bool,
+    },
+}
+
+impl OutflowPressure {
+    /// The weight of the step to the outlet pressure that a particle of rest density
+    /// `rest_density_kg_m3` takes, or None for the frozen outlet.
+    fn phase_weight(&self, rest_density_kg_m3: f64, heaviest_kg_m3: f64) -> Option<f64> {
+        match *self {
+            OutflowPressure::Frozen => None,
+            OutflowPressure::Uniform {
+                weight,
+                density_weighted,
+                ..
+            }
+            | OutflowPressure::Extrapolated {
+                weight,
+                density_weighted,
+                ..
+            } => Some(if density_weighted {
+                weight * rest_density_kg_m3 / heaviest_kg_m3
+            } else {
+                weight
+            }),
+        }
+    }
+}
+
+/// The velocity outflow particles move with (METHOD F.4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutflowVelocity {
+    /// The velocity each had at x_o0 (the paper).
+    Frozen,
+    /// Every step, the fluid's velocity continued to x_o0 by the mirrored first-order
+    /// extrapolation (zero gradient beyond it): the zone moves with the fluid's smooth field,
+    /// not with the particle-scale fluctuation each particle froze in.
+    Extrapolated,
 }
 
 /// Outflow shifting damping, the paper's eq. (4).
@@ -216,6 +269,8 @@ pub struct OpenBoundary {
     pub density_relaxation: DensityRelaxation,
     /// Density of the outflow particles.
     pub outflow_pressure: OutflowPressure,
+    /// Velocity of the outflow particles.
+    pub outflow_velocity: OutflowVelocity,
     /// Outflow shifting damping.
     pub shifting_damping: ShiftingDamping,
     /// The inflow a coupled partner prescribes (replaces the profile and its time factor, and
@@ -430,12 +485,11 @@ pub struct OpenState<const D: usize> {
     pub totals: BoundaryTotals,
     /// Outflow state of the last step.
     pub outflow: OutflowProfile,
-    search: NeighbourSearch<D>,
-    rows: NeighbourList,
-    query_pos: [Vec<f64>; D],
+    mirror: MirrorSearch<D>,
     inflow: Vec<u32>,
-    candidates: Vec<u32>,
     pressures: Vec<f64>,
+    /// Outflow particles (extrapolated outlet only).
+    outflow_ids: Vec<u32>,
     /// Pressure extrapolated to the inflow plane x_in1, per lattice row (y0 + (k + ½)Δx),
     /// averaged over the row's ghosts [Pa]: the buffer's density relaxation target when the
     /// inflow pressure is extrapolated. (The particles' own values, continued up to N_in Δx
@@ -476,12 +530,16 @@ impl<const D: usize> OpenState<D> {
                 ..BoundaryTotals::default()
             },
             outflow: OutflowProfile::default(),
-            search: NeighbourSearch::new(support_m, Periodicity::none()),
-            rows: NeighbourList::default(),
-            query_pos: std::array::from_fn(|_| Vec::new()),
+            mirror: MirrorSearch {
+                search: NeighbourSearch::new(support_m, Periodicity::none()),
+                rows: NeighbourList::default(),
+                query_pos: std::array::from_fn(|_| Vec::new()),
+                candidates: Vec::new(),
+                ghosts: 0,
+            },
             inflow: Vec::new(),
-            candidates: Vec::new(),
             pressures: Vec::new(),
+            outflow_ids: Vec::new(),
             row_pressure_pa: Vec::new(),
             local_p: Vec::new(),
         }
@@ -522,58 +580,97 @@ impl<const D: usize> OpenState<D> {
         }
     }
 
+    /// Sets every outflow particle's density (extrapolated outlet) and velocity (extrapolated
+    /// velocity) from the fluid's at the outflow threshold; with the paper's outlet both stay
+    /// frozen and this does nothing.
+    pub fn prescribe_outflow(&mut self, particles: &mut Particles<D>, model: &Model<D>) {
+        let outlet = self.boundary.outflow_pressure;
+        let pressure = matches!(outlet, OutflowPressure::Extrapolated { .. });
+        let velocity = self.boundary.outflow_velocity == OutflowVelocity::Extrapolated;
+        if !pressure && !velocity {
+            return;
+        }
+        let l = self.boundary.layout;
+        self.outflow_ids.clear();
+        self.outflow_ids.extend(
+            (0..particles.len() as u32)
+                .filter(|&i| particles.kind[i as usize] == Kind::Outflow as u8),
+        );
+        // The ghosts lie within L_out upstream of x_o0; their neighbours one support further.
+        let reach = l.x_o0_m - l.outflow_length_m() - model.kernel.support_m();
+        self.mirror
+            .build(particles, &self.outflow_ids, l.x_o0_m, (reach, l.x_o0_m));
+        // The extrapolated value continued from the ghost to the threshold (halfway between
+        // it and the particle: r_i − r_g = (2 (x_i − x_o0), 0, ..)), None without support.
+        let at_threshold = |r: Extrapolated<D>, x_m: f64| match r {
+            Extrapolated::FirstOrder { value, gradient } => {
+                Some(value + (x_m - l.x_o0_m) * gradient[0])
+            }
+            Extrapolated::ZerothOrder(v) => Some(v),
+            Extrapolated::Unsupported => None,
+        };
+        if let OutflowPressure::Extrapolated { gauge_pa, .. } = outlet {
+            let results = self
+                .mirror
+                .extrapolate(particles, model, |j| particles.p_pa[j] as f64);
+            let heaviest = model.heaviest_rest_density();
+            for (k, r) in results.into_iter().enumerate() {
+                let i = self.outflow_ids[k] as usize;
+                let Some(p_fluid) = at_threshold(r, particles.pos_m[0][i]) else {
+                    continue;
+                };
+                let eos = model.eos(particles.phase[i]);
+                let weight = outlet
+                    .phase_weight(eos.rest_density_kg_m3 as f64, heaviest)
+                    .unwrap_or(0.0);
+                let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
+                let rho = eos.density(p_fluid + weight * (p_outlet - p_fluid));
+                particles.rho_kg_m3[i] = rho;
+                particles.p_pa[i] = eos.pressure(rho) as f32;
+            }
+        }
+        if velocity {
+            for a in 0..D {
+                let results = self
+                    .mirror
+                    .extrapolate(particles, model, |j| particles.vel_m_s[a][j] as f64);
+                for (k, r) in results.into_iter().enumerate() {
+                    let i = self.outflow_ids[k] as usize;
+                    if let Some(u) = at_threshold(r, particles.pos_m[0][i]) {
+                        particles.vel_m_s[a][i] = u as f32;
+                    }
+                }
+            }
+            // As at the threshold: no transverse velocity that would carry a particle, which
+            // feels no wall, to within Δx/2 of one before the outlet.
+            let b = &self.boundary;
+            for &i in &self.outflow_ids {
+                let i = i as usize;
+                let (u, v) = (
+                    particles.vel_m_s[0][i] as f64,
+                    particles.vel_m_s[1][i] as f64,
+                );
+                if b.drifts_into_a_wall(particles.pos_m[0][i], particles.pos_m[1][i], u, v) {
+                    particles.vel_m_s[1][i] = 0.0;
+                }
+            }
+        }
+    }
+
     /// Pressure of every inflow particle in `self.inflow` into `self.pressures`: mirrored
     /// first-order interpolation over the fluid and buffer particles near the ghost points.
     fn extrapolate_pressure(&mut self, particles: &Particles<D>, model: &Model<D>) {
         let l = self.boundary.layout;
-        let support = model.kernel.support_m();
-        let reach = l.x_in1_m + l.inflow_length_m() + support;
-        self.candidates.clear();
-        self.candidates
-            .extend((0..particles.len() as u32).filter(|&i| {
-                let i = i as usize;
-                Kind::from_code(particles.kind[i]).is_some_and(Kind::is_integrated)
-                    && particles.pos_m[0][i] < reach
-            }));
-        let n_ghost = self.inflow.len();
-        for a in 0..D {
-            let q = &mut self.query_pos[a];
-            q.clear();
-            q.extend(self.inflow.iter().map(|&i| {
-                let x = particles.pos_m[a][i as usize];
-                if a == 0 {
-                    2.0 * l.x_in1_m - x
-                } else {
-                    x
-                }
-            }));
-            q.extend(
-                self.candidates
-                    .iter()
-                    .map(|&j| particles.pos_m[a][j as usize]),
-            );
-        }
-        self.search.build(
-            &self.query_pos,
-            |i, j| i < n_ghost && j >= n_ghost,
-            &mut self.rows,
+        let reach = l.x_in1_m + l.inflow_length_m() + model.kernel.support_m();
+        self.mirror.build(
+            particles,
+            &self.inflow,
+            l.x_in1_m,
+            (f64::NEG_INFINITY, reach),
         );
-        let kernel = &model.kernel;
-        let (rows, pos, cand) = (&self.rows, &self.query_pos, &self.candidates);
-        let results: Vec<Extrapolated<D>> = (0..n_ghost)
-            .into_par_iter()
-            .map(|g| {
-                let nb = rows.row(g).iter().map(|&q| {
-                    let j = cand[q as usize - n_ghost] as usize;
-                    let r_jg: [f64; D] = std::array::from_fn(|a| pos[a][q as usize] - pos[a][g]);
-                    (j, r_jg)
-                });
-                extrapolate_at::<D>(nb, kernel, |j| {
-                    let vol = particles.mass_kg[j] as f64 / particles.rho_kg_m3[j];
-                    (particles.p_pa[j] as f64, vol)
-                })
-            })
-            .collect();
+        let results = self
+            .mirror
+            .extrapolate(particles, model, |j| particles.p_pa[j] as f64);
         self.pressures.clear();
         let b = &self.boundary;
         let rows = b.rows();
@@ -855,18 +952,12 @@ impl<const D: usize> OpenState<D> {
                 particles.kind[i] = Kind::Outflow as u8;
                 totals.mass_out_kg[phase] += mass;
                 totals.fluid_to_outflow += 1;
-                if let OutflowPressure::Uniform {
-                    gauge_pa,
-                    weight,
-                    density_weighted,
-                } = self.boundary.outflow_pressure
-                {
+                let outlet = self.boundary.outflow_pressure;
+                if let OutflowPressure::Uniform { gauge_pa, .. } = outlet {
                     let eos = model.eos(particles.phase[i]);
-                    let weight = if density_weighted {
-                        weight * eos.rest_density_kg_m3 as f64 / model.heaviest_rest_density()
-                    } else {
-                        weight
-                    };
+                    let weight = outlet
+                        .phase_weight(eos.rest_density_kg_m3 as f64, model.heaviest_rest_density())
+                        .unwrap_or(0.0);
                     let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
                     let p_own = eos.pressure(particles.rho_kg_m3[i]);
                     // This form is exactly p_outlet at w = 1 (the pressure outlet).
@@ -955,6 +1046,92 @@ impl<const D: usize> OpenState<D> {
             })
             .collect();
         o.samples = sums.iter().map(|s| s.count).collect();
+    }
+}
+
+/// The neighbour search of the mirrored extrapolations (inflow and extrapolated outlet): ghost
+/// points and the fluid and buffer particles around them.
+#[derive(Clone, Debug)]
+struct MirrorSearch<const D: usize> {
+    search: NeighbourSearch<D>,
+    rows: NeighbourList,
+    query_pos: [Vec<f64>; D],
+    candidates: Vec<u32>,
+    /// Ghost rows of the last build (the first rows of `query_pos`).
+    ghosts: usize,
+}
+
+impl<const D: usize> MirrorSearch<D> {
+    /// Finds, for each of `targets` (the ghost rows), the integrated (fluid and buffer)
+    /// particles with `x_range.0 <= x < x_range.1` around its ghost point, its position
+    /// mirrored in the plane x = `plane_x_m`.
+    fn build(
+        &mut self,
+        particles: &Particles<D>,
+        targets: &[u32],
+        plane_x_m: f64,
+        x_range: (f64, f64),
+    ) {
+        self.candidates.clear();
+        self.candidates
+            .extend((0..particles.len() as u32).filter(|&i| {
+                let i = i as usize;
+                let x = particles.pos_m[0][i];
+                Kind::from_code(particles.kind[i]).is_some_and(Kind::is_integrated)
+                    && x >= x_range.0
+                    && x < x_range.1
+            }));
+        let n_ghost = targets.len();
+        self.ghosts = n_ghost;
+        for a in 0..D {
+            let q = &mut self.query_pos[a];
+            q.clear();
+            q.extend(targets.iter().map(|&i| {
+                let x = particles.pos_m[a][i as usize];
+                if a == 0 {
+                    2.0 * plane_x_m - x
+                } else {
+                    x
+                }
+            }));
+            q.extend(
+                self.candidates
+                    .iter()
+                    .map(|&j| particles.pos_m[a][j as usize]),
+            );
+        }
+        self.search.build(
+            &self.query_pos,
+            |i, j| i < n_ghost && j >= n_ghost,
+            &mut self.rows,
+        );
+    }
+
+    /// `field(j)` of the particles extrapolated at each ghost point of the last
+    /// [`build`](Self::build).
+    fn extrapolate(
+        &self,
+        particles: &Particles<D>,
+        model: &Model<D>,
+        field: impl Fn(usize) -> f64 + Sync,
+    ) -> Vec<Extrapolated<D>> {
+        let kernel = &model.kernel;
+        let n_ghost = self.ghosts;
+        let (rows, pos, cand) = (&self.rows, &self.query_pos, &self.candidates);
+        (0..n_ghost)
+            .into_par_iter()
+            .map(|g| {
+                let nb = rows.row(g).iter().map(|&q| {
+                    let j = cand[q as usize - n_ghost] as usize;
+                    let r_jg: [f64; D] = std::array::from_fn(|a| pos[a][q as usize] - pos[a][g]);
+                    (j, r_jg)
+                });
+                extrapolate_at::<D>(nb, kernel, |j| {
+                    let vol = particles.mass_kg[j] as f64 / particles.rho_kg_m3[j];
+                    (field(j), vol)
+                })
+            })
+            .collect()
     }
 }
 

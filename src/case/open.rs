@@ -3,13 +3,13 @@
 
 use super::schema::{
     CaseFile, DensityRelaxationSpec, Face, InflowPressureSpec, OutflowPressureSpec,
-    RelaxationKeepsSpec, RelaxationTargetSpec, ShiftingDampingSpec, TimeFunctionSpec,
-    VelocityProfileSpec, VelocityRampSpec,
+    OutflowVelocitySpec, RelaxationKeepsSpec, RelaxationTargetSpec, ShiftingDampingSpec,
+    TimeFunctionSpec, VelocityProfileSpec, VelocityRampSpec,
 };
 use super::CaseError;
 use crate::boundaries::open::{
-    DensityRelaxation, InflowPressure, Layout, OpenBoundary, OutflowPressure, PhaseBand,
-    ShiftingDamping,
+    DensityRelaxation, InflowPressure, Layout, OpenBoundary, OutflowPressure, OutflowVelocity,
+    PhaseBand, ShiftingDamping,
 };
 use crate::boundaries::profile::{log_law_friction_velocity, TimeFunction, VelocityProfile};
 use std::path::Path;
@@ -193,45 +193,61 @@ pub fn resolve(
             InflowPressure::Uniform { gauge_pa }
         }
     };
+    let outflow_gauge_pa = match spec.outflow.pressure {
+        OutflowPressureSpec::Frozen => 0.0,
+        OutflowPressureSpec::Uniform { gauge_pa, .. }
+        | OutflowPressureSpec::Relaxed { gauge_pa, .. }
+        | OutflowPressureSpec::Extrapolated { gauge_pa, .. } => gauge_pa,
+    };
+    if !outflow_gauge_pa.is_finite() {
+        return Err(invalid(
+            f,
+            "open_boundary.outflow.pressure.gauge_pa",
+            "must be finite",
+        ));
+    }
+    let weight_key = "open_boundary.outflow.pressure.weight";
     let outflow_pressure = match spec.outflow.pressure {
         OutflowPressureSpec::Frozen => OutflowPressure::Frozen,
         OutflowPressureSpec::Uniform {
             gauge_pa,
             density_weighted,
-        } => {
-            if !gauge_pa.is_finite() {
-                return Err(invalid(
-                    f,
-                    "open_boundary.outflow.pressure.gauge_pa",
-                    "must be finite",
-                ));
-            }
-            OutflowPressure::Uniform {
-                gauge_pa,
-                weight: 1.0,
-                density_weighted,
-            }
-        }
+        } => OutflowPressure::Uniform {
+            gauge_pa,
+            weight: 1.0,
+            density_weighted,
+        },
         OutflowPressureSpec::Relaxed {
             gauge_pa,
             weight,
             density_weighted,
         } => {
-            if !gauge_pa.is_finite() {
-                return Err(invalid(
-                    f,
-                    "open_boundary.outflow.pressure.gauge_pa",
-                    "must be finite",
-                ));
-            }
             if !(weight.is_finite() && weight > 0.0 && weight <= 1.0) {
                 return Err(invalid(
                     f,
-                    "open_boundary.outflow.pressure.weight",
+                    weight_key,
                     format!("must lie in (0, 1] (1 is kind = \"uniform\"), got {weight}"),
                 ));
             }
             OutflowPressure::Uniform {
+                gauge_pa,
+                weight,
+                density_weighted,
+            }
+        }
+        OutflowPressureSpec::Extrapolated {
+            gauge_pa,
+            weight,
+            density_weighted,
+        } => {
+            if !(weight.is_finite() && (0.0..=1.0).contains(&weight)) {
+                return Err(invalid(
+                    f,
+                    weight_key,
+                    format!("must lie in [0, 1] (0: zero gradient, 1: the outlet pressure), got {weight}"),
+                ));
+            }
+            OutflowPressure::Extrapolated {
                 gauge_pa,
                 weight,
                 density_weighted,
@@ -300,6 +316,10 @@ pub fn resolve(
         density_ramp: b.density_ramp == VelocityRampSpec::Quadratic,
         density_relaxation,
         outflow_pressure,
+        outflow_velocity: match spec.outflow.velocity {
+            OutflowVelocitySpec::Frozen => OutflowVelocity::Frozen,
+            OutflowVelocitySpec::Extrapolated => OutflowVelocity::Extrapolated,
+        },
         shifting_damping: match spec.outflow.shifting_damping {
             ShiftingDampingSpec::Paper => ShiftingDamping::Paper,
             ShiftingDampingSpec::Continuous => ShiftingDamping::Continuous,

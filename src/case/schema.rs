@@ -1109,10 +1109,26 @@ pub struct OutflowSpec {
     /// (χ = L_out/L_fluid, the default), `continuous` (χ = 1) or `off`.
     #[serde(default)]
     pub shifting_damping: ShiftingDampingSpec,
-    /// The density outflow particles carry: `{ kind = "frozen" }` (the default, the paper)
-    /// or `{ kind = "uniform", gauge_pa }`, a pressure outlet.
+    /// The density outflow particles carry: `{ kind = "frozen" }` (the default, the paper),
+    /// `{ kind = "uniform", gauge_pa }` (a pressure outlet), `relaxed` or `extrapolated`.
     #[serde(default)]
     pub pressure: OutflowPressureSpec,
+    /// The velocity outflow particles move with: `frozen` (the default, the paper: the one
+    /// each had at the threshold) or `extrapolated` (every step, the fluid's, continued to
+    /// the threshold by the mirrored first-order extrapolation).
+    #[serde(default)]
+    pub velocity: OutflowVelocitySpec,
+}
+
+/// Outflow velocity (METHOD F.4).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OutflowVelocitySpec {
+    /// The velocity each particle had at the outflow threshold.
+    #[default]
+    Frozen,
+    /// The fluid's velocity at the threshold, every step.
+    Extrapolated,
 }
 
 /// Outflow pressure (METHOD F.4).
@@ -1144,7 +1160,20 @@ pub enum OutflowPressureSpec {
         weight: f64,
         /// Each phase k takes only w ρ0_k / ρ0_max of the step. A step Δp accelerates a phase
         /// to about sqrt(2Δp/ρ0_k); so weighted, every phase sees the heaviest one's scale
-        /// (measured at 1:100: the outflow maximum cut 2.2× at D/dx = 50, not at D/dx = 100).
+        /// (measured at 1:100, D/dx = 50: 2.26 U_in against the full step's 2.34, no gain).
+        #[serde(default)]
+        density_weighted: bool,
+    },
+    /// Every step, each outflow particle takes the density of p_f + weight (p_b + gauge −
+    /// p_f), p_f the fluid's pressure extrapolated to the outflow threshold (mirrored, first
+    /// order, as at the inflow). `weight` in [0, 1]: 0 is a zero-gradient outlet, which
+    /// leaves the level free; a small weight pulls it towards p_b.
+    Extrapolated {
+        /// Gauge pressure [Pa].
+        gauge_pa: f64,
+        /// Weight w in [0, 1].
+        weight: f64,
+        /// Each phase k takes only w ρ0_k / ρ0_max of the offset.
         #[serde(default)]
         density_weighted: bool,
     },
