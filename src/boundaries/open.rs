@@ -58,6 +58,7 @@
 use super::profile::{TimeFunction, VelocityProfile};
 use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
 use crate::particles::{Kind, ParticleRecord, Particles};
+use crate::physics::eos::Eos;
 use crate::physics::shifting::Shift;
 use crate::physics::Model;
 use rayon::prelude::*;
@@ -182,26 +183,31 @@ pub enum OutflowPressure {
 }
 
 impl OutflowPressure {
-    /// The weight of the step to the outlet pressure that a particle of rest density
-    /// `rest_density_kg_m3` takes, or None for the frozen outlet.
-    fn phase_weight(&self, rest_density_kg_m3: f64, heaviest_kg_m3: f64) -> Option<f64> {
-        match *self {
-            OutflowPressure::Frozen => None,
+    /// The pressure p + w_k (p_b + gauge − p) an outflow particle of the phase with `eos`
+    /// takes from `p_pa` (its own or the fluid's at the threshold), w_k = w, or w ρ0_k/ρ0_max
+    /// when density-weighted (`heaviest_kg_m3` = ρ0_max); `p_pa` itself for the frozen outlet.
+    fn pulled_to_outlet(&self, p_pa: f64, eos: &Eos, heaviest_kg_m3: f64) -> f64 {
+        let (gauge_pa, weight, density_weighted) = match *self {
+            OutflowPressure::Frozen => return p_pa,
             OutflowPressure::Uniform {
+                gauge_pa,
                 weight,
                 density_weighted,
-                ..
             }
             | OutflowPressure::Extrapolated {
+                gauge_pa,
                 weight,
                 density_weighted,
-                ..
-            } => Some(if density_weighted {
-                weight * rest_density_kg_m3 / heaviest_kg_m3
-            } else {
-                weight
-            }),
-        }
+            } => (gauge_pa, weight, density_weighted),
+        };
+        let weight = if density_weighted {
+            weight * eos.rest_density_kg_m3 as f64 / heaviest_kg_m3
+        } else {
+            weight
+        };
+        let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
+        // This form is exactly p_outlet at w = 1 (the pressure outlet).
+        (1.0 - weight) * p_pa + weight * p_outlet
     }
 }
 
@@ -609,7 +615,7 @@ impl<const D: usize> OpenState<D> {
             Extrapolated::ZerothOrder(v) => Some(v),
             Extrapolated::Unsupported => None,
         };
-        if let OutflowPressure::Extrapolated { gauge_pa, .. } = outlet {
+        if pressure {
             let results = self
                 .mirror
                 .extrapolate(particles, model, |j| particles.p_pa[j] as f64);
@@ -620,11 +626,7 @@ impl<const D: usize> OpenState<D> {
                     continue;
                 };
                 let eos = model.eos(particles.phase[i]);
-                let weight = outlet
-                    .phase_weight(eos.rest_density_kg_m3 as f64, heaviest)
-                    .unwrap_or(0.0);
-                let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
-                let rho = eos.density(p_fluid + weight * (p_outlet - p_fluid));
+                let rho = eos.density(outlet.pulled_to_outlet(p_fluid, eos, heaviest));
                 particles.rho_kg_m3[i] = rho;
                 particles.p_pa[i] = eos.pressure(rho) as f32;
             }
@@ -953,15 +955,10 @@ impl<const D: usize> OpenState<D> {
                 totals.mass_out_kg[phase] += mass;
                 totals.fluid_to_outflow += 1;
                 let outlet = self.boundary.outflow_pressure;
-                if let OutflowPressure::Uniform { gauge_pa, .. } = outlet {
+                if let OutflowPressure::Uniform { .. } = outlet {
                     let eos = model.eos(particles.phase[i]);
-                    let weight = outlet
-                        .phase_weight(eos.rest_density_kg_m3 as f64, model.heaviest_rest_density())
-                        .unwrap_or(0.0);
-                    let p_outlet = eos.background_pressure_pa as f64 + gauge_pa;
                     let p_own = eos.pressure(particles.rho_kg_m3[i]);
-                    // This form is exactly p_outlet at w = 1 (the pressure outlet).
-                    let p = (1.0 - weight) * p_own + weight * p_outlet;
+                    let p = outlet.pulled_to_outlet(p_own, eos, model.heaviest_rest_density());
                     particles.rho_kg_m3[i] = eos.density(p);
                     particles.p_pa[i] = eos.pressure(particles.rho_kg_m3[i]) as f32;
                 }
