@@ -143,15 +143,12 @@ fn bad_closure_constants_are_refused_with_the_key() {
     }
 }
 
-/// CI smoke version of `cases/turbulent_pipe/ratio_3.toml` (issue #5): the case file with
-/// the stability map's coarse overrides (D/dx = 20, `cases/studies/stability_turbulent.toml`)
-/// to t = 0.2 s, half a flow-through of the fluid region, δ-LES on. It must complete with no
-/// particle beyond a wall, the outflow zone within the paper's 1.5 U_in (Fig. 6), and the
-/// particle count steady; the mass balance is not judged, the run is still the start-up.
-#[test]
-fn coarse_ratio_3_turbulent_pipe_runs_stably() {
+/// Runs `cases/turbulent_pipe/ratio_3.toml` with the stability map's coarse overrides
+/// (D/dx = 20) to t = 0.2 s on one thread, plus `extra` overrides; returns the parsed
+/// `summary.json` and its text.
+fn run_coarse_ratio_3(name: &str, extra: &[&str]) -> (serde_json::Value, String) {
     let case = common::repo().join("cases/turbulent_pipe/ratio_3.toml");
-    let out = common::unique_dir("turbulence", "smoke3");
+    let out = common::unique_dir("turbulence", name);
     let (case_s, out_s) = (case.display().to_string(), out.display().to_string());
     let mut args = vec!["run", &case_s, "--out", &out_s, "--quiet", "--threads", "1"];
     for s in [
@@ -163,12 +160,50 @@ fn coarse_ratio_3_turbulent_pipe_runs_stably() {
         "validation.steady_from_s=0.1",
         "output.snapshots=false",
         "output.charts=false",
-    ] {
+    ]
+    .iter()
+    .chain(extra)
+    {
         args.extend(["--set", s]);
     }
     common::pipesph(&args).expect_code(0);
     let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    (serde_json::from_str(&text).unwrap(), text)
+}
+
+/// The log-law wall function on the same coarse pipe (first particle at y⁺ ≈ 380): the wall
+/// stress it applies is of the order of Dean's, so the mean pressure gradient is too. With the
+/// no-slip wall the first layer's eddy viscosity enters the wall pairs at full strength and the
+/// same run measures 18 times Dean's gradient and 0.055 ½ρU² of pressure noise (README
+/// "Wall function"); with the wall function 0.63 times and 0.005 ½ρU².
+#[test]
+fn the_wall_function_puts_the_coarse_pipes_pressure_gradient_near_deans() {
+    let (summary, text) = run_coarse_ratio_3(
+        "wall_function3",
+        &["physics.wall_function={kind=\"log_law\"}"],
+    );
+    assert_eq!(summary["status"], "completed", "{text}");
+    let open = &summary["open_boundary"];
+    assert_eq!(open["wall_crossings_max"].as_u64(), Some(0), "{open:#}");
+    let gradient = summary["turbulence_reference"]["pressure_gradient_ratio"]
+        .as_f64()
+        .unwrap();
+    assert!(gradient.abs() < 3.0, "dp/dx over Dean's = {gradient}");
+    let noise = open["pressure_fluctuation_rms_over_dynamic"]
+        .as_f64()
+        .unwrap();
+    assert!(noise < 0.02, "p' RMS over ½ρU² = {noise}");
+}
+
+/// CI smoke version of `cases/turbulent_pipe/ratio_3.toml` (issue #5): the case file with
+/// the stability map's coarse overrides (D/dx = 20, `cases/studies/stability_turbulent.toml`)
+/// to t = 0.2 s, half a flow-through of the fluid region, δ-LES on. It must complete with no
+/// particle beyond a wall, the outflow zone within the paper's 1.5 U_in (Fig. 6), and the
+/// particle count steady; the mass balance is not judged, the run is still the start-up.
+#[test]
+fn coarse_ratio_3_turbulent_pipe_runs_stably() {
+    let (summary, text) = run_coarse_ratio_3("smoke3", &[]);
     assert_eq!(summary["status"], "completed", "{text}");
     let open = &summary["open_boundary"];
     assert_eq!(open["wall_crossings_max"].as_u64(), Some(0), "{open:#}");
@@ -199,5 +234,4 @@ fn coarse_ratio_3_turbulent_pipe_runs_stably() {
         lo <= rms * (1.0 + 1e-9) && rms <= hi * (1.0 + 1e-9),
         "{rms} not within {zones:?}"
     );
-    let _ = std::fs::remove_dir_all(&out);
 }
