@@ -699,26 +699,55 @@ fn an_outflow_shift_never_carries_a_particle_through_a_wall() {
     let b = &s.open.as_ref().unwrap().boundary;
     let (lo, hi) = (b.y0_m + 0.5 * b.dx_m, b.y0_m + b.height_m - 0.5 * b.dx_m);
     let mid = b.y0_m + 0.5 * b.height_m;
-    // In the bulk a shift passes untouched, either way.
+    let (x0, u) = (b.layout.x_o0_m, 2.0);
+    // Without a transverse velocity: in the bulk a shift passes untouched, either way.
+    let cut = |y: f64, dy: f64| b.transverse_shift_clear_of_walls(x0, y, u, 0.0, dy);
     for dy in [-0.1 * b.dx_m, 0.1 * b.dx_m] {
-        assert_eq!(b.transverse_shift_clear_of_walls(mid, dy), dy);
+        assert_eq!(cut(mid, dy), dy);
     }
     // Next to a wall it stops at Δx/2 from it, and it never pushes further in from nearer.
     let near_lo = lo + 0.05 * b.dx_m;
-    let cut = b.transverse_shift_clear_of_walls(near_lo, -0.2 * b.dx_m);
-    assert!((near_lo + cut - lo).abs() < 1e-12, "{cut}");
-    assert_eq!(
-        b.transverse_shift_clear_of_walls(lo - 0.1 * b.dx_m, -0.1 * b.dx_m),
-        0.0
-    );
-    assert_eq!(
-        b.transverse_shift_clear_of_walls(hi + 0.1 * b.dx_m, 0.1 * b.dx_m),
-        0.0
-    );
+    let c = cut(near_lo, -0.2 * b.dx_m);
+    assert!((near_lo + c - lo).abs() < 1e-12, "{c}");
+    assert_eq!(cut(lo - 0.1 * b.dx_m, -0.1 * b.dx_m), 0.0);
+    assert_eq!(cut(hi + 0.1 * b.dx_m, 0.1 * b.dx_m), 0.0);
     // Away from the wall it may still move, back into the channel.
     let back = 0.1 * b.dx_m;
+    assert_eq!(cut(lo - 0.1 * b.dx_m, back), back);
+
+    // A particle frozen with a transverse velocity its drift alone keeps clear of the wall
+    // (the threshold's check lets it keep it), shifted towards the wall at every step on the
+    // way to the outlet: the shifts use only the clearance the drift leaves. The case that
+    // went through the wall at 1:1000: u = 1.34 m/s, v = 1.61 m/s, the drift ending 0.8 mm
+    // short of the band.
+    let (u, v) = (1.34, 1.61);
+    let t_out = (b.layout.x_max_m - x0) / u;
+    let y_start = hi - 0.08 * b.dx_m - v * t_out;
+    assert!(!b.drifts_into_a_wall(x0, y_start, u, v));
+    let steps = 200;
+    let dt = t_out / steps as f64;
+    let push = 0.02 * b.dx_m;
+    let (mut x, mut y, mut y_uncut) = (x0, y_start, y_start);
+    for _ in 0..steps {
+        y += b.transverse_shift_clear_of_walls(x, y, u, v, push) + v * dt;
+        y_uncut += push + v * dt;
+        x += u * dt;
+    }
+    assert!(
+        y_uncut > b.y0_m + b.height_m,
+        "the uncut shifts would cross the wall"
+    );
+    assert!(y <= hi + 1e-9, "ended at {y} m, the band ends at {hi} m");
+
+    // Drifting away from the upper wall, it may not be shifted through it either: the path's
+    // highest point is where it is now (the case of a light particle at 1:1000, v = −1.42 m/s,
+    // that a shift took through the upper wall).
+    let v_away = -1.42;
+    let y_near = hi - 0.05 * b.dx_m;
+    let c = b.transverse_shift_clear_of_walls(x0, y_near, u, v_away, 0.2 * b.dx_m);
+    assert!((y_near + c - hi).abs() < 1e-12, "{c}");
     assert_eq!(
-        b.transverse_shift_clear_of_walls(lo - 0.1 * b.dx_m, back),
-        back
+        b.transverse_shift_clear_of_walls(x0, hi + 0.1 * b.dx_m, u, v_away, 0.1 * b.dx_m),
+        0.0
     );
 }

@@ -319,30 +319,49 @@ impl OpenBoundary {
     /// next to the walls v ≈ ±0.25 u) would carry it through the wall: such a particle keeps
     /// its axial velocity and loses the transverse one.
     pub fn drifts_into_a_wall(&self, x_m: f64, y_m: f64, u_m_s: f64, v_m_s: f64) -> bool {
-        let b = self;
-        let margin = 0.5 * b.dx_m;
-        let gap = if v_m_s < 0.0 {
-            y_m - b.y0_m - margin
-        } else if v_m_s > 0.0 {
-            b.y0_m + b.height_m - margin - y_m
-        } else {
-            return false;
-        };
-        let to_outlet_s = (b.layout.x_max_m - x_m).max(0.0) / u_m_s.max(f64::MIN_POSITIVE);
-        gap <= v_m_s.abs() * to_outlet_s
+        let (lo, hi) = self.clear_of_walls_m();
+        let end = self.drift_end_y_m(x_m, y_m, u_m_s, v_m_s);
+        (v_m_s < 0.0 && end <= lo) || (v_m_s > 0.0 && end >= hi)
     }
 
-    /// The transverse shift `dy_m` of an outflow particle at height `y_m`, cut so that it
-    /// ends no nearer than Δx/2 to a wall (never towards a wall it is already nearer than
-    /// that). A frozen particle feels no wall pressure, so nothing else would stop the
-    /// shift's drift through a wall in the few steps before the outlet.
-    pub fn transverse_shift_clear_of_walls(&self, y_m: f64, dy_m: f64) -> f64 {
+    /// The heights [m] between which a particle is no nearer than Δx/2 to a wall.
+    fn clear_of_walls_m(&self) -> (f64, f64) {
         let margin = 0.5 * self.dx_m;
-        let (lo, hi) = (self.y0_m + margin, self.y0_m + self.height_m - margin);
+        (self.y0_m + margin, self.y0_m + self.height_m - margin)
+    }
+
+    /// Height [m] at which a particle at (x, y), frozen at (u, v), reaches the outlet: y
+    /// when v = 0, ±∞ when it moves upstream with v ≠ 0.
+    fn drift_end_y_m(&self, x_m: f64, y_m: f64, u_m_s: f64, v_m_s: f64) -> f64 {
+        if v_m_s == 0.0 {
+            return y_m;
+        }
+        let to_outlet_s = (self.layout.x_max_m - x_m).max(0.0) / u_m_s.max(f64::MIN_POSITIVE);
+        y_m + v_m_s * to_outlet_s
+    }
+
+    /// The transverse shift `dy_m` of an outflow particle at (x, y), frozen at (u, v), cut so
+    /// that its straight drift to the outlet stays no nearer than Δx/2 to a wall (never moving
+    /// it towards a wall that drift already comes nearer to). A frozen particle feels no wall
+    /// pressure, so nothing else would stop it: the check at the threshold
+    /// ([`Self::drifts_into_a_wall`]) clears the drift alone, and the shifts of the steps to
+    /// the outlet must not use up that clearance (they did: a light particle at 1:1000 that
+    /// froze with its drift ending 0.8 mm short of the band went through the upper wall).
+    pub fn transverse_shift_clear_of_walls(
+        &self,
+        x_m: f64,
+        y_m: f64,
+        u_m_s: f64,
+        v_m_s: f64,
+        dy_m: f64,
+    ) -> f64 {
+        let (lo, hi) = self.clear_of_walls_m();
+        let end = self.drift_end_y_m(x_m, y_m, u_m_s, v_m_s);
+        // The path runs straight from y to its end: its extremes are the two.
         if dy_m < 0.0 {
-            dy_m.max((lo - y_m).min(0.0))
+            dy_m.max((lo - y_m.min(end)).min(0.0))
         } else {
-            dy_m.min((hi - y_m).max(0.0))
+            dy_m.min((hi - y_m.max(end)).max(0.0))
         }
     }
 
@@ -809,11 +828,14 @@ impl<const D: usize> OpenState<D> {
                 if particles.kind[i] == outflow {
                     s.dr[0] *= self.boundary.outflow_shift_factor(particles.pos_m[0][i]) as f32;
                     if D > 1 {
-                        let y = particles.pos_m[1][i];
-                        s.dr[1] = self
-                            .boundary
-                            .transverse_shift_clear_of_walls(y, s.dr[1] as f64)
-                            as f32;
+                        let v = &particles.vel_m_s;
+                        s.dr[1] = self.boundary.transverse_shift_clear_of_walls(
+                            particles.pos_m[0][i] + s.dr[0] as f64,
+                            particles.pos_m[1][i],
+                            v[0][i] as f64,
+                            v[1][i] as f64,
+                            s.dr[1] as f64,
+                        ) as f32;
                     }
                     s.du = [0.0; D];
                     s.dp = 0.0;
