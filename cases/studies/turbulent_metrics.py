@@ -22,6 +22,7 @@ Usage: python3 cases/studies/turbulent_metrics.py DIR...   (sweep output folders
 Tables 1 and 2 need only the standard library.
 """
 import json
+import re
 import pathlib
 import sys
 import tomllib
@@ -94,6 +95,10 @@ def outcome(run, summary):
         field = f.get("field", "?")
         kind = {"rho_kg_m3": "pressure blow-up", "p_pa": "pressure blow-up",
                 "vel_m_s": "NaN / velocity", "pos_m": "particle left the domain"}.get(field, field)
+        if field == "particle_count":
+            # The health check's reason names the drift: "... drifted by -10.14 % from 2100 ..."
+            drift = re.search(r"by ([+-][0-9.]+) %", f.get("reason", ""))
+            kind = "particle count " + (f"{float(drift.group(1)):+.1f} %" if drift else "drift")
         return f"**{kind}** at {f.get('time_s', float('nan')):.3f} s"
     if status != "completed":
         return f"{status}"
