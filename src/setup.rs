@@ -6,9 +6,10 @@
 //! each wall's layer count on its face that lie outside the domain, so corners between two
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
+use crate::boundaries::walls::WallApproach;
 use crate::case::schema::{
     DiffusionSpec, EosSpec, InitialPressure, InterfaceViscositySpec, PressureGradientSpec,
-    ShiftingKindSpec, TurbulenceSpec, WallFunctionSpec,
+    ShiftingKindSpec, TurbulenceSpec, WallApproachSpec, WallFunctionSpec,
 };
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
@@ -111,6 +112,12 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
             }),
         },
         wall_function: wall_function(case),
+        wall_approach: match case.file.physics.wall_approach_pressure {
+            WallApproachSpec::None => None,
+            WallApproachSpec::Riemann => Some(WallApproach {
+                faces: wall_faces(case),
+            }),
+        },
         gravity_m_s2: std::array::from_fn(|a| {
             case.file
                 .physics
@@ -133,8 +140,19 @@ fn wall_function<const D: usize>(case: &ResolvedCase) -> Option<WallFunction<D>>
     else {
         return None;
     };
-    let faces = case
-        .file
+    Some(WallFunction {
+        law: Spalding {
+            von_karman_constant,
+            log_law_intercept,
+        },
+        faces: wall_faces(case),
+        min_wall_distance_m: MIN_WALL_DISTANCE_OVER_DX * case.dx_m,
+    })
+}
+
+/// The walled faces of a resolved case (the wall surface is the domain face).
+fn wall_faces<const D: usize>(case: &ResolvedCase) -> Vec<WallFace<D>> {
+    case.file
         .walls
         .iter()
         .map(|w| {
@@ -151,15 +169,7 @@ fn wall_function<const D: usize>(case: &ResolvedCase) -> Option<WallFunction<D>>
                 velocity_m_s: std::array::from_fn(|a| v.get(a).copied().unwrap_or(0.0)),
             }
         })
-        .collect();
-    Some(WallFunction {
-        law: Spalding {
-            von_karman_constant,
-            log_law_intercept,
-        },
-        faces,
-        min_wall_distance_m: MIN_WALL_DISTANCE_OVER_DX * case.dx_m,
-    })
+        .collect()
 }
 
 /// Shifting constants of a resolved case.

@@ -36,6 +36,8 @@ pub trait Real:
     fn splat(v: f32) -> Self;
     /// Lane-wise maximum.
     fn maximum(self, other: Self) -> Self;
+    /// Lane-wise minimum.
+    fn minimum(self, other: Self) -> Self;
     /// Lane-wise square root.
     fn square_root(self) -> Self;
     /// Lane-wise `if self < 0 { if_negative } else { otherwise }`.
@@ -52,6 +54,10 @@ impl Real for f32 {
     #[inline(always)]
     fn maximum(self, other: Self) -> Self {
         self.max(other)
+    }
+    #[inline(always)]
+    fn minimum(self, other: Self) -> Self {
+        self.min(other)
     }
     #[inline(always)]
     fn square_root(self) -> Self {
@@ -79,6 +85,10 @@ impl Real for Lane {
     #[inline(always)]
     fn maximum(self, other: Self) -> Self {
         self.max(other)
+    }
+    #[inline(always)]
+    fn minimum(self, other: Self) -> Self {
+        self.min(other)
     }
     #[inline(always)]
     fn square_root(self) -> Self {

@@ -254,6 +254,39 @@ fn simd_rates_and_walls_match_scalar_reference_2d() {
     );
 }
 
+/// The wall approach pressure (`physics.wall_approach_pressure = "riemann"`): the SIMD wall pass
+/// matches its scalar reference, and the pressure each phase sees on a wall only rises, by the
+/// approach of its own particles, where they move towards it.
+#[test]
+fn wall_approach_pressure_matches_scalar_and_only_raises_the_wall_pressure() {
+    let case = resolve(HYDROSTATIC, &["physics.wall_approach_pressure=riemann"]);
+    let mut s = solver::<2>(&case);
+    // Approach speeds of 0.5 m/s: the term is ~10³ Pa in the water, far above round-off.
+    perturb(&mut s, 7, case.dx_m, 0.5);
+    assert!(s.model.wall_approach.is_some());
+    let with = wall_pass(&mut s);
+    let mut scalar = Vec::new();
+    walls::wall_states_scalar(&wall_inputs(&s, &with.records), &with.wall_ids, &mut scalar);
+    let p_scale = scalar.iter().map(|w| w.p.abs()).fold(0.0, f32::max);
+    for (a, b) in with.states.iter().zip(&scalar) {
+        for k in 0..s.model.phases.len() {
+            let (pa, pb) = (a.by_phase[k][0], b.by_phase[k][0]);
+            assert!((pa - pb).abs() <= 1e-4 * p_scale, "phase {k}: {pa} vs {pb}");
+        }
+    }
+    s.model.wall_approach = None;
+    let without = wall_pass(&mut s);
+    let mut raised = 0;
+    for (a, b) in with.states.iter().zip(&without.states) {
+        for k in 0..s.model.phases.len() {
+            let rise = a.by_phase[k][0] - b.by_phase[k][0];
+            assert!(rise >= -1e-4 * p_scale, "phase {k}: lowered by {rise} Pa");
+            raised += usize::from(rise > 1.0);
+        }
+    }
+    assert!(raised > 0, "no wall pressure rose by more than 1 Pa");
+}
+
 const CORE_ANNULAR_1000: &str =
     include_str!("../cases/co_current/core_annular_force1_ratio1000.toml");
 

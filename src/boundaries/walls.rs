@@ -43,6 +43,24 @@
 //! holds the pressure continuous, and the water's pressure drifted up against the light
 //! phase's by 6 % of ρ_1 g H_1 in 0.1 s.
 //!
+//! Approach pressure (`physics.wall_approach_pressure = "riemann"`, an option): each phase-k
+//! neighbour f that moves towards the wall adds the dissipative pressure of the acoustic
+//! Riemann problem between f and its mirror image behind the wall (Zhang, Hu & Adams 2017,
+//! J. Comput. Phys. 335; the wall form of SPHinXsys),
+//!
+//! ```text
+//! U   = 2 max(0, (u_f − u_w)·n_w)                         (normal velocity jump to the mirror)
+//! p_w^(k) += Σ_{f∈k} ρ_f c_k U min(β U/c_k, 1) W_wf / Σ_{f∈k} W_wf,   β = 3
+//! ```
+//!
+//! n_w is the wall particle's outward unit normal (from the fluid into the wall: the sum of the
+//! normals of the walled faces it lies beyond). The limiter β makes the term quadratic,
+//! 2β ρ U²/2 = 12 ρ u_n², at the small approach speeds of a flow along a wall, and linear
+//! (ρ c U, the acoustic impedance) at impact. Why: Adami's p_w is the particle's own pressure
+//! continued to the wall; a dense particle alone among light neighbours (a water particle
+//! reaching the light phase's wall) then meets a wall no stiffer than its own pressure, and at
+//! 1:1000 one went through it at 1.9 m/s. A receding particle adds nothing.
+//!
 //! Walls are fixed (a_w = 0). A wall with no fluid neighbour is inactive: p_w = p_b, ρ_w = ρ0
 //! and its ghost velocity is its own velocity. Wall rows in the neighbour list hold fluid-like
 //! neighbours only; their padding lanes point at the wall itself and are weighted out by the
@@ -51,12 +69,55 @@
 
 use crate::particles::Particles;
 use crate::physics::rates::{gather_records, NeighbourRecord, MU, P, PARTICLE_CHUNK, RHO};
+use crate::physics::wall_function::WallFace;
 use crate::physics::{Model, MAX_PHASES};
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
 
 /// Shepard sums below this fraction of W(0) mark a wall particle as inactive.
 const INACTIVE_WEIGHT_FRACTION: f32 = 1e-6;
+
+/// Limiter slope β of the approach pressure, min(β U/c, 1) (Zhang, Hu & Adams 2017).
+pub const APPROACH_LIMITER: f32 = 3.0;
+
+/// The approach pressure's geometry: the walled faces (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallApproach<const D: usize> {
+    /// Walled faces of the domain box.
+    pub faces: Vec<WallFace<D>>,
+}
+
+impl<const D: usize> WallApproach<D> {
+    /// Outward unit normal n_w at a wall particle at `x` (zero if it lies beyond no face).
+    pub fn outward_normal(&self, x: &[f64; D]) -> [f32; D] {
+        let mut n = [0.0f64; D];
+        for face in &self.faces {
+            if face.distance_m(x[face.axis]) < 0.0 {
+                n[face.axis] -= face.inward_sign;
+            }
+        }
+        let norm = n.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > 0.0 {
+            n.map(|v| (v / norm) as f32)
+        } else {
+            [0.0; D]
+        }
+    }
+}
+
+/// Approach pressure ρ c U min(β U/c, 1) of a neighbour with normal velocity u_n towards the
+/// wall (`u_n` = (u_f − u_w)·n_w), density ρ and sound speed c.
+#[inline(always)]
+pub fn approach_pressure<T: Real>(u_n: T, rho: T, c: T) -> T {
+    let jump = (u_n * T::splat(2.0)).maximum(T::splat(0.0));
+    rho * c * jump * (T::splat(APPROACH_LIMITER) * jump / c).minimum(T::splat(1.0))
+}
+
+/// The wall's side of the approach pressure: its outward normal and velocity.
+struct WallSide<T, const D: usize> {
+    normal: [T; D],
+    vel: [T; D],
+}
 
 /// Extrapolated state of one wall particle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,11 +168,14 @@ struct FluidNeighbour<T, const D: usize> {
     mu: T,
     /// 1 where the neighbour belongs to phase k, else 0 (first `phases` entries).
     in_phase: [T; MAX_PHASES],
+    /// Sound speed of the neighbour's phase [m/s] (read only with the approach pressure).
+    c: T,
 }
 
 #[inline(always)]
 fn accumulate<T: Real, const D: usize>(
     model: &Model<D>,
+    wall: Option<&WallSide<T, D>>,
     nb: &FluidNeighbour<T, D>,
     sums: &mut WallSums<T, D>,
 ) {
@@ -130,7 +194,15 @@ fn accumulate<T: Real, const D: usize>(
     for a in 0..D {
         sums.wu[a] += w * nb.vel[a];
     }
-    let wp = w * (nb.p + nb.rho * g_dot_r);
+    let mut p = nb.p + nb.rho * g_dot_r;
+    if let Some(wall) = wall {
+        let mut u_n = (nb.vel[0] - wall.vel[0]) * wall.normal[0];
+        for a in 1..D {
+            u_n += (nb.vel[a] - wall.vel[a]) * wall.normal[a];
+        }
+        p += approach_pressure(u_n, nb.rho, nb.c);
+    }
+    let wp = w * p;
     for k in 0..model.phases.len() {
         sums.w_k[k] += w * nb.in_phase[k];
         sums.wp_k[k] += wp * nb.in_phase[k];
@@ -141,6 +213,17 @@ fn accumulate<T: Real, const D: usize>(
 pub use crate::physics::NeighbourPass as WallInputs;
 
 impl<const D: usize> WallInputs<'_, D> {
+    /// The wall's side of the approach pressure at wall particle `w`, if the model has it.
+    fn wall_side<T: Real>(&self, w: usize) -> Option<WallSide<T, D>> {
+        let approach = self.model.wall_approach.as_ref()?;
+        let p = self.particles;
+        let normal = approach.outward_normal(&std::array::from_fn(|a| p.pos_m[a][w]));
+        Some(WallSide {
+            normal: normal.map(T::splat),
+            vel: std::array::from_fn(|a| T::splat(p.vel_m_s[a][w])),
+        })
+    }
+
     fn finish(&self, w: usize, sw: f32, swu: [f32; D], w_k: &[f32], wp_k: &[f32]) -> WallState<D> {
         let p = self.particles;
         let eos = self.model.eos(p.phase[w]);
@@ -182,13 +265,16 @@ impl<const D: usize> WallInputs<'_, D> {
         let p = self.particles;
         let xw: [f64; D] = std::array::from_fn(|a| p.pos_m[a][w]);
         let mut sums = WallSums::<Lane, D>::zero();
+        let wall = self.wall_side::<Lane>(w);
         for js in self.neighbours.padded_row(w).chunks_exact(LANES) {
             let mut dx = [[0.0f32; LANES]; D];
             let mut g = [[0.0f32; LANES]; D];
             let mut in_phase = [[0.0f32; LANES]; MAX_PHASES];
+            let mut c = [0.0f32; LANES];
             for l in 0..LANES {
                 let j = js[l] as usize;
                 let gj = self.model.body_force.of(p.phase[j]);
+                c[l] = self.model.eos(p.phase[j]).sound_speed_m_s;
                 for a in 0..D {
                     dx[a][l] = self.periodicity.delta(xw[a], p.pos_m[a][j], a) as f32;
                     g[a][l] = gj[a];
@@ -206,8 +292,9 @@ impl<const D: usize> WallInputs<'_, D> {
                 rho: rec.rho,
                 mu: rec.mu,
                 in_phase: in_phase.map(lane),
+                c: lane(c),
             };
-            accumulate(self.model, &nb, &mut sums);
+            accumulate(self.model, wall.as_ref(), &nb, &mut sums);
         }
         self.finish(
             w,
@@ -221,6 +308,7 @@ impl<const D: usize> WallInputs<'_, D> {
     fn state_scalar(&self, w: usize) -> WallState<D> {
         let p = self.particles;
         let mut sums = WallSums::<f32, D>::zero();
+        let wall = self.wall_side::<f32>(w);
         for &j in self.neighbours.row(w) {
             let j = j as usize;
             let r = &self.records[j];
@@ -235,8 +323,9 @@ impl<const D: usize> WallInputs<'_, D> {
                 rho: r.head[RHO],
                 mu: r.head[MU],
                 in_phase: std::array::from_fn(|k| f32::from(u8::from(p.phase[j] as usize == k))),
+                c: self.model.eos(p.phase[j]).sound_speed_m_s,
             };
-            accumulate(self.model, &nb, &mut sums);
+            accumulate(self.model, wall.as_ref(), &nb, &mut sums);
         }
         self.finish(w, sums.w, sums.wu, &sums.w_k, &sums.wp_k)
     }
@@ -366,5 +455,45 @@ pub fn apply<const D: usize>(
         r.head[P] = s.p;
         r.head[RHO] = s.rho;
         r.set_visc_vel(s.ghost_vel);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RHO: f32 = 1000.0;
+    const C: f32 = 25.0;
+
+    #[test]
+    fn approach_pressure_is_zero_on_recession_quadratic_when_slow_and_acoustic_at_impact() {
+        assert_eq!(approach_pressure(-1.0f32, RHO, C), 0.0);
+        assert_eq!(approach_pressure(0.0f32, RHO, C), 0.0);
+        // Slow: ρ c U (β U/c) = 4β ρ u_n².
+        let slow = 0.1f32;
+        let quadratic = 4.0 * APPROACH_LIMITER * RHO * slow * slow;
+        assert!((approach_pressure(slow, RHO, C) - quadratic).abs() < 1e-3 * quadratic);
+        // Fast (β U > c): the acoustic impedance times the jump, ρ c 2 u_n.
+        let fast = 5.0f32;
+        assert_eq!(approach_pressure(fast, RHO, C), RHO * C * 2.0 * fast);
+    }
+
+    #[test]
+    fn outward_normal_points_from_the_fluid_into_the_walls_beyond_which_a_particle_lies() {
+        let face = |axis, upper: bool, plane_m| WallFace::<2> {
+            axis,
+            inward_sign: if upper { -1.0 } else { 1.0 },
+            plane_m,
+            velocity_m_s: [0.0; 2],
+        };
+        let approach = WallApproach {
+            faces: vec![face(1, false, 0.0), face(1, true, 0.2), face(0, true, 1.0)],
+        };
+        assert_eq!(approach.outward_normal(&[0.5, 0.201]), [0.0, 1.0]);
+        assert_eq!(approach.outward_normal(&[0.5, -0.001]), [0.0, -1.0]);
+        let corner = approach.outward_normal(&[1.001, -0.001]);
+        let half = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((corner[0] - half).abs() < 1e-6 && (corner[1] + half).abs() < 1e-6);
+        assert_eq!(approach.outward_normal(&[0.5, 0.1]), [0.0, 0.0]);
     }
 }

@@ -369,6 +369,23 @@ pub struct PhysicsSpec {
     /// Spalding wall function of METHOD J.4 (needs at least one `[[wall]]`).
     #[serde(default)]
     pub wall_function: WallFunctionSpec,
+    /// Wall pressure against an approaching particle: `none` (the default: Adami's
+    /// extrapolation alone) or `riemann`, which adds the limited acoustic-Riemann pressure of
+    /// the particle's approach speed against its mirror image (Zhang, Hu & Adams 2017; see
+    /// [`crate::boundaries::walls`]).
+    #[serde(default)]
+    pub wall_approach_pressure: WallApproachSpec,
+}
+
+/// Wall pressure against an approaching particle.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum WallApproachSpec {
+    /// Adami's extrapolated pressure alone.
+    #[default]
+    None,
+    /// Plus ρ c U min(3U/c, 1), U = 2 max(0, (u_f − u_w)·n_w).
+    Riemann,
 }
 
 /// Wall function (METHOD J.4; see [`crate::physics::wall_function`]).

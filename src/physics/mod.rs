@@ -102,6 +102,9 @@ pub struct Model<const D: usize> {
     pub turbulence: Option<turbulence::Les>,
     /// Log-law wall function (None: the paper's no-slip walls, no wall-shear pass).
     pub wall_function: Option<wall_function::WallFunction<D>>,
+    /// Wall approach pressure (None: Adami's extrapolation alone; see
+    /// [`crate::boundaries::walls`]).
+    pub wall_approach: Option<crate::boundaries::walls::WallApproach<D>>,
 }
 
 impl<const D: usize> Model<D> {

@@ -239,7 +239,7 @@ impl Spalding {
     }
 }
 
-/// A walled face of the domain box, as the wall function sees it.
+/// A walled face of the domain box, as the wall function and the wall approach pressure see it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WallFace<const D: usize> {
     /// Axis normal to the face.
