@@ -168,7 +168,8 @@ struct FluidNeighbour<T, const D: usize> {
     mu: T,
     /// 1 where the neighbour belongs to phase k, else 0 (first `phases` entries).
     in_phase: [T; MAX_PHASES],
-    /// Sound speed of the neighbour's phase [m/s] (read only with the approach pressure).
+    /// Sound speed of the neighbour's phase [m/s] (gathered and read only with the approach
+    /// pressure).
     c: T,
 }
 
@@ -274,7 +275,9 @@ impl<const D: usize> WallInputs<'_, D> {
             for l in 0..LANES {
                 let j = js[l] as usize;
                 let gj = self.model.body_force.of(p.phase[j]);
-                c[l] = self.model.eos(p.phase[j]).sound_speed_m_s;
+                if wall.is_some() {
+                    c[l] = self.model.eos(p.phase[j]).sound_speed_m_s;
+                }
                 for a in 0..D {
                     dx[a][l] = self.periodicity.delta(xw[a], p.pos_m[a][j], a) as f32;
                     g[a][l] = gj[a];
