@@ -180,7 +180,9 @@ impl<const D: usize> Solver<D> {
     /// The state a checkpoint holds (see [`crate::io::checkpoint`]): every particle column,
     /// the clock and the open boundary's counters.
     pub fn checkpoint(&self, case_toml: String, end_s: f64) -> crate::io::checkpoint::Checkpoint {
-        use crate::io::checkpoint::{Checkpoint, Clock, OpenCounters, ROW_PRESSURE_COLUMN};
+        use crate::io::checkpoint::{
+            Checkpoint, Clock, OpenCounters, INLET_MEAN_COLUMN, ROW_PRESSURE_COLUMN,
+        };
         let mut columns = self.particles.column_images();
         if let Some(open) = &self.open {
             columns.push(crate::particles::ColumnImage {
@@ -188,6 +190,15 @@ impl<const D: usize> Solver<D> {
                 type_name: "f64".into(),
                 bytes: open
                     .row_pressures_pa()
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes())
+                    .collect(),
+            });
+            let mean = open.inlet_mean();
+            columns.push(crate::particles::ColumnImage {
+                name: INLET_MEAN_COLUMN.into(),
+                type_name: "f64".into(),
+                bytes: [mean.pressure_pa, mean.time_s]
                     .iter()
                     .flat_map(|x| x.to_le_bytes())
                     .collect(),
@@ -229,6 +240,9 @@ impl<const D: usize> Solver<D> {
                 open.next_id = counters.next_id;
                 open.totals = counters.totals.clone();
                 open.set_row_pressures_pa(c.row_pressures_pa()?);
+                if let Some(mean) = c.inlet_mean()? {
+                    open.set_inlet_mean(mean);
+                }
             }
             (None, None) => {}
             _ => {

@@ -751,3 +751,124 @@ fn an_outflow_shift_never_carries_a_particle_through_a_wall() {
         0.0
     );
 }
+
+/// The absorbing inlet (`open_boundary.inflow.acoustics = absorbing`): the inflow particles'
+/// velocity and the buffer's target become u_in − (p − p̄)/Z, p̄ the running mean of the
+/// plane pressure, Z = max ρ0 c; the reflecting inlet (default) holds u_in.
+#[test]
+fn an_absorbing_inlet_passes_the_pressure_fluctuation_as_its_characteristic_velocity() {
+    let mean_time_s = 0.5;
+    let absorbing =
+        format!("open_boundary.inflow.acoustics={{kind=\"absorbing\",mean_time_s={mean_time_s}}}");
+    let mut o = COARSE.to_vec();
+    o.push(&absorbing);
+    for absorbing in [false, true] {
+        let case = resolve(CHANNEL, if absorbing { &o } else { COARSE });
+        let mut s = solver(&case);
+        let eos = *s.model.eos(0);
+        let impedance = eos.rest_density_kg_m3 as f64 * eos.sound_speed_m_s as f64;
+        let pb = eos.background_pressure_pa as f64;
+        let set_field = |s: &mut Solver<2>, p_pa: f64| {
+            let p = &mut s.particles;
+            for i in 0..p.len() {
+                if Kind::from_code(p.kind[i]).is_some_and(Kind::is_integrated) {
+                    p.rho_kg_m3[i] = eos.density(p_pa);
+                    p.p_pa[i] = eos.pressure(p.rho_kg_m3[i]) as f32;
+                }
+            }
+        };
+        let model = s.model.clone();
+        // The first step starts the mean at the level: no correction.
+        set_field(&mut s, pb);
+        s.open
+            .as_mut()
+            .unwrap()
+            .prescribe_inflow(&mut s.particles, &model, 0.0);
+        // A wave of +Δp arrives; the mean takes in 1 − e^(−Δt/T) of it.
+        let (dp, dt) = (0.5, 2e-3);
+        set_field(&mut s, pb + dp);
+        let open = s.open.as_mut().unwrap();
+        open.prescribe_inflow(&mut s.particles, &model, dt);
+        let mean = open.inlet_mean();
+        let expected_du = if absorbing {
+            let w = 1.0 - (-dt / mean_time_s).exp();
+            assert!((mean.pressure_pa - (pb + w * dp)).abs() < 1e-6 * dp);
+            assert_eq!(mean.time_s, dt);
+            -(1.0 - w) * dp / impedance
+        } else {
+            assert!(mean.pressure_pa.is_nan());
+            0.0
+        };
+        // 0.5 Pa against ρc = 1e3 × c: a measurable fraction of the 0.01 m/s inflow.
+        assert!(!absorbing || expected_du < -1e-4, "{expected_du}");
+        let u_in = 0.01;
+        let p = &s.particles;
+        let mut inflow = 0;
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Inflow as u8 {
+                inflow += 1;
+                let u = p.vel_m_s[0][i] as f64;
+                assert!((u - (u_in + expected_du)).abs() < 1e-7, "u = {u}");
+            }
+        }
+        assert!(inflow > 0);
+        // The buffer relaxes to the same target, with its local mean pressure.
+        let (neighbours, periodicity) = (s.neighbours().clone(), s.periodicity);
+        let u0 = 0.02;
+        for i in 0..s.particles.len() {
+            if s.particles.kind[i] == Kind::Buffer as u8 {
+                s.particles.vel_m_s[0][i] = u0;
+            }
+        }
+        let open = s.open.as_mut().unwrap();
+        open.relax_buffer(&mut s.particles, &model, &neighbours, &periodicity, dt, dt);
+        let p = &s.particles;
+        let mut checked = 0;
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Buffer as u8 {
+                continue;
+            }
+            let alpha = open.boundary.buffer_alpha(p.pos_m[0][i]);
+            if alpha < 0.5 {
+                continue;
+            }
+            checked += 1;
+            let target = u_in + expected_du;
+            let u = p.vel_m_s[0][i] as f64;
+            assert!(
+                (u - (u0 as f64 + alpha * (target - u0 as f64))).abs() < 1e-6,
+                "u = {u}"
+            );
+        }
+        assert!(checked > 0);
+    }
+}
+
+#[test]
+fn an_absorbing_inlet_needs_a_positive_mean_time_and_the_extrapolated_pressure() {
+    for (set, key, needle) in [
+        (
+            "open_boundary.inflow.acoustics={kind=\"absorbing\",mean_time_s=0.0}",
+            "open_boundary.inflow.acoustics.mean_time_s",
+            "positive time",
+        ),
+        (
+            "open_boundary.inflow.pressure={kind=\"uniform\",gauge_pa=0.0}",
+            "open_boundary.inflow.acoustics",
+            "extrapolated",
+        ),
+    ] {
+        let overrides = [
+            "open_boundary.inflow.acoustics={kind=\"absorbing\",mean_time_s=0.1}".to_string(),
+            set.to_string(),
+        ];
+        let path = std::path::Path::new("test.toml");
+        let file = pipesph::case::parse(CHANNEL, path, &overrides).expect("parses");
+        let e = pipesph::case::resolve(file, path).expect_err("must be refused");
+        let m = e.to_string();
+        assert!(
+            m.contains("test.toml") && m.contains(key) && m.contains(needle),
+            "{m}"
+        );
+    }
+}

@@ -11,6 +11,19 @@
 //!   the Liu & Liu 2006 corrected system at r_g, then p_i = p_g + (r_i − r_g)·∇p_g; Shepard
 //!   where |det| < [`FIRST_ORDER_DETERMINANT`]); ρ = EoS⁻¹(p). They move along x only, so
 //!   each lattice row stays a lattice.
+//! * **Absorbing inlet** (`acoustics = absorbing`, not in the paper): a prescribed velocity
+//!   reflects an acoustic wave arriving from the fluid whole (u' = 0, so p' doubles), and
+//!   between it and a pressure outlet a wave's energy leaves only through the fluid's own
+//!   dissipation. Holding the incoming characteristic u + p/Z instead of u (Thompson 1987,
+//!   Poinsot & Lele 1992) lets the wave leave: the inflow particles' velocity and the
+//!   buffer's relaxation target become u_in(y) f(t) − (p − p̄)/Z, with p the row's plane
+//!   pressure (inflow particles) or the Shepard mean pressure around the particle (buffer),
+//!   Z = max_k ρ0_k c_k (the heaviest phase's impedance: its waves carry the energy, and a
+//!   light phase's own ρc would give it velocities ρ0_max/ρ0_k times larger), and p̄ the
+//!   plane's mean pressure averaged over `mean_time_s`, p̄ += (1 − e^(−Δt/T)) (p_plane − p̄),
+//!   so the mean inflow stays the prescribed one and only the fluctuation about it is passed.
+//!   (Measured at 1:1000: it does not remove the level's oscillation there, which the
+//!   pressure outlet drives; README "Turbulence".)
 //! * **Recycling** (F.2): an inflow particle reaching x_in1 spawns a buffer particle (a copy,
 //!   with a new id) and jumps back by the zone length N_in Δx; only there its phase is
 //!   re-assigned from the inflow phase map, more than 2h upstream of the fluid, and its mass
@@ -123,6 +136,18 @@ pub enum InflowPressure {
     Uniform {
         /// Gauge pressure [Pa].
         gauge_pa: f64,
+    },
+}
+
+/// What the inlet does to an acoustic wave arriving from the fluid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InflowAcoustics {
+    /// The prescribed velocity is held (the wave is reflected).
+    Reflecting,
+    /// The incoming characteristic is held: targets u_in − (p − p̄)/Z (module docs).
+    Absorbing {
+        /// Time constant T of the running mean p̄ [s].
+        mean_time_s: f64,
     },
 }
 
@@ -261,6 +286,8 @@ pub struct OpenBoundary {
     pub time_function: TimeFunction,
     /// Inflow pressure.
     pub pressure: InflowPressure,
+    /// The inlet's acoustic behaviour.
+    pub acoustics: InflowAcoustics,
     /// Inflow phase map (empty: the first phase).
     pub phase_bands: Vec<PhaseBand>,
     /// α0 of the buffer's velocity relaxation.
@@ -522,6 +549,44 @@ pub struct OpenState<const D: usize> {
     row_pressure_pa: Vec<f64>,
     /// Local mean pressure of each particle (buffer particles only) [Pa].
     local_p: Vec<f64>,
+    /// The absorbing inlet's running mean p̄ of the plane pressure and the time it was last
+    /// updated (NaN before the first step) [Pa, s].
+    inlet_mean: InletMean,
+}
+
+/// The running mean p̄ of the inflow plane's pressure (absorbing inlet).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InletMean {
+    /// p̄ [Pa] (NaN before the first update).
+    pub pressure_pa: f64,
+    /// Time of the last update [s] (NaN before the first).
+    pub time_s: f64,
+}
+
+impl Default for InletMean {
+    fn default() -> Self {
+        Self {
+            pressure_pa: f64::NAN,
+            time_s: f64::NAN,
+        }
+    }
+}
+
+impl InletMean {
+    /// Takes in the plane pressure `p_pa` at `t_s` with time constant `mean_time_s`; the
+    /// first value starts the mean. A repeated time (a restart's first step) changes nothing.
+    pub fn update(&mut self, p_pa: f64, t_s: f64, mean_time_s: f64) {
+        if !p_pa.is_finite() {
+            return;
+        }
+        if !self.pressure_pa.is_finite() {
+            self.pressure_pa = p_pa;
+        } else {
+            let weight = 1.0 - (-(t_s - self.time_s).max(0.0) / mean_time_s).exp();
+            self.pressure_pa += weight * (p_pa - self.pressure_pa);
+        }
+        self.time_s = t_s;
+    }
 }
 
 /// Extrapolated value at a ghost point, by the order used.
@@ -540,6 +605,32 @@ impl<const D: usize> OpenState<D> {
     /// Restores the row pressures from a checkpoint.
     pub fn set_row_pressures_pa(&mut self, rows: Vec<f64>) {
         self.row_pressure_pa = rows;
+    }
+
+    /// The absorbing inlet's running mean (checkpoints).
+    pub fn inlet_mean(&self) -> InletMean {
+        self.inlet_mean
+    }
+
+    /// Restores the absorbing inlet's running mean from a checkpoint.
+    pub fn set_inlet_mean(&mut self, mean: InletMean) {
+        self.inlet_mean = mean;
+    }
+
+    /// The absorbing inlet's velocity correction −(p − p̄)/Z at pressure `p_pa` [m/s]; zero
+    /// for a reflecting inlet or before p̄ exists.
+    fn inlet_correction_m_s(&self, p_pa: f64, impedance_kg_m2_s: f64) -> f64 {
+        match self.boundary.acoustics {
+            InflowAcoustics::Reflecting => 0.0,
+            InflowAcoustics::Absorbing { .. } => {
+                let c = -(p_pa - self.inlet_mean.pressure_pa) / impedance_kg_m2_s;
+                if c.is_finite() {
+                    c
+                } else {
+                    0.0
+                }
+            }
+        }
     }
 
     /// State for `boundary`, ids continuing after `next_id`.
@@ -567,6 +658,7 @@ impl<const D: usize> OpenState<D> {
             outflow_ids: Vec::new(),
             row_pressure_pa: Vec::new(),
             local_p: Vec::new(),
+            inlet_mean: InletMean::default(),
         }
     }
 
@@ -590,10 +682,28 @@ impl<const D: usize> OpenState<D> {
             }
             InflowPressure::Extrapolated => self.extrapolate_pressure(particles, model),
         }
+        if let InflowAcoustics::Absorbing { mean_time_s } = self.boundary.acoustics {
+            let (sum, n) = self
+                .row_pressure_pa
+                .iter()
+                .filter(|p| p.is_finite())
+                .fold((0.0, 0usize), |(s, n), p| (s + p, n + 1));
+            let plane = if n > 0 { sum / n as f64 } else { f64::NAN };
+            self.inlet_mean.update(plane, t_s, mean_time_s);
+        }
+        let impedance = inlet_impedance_kg_m2_s(model);
         let b = &self.boundary;
+        let rows = self.row_pressure_pa.len();
         for (k, &i) in self.inflow.iter().enumerate() {
             let i = i as usize;
-            let u = b.inflow_velocity(particles.pos_m[1][i], t_s);
+            let y = particles.pos_m[1][i];
+            let p_row = self
+                .row_pressure_pa
+                .get(b.row_of(y, rows.max(1)))
+                .copied()
+                .filter(|p| p.is_finite())
+                .unwrap_or(self.pressures[k]);
+            let u = b.inflow_velocity(y, t_s) + self.inlet_correction_m_s(p_row, impedance);
             particles.vel_m_s[0][i] = u as f32;
             for a in 1..D {
                 particles.vel_m_s[a][i] = 0.0;
@@ -745,9 +855,12 @@ impl<const D: usize> OpenState<D> {
         t_s: f64,
         dt_s: f64,
     ) {
-        if self.boundary.relaxation_is_local() && self.boundary.kappa(dt_s) < 1.0 {
+        let absorbing = matches!(self.boundary.acoustics, InflowAcoustics::Absorbing { .. });
+        if absorbing || (self.boundary.relaxation_is_local() && self.boundary.kappa(dt_s) < 1.0) {
             local_mean_pressure(particles, model, neighbours, periodicity, &mut self.local_p);
         }
+        let impedance = inlet_impedance_kg_m2_s(model);
+        let this = &*self;
         let b = &self.boundary;
         let local_p = &self.local_p;
         let kappa = b.kappa(dt_s);
@@ -772,7 +885,17 @@ impl<const D: usize> OpenState<D> {
                 }
                 let alpha = b.buffer_alpha(pos_m[0][i]);
                 let target = if a == 0 {
-                    b.inflow_velocity(pos_m[1][i], t_s)
+                    let correction = if absorbing {
+                        let p = local_p
+                            .get(i)
+                            .copied()
+                            .filter(|p| p.is_finite())
+                            .unwrap_or(p_pa[i] as f64);
+                        this.inlet_correction_m_s(p, impedance)
+                    } else {
+                        0.0
+                    };
+                    b.inflow_velocity(pos_m[1][i], t_s) + correction
                 } else {
                     0.0
                 };
@@ -1152,6 +1275,15 @@ impl<const D: usize> MirrorSearch<D> {
             })
             .collect()
     }
+}
+
+/// The impedance Z = max_k ρ0_k c_k of the absorbing inlet [kg/(m² s)].
+fn inlet_impedance_kg_m2_s<const D: usize>(model: &Model<D>) -> f64 {
+    model
+        .phases
+        .iter()
+        .map(|p| p.eos.rest_density_kg_m3 as f64 * p.eos.sound_speed_m_s as f64)
+        .fold(0.0, f64::max)
 }
 
 /// Kernel-weighted (Shepard) mean pressure over each buffer particle and its fluid-like

@@ -2,14 +2,14 @@
 //! checks of METHOD F (zone lengths against the kernel support, a velocity that enters).
 
 use super::schema::{
-    CaseFile, DensityRelaxationSpec, Face, InflowPressureSpec, OutflowPressureSpec,
-    OutflowVelocitySpec, RelaxationKeepsSpec, RelaxationTargetSpec, ShiftingDampingSpec,
-    TimeFunctionSpec, VelocityProfileSpec, VelocityRampSpec,
+    CaseFile, DensityRelaxationSpec, Face, InflowAcousticsSpec, InflowPressureSpec,
+    OutflowPressureSpec, OutflowVelocitySpec, RelaxationKeepsSpec, RelaxationTargetSpec,
+    ShiftingDampingSpec, TimeFunctionSpec, VelocityProfileSpec, VelocityRampSpec,
 };
 use super::CaseError;
 use crate::boundaries::open::{
-    DensityRelaxation, InflowPressure, Layout, OpenBoundary, OutflowPressure, OutflowVelocity,
-    PhaseBand, ShiftingDamping,
+    DensityRelaxation, InflowAcoustics, InflowPressure, Layout, OpenBoundary, OutflowPressure,
+    OutflowVelocity, PhaseBand, ShiftingDamping,
 };
 use crate::boundaries::profile::{log_law_friction_velocity, TimeFunction, VelocityProfile};
 use std::path::Path;
@@ -193,6 +193,26 @@ pub fn resolve(
             InflowPressure::Uniform { gauge_pa }
         }
     };
+    let acoustics = match spec.inflow.acoustics {
+        InflowAcousticsSpec::Reflecting => InflowAcoustics::Reflecting,
+        InflowAcousticsSpec::Absorbing { mean_time_s } => {
+            if !(mean_time_s.is_finite() && mean_time_s > 0.0) {
+                return Err(invalid(
+                    f,
+                    "open_boundary.inflow.acoustics.mean_time_s",
+                    format!("must be a positive time [s], got {mean_time_s}"),
+                ));
+            }
+            if pressure != InflowPressure::Extrapolated {
+                return Err(invalid(
+                    f,
+                    "open_boundary.inflow.acoustics",
+                    "an absorbing inlet reads the pressure the fluid sets at the inlet: it needs open_boundary.inflow.pressure = { kind = \"extrapolated\" } (the default)",
+                ));
+            }
+            InflowAcoustics::Absorbing { mean_time_s }
+        }
+    };
     let outflow_gauge_pa = match spec.outflow.pressure {
         OutflowPressureSpec::Frozen => 0.0,
         OutflowPressureSpec::Uniform { gauge_pa, .. }
@@ -309,6 +329,7 @@ pub fn resolve(
         velocity,
         time_function,
         pressure,
+        acoustics,
         phase_bands: bands,
         velocity_relaxation: b.velocity_relaxation,
         quadratic_ramp: b.velocity_ramp == VelocityRampSpec::Quadratic,

@@ -886,6 +886,10 @@ pub struct InflowSpec {
     /// Inflow pressure (default extrapolated from the fluid, METHOD F.2 / K.21).
     #[serde(default)]
     pub pressure: InflowPressureSpec,
+    /// What the inlet does to an acoustic wave arriving from the fluid (default
+    /// `reflecting`, the prescribed velocity held).
+    #[serde(default)]
+    pub acoustics: InflowAcousticsSpec,
     /// Phase bands over y (first match wins); none: the first phase everywhere. A recycled
     /// inflow particle takes the phase of the band at its height (METHOD K.22).
     #[serde(rename = "phase", default)]
@@ -976,6 +980,24 @@ pub enum InflowPressureSpec {
     Uniform {
         /// Gauge pressure [Pa].
         gauge_pa: f64,
+    },
+}
+
+/// The inlet's acoustic behaviour (see `boundaries::open`).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InflowAcousticsSpec {
+    /// The prescribed velocity is held: an arriving wave is reflected whole.
+    #[default]
+    Reflecting,
+    /// The inflow and buffer velocity targets become u(y, t) − (p − p̄)/Z (a characteristic
+    /// inlet: the incoming Riemann invariant is held, an arriving wave leaves), Z the
+    /// largest ρ0_k c_k over the phases, p̄ the inflow plane's pressure averaged over
+    /// `mean_time_s`. Needs the extrapolated inflow pressure.
+    Absorbing {
+        /// Time constant of the running mean p̄ [s]: longer than the acoustic periods to
+        /// absorb, shorter than the run.
+        mean_time_s: f64,
     },
 }
 

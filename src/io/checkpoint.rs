@@ -121,6 +121,9 @@ pub struct Checkpoint {
 /// Name of the open boundary's row-pressure column.
 pub const ROW_PRESSURE_COLUMN: &str = "open_row_pressure_pa";
 
+/// Name of the open boundary's column holding the absorbing inlet's running mean [p̄ Pa, t s].
+pub const INLET_MEAN_COLUMN: &str = "open_inlet_mean";
+
 impl Checkpoint {
     /// The particle store of the checkpoint.
     pub fn particles<const D: usize>(&self) -> Result<Particles<D>, CheckpointError> {
@@ -145,6 +148,24 @@ impl Checkpoint {
             .chunks_exact(8)
             .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
             .collect())
+    }
+
+    /// The absorbing inlet's running mean, if the checkpoint holds one (older ones do not).
+    pub fn inlet_mean(
+        &self,
+    ) -> Result<Option<crate::boundaries::open::InletMean>, CheckpointError> {
+        let Some(c) = self.columns.iter().find(|c| c.name == INLET_MEAN_COLUMN) else {
+            return Ok(None);
+        };
+        if c.type_name != "f64" || c.bytes.len() != 16 {
+            return Err(self.format(format!("column {INLET_MEAN_COLUMN} is malformed")));
+        }
+        let value =
+            |k: usize| f64::from_le_bytes(c.bytes[8 * k..8 * k + 8].try_into().expect("8 bytes"));
+        Ok(Some(crate::boundaries::open::InletMean {
+            pressure_pa: value(0),
+            time_s: value(1),
+        }))
     }
 
     fn format(&self, message: String) -> CheckpointError {
