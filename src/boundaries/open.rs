@@ -607,6 +607,14 @@ impl<const D: usize> OpenState<D> {
         self.row_pressure_pa = rows;
     }
 
+    /// The plane pressure of the lattice row at height `y_m` [Pa], if that row had ghosts.
+    fn row_pressure_at(&self, y_m: f64) -> Option<f64> {
+        let rows = &self.row_pressure_pa;
+        rows.get(self.boundary.row_of(y_m, rows.len().max(1)))
+            .copied()
+            .filter(|p| p.is_finite())
+    }
+
     /// The absorbing inlet's running mean (checkpoints).
     pub fn inlet_mean(&self) -> InletMean {
         self.inlet_mean
@@ -691,18 +699,12 @@ impl<const D: usize> OpenState<D> {
             let plane = if n > 0 { sum / n as f64 } else { f64::NAN };
             self.inlet_mean.update(plane, t_s, mean_time_s);
         }
-        let impedance = inlet_impedance_kg_m2_s(model);
+        let impedance = model.max_impedance_kg_m2_s();
         let b = &self.boundary;
-        let rows = self.row_pressure_pa.len();
         for (k, &i) in self.inflow.iter().enumerate() {
             let i = i as usize;
             let y = particles.pos_m[1][i];
-            let p_row = self
-                .row_pressure_pa
-                .get(b.row_of(y, rows.max(1)))
-                .copied()
-                .filter(|p| p.is_finite())
-                .unwrap_or(self.pressures[k]);
+            let p_row = self.row_pressure_at(y).unwrap_or(self.pressures[k]);
             let u = b.inflow_velocity(y, t_s) + self.inlet_correction_m_s(p_row, impedance);
             particles.vel_m_s[0][i] = u as f32;
             for a in 1..D {
@@ -859,13 +861,12 @@ impl<const D: usize> OpenState<D> {
         if absorbing || (self.boundary.relaxation_is_local() && self.boundary.kappa(dt_s) < 1.0) {
             local_mean_pressure(particles, model, neighbours, periodicity, &mut self.local_p);
         }
-        let impedance = inlet_impedance_kg_m2_s(model);
+        let impedance = model.max_impedance_kg_m2_s();
         let this = &*self;
         let b = &self.boundary;
         let local_p = &self.local_p;
         let kappa = b.kappa(dt_s);
         let keep_volume = b.relaxation_keeps_volume();
-        let rows = &self.row_pressure_pa;
         let Particles {
             pos_m,
             vel_m_s,
@@ -917,10 +918,8 @@ impl<const D: usize> OpenState<D> {
                         InflowPressure::Uniform { gauge_pa } => {
                             eos.background_pressure_pa as f64 + gauge_pa
                         }
-                        InflowPressure::Extrapolated => rows
-                            .get(b.row_of(pos_m[1][i], rows.len().max(1)))
-                            .copied()
-                            .filter(|p| p.is_finite())
+                        InflowPressure::Extrapolated => this
+                            .row_pressure_at(pos_m[1][i])
                             .unwrap_or(eos.background_pressure_pa as f64),
                     };
                     let local = local_p.get(i).copied().filter(|p| p.is_finite());
@@ -1275,15 +1274,6 @@ impl<const D: usize> MirrorSearch<D> {
             })
             .collect()
     }
-}
-
-/// The impedance Z = max_k ρ0_k c_k of the absorbing inlet [kg/(m² s)].
-fn inlet_impedance_kg_m2_s<const D: usize>(model: &Model<D>) -> f64 {
-    model
-        .phases
-        .iter()
-        .map(|p| p.eos.rest_density_kg_m3 as f64 * p.eos.sound_speed_m_s as f64)
-        .fold(0.0, f64::max)
 }
 
 /// Kernel-weighted (Shepard) mean pressure over each buffer particle and its fluid-like

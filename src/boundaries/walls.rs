@@ -56,10 +56,11 @@
 //! n_w is the wall particle's outward unit normal (from the fluid into the wall: the sum of the
 //! normals of the walled faces it lies beyond). The mixed p_w gets the same term from all
 //! phases. The limiter β makes it quadratic, β ρ U² = 12 ρ u_n², at the small approach speeds
-//! of a flow along a wall, and linear (ρ c U, the acoustic impedance) at impact. Why: Adami's p_w is the particle's own pressure
-//! continued to the wall; a dense particle alone among light neighbours (a water particle
-//! reaching the light phase's wall) then meets a wall no stiffer than its own pressure, and at
-//! 1:1000 one went through it at 1.9 m/s. A receding particle adds nothing.
+//! of a flow along a wall, and linear (ρ c U, the acoustic impedance) at impact. Why: Adami's
+//! p_w is the particle's own pressure continued to the wall; a dense particle alone among
+//! light neighbours (a water particle reaching the light phase's wall) then meets a wall no
+//! stiffer than its own pressure, and at 1:1000 one went through it at 1.9 m/s. A receding
+//! particle adds nothing.
 //!
 //! Walls are fixed (a_w = 0). A wall with no fluid neighbour is inactive: p_w = p_b, ρ_w = ρ0
 //! and its ghost velocity is its own velocity. Wall rows in the neighbour list hold fluid-like

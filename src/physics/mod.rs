@@ -190,6 +190,14 @@ impl<const D: usize> Model<D> {
             && self.phases.len() > 1
     }
 
+    /// Largest acoustic impedance ρ0_k c_k over the phases [kg/(m² s)].
+    pub fn max_impedance_kg_m2_s(&self) -> f64 {
+        self.phases
+            .iter()
+            .map(|p| p.eos.rest_density_kg_m3 as f64 * p.eos.sound_speed_m_s as f64)
+            .fold(0.0, f64::max)
+    }
+
     /// Largest sound speed over all phases [m/s].
     pub fn max_sound_speed(&self) -> f64 {
         self.phases
