@@ -307,7 +307,8 @@ fn sweep_command(args: SweepArgs) -> ExitCode {
 }
 
 /// Reads the checkpoint a `--restart` names and checks it belongs to this case: its resolved
-/// case must equal this one's with the checkpoint's end time.
+/// case, read with today's schema (keys added since it was written take their defaults), must
+/// equal this one's with the checkpoint's end time.
 fn restart_checkpoint(
     path: &std::path::Path,
     case_path: &std::path::Path,
@@ -331,7 +332,7 @@ fn restart_checkpoint(
     let mut same_end = overrides.to_vec();
     same_end.push(format!("time.end_s={:?}", checkpoint.end_s));
     let as_checkpointed = load(case_path, &same_end).map_err(|e| e.to_string())?;
-    if report::resolved_case_toml(&as_checkpointed) != checkpoint.case_toml {
+    if !case::same_case(&checkpoint.case_toml, &as_checkpointed, case_path) {
         return Err(format!(
             "{} is not the case of {} (only time.end_s may change on a restart)",
             case_path.display(),

@@ -91,6 +91,20 @@ pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
     parse(&text, path, overrides)
 }
 
+/// Whether `recorded` (the resolved case text a run wrote, e.g. into its checkpoints) describes
+/// `case`. Both are read with today's schema and compared as resolved cases, so the text of an
+/// earlier pipesph, which lacks the keys added since, matches when those keys hold their
+/// defaults (a new key's default keeps the behaviour it had before the key existed). Every key
+/// the recorded text has must hold the same value; a key today's schema no longer knows makes
+/// the cases differ.
+pub fn same_case(recorded: &str, case: &ResolvedCase, source: &Path) -> bool {
+    let as_recorded = parse(recorded, source, &[]).and_then(|file| resolve(file, source));
+    match (as_recorded, toml::to_string(&case.file)) {
+        (Ok(recorded), Ok(current)) => toml::to_string(&recorded.file).is_ok_and(|r| r == current),
+        _ => false,
+    }
+}
+
 /// Parses case text (`path` is used in messages only), applying `--set` style overrides.
 ///
 /// ```
@@ -220,6 +234,27 @@ mod tests {
         assert_eq!(key_path_at(text, 0), "name");
         let at = text.find("name = \"w\"").unwrap_or(0);
         assert_eq!(key_path_at(text, at), "phase.name");
+    }
+
+    #[test]
+    fn a_recorded_case_without_the_keys_added_since_is_the_same_case() {
+        let source = Path::new("cases/poiseuille_2d.toml");
+        let Ok(case) = load(source, &[]).and_then(|file| resolve(file, source)) else {
+            panic!("cases/poiseuille_2d.toml does not load");
+        };
+        let recorded = crate::report::resolved_case_toml(&case);
+        assert!(same_case(&recorded, &case, source));
+        // An earlier pipesph wrote no `open_boundary.inflow.acoustics` (added 2026-12-19):
+        // a case without an open boundary has no such table, so drop a defaulted key that
+        // every case has instead.
+        let dropped = "tensile_instability_control = false\n";
+        assert_eq!(recorded.matches(dropped).count(), 1, "{recorded}");
+        assert!(same_case(&recorded.replace(dropped, ""), &case, source));
+        // A recorded value that differs, and a key today's schema does not know.
+        let changed = recorded.replace(dropped, "tensile_instability_control = true\n");
+        assert!(!same_case(&changed, &case, source));
+        let unknown = recorded.replace(dropped, "retired_key = 1\n");
+        assert!(!same_case(&unknown, &case, source));
     }
 
     #[test]
