@@ -8,8 +8,8 @@
 
 use crate::boundaries::walls::WallApproach;
 use crate::case::schema::{
-    DiffusionSpec, EosSpec, InitialPressure, InterfaceViscositySpec, PressureGradientSpec,
-    ShiftingKindSpec, TurbulenceSpec, WallApproachSpec, WallFunctionSpec,
+    DiffusionSpec, EosSpec, InitialPressure, InterfaceViscositySpec, MomentumPressureSpec,
+    PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec, WallApproachSpec, WallFunctionSpec,
 };
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
@@ -90,6 +90,10 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
         pressure_gradient: match case.file.physics.pressure_gradient {
             PressureGradientSpec::Sum => PressureGradient::Sum,
             PressureGradientSpec::HuAdams => PressureGradient::HuAdams,
+        },
+        momentum_reference_pa: match case.file.physics.momentum_pressure {
+            MomentumPressureSpec::Absolute => 0.0,
+            MomentumPressureSpec::Gauge => case.file.physics.background_pressure_pa as f32,
         },
         tensile_instability_control: case.file.physics.tensile_instability_control,
         shifting: shifting(case),

@@ -245,6 +245,14 @@ fn simd_rates_and_walls_match_scalar_reference_2d() {
     // Two phases at 1:1000 under gravity: per-phase walls and the hydrostatic terms.
     simd_matches_scalar::<2>(HYDROSTATIC, &["physics.pressure_gradient=hu_adams"]);
     simd_matches_scalar::<2>(HYDROSTATIC, &[]);
+    // The gauge pressure with tensile-instability control (owners below p_b flip their sign).
+    simd_matches_scalar::<2>(
+        HYDROSTATIC,
+        &[
+            "physics.momentum_pressure=gauge",
+            "physics.tensile_instability_control=true",
+        ],
+    );
     // The wall function's instantiation of the loop and its shear pass.
     simd_matches_scalar::<2>(POISEUILLE_2D, &["physics.wall_function={kind=\"log_law\"}"]);
     // Two phases at 1:1000 across flat interfaces: the distance-weighted interface viscosity.
@@ -392,6 +400,54 @@ background_pressure_pa = 1.0
 end_s = 1.0
 output_interval_s = 1.0
 "#;
+
+/// Accelerations of the periodic box with jittered positions (and, with `perturb_density`,
+/// jittered densities and velocities) under `overrides`.
+fn box_accelerations(overrides: &[&str], perturb_density: bool) -> Vec<[f32; 2]> {
+    let case = resolve(PERIODIC_BOX, overrides);
+    let mut s = solver::<2>(&case);
+    if perturb_density {
+        perturb(&mut s, 11, case.dx_m, 0.01);
+    } else {
+        jitter_positions(&mut s, 11, 0.2 * case.dx_m);
+    }
+    let w = wall_pass(&mut s);
+    let mut rates = Vec::new();
+    compute_rates(&rate_inputs(&s, &w), &mut rates);
+    rates.iter().map(|r| r.acc).collect()
+}
+
+/// `physics.momentum_pressure = "gauge"`: the background pressure adds no force. At rest
+/// density in a disordered lattice the absolute form pushes each particle by 2 p_b Σ∇W V_j / ρ
+/// (the kernel sum's zero-order error) and the gauge form not at all; with perturbed densities
+/// the gauge form at p_b = 1 kPa gives the absolute form's accelerations at p_b = 0.
+#[test]
+fn gauge_momentum_pressure_removes_the_background_push() {
+    let largest = |acc: &[[f32; 2]]| acc.iter().map(|a| a[0].hypot(a[1])).fold(0.0f32, f32::max);
+    let background = "physics.background_pressure_pa=1.0e3";
+    let gauge = "physics.momentum_pressure=gauge";
+    let absolute = largest(&box_accelerations(&[background], false));
+    assert!(
+        absolute > 1.0,
+        "absolute form at rest: max |a| = {absolute} m/s²"
+    );
+    let gauged = largest(&box_accelerations(&[background, gauge], false));
+    assert_eq!(gauged, 0.0, "gauge form at rest: max |a| = {gauged} m/s²");
+
+    let zero = box_accelerations(&["physics.background_pressure_pa=0.0"], true);
+    let shifted = box_accelerations(&[background, gauge], true);
+    let scale = largest(&zero);
+    assert!(scale > 0.0);
+    for (a, b) in zero.iter().zip(&shifted) {
+        for k in 0..2 {
+            // p = p_b + c²δρ rounds at p_b's magnitude in f32: compare to the largest term.
+            assert!(
+                (a[k] - b[k]).abs() <= 1e-3 * scale,
+                "{a:?} vs {b:?} (scale {scale})"
+            );
+        }
+    }
+}
 
 #[test]
 fn mass_is_exact_and_momentum_is_conserved_in_a_periodic_box() {

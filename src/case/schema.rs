@@ -334,6 +334,13 @@ pub struct PhysicsSpec {
     /// `hu_adams`, the density-weighted pair pressure of Hu & Adams 2006 (METHOD C.1).
     #[serde(default)]
     pub pressure_gradient: PressureGradientSpec,
+    /// Pressure the pressure gradient takes: `absolute` (p, the default) or `gauge` (p − p_b):
+    /// with `gauge` the background pressure keeps its role in the EoS, the walls and the
+    /// outlets but adds no force through the kernel sum's zero-order error, which pushes a
+    /// particle in proportion to p/ρ_i and so 1000 times harder on a 1:1000 light phase.
+    /// Pair it with `tensile_instability_control`, which then acts on p − p_b < 0.
+    #[serde(default)]
+    pub momentum_pressure: MomentumPressureSpec,
     /// Tensile-instability control (Sun et al. 2018): a particle with p < 0 uses (p_j − p_i)
     /// instead of (p_i + p_j) (default false).
     #[serde(default)]
@@ -560,6 +567,17 @@ pub enum PressureGradientSpec {
     Sum,
     /// −(1/m_i) Σ (V_i² + V_j²) p̃_ij ∇W, p̃_ij = (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j).
     HuAdams,
+}
+
+/// Pressure the pressure gradient takes.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MomentumPressureSpec {
+    /// The absolute pressure p.
+    #[default]
+    Absolute,
+    /// The gauge pressure p − p_b.
+    Gauge,
 }
 
 fn default_sound_speed_factor() -> f64 {

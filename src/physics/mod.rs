@@ -85,7 +85,10 @@ pub struct Model<const D: usize> {
     pub wall_volume: f32,
     /// Pressure-gradient form.
     pub pressure_gradient: pressure::PressureGradient,
-    /// Tensile-instability control: owners with p < 0 use (p_j − p_i).
+    /// Pressure subtracted from every pressure in the pressure gradient [Pa]: 0 for
+    /// `physics.momentum_pressure = "absolute"`, p_b for `"gauge"` (see [`pressure`]).
+    pub momentum_reference_pa: f32,
+    /// Tensile-instability control: owners with p − p_ref < 0 use (p_j − p_i).
     pub tensile_instability_control: bool,
     /// Gravity shared by all phases [m/s²] (the hydrostatic correction of the diffusion).
     pub gravity_m_s2: [f32; D],

@@ -27,9 +27,18 @@
 //! heavy fluid would weigh there, and vice versa; for a same-phase pair the term vanishes to
 //! first order. It is symmetric in i and j, so the pair force stays antisymmetric.
 //!
+//! Reference pressure (`physics.momentum_pressure`): every pressure enters as p − p_ref, with
+//! p_ref = 0 (`absolute`, the default) or the background pressure p_b (`gauge`). A constant p_ref
+//! adds `2 p_ref Σ_j ∇_i W_ij V_j / ρ_i` to the `sum` form, the kernel sum's zero-order error
+//! times the pressure: zero in a perfect lattice, a push towards order elsewhere, and 1000 times
+//! stronger on a light phase of ρ = 1 than on water. `gauge` removes that push and keeps the pair
+//! forces antisymmetric (one p_ref for every pair); the EoS, the walls and the outlets still see
+//! the absolute pressure.
+//!
 //! Tensile-instability control (Sun et al. 2018, `physics.tensile_instability_control`): an owner
-//! with p_i < 0 uses (p_j − p_i) in place of (p_i + p_j), i.e. its own pressure enters with the
-//! opposite sign; with a sufficient background pressure it never triggers.
+//! with p_i − p_ref < 0 uses (p_j − p_i) in place of (p_i + p_j), i.e. its own pressure enters
+//! with the opposite sign; with `absolute` and a sufficient background pressure it never
+//! triggers.
 
 use crate::simd::Real;
 

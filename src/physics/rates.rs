@@ -221,8 +221,11 @@ struct Owner<T, const D: usize> {
     vel: [T; D],
     rho: T,
     p: T,
-    /// p_i as it enters the pressure gradient (sign flipped by tensile-instability control).
+    /// p_i − p_ref as it enters the pressure gradient (sign flipped by tensile-instability
+    /// control).
     p_momentum: T,
+    /// Pressure subtracted from every pressure in the pressure gradient (0 or p_b).
+    p_reference: T,
     vol: T,
     mu: T,
     diffusion: T,
@@ -326,7 +329,7 @@ fn accumulate<T: Real, const D: usize, const SHIFT: bool, const WALL_FUNCTION: b
         nb.p - (own.rho - rho_j) * T::splat(0.5) * g_dot_r
     } else {
         nb.p
-    };
+    } - own.p_reference;
     let pf = pressure::pair(
         model.pressure_gradient,
         own.p_momentum,
@@ -435,9 +438,10 @@ impl<const D: usize> RateInputs<'_, D> {
             rho: T::splat(r.head[RHO]),
             p: T::splat(r.head[P]),
             p_momentum: T::splat(pressure::owner_pressure(
-                r.head[P],
+                r.head[P] - self.model.momentum_reference_pa,
                 self.model.tensile_instability_control,
             )),
+            p_reference: T::splat(self.model.momentum_reference_pa),
             vol: T::splat(r.head[VOL]),
             mu: T::splat(r.head[MU]),
             diffusion: T::splat(self.diffusion_coefficient(i, phase)),
