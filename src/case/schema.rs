@@ -338,7 +338,7 @@ pub struct PhysicsSpec {
     /// with `gauge` the background pressure keeps its role in the EoS, the walls and the
     /// outlets but adds no force through the kernel sum's zero-order error, which pushes a
     /// particle in proportion to p/ρ_i and so 1000 times harder on a 1:1000 light phase.
-    /// Pair it with `tensile_instability_control`, which then acts on p − p_b < 0.
+    /// `tensile_instability_control` then acts on p − p_b < 0, a large share of the particles.
     #[serde(default)]
     pub momentum_pressure: MomentumPressureSpec,
     /// Tensile-instability control (Sun et al. 2018): a particle with p < 0 uses (p_j − p_i)

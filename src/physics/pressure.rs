@@ -37,8 +37,10 @@
 //!
 //! Tensile-instability control (Sun et al. 2018, `physics.tensile_instability_control`): an owner
 //! with p_i − p_ref < 0 uses (p_j − p_i) in place of (p_i + p_j), i.e. its own pressure enters
-//! with the opposite sign; with `absolute` and a sufficient background pressure it never
-//! triggers.
+//! with the opposite sign: first-order consistent, not conservative. With `absolute` and a
+//! sufficient background pressure it never triggers; with `gauge` the pressure sits near p_ref
+//! and it switches a large, changing share of the owners (most of a 1:1000 pipe's light phase
+//! at times, docs/turbulence_log.md, "The gauge momentum pressure").
 
 use crate::simd::Real;
 
