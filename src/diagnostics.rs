@@ -133,7 +133,7 @@ fn check_particle<const D: usize>(
     for a in 0..D {
         let v = p.vel_m_s[a][i];
         if !v.is_finite() {
-            return Some((i, "vel_m_s", v as f64, "not finite".into()));
+            return Some((i, "vel_m_s", v, "not finite".into()));
         }
         let x = p.pos_m[a][i];
         if !x.is_finite() {
@@ -177,7 +177,7 @@ pub fn fluid_momentum<const D: usize>(particles: &Particles<D>) -> [f64; D] {
     for i in 0..particles.len() {
         if particles.kind[i] != Kind::Wall as u8 {
             for a in 0..D {
-                m[a] += particles.mass_kg[i] as f64 * particles.vel_m_s[a][i] as f64;
+                m[a] += particles.mass_kg[i] as f64 * particles.vel_m_s[a][i];
             }
         }
     }

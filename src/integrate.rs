@@ -64,11 +64,11 @@ pub fn max_speed_and_acceleration<const D: usize>(
         .with_min_len(1024)
         .filter(|&i| Kind::from_code(particles.kind[i]).is_some_and(Kind::is_fluid_like))
         .map(|i| {
-            let u2: f32 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
+            let u2: f64 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
             let a2: f32 = rates
                 .get(i)
                 .map_or(0.0, |r| r.acc.iter().map(|x| x * x).sum());
-            (u2.sqrt() as f64, a2.sqrt() as f64)
+            (u2.sqrt(), a2.sqrt() as f64)
         })
         .reduce(|| (0.0, 0.0), |x, y| (x.0.max(y.0), x.1.max(y.1)))
 }
@@ -92,10 +92,9 @@ impl<const D: usize> Symplectic<D> {
         self.rho_n.clear();
         self.rho_n.extend_from_slice(&particles.rho_kg_m3);
         let half = 0.5 * dt;
-        update(particles, half, |a, x, v, i| {
-            let u_n = v;
-            let v_half = u_n + half as f32 * rates[i].acc[a];
-            (per.wrap(x + half * u_n as f64, a), v_half)
+        update(particles, half, |a, x, u_n, i| {
+            let v_half = u_n + half * rates[i].acc[a] as f64;
+            (per.wrap(x + half * u_n, a), v_half)
         });
         let Particles {
             rho_kg_m3, kind, ..
@@ -119,8 +118,8 @@ impl<const D: usize> Symplectic<D> {
     ) {
         let half = 0.5 * dt;
         update(particles, half, |a, x, v, i| {
-            let v_new = v + half as f32 * rates[i].acc[a];
-            (per.wrap(x + half * v_new as f64, a), v_new)
+            let v_new = v + half * rates[i].acc[a] as f64;
+            (per.wrap(x + half * v_new, a), v_new)
         });
         let rho_n = &self.rho_n;
         let Particles {
@@ -145,7 +144,7 @@ fn is_integrated(kind: u8) -> bool {
 /// inflow (along x only) and outflow particles by `half_dt` with their own velocity.
 fn update<const D: usize, F>(particles: &mut Particles<D>, half_dt: f64, f: F)
 where
-    F: Fn(usize, f64, f32, usize) -> (f64, f32) + Sync,
+    F: Fn(usize, f64, f64, usize) -> (f64, f64) + Sync,
 {
     let Particles {
         pos_m,
@@ -166,7 +165,7 @@ where
                     *x = x1;
                     *v = v1;
                 } else if k == outflow || (k == inflow && a == 0) {
-                    *x += half_dt * *v as f64;
+                    *x += half_dt * *v;
                 }
             });
     }

@@ -144,6 +144,38 @@ mod tests {
         assert!(at_2 > -1e-6, "{at_2}");
     }
 
+    /// Shear stress the Morris viscous term carries across a lattice plane of a 2D square
+    /// lattice (Δx = 1) in a uniform shear u_x = S y, over the continuum μ S: pairs i below and
+    /// j above the plane, per unit length, 2 Σ (−F(r_ij)) (y_j − y_i) (METHOD B.2's F).
+    fn square_lattice_shear_stress_factor(h_over_dx: f64) -> f64 {
+        let k = WendlandC2::new(h_over_dx, 2);
+        let reach = (2.0 * h_over_dx).ceil() as i32 + 1;
+        let mut sum = 0.0;
+        for below in 0..reach {
+            for above in 0..reach {
+                let dy = (above + below + 1) as f64;
+                for x in -reach..=reach {
+                    let r = (x as f64).hypot(dy);
+                    sum -= k.grad_factor(r as f32) as f64 * dy;
+                }
+            }
+        }
+        2.0 * sum
+    }
+
+    #[test]
+    fn square_lattice_carries_slightly_less_shear_stress_than_the_continuum() {
+        // The steady co-current and Poiseuille errors at h/Δx = 1.5: a film of given stress
+        // shears 0.26 % too fast (README, co-current). Wide kernels tend to the continuum.
+        let wide = square_lattice_shear_stress_factor(6.0);
+        assert!((wide - 1.0).abs() < 1e-5, "{wide}");
+        let at_1_5 = square_lattice_shear_stress_factor(1.5);
+        assert!((at_1_5 - 0.9974).abs() < 1e-4, "{at_1_5}");
+        let at_2 = square_lattice_shear_stress_factor(2.0);
+        assert!((at_2 - 0.9992).abs() < 1e-4, "{at_2}");
+        assert!((square_lattice_shear_stress_factor(1.3) - 0.9739).abs() < 1e-4);
+    }
+
     /// ∫ W dV over a fine midpoint quadrature of the support.
     fn integral(k: &WendlandC2) -> f64 {
         let n = 400;

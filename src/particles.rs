@@ -3,8 +3,13 @@
 //! The field list is written once, in the `particle_store!` invocation below; the macro
 //! generates the store, a one-particle record, and every operation that touches all columns
 //! (push, permute, truncate, length check, byte image), so adding a field cannot leave one of
-//! them behind. Positions are `f64` (long pipes: at x = 10 m an `f32` ulp is about 1e-6 m,
-//! a large fraction of a per-step displacement); everything else is `f32`. Each particle has
+//! them behind. The integrated state (position, velocity, density) is [`StateFloat`] (`f64`):
+//! a step adds a small increment to a large value, and in `f32` an increment below half an
+//! ulp of the value is rounded away (at x = 10 m an `f32` ulp is about 1e-6 m, a large
+//! fraction of a displacement; a velocity relaxing on a time T stops responding within
+//! about ε T/Δt of its equilibrium, 2.6 % for T/Δt = 3.5e5 in `f32`). Pressure and mass are
+//! `f32`, as are the rates and every pair sum: they are recomputed each step, never
+//! accumulated. `docs/precision.md` lists every field. Each particle has
 //! a stable `id`, independent of its array index, which changes whenever the store is
 //! re-sorted in Morton order.
 
@@ -260,16 +265,19 @@ macro_rules! particle_store {
     };
 }
 
+/// Precision of the integrated state: positions, velocities, densities.
+pub type StateFloat = f64;
+
 particle_store! {
     vectors {
         /// Position [m].
-        pos_m: f64,
+        pos_m: StateFloat,
         /// Velocity [m/s]. For walls: the prescribed wall velocity.
-        vel_m_s: f32,
+        vel_m_s: StateFloat,
     }
     scalars {
         /// Density [kg/m^3].
-        rho_kg_m3: f64,
+        rho_kg_m3: StateFloat,
         /// Pressure [Pa], from the equation of state (walls: Adami extrapolation).
         p_pa: f32,
         /// Mass [kg], fixed at creation.
@@ -320,7 +328,7 @@ mod tests {
     fn record(id: i64, x: f64) -> ParticleRecord<2> {
         ParticleRecord {
             pos_m: [x, -x],
-            vel_m_s: [x as f32, 0.5],
+            vel_m_s: [x, 0.5],
             rho_kg_m3: 1000.0 + x,
             p_pa: 0.0,
             mass_kg: 1.0,

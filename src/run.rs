@@ -31,6 +31,7 @@ use crate::validation::co_current::{self, CoCurrent, Layout};
 use crate::validation::hydrostatic::Hydrostatic;
 use crate::validation::open_channel::{self, OpenMonitor};
 use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
+use crate::validation::steady::{self, Steadiness, WindowScales};
 use crate::validation::turbulent_channel::TurbulenceReference;
 use crate::validation::ValidationEntry;
 use std::collections::BTreeMap;
@@ -162,6 +163,10 @@ pub struct Summary {
     pub stage_times_s: StageTimes,
     /// Reference comparisons.
     pub validation: Vec<ValidationEntry>,
+    /// Each phase's steady window: its drift and precision band against a tenth of the
+    /// tolerance (Poiseuille and co-current cases; [`crate::validation::steady`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub steady_state: Vec<Steadiness>,
     /// Error of the reference comparison at each output time.
     pub validation_series: Vec<ValidationSample>,
     /// What failed, for a diverged run.
@@ -328,6 +333,7 @@ pub fn poiseuille_reference(case: &ResolvedCase) -> Option<(Poiseuille, f64)> {
             nu_m2_s: phase.dynamic_viscosity_pa_s / phase.rest_density_kg_m3,
             gap_m: case.upper_m[1] - case.lower_m[1],
             y0_m: case.lower_m[1],
+            frame_velocity_m_s: case.channel_wall_velocity_m_s(),
         },
         *steady_from_s,
     ))
@@ -359,6 +365,8 @@ pub fn co_current_reference(case: &ResolvedCase) -> Option<(CoCurrent, f64, [Str
                 p[k].rest_density_kg_m3 * p[k].body_acceleration_m_s2[0]
             }),
             mu_pa_s: std::array::from_fn(|k| p[k].dynamic_viscosity_pa_s),
+            rho_kg_m3: std::array::from_fn(|k| p[k].rest_density_kg_m3),
+            frame_velocity_m_s: case.channel_wall_velocity_m_s(),
         },
         *steady_from_s,
         [p[0].name.clone(), p[1].name.clone()],
@@ -390,6 +398,8 @@ pub fn open_monitor<const D: usize>(
                             p[k].rest_density_kg_m3 * p[k].body_acceleration_m_s2[0]
                         }),
                         mu_pa_s: std::array::from_fn(|k| p[k].dynamic_viscosity_pa_s),
+                        rho_kg_m3: std::array::from_fn(|k| p[k].rest_density_kg_m3),
+                        frame_velocity_m_s: 0.0,
                     })
                 }
                 // ν of the first phase (the turbulent cases give every phase the water's).
@@ -478,7 +488,13 @@ impl Output<'_> {
         }
         let p = &solver.particles;
         let pos: Vec<&[f64]> = p.pos_m.iter().map(|c| c.as_slice()).collect();
-        let vel: Vec<&[f32]> = p.vel_m_s.iter().map(|c| c.as_slice()).collect();
+        // Snapshots keep velocities in f32 (the output layout); checkpoints carry the f64 state.
+        let vel32: Vec<Vec<f32>> = p
+            .vel_m_s
+            .iter()
+            .map(|c| c.iter().map(|&v| v as f32).collect())
+            .collect();
+        let vel: Vec<&[f32]> = vel32.iter().map(Vec::as_slice).collect();
         let view = SnapshotView {
             time_s: solver.time_s,
             step: solver.step,
@@ -550,6 +566,12 @@ struct RunRecord {
     samples: Vec<(String, f64, u64)>,
     /// The Poiseuille profiles at the output times, for the chart.
     profiles: Vec<(f64, Vec<(f64, f64)>)>,
+    /// Each phase's mean u_x relative to the walls at the output times [m/s] (the steady
+    /// window's drift).
+    #[serde(default)]
+    mean_velocities: Vec<(f64, Vec<f64>)>,
+    /// The hydrostatic reference level p_top at t = 0 [Pa].
+    hydrostatic_p_top_start_pa: Option<f64>,
     /// Each phase's fluid mass at step 0 [kg].
     masses_start_kg: Option<Vec<f64>>,
     /// The open-boundary monitor's sums.
@@ -561,23 +583,71 @@ struct RunRecord {
     coupling_rows: Option<Vec<usize>>,
 }
 
+/// What the run loop observes for the validation (carried in checkpoints as a [`RunRecord`]).
+#[derive(Debug, Default)]
+struct Observed {
+    /// Errors against the references at the output times.
+    samples: Vec<ValidationSample>,
+    /// The Poiseuille profiles at the output times, for the chart.
+    profiles: Vec<(f64, Vec<(f64, f64)>)>,
+    /// Each phase's mean u_x relative to the walls at the output times [m/s].
+    mean_velocities: Vec<(f64, Vec<f64>)>,
+    /// Each phase's fluid mass at step 0 [kg].
+    masses_start_kg: Vec<f64>,
+    /// The hydrostatic reference level p_top at t = 0 [Pa].
+    hydrostatic_p_top_start_pa: Option<f64>,
+}
+
+impl Observed {
+    /// The observations carried by a checkpoint's record (`None`: a run from step 0), with the
+    /// step-0 quantities of `particles` where the record lacks them.
+    fn new<const D: usize>(
+        record: Option<&mut RunRecord>,
+        particles: &Particles<D>,
+        phases: usize,
+        hydrostatic: Option<&Hydrostatic>,
+        dx_m: f64,
+    ) -> Self {
+        let mut record = record.map(std::mem::take).unwrap_or_default();
+        Observed {
+            samples: std::mem::take(&mut record.samples)
+                .into_iter()
+                .map(|(name, time_s, bits)| ValidationSample {
+                    name,
+                    time_s,
+                    relative_l2: f64::from_bits(bits),
+                })
+                .collect(),
+            profiles: record.profiles,
+            mean_velocities: record.mean_velocities,
+            masses_start_kg: record
+                .masses_start_kg
+                .unwrap_or_else(|| phase_masses(particles, phases)),
+            hydrostatic_p_top_start_pa: record
+                .hydrostatic_p_top_start_pa
+                .or_else(|| hydrostatic.map(|h| h.errors(particles, dx_m, None).p_top_pa)),
+        }
+    }
+}
+
 impl RunRecord {
     /// `series_rows`: the rows of each table of the series to keep on a restart (the first
     /// table's alone for an uncoupled run).
     fn to_checkpoint(
-        samples: &[ValidationSample],
-        profiles: &[(f64, Vec<(f64, f64)>)],
-        masses_start_kg: &[f64],
+        observed: &Observed,
         open_monitor: Option<&OpenMonitor>,
         series_rows: Option<&[usize]>,
     ) -> Option<serde_json::Value> {
         serde_json::to_value(RunRecord {
-            samples: samples
+            samples: observed
+                .samples
                 .iter()
                 .map(|v| (v.name.clone(), v.time_s, v.relative_l2.to_bits()))
                 .collect(),
-            profiles: profiles.to_vec(),
-            masses_start_kg: Some(masses_start_kg.to_vec()),
+            profiles: observed.profiles.clone(),
+            mean_velocities: observed.mean_velocities.clone(),
+            hydrostatic_p_top_start_pa: observed.hydrostatic_p_top_start_pa,
+            masses_start_kg: Some(observed.masses_start_kg.clone()),
             open_monitor: open_monitor.map(OpenMonitor::state),
             series_rows: series_rows.and_then(|r| r.first().copied()),
             coupling_rows: series_rows.filter(|r| r.len() > 1).map(|r| r[1..].to_vec()),
@@ -739,24 +809,18 @@ fn run_dim<const D: usize>(
     let reference = poiseuille_reference(case);
     let co_current = co_current_reference(case);
     let hydrostatic = hydrostatic_reference(case);
-    let masses_start = record
-        .masses_start_kg
-        .clone()
-        .unwrap_or_else(|| phase_masses(&solver.particles, case.phases.len()));
     let mut open_monitor = open_monitor(case, &solver);
     if let (Some(m), Some(state)) = (open_monitor.as_mut(), record.open_monitor.take()) {
         m.restore(state);
     }
     let phase_names: Vec<String> = case.phases.iter().map(|p| p.name.clone()).collect();
-    let mut samples: Vec<ValidationSample> = std::mem::take(&mut record.samples)
-        .into_iter()
-        .map(|(name, time_s, bits)| ValidationSample {
-            name,
-            time_s,
-            relative_l2: f64::from_bits(bits),
-        })
-        .collect();
-    let mut profiles: Vec<(f64, Vec<(f64, f64)>)> = std::mem::take(&mut record.profiles);
+    let mut observed = Observed::new(
+        Some(&mut record),
+        &solver.particles,
+        case.phases.len(),
+        hydrostatic.as_ref(),
+        case.dx_m,
+    );
     if options.restart.is_none() {
         output.snapshot(&solver)?;
     }
@@ -908,38 +972,71 @@ fn run_dim<const D: usize>(
                 error = Some(e);
                 break;
             }
+            let t = solver.time_s;
+            let sample = |name: String, relative_l2: f64| ValidationSample {
+                name,
+                time_s: t,
+                relative_l2,
+            };
             if let Some((reference, _)) = &reference {
                 let profile = reference.profile(&solver.particles, case.dx_m);
-                samples.push(ValidationSample {
-                    name: "poiseuille".into(),
-                    time_s: solver.time_s,
-                    relative_l2: reference.relative_l2(&profile, solver.time_s),
-                });
-                profiles.push((solver.time_s, profile));
+                let e = reference.relative_l2(&profile, t);
+                observed.samples.push(sample("poiseuille".into(), e));
+                observed.profiles.push((t, profile));
+                observed.mean_velocities.push((
+                    t,
+                    steady::phase_mean_velocities(
+                        &solver.particles,
+                        1,
+                        reference.frame_velocity_m_s,
+                    ),
+                ));
             }
             if let Some(reference) = &hydrostatic {
-                samples.push(ValidationSample {
-                    name: "hydrostatic_pressure_profile".into(),
-                    time_s: solver.time_s,
-                    relative_l2: reference
-                        .errors(&solver.particles, case.dx_m)
-                        .pressure_profile,
-                });
+                let fitted = reference.errors(&solver.particles, case.dx_m, None);
+                let held = reference.errors(
+                    &solver.particles,
+                    case.dx_m,
+                    observed.hydrostatic_p_top_start_pa,
+                );
+                for (name, e) in [
+                    ("hydrostatic_pressure_profile", fitted.pressure_profile),
+                    (
+                        "hydrostatic_light_pressure_profile",
+                        fitted.light_pressure_profile,
+                    ),
+                    (
+                        "hydrostatic_pressure_profile_level_held",
+                        held.pressure_profile,
+                    ),
+                    (
+                        "hydrostatic_light_pressure_profile_level_held",
+                        held.light_pressure_profile,
+                    ),
+                ] {
+                    observed.samples.push(sample(name.into(), e));
+                }
             }
             if let Some((reference, _, names)) = &co_current {
                 let errors =
                     reference.relative_l2(&reference.profiles(&solver.particles, case.dx_m));
                 for (name, e) in names.iter().zip(errors) {
-                    samples.push(ValidationSample {
-                        name: format!("co_current_{name}"),
-                        time_s: solver.time_s,
-                        relative_l2: e,
-                    });
+                    observed
+                        .samples
+                        .push(sample(format!("co_current_{name}"), e));
                 }
+                observed.mean_velocities.push((
+                    t,
+                    steady::phase_mean_velocities(
+                        &solver.particles,
+                        2,
+                        reference.frame_velocity_m_s,
+                    ),
+                ));
             }
             if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
                 for (name, e) in m.interval_errors(solver.time_s, &open.totals) {
-                    samples.push(ValidationSample {
+                    observed.samples.push(ValidationSample {
                         name,
                         time_s: solver.time_s,
                         relative_l2: e,
@@ -953,9 +1050,7 @@ fn run_dim<const D: usize>(
             }
             let mut checkpoint = solver.checkpoint(case_toml.clone(), end);
             checkpoint.run_record = RunRecord::to_checkpoint(
-                &samples,
-                &profiles,
-                &masses_start,
+                &observed,
                 open_monitor.as_ref(),
                 kept_rows(&series, &recorder, &window_start_rows).as_deref(),
             );
@@ -994,21 +1089,67 @@ fn run_dim<const D: usize>(
     let coupling_stopped = coupling_error.is_some() && coupler.is_some();
     if (interrupted.is_some() || coupling_stopped) && error.is_none() {
         let mut checkpoint = solver.checkpoint(case_toml.clone(), end);
-        checkpoint.run_record = RunRecord::to_checkpoint(
-            &samples,
-            &profiles,
-            &masses_start,
-            open_monitor.as_ref(),
-            series_rows.as_deref(),
-        );
+        checkpoint.run_record =
+            RunRecord::to_checkpoint(&observed, open_monitor.as_ref(), series_rows.as_deref());
         error = crate::io::checkpoint::write(dir, &checkpoint)
             .err()
             .map(Into::into);
     }
     let mut validation = Vec::new();
+    let mut steady_state = Vec::new();
+    // The run's mean step (the last step is clipped to land on an output time).
+    let mean_dt_s = solver.time_s / solver.step.max(1) as f64;
+    // Each phase's steady window, judged for drift and precision (validation::steady).
+    let mut judge_window = |name: String, phase: usize, steady_from: f64, s: WindowScales| {
+        let window: Vec<(f64, f64)> = observed
+            .mean_velocities
+            .iter()
+            .filter(|(t, _)| *t >= steady_from)
+            .filter_map(|(t, u)| u.get(phase).map(|&u| (*t, u)))
+            .collect();
+        if window.is_empty() {
+            return; // The run ended before its window, as the `_steady_max` entries say.
+        }
+        let judged = steady::assess(&name, &window, s);
+        validation.extend(judged.entries(s.tolerance));
+        steady_state.push(judged);
+    };
     if let Some((reference, steady_from)) = &reference {
-        let transient = max_error(&samples, "poiseuille", *steady_from, false);
-        let steady = max_error(&samples, "poiseuille", *steady_from, true);
+        let profile = reference.profile(&solver.particles, case.dx_m);
+        judge_window(
+            "poiseuille".into(),
+            0,
+            *steady_from,
+            WindowScales {
+                tolerance: STEADY_TOLERANCE,
+                velocity_scale_m_s: reference.velocity_scale(&profile),
+                relaxation_time_s: reference.relaxation_time_s(),
+                dt_s: mean_dt_s,
+            },
+        );
+    }
+    if let Some((reference, steady_from, names)) = &co_current {
+        let scales = reference.velocity_scales(&reference.profiles(&solver.particles, case.dx_m));
+        let relaxation_time_s = reference.relaxation_time_s();
+        for (k, name) in names.iter().enumerate() {
+            judge_window(
+                format!("co_current_{name}"),
+                k,
+                *steady_from,
+                WindowScales {
+                    tolerance: co_current::STEADY_TOLERANCE,
+                    velocity_scale_m_s: scales[k],
+                    relaxation_time_s,
+                    dt_s: mean_dt_s,
+                },
+            );
+        }
+    }
+    let samples = &observed.samples;
+    let profiles = &observed.profiles;
+    if let Some((reference, steady_from)) = &reference {
+        let transient = max_error(samples, "poiseuille", *steady_from, false);
+        let steady = max_error(samples, "poiseuille", *steady_from, true);
         for (name, value, tolerance) in [
             ("poiseuille_transient_max", transient, TRANSIENT_TOLERANCE),
             ("poiseuille_steady_max", steady, STEADY_TOLERANCE),
@@ -1024,7 +1165,7 @@ fn run_dim<const D: usize>(
             }
         }
         if case.file.output.charts && !profiles.is_empty() && error.is_none() {
-            error = report::poiseuille_chart(dir, case, reference, &profiles)
+            error = report::poiseuille_chart(dir, case, reference, profiles)
                 .map_err(chart_error(dir))
                 .err();
         }
@@ -1038,7 +1179,7 @@ fn run_dim<const D: usize>(
         }
         for name in names {
             let key = format!("co_current_{name}");
-            if let Some(value) = max_error(&samples, &key, *steady_from, true) {
+            if let Some(value) = max_error(samples, &key, *steady_from, true) {
                 validation.push(ValidationEntry {
                     name: format!("{key}_steady_max"),
                     metric: "relative_l2_velocity_profile".into(),
@@ -1050,7 +1191,12 @@ fn run_dim<const D: usize>(
         }
     }
     if let Some(reference) = &hydrostatic {
-        let e = reference.errors(&solver.particles, case.dx_m);
+        let e = reference.errors(&solver.particles, case.dx_m, None);
+        let held = reference.errors(
+            &solver.particles,
+            case.dx_m,
+            observed.hydrostatic_p_top_start_pa,
+        );
         let masses_end = phase_masses(&solver.particles, case.phases.len());
         let mut entry = |name: &str, metric: &str, value: f64, tolerance: f64| {
             validation.push(ValidationEntry {
@@ -1066,6 +1212,24 @@ fn run_dim<const D: usize>(
             "hydrostatic_pressure_profile",
             "max_binned_pressure_error_over_rho1_g_h1",
             e.pressure_profile,
+            hs::PRESSURE_TOLERANCE,
+        );
+        entry(
+            "hydrostatic_light_pressure_profile",
+            "max_binned_light_phase_pressure_error_over_rho2_g_(h_minus_h1)",
+            e.light_pressure_profile,
+            hs::PRESSURE_TOLERANCE,
+        );
+        entry(
+            "hydrostatic_pressure_profile_level_held",
+            "max_binned_pressure_error_over_rho1_g_h1_with_p_top_at_its_start_value",
+            held.pressure_profile,
+            hs::PRESSURE_TOLERANCE,
+        );
+        entry(
+            "hydrostatic_light_pressure_profile_level_held",
+            "max_binned_light_phase_pressure_error_over_rho2_g_(h_minus_h1)_with_p_top_at_its_start_value",
+            held.light_pressure_profile,
             hs::PRESSURE_TOLERANCE,
         );
         entry(
@@ -1086,7 +1250,7 @@ fn run_dim<const D: usize>(
             e.mixed_particles as f64,
             0.0,
         );
-        for (k, (m0, m1)) in masses_start.iter().zip(&masses_end).enumerate() {
+        for (k, (m0, m1)) in observed.masses_start_kg.iter().zip(&masses_end).enumerate() {
             entry(
                 &format!("mass_{}", case.phases[k].name),
                 "relative_mass_change",
@@ -1156,7 +1320,8 @@ fn run_dim<const D: usize>(
         },
         stage_times_s: solver.stage_times,
         validation,
-        validation_series: samples,
+        steady_state,
+        validation_series: observed.samples,
         failure: failure.clone(),
         error: error
             .as_ref()

@@ -321,7 +321,7 @@ fn open_zones<const D: usize>(
         particles.kind[i] = kind as u8;
         inflow += usize::from(kind == Kind::Inflow);
         if from_profile {
-            particles.vel_m_s[0][i] = open.inflow_velocity(particles.pos_m[1][i], 0.0) as f32;
+            particles.vel_m_s[0][i] = open.inflow_velocity(particles.pos_m[1][i], 0.0);
             for a in 1..D {
                 particles.vel_m_s[a][i] = 0.0;
             }
@@ -369,7 +369,7 @@ fn initial_overpressure<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> f6
 }
 
 /// Phase and initial velocity of the fluid at `x`, if a fill region covers it.
-fn fill_at<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> Option<(u8, [f32; D])> {
+fn fill_at<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> Option<(u8, [f64; D])> {
     if case.file.fills.is_empty() {
         return Some((0, [0.0; D]));
     }
@@ -380,7 +380,7 @@ fn fill_at<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> Option<(u8, [f3
             let vel = fill
                 .velocity_m_s
                 .as_ref()
-                .map_or([0.0; D], |v| std::array::from_fn(|a| v[a] as f32));
+                .map_or([0.0; D], |v| std::array::from_fn(|a| v[a]));
             return Some((phase, vel));
         }
     }
@@ -392,7 +392,7 @@ fn wall_velocity<const D: usize>(
     case: &ResolvedCase,
     idx: &[i64; D],
     n_in: &[usize; D],
-) -> Option<[f32; D]> {
+) -> Option<[f64; D]> {
     // The point must be outside the domain only across walled faces, within their layers.
     let mut owner = None;
     for a in 0..D {
@@ -410,7 +410,5 @@ fn wall_velocity<const D: usize>(
     }
     let wall = owner?;
     let v = wall.velocity_m_s.clone().unwrap_or_default();
-    Some(std::array::from_fn(|a| {
-        v.get(a).copied().unwrap_or(0.0) as f32
-    }))
+    Some(std::array::from_fn(|a| v.get(a).copied().unwrap_or(0.0)))
 }

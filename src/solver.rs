@@ -562,7 +562,7 @@ impl<const D: usize> Solver<D> {
             &self.model,
         );
         if let Some(d) = self.options.damping.filter(|d| self.time_s < d.until_s) {
-            let factor = (-dt / d.time_constant_s).exp() as f32;
+            let factor = (-dt / d.time_constant_s).exp();
             let kind = &self.particles.kind;
             for v in self.particles.vel_m_s.iter_mut() {
                 v.par_iter_mut().enumerate().for_each(|(i, v)| {

@@ -263,6 +263,24 @@ fn domain_smaller_than_kernel_support_is_rejected() {
 }
 
 #[test]
+fn a_channel_validation_refuses_walls_that_move_apart() {
+    // The Poiseuille reference holds in the walls' frame: both walls may move, but together.
+    let case = poiseuille();
+    let shown = case.display().to_string();
+    check(&case, &["wall.1.velocity_m_s=[1e-4, 0.0]"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "wall[1].velocity_m_s", "move with"]);
+    check(
+        &case,
+        &[
+            "wall.0.velocity_m_s=[1e-4, 0.0]",
+            "wall.1.velocity_m_s=[1e-4, 0.0]",
+        ],
+    )
+    .expect_code(EXIT_OK);
+}
+
+#[test]
 fn periodic_axis_must_fit_the_lattice() {
     let case = poiseuille();
     let shown = case.display().to_string();

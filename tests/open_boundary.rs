@@ -289,8 +289,8 @@ fn buffer_relaxation_ramps_to_zero_at_the_buffer_threshold() {
         }
         let alpha = open.boundary.buffer_alpha(p.pos_m[0][i]);
         let u = 0.03 + alpha * (0.01 - 0.03);
-        assert!((p.vel_m_s[0][i] as f64 - u).abs() < 1e-7);
-        assert!((p.vel_m_s[1][i] as f64 - 0.002 * (1.0 - alpha)).abs() < 1e-8);
+        assert!((p.vel_m_s[0][i] - u).abs() < 1e-7);
+        assert!((p.vel_m_s[1][i] - 0.002 * (1.0 - alpha)).abs() < 1e-8);
         let k = open.boundary.kappa_at(kappa, p.pos_m[0][i]);
         assert!(k >= kappa && k <= 1.0);
         let rho = k * 1.01 * rho0 + (1.0 - k) * rho0;
@@ -506,7 +506,7 @@ fn an_extrapolated_outflow_velocity_is_the_fluids_at_the_threshold() {
     let u = |x_m: f64| 2.0 + 3.0 * (x_m - l.x_o0_m);
     for i in 0..s.particles.len() {
         if s.particles.kind[i] != Kind::Wall as u8 {
-            s.particles.vel_m_s[0][i] = u(s.particles.pos_m[0][i]) as f32;
+            s.particles.vel_m_s[0][i] = u(s.particles.pos_m[0][i]);
             s.particles.vel_m_s[1][i] = 0.0;
         }
     }
@@ -517,7 +517,7 @@ fn an_extrapolated_outflow_velocity_is_the_fluids_at_the_threshold() {
     let mut checked = 0;
     for i in 0..s.particles.len() {
         if s.particles.kind[i] == Kind::Outflow as u8 {
-            let got = s.particles.vel_m_s[0][i] as f64;
+            let got = s.particles.vel_m_s[0][i];
             assert!(
                 (got - u(l.x_o0_m)).abs() < 1e-4,
                 "u {got} at x = {}, against {}",
@@ -596,7 +596,7 @@ fn outflow_particles_keep_their_frozen_state_and_are_shifted_only_axially_damped
         (u0, v0, rho0)
     );
     let moved = p.pos_m[0][j] - x0;
-    let drift = u0 as f64 * s.dt_s;
+    let drift = u0 * s.dt_s;
     // Axial shift damped to at most χ·(cap) on top of the frozen drift.
     let chi = {
         let l = s.open.as_ref().unwrap().boundary.layout;
@@ -807,7 +807,7 @@ fn an_absorbing_inlet_passes_the_pressure_fluctuation_as_its_characteristic_velo
         for i in 0..p.len() {
             if p.kind[i] == Kind::Inflow as u8 {
                 inflow += 1;
-                let u = p.vel_m_s[0][i] as f64;
+                let u = p.vel_m_s[0][i];
                 assert!((u - (u_in + expected_du)).abs() < 1e-7, "u = {u}");
             }
         }
@@ -834,11 +834,8 @@ fn an_absorbing_inlet_passes_the_pressure_fluctuation_as_its_characteristic_velo
             }
             checked += 1;
             let target = u_in + expected_du;
-            let u = p.vel_m_s[0][i] as f64;
-            assert!(
-                (u - (u0 as f64 + alpha * (target - u0 as f64))).abs() < 1e-6,
-                "u = {u}"
-            );
+            let u = p.vel_m_s[0][i];
+            assert!((u - (u0 + alpha * (target - u0))).abs() < 1e-6, "u = {u}");
         }
         assert!(checked > 0);
     }

@@ -43,7 +43,7 @@ fn perturb<const D: usize>(s: &mut Solver<D>, seed: u64, dx: f64, u: f64) {
         }
         for a in 0..D {
             p.pos_m[a][i] += 0.2 * dx * rng.next();
-            p.vel_m_s[a][i] += (u * rng.next()) as f32;
+            p.vel_m_s[a][i] += u * rng.next();
         }
         p.rho_kg_m3[i] *= 1.0 + 0.002 * rng.next();
     }
@@ -461,7 +461,7 @@ fn mass_is_exact_and_momentum_is_conserved_in_a_periodic_box() {
     let scale: f64 = (0..s.particles.len())
         .map(|i| {
             s.particles.mass_kg[i] as f64
-                * (s.particles.vel_m_s[0][i].abs() + s.particles.vel_m_s[1][i].abs()) as f64
+                * (s.particles.vel_m_s[0][i].abs() + s.particles.vel_m_s[1][i].abs())
         })
         .sum();
     let n0 = s.particles.len();
@@ -620,7 +620,7 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
     let entries: Vec<_> = summary
         .validation
         .iter()
-        .filter(|v| v.name.starts_with("co_current_"))
+        .filter(|v| v.name.starts_with("co_current_") && v.name.ends_with("_steady_max"))
         .collect();
     assert_eq!(
         entries.len(),
@@ -630,6 +630,15 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
     );
     for v in entries {
         assert!(v.value <= 0.02, "{}: {}", v.name, v.value);
+    }
+    // Each phase's window is measured as steady: drift and precision band both judged.
+    assert_eq!(summary.steady_state.len(), 2, "{:?}", summary.steady_state);
+    for v in summary
+        .validation
+        .iter()
+        .filter(|v| v.name.ends_with("_steady_drift") || v.name.ends_with("_precision_band"))
+    {
+        assert!(v.passed, "{}: {} (limit {})", v.name, v.value, v.tolerance);
     }
 }
 
@@ -900,7 +909,7 @@ fn flat_interface_at_1000_to_1_stays_at_rest_with_shifting() {
     let p = &s.particles;
     let mut top_heavy = f64::NEG_INFINITY;
     let mut bottom_light = f64::INFINITY;
-    let mut max_speed = 0.0f32;
+    let mut max_speed = 0.0f64;
     for i in 0..p.len() {
         if p.kind[i] != 0 {
             continue;
@@ -919,7 +928,7 @@ fn flat_interface_at_1000_to_1_stays_at_rest_with_shifting() {
         "mixed: heavy up to {top_heavy}, light down to {bottom_light}"
     );
     assert!(
-        (max_speed as f64) < 1e-3 * c,
+        max_speed < 1e-3 * c,
         "spurious current {max_speed} m/s (c = {c} m/s)"
     );
 }
@@ -931,7 +940,7 @@ fn damped_start_removes_kinetic_energy_at_its_rate() {
         (0..p.len())
             .filter(|&i| p.kind[i] == 0)
             .map(|i| {
-                let (u, v) = (p.vel_m_s[0][i] as f64, p.vel_m_s[1][i] as f64);
+                let (u, v) = (p.vel_m_s[0][i], p.vel_m_s[1][i]);
                 0.5 * p.mass_kg[i] as f64 * (u * u + v * v)
             })
             .sum()
@@ -1013,10 +1022,12 @@ fn core_annular_steady_residual(overrides: &[&str]) -> f32 {
         gap_m: 1e-3,
         force_n_m3: [1000.0 * 3.998001e-7, 0.0],
         mu_pa_s: [1e-3, 1e-6],
+        rho_kg_m3: [1000.0, 1.0],
+        frame_velocity_m_s: 0.0,
     };
     for i in 0..s.particles.len() {
         if s.particles.kind[i] == 0 {
-            s.particles.vel_m_s[0][i] = exact.velocity(s.particles.pos_m[1][i]).0 as f32;
+            s.particles.vel_m_s[0][i] = exact.velocity(s.particles.pos_m[1][i]).0;
         }
     }
     let w = wall_pass(&mut s);
@@ -1042,5 +1053,128 @@ fn distance_weighted_viscosity_reduces_the_film_residual_of_the_steady_profile()
         println!("h/dx = {ratio}: film residual harmonic {harmonic:e}, distance_weighted {weighted:e} m/s2");
         assert!(harmonic > 0.0);
         assert!(weighted < 0.5 * harmonic, "{weighted} vs {harmonic}");
+    }
+}
+
+/// The slow core of issue 28: the 1000:1 core-annular case with a thicker core (a = 0.3 mm) and
+/// a more viscous light phase (5e-6 Pa s), the force scaled to keep the core at 2.5e-5 m/s. The
+/// core relaxes on T = ρ1 a (b − a) / μ2 = 12 s while Δt = 3.5e-5 s: an f32 velocity update
+/// rounds away every increment within ±ε T/Δt ≈ 4 % of equilibrium, an f64 one does not.
+const SLOW_CORE: [&str; 7] = [
+    "phase.1.dynamic_viscosity_pa_s=5e-6",
+    "phase.0.body_acceleration_m_s2=[2.07555e-6, 0.0]",
+    "fill.0.region.upper_m=[2.5e-4, 2e-4]",
+    "fill.1.region.lower_m=[0.0, 2e-4]",
+    "fill.1.region.upper_m=[2.5e-4, 8e-4]",
+    "fill.2.region.lower_m=[0.0, 8e-4]",
+    "validation.layout.core_half_width_m=3e-4",
+];
+/// Analytic relaxation time of that core [s].
+const SLOW_CORE_RELAXATION_S: f64 = 1000.0 * 3e-4 * 2e-4 / 5e-6;
+/// How long each run of it lasts [s].
+const SLOW_CORE_RUN_S: f64 = 4.0;
+
+/// Where the slow core stands: its signed offset from the analytic core velocity and each
+/// phase's relative L2 error, all relative to the walls.
+#[derive(Debug)]
+struct CoreState {
+    core_offset: f64,
+    relative_l2: [f64; 2],
+}
+
+/// Runs the slow core for [`SLOW_CORE_RUN_S`] from the analytic profile scaled by
+/// `1 + start_offset`, with both walls moving at `frame_m_s` (the fluid starts in that frame).
+/// Returns the state at the start and at the end.
+fn slow_core_run(start_offset: f64, frame_m_s: f64) -> (CoreState, CoreState) {
+    let wall = format!("[{frame_m_s:e}, 0.0]");
+    let walls = [
+        format!("wall.0.velocity_m_s={wall}"),
+        format!("wall.1.velocity_m_s={wall}"),
+    ];
+    let mut overrides: Vec<&str> = SLOW_CORE.to_vec();
+    overrides.extend(walls.iter().map(String::as_str));
+    let case = resolve(CORE_ANNULAR_1000, &overrides);
+    let (reference, _, _) = run::co_current_reference(&case).expect("a co-current case");
+    assert_eq!(reference.frame_velocity_m_s, frame_m_s);
+    assert!((reference.relaxation_time_s() / SLOW_CORE_RELAXATION_S - 1.0).abs() < 0.02);
+    let mut s = solver::<2>(&case);
+    for i in 0..s.particles.len() {
+        if s.particles.kind[i] == 0 {
+            let u = reference.velocity(s.particles.pos_m[1][i]).0;
+            s.particles.vel_m_s[0][i] = frame_m_s + (1.0 + start_offset) * u;
+        }
+    }
+    let state = |s: &Solver<2>| {
+        let profiles = reference.profiles(&s.particles, case.dx_m);
+        CoreState {
+            core_offset: reference.mean_offset(&profiles)[0],
+            relative_l2: reference.relative_l2(&profiles),
+        }
+    };
+    let start = state(&s);
+    while s.time_s < SLOW_CORE_RUN_S {
+        s.step(SLOW_CORE_RUN_S).unwrap_or_else(|u| panic!("{u}"));
+    }
+    (start, state(&s))
+}
+
+/// The slow core started 1 % ahead with the walls at rest, shared by the two tests below.
+fn slow_core_ahead_at_rest() -> &'static (CoreState, CoreState) {
+    static RUN: std::sync::OnceLock<(CoreState, CoreState)> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| slow_core_run(0.01, 0.0))
+}
+
+/// Issue 28 (1): started 1 % ahead (and 1 % behind), the slow core relaxes toward its own
+/// equilibrium with the analytic time constant; with f32 velocities it stayed frozen at its
+/// start. The equilibrium is measured, not assumed: relaxation is linear in the offset, so two
+/// starts give both the decay factor q over the run and the equilibrium e∞.
+#[test]
+fn a_slow_core_relaxes_with_its_analytic_time_constant() {
+    let (start_a, end_a) = slow_core_ahead_at_rest();
+    let (start_b, end_b) = slow_core_run(-0.01, 0.0);
+    let q = (end_a.core_offset - end_b.core_offset) / (start_a.core_offset - start_b.core_offset);
+    let equilibrium = (end_a.core_offset - q * start_a.core_offset) / (1.0 - q);
+    let decay = (-SLOW_CORE_RUN_S / SLOW_CORE_RELAXATION_S).exp();
+    println!(
+        "slow core: decay over {SLOW_CORE_RUN_S} s {q:.4} (analytic {decay:.4}), equilibrium \
+         {:+.4} %",
+        100.0 * equilibrium
+    );
+    // Both starts, each against its own prediction: a state frozen at one start would make
+    // that start its own "equilibrium" and pass alone, never both.
+    for (start, end) in [(start_a, end_a), (&start_b, &end_b)] {
+        let predicted = equilibrium + (start.core_offset - equilibrium) * decay;
+        println!(
+            "  start {:+.4} %, after {SLOW_CORE_RUN_S} s {:+.4} %, predicted {:+.4} %",
+            100.0 * start.core_offset,
+            100.0 * end.core_offset,
+            100.0 * predicted
+        );
+        assert!(
+            (end.core_offset - predicted).abs() < 0.001,
+            "core started {:+.4} % is at {:+.4} %, the analytic time constant predicts {:+.4} %",
+            100.0 * start.core_offset,
+            100.0 * end.core_offset,
+            100.0 * predicted
+        );
+    }
+}
+
+/// Issue 28 (2): the same case with both walls moving at −U (the core near rest in the lab
+/// frame) gives the same core and film errors as the case at rest, within 0.05 points.
+#[test]
+fn the_slow_core_is_galilean_invariant() {
+    let u_core = 2.5e-5;
+    let (_, rest) = slow_core_ahead_at_rest();
+    let (_, moving) = slow_core_run(0.01, -u_core);
+    println!("walls at rest {rest:?}, walls at -U {moving:?}");
+    for (k, phase) in ["core", "film"].iter().enumerate() {
+        let gap = (rest.relative_l2[k] - moving.relative_l2[k]).abs();
+        assert!(
+            gap < 5e-4,
+            "{phase} error {:.4} % at rest, {:.4} % with the walls at -U",
+            100.0 * rest.relative_l2[k],
+            100.0 * moving.relative_l2[k]
+        );
     }
 }

@@ -21,7 +21,7 @@ fn impose_shear(s: &mut Solver<2>, rate_1_s: f64, height_m: f64) {
     let p = &mut s.particles;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Fluid as u8 {
-            p.vel_m_s[0][i] = (rate_1_s * (p.pos_m[1][i] - 0.5 * height_m)) as f32;
+            p.vel_m_s[0][i] = rate_1_s * (p.pos_m[1][i] - 0.5 * height_m);
             p.vel_m_s[1][i] = 0.0;
         }
     }
@@ -87,14 +87,14 @@ fn the_closure_speeds_up_the_decay_of_a_shear_wave() {
         for i in 0..p.len() {
             if p.kind[i] == Kind::Fluid as u8 {
                 let eta = p.pos_m[1][i] / height;
-                p.vel_m_s[0][i] = (u_peak * (std::f64::consts::PI * eta).sin()) as f32;
+                p.vel_m_s[0][i] = u_peak * (std::f64::consts::PI * eta).sin();
             }
         }
         let energy = |s: &Solver<2>| {
             let p = &s.particles;
             (0..p.len())
                 .filter(|&i| p.kind[i] == Kind::Fluid as u8)
-                .map(|i| (p.vel_m_s[0][i] as f64).powi(2))
+                .map(|i| p.vel_m_s[0][i].powi(2))
                 .sum::<f64>()
         };
         let e0 = energy(&s);

@@ -141,13 +141,22 @@ const PLUG: [&str; 3] = [
     "physics.reference_velocity_m_s=1.0",
 ];
 
+/// The Poiseuille channel without its validation (the Couette variant moves one wall, where
+/// the Poiseuille reference does not hold and is refused).
+fn channel_without_validation() -> &'static str {
+    POISEUILLE_2D
+        .split("\n[validation]")
+        .next()
+        .expect("a case text")
+}
+
 /// One evaluation of a uniform velocity (U, 0) in the fluid, at rest density.
 fn plug_rates(overrides: &[&str], speed_m_s: f32) -> Solver<2> {
-    let mut s = common::solver::<2>(&resolve(POISEUILLE_2D, overrides));
+    let mut s = common::solver::<2>(&resolve(channel_without_validation(), overrides));
     let p = &mut s.particles;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Fluid as u8 {
-            p.vel_m_s[0][i] = speed_m_s;
+            p.vel_m_s[0][i] = speed_m_s as f64;
         }
     }
     s.build_neighbours();
@@ -268,7 +277,7 @@ fn noisy_run(overrides: &[&str], steps: usize) -> Solver<2> {
     let p = &mut s.particles;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Fluid as u8 {
-            let phase = i as f32 * 0.618_034;
+            let phase = i as f64 * 0.618_034;
             p.vel_m_s[0][i] += 2e-6 * phase.sin();
             p.vel_m_s[1][i] += 2e-6 * (1.7 * phase).cos();
         }

@@ -19,10 +19,9 @@ G_MAX = 2.0e-4      # largest driving acceleration of the driven phase [m/s^2]
 U_TARGET = 2.5e-5   # the force is scaled down so that the analytic peak velocity stays at this
 NU2 = 1.0e-6        # kinematic viscosity of phase 2 [m^2/s]
 # Geometries that use the distance-weighted (series) interface viscosity: the core-annular
-# layout, where the harmonic mean left the films' last row too stiff (force on the core at
-# 1000:1: 2.54 / 2.06 % -> 1.83 / 1.83 %; at 10:1 and 100:1 1.30 / 1.02 and 1.44 / 1.01 % ->
-# 0.81 / 0.83 and 0.79 / 0.78 %; identical at 1:1, where the viscosities are equal; README). The
-# stacked layout keeps the default harmonic mean (one phase gains, the other loses).
+# layout, where the harmonic mean leaves the films' last row too stiff (1000:1, force on the
+# core, 20 across: 1.15 / 1.11 % with the harmonic mean, 0.37 / 0.49 % distance-weighted; README).
+# The stacked layout keeps the default harmonic mean (one phase gains, the other loses).
 DISTANCE_WEIGHTED = {"core_annular"}
 
 
@@ -125,14 +124,17 @@ background_pressure_pa = 0.0{interface_viscosity}
 
 
 def end_time(geometry, ratio):
-    """End time [s]: two diffusion times H^2/nu, and in the core-annular layout six times the
+    """End time [s]: two diffusion times H^2/nu, and in the core-annular layout nine times the
     relaxation time of the core, rho1 a (b - a) / mu2 (the core is held back only by the thin
-    films' shear; with mu2 = mu1/ratio this mode is the slowest by far)."""
+    films' shear; with mu2 = mu1/ratio this mode is the slowest by far). The steady window is
+    the last quarter, 6.75 to 9 relaxation times: a start from rest has relaxed to e^-6.75 =
+    0.1 % of the core velocity there, so the steady-state check (docs/precision.md) sees a
+    settled core."""
     t = 2.0 * H * H / NU2
     if geometry == "core_annular":
         a, b = 0.25 * H, 0.5 * H
         tau = 1000.0 * a * (b - a) / (NU2 * 1000.0 / ratio)
-        t = max(t, 6.0 * tau)
+        t = max(t, 9.0 * tau)
     return float(round(t))
 
 

@@ -706,7 +706,7 @@ impl<const D: usize> OpenState<D> {
             let y = particles.pos_m[1][i];
             let p_row = self.row_pressure_at(y).unwrap_or(self.pressures[k]);
             let u = b.inflow_velocity(y, t_s) + self.inlet_correction_m_s(p_row, impedance);
-            particles.vel_m_s[0][i] = u as f32;
+            particles.vel_m_s[0][i] = u;
             for a in 1..D {
                 particles.vel_m_s[a][i] = 0.0;
             }
@@ -766,11 +766,11 @@ impl<const D: usize> OpenState<D> {
             for a in 0..D {
                 let results = self
                     .mirror
-                    .extrapolate(particles, model, |j| particles.vel_m_s[a][j] as f64);
+                    .extrapolate(particles, model, |j| particles.vel_m_s[a][j]);
                 for (k, r) in results.into_iter().enumerate() {
                     let i = self.outflow_ids[k] as usize;
                     if let Some(u) = at_threshold(r, particles.pos_m[0][i]) {
-                        particles.vel_m_s[a][i] = u as f32;
+                        particles.vel_m_s[a][i] = u;
                     }
                 }
             }
@@ -779,10 +779,7 @@ impl<const D: usize> OpenState<D> {
             let b = &self.boundary;
             for &i in &self.outflow_ids {
                 let i = i as usize;
-                let (u, v) = (
-                    particles.vel_m_s[0][i] as f64,
-                    particles.vel_m_s[1][i] as f64,
-                );
+                let (u, v) = (particles.vel_m_s[0][i], particles.vel_m_s[1][i]);
                 if b.drifts_into_a_wall(particles.pos_m[0][i], particles.pos_m[1][i], u, v) {
                     particles.vel_m_s[1][i] = 0.0;
                 }
@@ -900,7 +897,7 @@ impl<const D: usize> OpenState<D> {
                 } else {
                     0.0
                 };
-                *v += (alpha * (target - *v as f64)) as f32;
+                *v += alpha * (target - *v);
             });
         }
         if kappa < 1.0 {
@@ -954,8 +951,8 @@ impl<const D: usize> OpenState<D> {
                         s.dr[1] = self.boundary.transverse_shift_clear_of_walls(
                             particles.pos_m[0][i] + s.dr[0] as f64,
                             particles.pos_m[1][i],
-                            v[0][i] as f64,
-                            v[1][i] as f64,
+                            v[0][i],
+                            v[1][i],
                             s.dr[1] as f64,
                         ) as f32;
                     }
@@ -1049,7 +1046,7 @@ impl<const D: usize> OpenState<D> {
                     // drift, +0.06 Pa/s against +0.07, and gave volumes 5 % off the spacing
                     // once the level had drifted.)
                     particles.mass_kg[i] = (rho * volume) as f32;
-                    particles.vel_m_s[0][i] = self.boundary.inflow_velocity(y, t_s) as f32;
+                    particles.vel_m_s[0][i] = self.boundary.inflow_velocity(y, t_s);
                 }
                 Some(Kind::Buffer | Kind::Fluid) if x < l.x_in1_m => {
                     totals.deleted_backflow += 1;
@@ -1106,11 +1103,11 @@ impl<const D: usize> OpenState<D> {
                     particles.rho_kg_m3[i] = eos.density(p);
                     particles.p_pa[i] = eos.pressure(particles.rho_kg_m3[i]) as f32;
                 }
-                let v = particles.vel_m_s[1][i] as f64;
+                let v = particles.vel_m_s[1][i];
                 if self.boundary.drifts_into_a_wall(
                     x,
                     particles.pos_m[1][i],
-                    particles.vel_m_s[0][i] as f64,
+                    particles.vel_m_s[0][i],
                     v,
                 ) {
                     totals.outflow_wall_stops += 1;
@@ -1146,7 +1143,7 @@ impl<const D: usize> OpenState<D> {
                         let bin = (((y - b.y0_m) / dy).floor().max(0.0) as usize).min(bins - 1);
                         let s = &mut acc[bin];
                         s.y += y;
-                        s.u += particles.vel_m_s[0][i] as f64;
+                        s.u += particles.vel_m_s[0][i];
                         s.p += particles.p_pa[i] as f64;
                         s.rho += particles.rho_kg_m3[i];
                         s.count += 1;

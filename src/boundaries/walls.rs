@@ -222,14 +222,14 @@ impl<const D: usize> WallInputs<'_, D> {
         let normal = approach.outward_normal(&std::array::from_fn(|a| p.pos_m[a][w]));
         Some(WallSide {
             normal: normal.map(T::splat),
-            vel: std::array::from_fn(|a| T::splat(p.vel_m_s[a][w])),
+            vel: std::array::from_fn(|a| T::splat(p.vel_m_s[a][w] as f32)),
         })
     }
 
     fn finish(&self, w: usize, sw: f32, swu: [f32; D], w_k: &[f32], wp_k: &[f32]) -> WallState<D> {
         let p = self.particles;
         let eos = self.model.eos(p.phase[w]);
-        let u_w: [f32; D] = std::array::from_fn(|a| p.vel_m_s[a][w]);
+        let u_w: [f32; D] = std::array::from_fn(|a| p.vel_m_s[a][w] as f32);
         let floor = INACTIVE_WEIGHT_FRACTION * self.model.kernel.w(0.0f32);
         if sw <= floor {
             let rest = [eos.background_pressure_pa, eos.rest_density_kg_m3];

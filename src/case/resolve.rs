@@ -117,6 +117,43 @@ pub struct ResolvedCase {
     pub coupling: Option<crate::coupling::CouplingConfig>,
 }
 
+impl ResolvedCase {
+    /// The x velocity of the wall on the y− face [m/s] (0 without one): the frame of a channel
+    /// reference, whose walls [`resolve`] has checked move together.
+    pub fn channel_wall_velocity_m_s(&self) -> f64 {
+        self.file
+            .walls
+            .iter()
+            .find(|w| w.face == Face::YMinus)
+            .and_then(|w| w.velocity_m_s.as_ref())
+            .map_or(0.0, |v| v[0])
+    }
+}
+
+/// The channel walls' common velocity, or an error naming them when the y− and y+ walls of a
+/// channel reference move differently: the reference solutions hold in the walls' frame.
+fn check_walls_move_together(f: &Path, file: &CaseFile) -> Result<(), CaseError> {
+    let velocity = |face: Face| {
+        file.walls
+            .iter()
+            .position(|w| w.face == face)
+            .map(|k| (k, file.walls[k].velocity_m_s.clone().unwrap_or_default()))
+    };
+    if let (Some((lo, v_lo)), Some((hi, v_hi))) = (velocity(Face::YMinus), velocity(Face::YPlus)) {
+        if v_lo != v_hi {
+            return Err(invalid(
+                f,
+                format!("wall[{hi}].velocity_m_s"),
+                format!(
+                    "the reference holds in the walls' frame: the y+ wall must move with the y- \
+                     wall (wall[{lo}].velocity_m_s = {v_lo:?}), got {v_hi:?}"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> CaseError {
     CaseError::Invalid {
         file: file.to_path_buf(),
@@ -801,6 +838,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                     "the Poiseuille reference needs walls on the y- and y+ faces and a periodic x axis",
                 ));
             }
+            check_walls_move_together(f, &file)?;
         }
         Some(ValidationSpec::CoCurrent {
             steady_from_s,
@@ -816,6 +854,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                     "the co-current reference needs two phases, walls on the y- and y+ faces and a periodic x axis",
                 ));
             }
+            check_walls_move_together(f, &file)?;
             let gap = upper[1] - lower[1];
             let (key, v, limit) = match layout {
                 CoCurrentLayout::Stacked { interface_height_m } => (

@@ -397,7 +397,7 @@ mod tests {
         for i in 0..5 {
             p.push(ParticleRecord {
                 pos_m: [i as f64 * 0.1, 1.0 / 3.0],
-                vel_m_s: [f32::MIN_POSITIVE, -0.0],
+                vel_m_s: [f64::MIN_POSITIVE, -0.0],
                 rho_kg_m3: 1000.0 + i as f64,
                 p_pa: 1.0e5,
                 mass_kg: 0.01,

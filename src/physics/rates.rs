@@ -191,7 +191,7 @@ pub fn prepare_records<const D: usize>(
                 let rho = particles.rho_kg_m3[i] as f32;
                 let mut rec = NeighbourRecord::default();
                 for a in 0..D {
-                    let v = particles.vel_m_s[a][i];
+                    let v = particles.vel_m_s[a][i] as f32;
                     if a < 2 {
                         rec.head[a] = v;
                         rec.head[2 + a] = v;

@@ -294,8 +294,8 @@ pub fn compute<const D: usize>(
         }
         let speed = (0..D)
             .map(|a| p.vel_m_s[a][i] * p.vel_m_s[a][i])
-            .sum::<f32>()
-            .sqrt();
+            .sum::<f64>()
+            .sqrt() as f32;
         let vol = p.mass_kg[i] / p.rho_kg_m3[i] as f32;
         shift(&model.shifting, &sums[i], speed, self_w * vol, step)
     }));
@@ -339,7 +339,7 @@ pub fn apply<const D: usize>(
             .zip(shifts.par_iter())
             .for_each(|((x, v), s)| {
                 *x = periodicity.wrap(*x + s.dr[a] as f64, a);
-                *v += s.du[a];
+                *v += s.du[a] as f64;
             });
     }
 }

@@ -354,7 +354,7 @@ fn wall_shear<const D: usize>(
         if a == axis {
             0.0
         } else {
-            p.vel_m_s[a][i] as f64 - face.velocity_m_s[a]
+            p.vel_m_s[a][i] - face.velocity_m_s[a]
         }
     });
     let speed = tangential.iter().map(|v| v * v).sum::<f64>().sqrt();

@@ -21,9 +21,10 @@
 //! ```
 //!
 //! The SPH profile of each phase is the x-average of u_x over that phase's fluid particles in
-//! bins one spacing high; the metric is the relative L2 error of each phase against its own
-//! analytic values, so a phase with tiny velocities (force on the light phase at ratio 1000) is
-//! judged on its own scale.
+//! bins one spacing high, measured relative to the walls (which may move together along x: the
+//! same flow in a moving frame, which must give the same error); the metric is the relative
+//! L2 error of each phase against its own analytic values, so a phase with tiny velocities
+//! (force on the light phase at ratio 1000) is judged on its own scale.
 
 use crate::particles::Particles;
 
@@ -58,6 +59,10 @@ pub struct CoCurrent {
     pub force_n_m3: [f64; 2],
     /// Dynamic viscosity of each phase [Pa s].
     pub mu_pa_s: [f64; 2],
+    /// Rest density of each phase [kg/m^3] (the relaxation time).
+    pub rho_kg_m3: [f64; 2],
+    /// Velocity of both walls along x [m/s]: the frame the solution is written in.
+    pub frame_velocity_m_s: f64,
 }
 
 impl CoCurrent {
@@ -102,22 +107,47 @@ impl CoCurrent {
         }
     }
 
-    /// Binned SPH profile of each phase: (mean height, mean u_x) per non-empty bin.
+    /// Binned SPH profile of each phase: (mean height, mean u_x relative to the walls) per
+    /// non-empty bin.
     pub fn profiles<const D: usize>(
         &self,
         particles: &Particles<D>,
         dx_m: f64,
     ) -> [Vec<(f64, f64)>; 2] {
         std::array::from_fn(|k| {
-            super::binned_profile(particles, self.y0_m, self.gap_m, dx_m, |phase| {
-                phase as usize == k
-            })
+            super::binned_profile(
+                particles,
+                self.y0_m,
+                self.gap_m,
+                dx_m,
+                self.frame_velocity_m_s,
+                |phase| phase as usize == k,
+            )
         })
     }
 
     /// Relative L2 error of each phase's profile against its analytic values.
     pub fn relative_l2(&self, profiles: &[Vec<(f64, f64)>; 2]) -> [f64; 2] {
         std::array::from_fn(|k| super::relative_l2(&profiles[k], |y| self.velocity(y).0))
+    }
+
+    /// Signed relative offset of each phase's profile, Σ (ū_b − u(ȳ_b)) / Σ u(ȳ_b): how far
+    /// the phase as a whole is ahead (> 0) of its analytic values.
+    pub fn mean_offset(&self, profiles: &[Vec<(f64, f64)>; 2]) -> [f64; 2] {
+        std::array::from_fn(|k| super::mean_offset(&profiles[k], |y| self.velocity(y).0))
+    }
+
+    /// Each phase's velocity scale: the RMS of its analytic values over its bins [m/s].
+    pub fn velocity_scales(&self, profiles: &[Vec<(f64, f64)>; 2]) -> [f64; 2] {
+        std::array::from_fn(|k| super::rms(&profiles[k], |y| self.velocity(y).0))
+    }
+
+    /// Relaxation time of the layered flow's slowest mode [s] ([`super::steady`]).
+    pub fn relaxation_time_s(&self) -> f64 {
+        super::steady::slowest_relaxation_time_s(self.gap_m, |y| {
+            let k = self.velocity(self.y0_m + y).1;
+            (self.rho_kg_m3[k], self.mu_pa_s[k])
+        })
     }
 }
 
@@ -163,6 +193,8 @@ mod tests {
                 gap_m: 1e-3,
                 force_n_m3: g,
                 mu_pa_s: mu,
+                rho_kg_m3: [1000.0, 1.0],
+                frame_velocity_m_s: 0.0,
             };
             assert!(c.velocity(0.0).0.abs() < 1e-15);
             assert!(c.velocity(1e-3).0.abs() < 1e-12 * c.velocity(4e-4).0.abs().max(1e-30));
@@ -179,6 +211,8 @@ mod tests {
             gap_m: 1e-3,
             force_n_m3: [0.2, 0.2],
             mu_pa_s: [1e-3, 1e-3],
+            rho_kg_m3: [1000.0, 1000.0],
+            frame_velocity_m_s: 0.0,
         };
         for k in 1..10 {
             let y = k as f64 * 1e-4;
@@ -197,6 +231,8 @@ mod tests {
             gap_m: 1e-3,
             force_n_m3: [1.0, 0.0],
             mu_pa_s: [1e-3, 1e-4],
+            rho_kg_m3: [1000.0, 100.0],
+            frame_velocity_m_s: 0.0,
         };
         assert!(c.velocity(0.0).0.abs() < 1e-12 && c.velocity(1e-3).0.abs() < 1e-12);
         for y in [3e-4, 7e-4] {

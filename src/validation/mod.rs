@@ -4,6 +4,7 @@ pub mod co_current;
 pub mod hydrostatic;
 pub mod open_channel;
 pub mod poiseuille;
+pub mod steady;
 pub mod turbulent_channel;
 
 use crate::particles::{Kind, Particles};
@@ -23,13 +24,16 @@ pub struct ValidationEntry {
     pub passed: bool,
 }
 
-/// x-averaged profile of u_x over the fluid particles that `select` accepts (by phase), in bins
-/// of height `dx_m` between `y0_m` and `y0_m + gap_m`: (mean height, mean u_x) per non-empty bin.
+/// x-averaged profile of u_x − `frame_m_s` (the velocity relative to walls moving at
+/// `frame_m_s` along x) over the fluid particles that `select` accepts (by phase), in bins of
+/// height `dx_m` between `y0_m` and `y0_m + gap_m`: (mean height, mean relative u_x) per
+/// non-empty bin.
 pub fn binned_profile<const D: usize>(
     particles: &Particles<D>,
     y0_m: f64,
     gap_m: f64,
     dx_m: f64,
+    frame_m_s: f64,
     select: impl Fn(u8) -> bool,
 ) -> Vec<(f64, f64)> {
     let bins = (gap_m / dx_m).round().max(1.0) as usize;
@@ -45,7 +49,7 @@ pub fn binned_profile<const D: usize>(
         }
         let slot = &mut acc[b as usize];
         slot.0 += y;
-        slot.1 += particles.vel_m_s[0][i] as f64;
+        slot.1 += particles.vel_m_s[0][i] - frame_m_s;
         slot.2 += 1;
     }
     acc.iter()
@@ -67,4 +71,24 @@ pub fn relative_l2(profile: &[(f64, f64)], exact: impl Fn(f64) -> f64) -> f64 {
     } else {
         f64::INFINITY
     }
+}
+
+/// Signed relative offset `Σ (u − exact(y)) / Σ exact(y)` of a binned profile.
+pub fn mean_offset(profile: &[(f64, f64)], exact: impl Fn(f64) -> f64) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for &(y, u) in profile {
+        let e = exact(y);
+        num += u - e;
+        den += e;
+    }
+    num / den
+}
+
+/// RMS `sqrt(Σ exact(y)² / n)` of the reference over a binned profile's heights (0 for none).
+pub fn rms(profile: &[(f64, f64)], exact: impl Fn(f64) -> f64) -> f64 {
+    if profile.is_empty() {
+        return 0.0;
+    }
+    let sum: f64 = profile.iter().map(|&(y, _)| exact(y).powi(2)).sum();
+    (sum / profile.len() as f64).sqrt()
 }

@@ -402,13 +402,13 @@ impl OpenMonitor {
                         kind: kind.name().into(),
                         phase: particles.phase[i],
                         pos_m: (0..D).map(|a| particles.pos_m[a][i]).collect(),
-                        vel_m_s: (0..D).map(|a| particles.vel_m_s[a][i] as f64).collect(),
+                        vel_m_s: (0..D).map(|a| particles.vel_m_s[a][i]).collect(),
                     });
                 }
             }
             if kind == Kind::Outflow {
-                let s2: f32 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
-                speed_max = speed_max.max(s2.sqrt() as f64);
+                let s2: f64 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
+                speed_max = speed_max.max(s2.sqrt());
             }
             let p = particles.p_pa[i] as f64;
             let zone = if x < l.x_in1_m {

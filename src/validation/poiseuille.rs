@@ -31,6 +31,8 @@ pub struct Poiseuille {
     pub gap_m: f64,
     /// Height of the lower wall surface [m].
     pub y0_m: f64,
+    /// Velocity of both walls along x [m/s]: the frame the solution is written in.
+    pub frame_velocity_m_s: f64,
 }
 
 impl Poiseuille {
@@ -58,7 +60,24 @@ impl Poiseuille {
 
     /// SPH profile binned by height: (mean height, mean u_x) per non-empty bin of height `dx_m`.
     pub fn profile<const D: usize>(&self, particles: &Particles<D>, dx_m: f64) -> Vec<(f64, f64)> {
-        super::binned_profile(particles, self.y0_m, self.gap_m, dx_m, |_| true)
+        super::binned_profile(
+            particles,
+            self.y0_m,
+            self.gap_m,
+            dx_m,
+            self.frame_velocity_m_s,
+            |_| true,
+        )
+    }
+
+    /// Relaxation time of the slowest mode, L²/(π² ν) [s].
+    pub fn relaxation_time_s(&self) -> f64 {
+        self.gap_m * self.gap_m / (std::f64::consts::PI.powi(2) * self.nu_m2_s)
+    }
+
+    /// RMS of the steady profile over a binned profile's heights [m/s].
+    pub fn velocity_scale(&self, profile: &[(f64, f64)]) -> f64 {
+        super::rms(profile, |y| self.velocity(y, f64::INFINITY))
     }
 
     /// Relative L2 error of a binned profile against u(y, t).
@@ -78,6 +97,7 @@ mod tests {
             nu_m2_s: 1e-6,
             gap_m: 1e-3,
             y0_m: 0.0,
+            frame_velocity_m_s: 0.0,
         };
         for k in 1..10 {
             let y = k as f64 * 1e-4;
