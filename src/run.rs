@@ -599,16 +599,16 @@ struct Observed {
 }
 
 impl Observed {
-    /// The observations carried by a checkpoint's record (`None`: a run from step 0), with the
-    /// step-0 quantities of `particles` where the record lacks them.
+    /// The observations carried by a checkpoint's record (empty for a run from step 0), with
+    /// the quantities of `particles` (the state the run starts from) where the record lacks
+    /// them.
     fn new<const D: usize>(
-        record: Option<&mut RunRecord>,
+        mut record: RunRecord,
         particles: &Particles<D>,
         phases: usize,
         hydrostatic: Option<&Hydrostatic>,
         dx_m: f64,
     ) -> Self {
-        let mut record = record.map(std::mem::take).unwrap_or_default();
         Observed {
             samples: std::mem::take(&mut record.samples)
                 .into_iter()
@@ -815,7 +815,7 @@ fn run_dim<const D: usize>(
     }
     let phase_names: Vec<String> = case.phases.iter().map(|p| p.name.clone()).collect();
     let mut observed = Observed::new(
-        Some(&mut record),
+        record,
         &solver.particles,
         case.phases.len(),
         hydrostatic.as_ref(),
