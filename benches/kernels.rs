@@ -25,9 +25,8 @@ use pipesph::boundaries::walls::{self, WallInputs, WallState};
 use pipesph::kernels::WendlandC2;
 use pipesph::neighbours::{NeighbourList, Periodicity};
 use pipesph::particles::{Kind, Particles};
-use pipesph::physics::rates::{
-    compute_rates, compute_rates_scalar, prepare_records, NeighbourRecord, Rate, RateInputs,
-};
+use pipesph::physics::pairs::{prepare_records, NeighbourRecord, Rate, RateInputs};
+use pipesph::physics::rates::{compute_rates, compute_rates_scalar};
 use pipesph::physics::Model;
 use pipesph::simd::{lane, Lane, LANES};
 use pipesph::solver::Solver;

@@ -1,5 +1,5 @@
 //! Time integration: the symplectic predictor–corrector (Leimkuhler; DualSPHysics
-//! "Symplectic"; METHOD H.1) and the time-step criteria (METHOD C.5).
+//! "Symplectic"; method.md H.1) and the time-step criteria (method.md C.5).
 //!
 //! ```text
 //! predictor:  u½ = uⁿ + ½Δt Fⁿ,   r½ = rⁿ + ½Δt uⁿ,    ρ½ = ρⁿ + ½Δt Dⁿ
@@ -14,7 +14,7 @@
 
 use crate::neighbours::Periodicity;
 use crate::particles::{Kind, Particles};
-use crate::physics::rates::Rate;
+use crate::physics::pairs::Rate;
 use crate::physics::Model;
 use rayon::prelude::*;
 

@@ -1,4 +1,4 @@
-//! Wendland C2 smoothing kernel in 2D and 3D (METHOD A).
+//! Wendland C2 smoothing kernel in 2D and 3D (method.md A).
 //!
 //! With `q = r/h` and support radius `2h`:
 //!
@@ -146,7 +146,7 @@ mod tests {
 
     /// Shear stress the Morris viscous term carries across a lattice plane of a 2D square
     /// lattice (Δx = 1) in a uniform shear u_x = S y, over the continuum μ S: pairs i below and
-    /// j above the plane, per unit length, 2 Σ (−F(r_ij)) (y_j − y_i) (METHOD B.2's F).
+    /// j above the plane, per unit length, 2 Σ (−F(r_ij)) (y_j − y_i) (method.md B.2's F).
     fn square_lattice_shear_stress_factor(h_over_dx: f64) -> f64 {
         let k = WendlandC2::new(h_over_dx, 2);
         let reach = (2.0 * h_over_dx).ceil() as i32 + 1;
@@ -166,7 +166,7 @@ mod tests {
     #[test]
     fn square_lattice_carries_slightly_less_shear_stress_than_the_continuum() {
         // The steady co-current and Poiseuille errors at h/Δx = 1.5: a film of given stress
-        // shears 0.26 % too fast (README, co-current). Wide kernels tend to the continuum.
+        // shears 0.26 % too fast (docs/validation.md, co-current). Wide kernels tend to the continuum.
         let wide = square_lattice_shear_stress_factor(6.0);
         assert!((wide - 1.0).abs() < 1e-5, "{wide}");
         let at_1_5 = square_lattice_shear_stress_factor(1.5);

@@ -1,7 +1,8 @@
 //! # pipesph
 //!
-//! A weakly-compressible SPH solver for multiphase pipe flow (Zhan & Chen; the method is
-//! specified in `METHOD.md` of the project's shared notes).
+//! A weakly-compressible SPH solver for multiphase pipe flow (Zhan & Chen). The method, with
+//! every formula and every choice the paper leaves open, is `docs/method.md`; comments cite
+//! its sections as `method.md X.n`.
 //!
 //! ## Model
 //!
@@ -52,3 +53,6 @@ pub mod solver;
 pub mod speed_accuracy;
 pub mod sweep;
 pub mod validation;
+
+/// Solver version written into every output file and checkpoint.
+pub const SOLVER_VERSION: &str = env!("CARGO_PKG_VERSION");

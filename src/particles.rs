@@ -13,7 +13,7 @@
 //! a stable `id`, independent of its array index, which changes whenever the store is
 //! re-sorted in Morton order.
 
-/// What a particle is (METHOD F.1). Stored as `u8` in the `kind` column.
+/// What a particle is (method.md F.1). Stored as `u8` in the `kind` column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum Kind {
@@ -312,6 +312,35 @@ impl<const D: usize> Particles<D> {
         }
         counts
     }
+
+    /// Number of particles of each kind present, by kind name.
+    pub fn counts_by_kind_name(&self) -> std::collections::BTreeMap<String, usize> {
+        let counts = self.count_by_kind();
+        (0..KIND_COUNT)
+            .filter_map(|k| {
+                Kind::from_code(k as u8).map(|kind| (kind.name().to_string(), counts[k]))
+            })
+            .filter(|(_, n)| *n > 0)
+            .collect()
+    }
+}
+
+/// Memory the solver needs per particle [bytes]: store, neighbour records, rates, integrator
+/// scratch, and a neighbour row of about the lattice neighbour count padded to the lanes.
+pub fn bytes_per_particle(dimension: usize, h_over_dx: f64) -> f64 {
+    let d = dimension as f64;
+    let store = d * 8.0 + d * 4.0 + 3.0 * 4.0 + 2.0 + 8.0;
+    let records = (2.0 * d + 5.0) * 4.0;
+    let rates = (d + 1.0) * 4.0;
+    let scratch = 4.0 + 4.0 * 3.0;
+    let r = 2.0 * h_over_dx;
+    let neighbours = if dimension == 2 {
+        std::f64::consts::PI * r * r
+    } else {
+        4.0 / 3.0 * std::f64::consts::PI * r * r * r
+    };
+    let row = ((neighbours / 8.0).ceil() * 8.0 + 4.0) * 4.0 + 8.0;
+    store + records + rates + scratch + row
 }
 
 /// Reorders a column in place of its allocation (the pool's reserved capacity survives).

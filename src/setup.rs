@@ -6,7 +6,6 @@
 //! each wall's layer count on its face that lie outside the domain, so corners between two
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
-use crate::boundaries::walls::WallApproach;
 use crate::case::schema::{
     DiffusionSpec, EosSpec, InitialPressure, InterfaceViscositySpec, MomentumPressureSpec,
     PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec, WallApproachSpec, WallFunctionSpec,
@@ -21,7 +20,8 @@ use crate::physics::pressure::PressureGradient;
 use crate::physics::shifting::{Shifting, ShiftingKind};
 use crate::physics::turbulence::Les;
 use crate::physics::viscosity::InterfaceViscosity;
-use crate::physics::wall_function::{Spalding, WallFace, WallFunction, MIN_WALL_DISTANCE_OVER_DX};
+use crate::physics::wall_faces::{WallApproach, WallFace};
+use crate::physics::wall_function::{Spalding, WallFunction, MIN_WALL_DISTANCE_OVER_DX};
 use crate::physics::{DensityDiffusion, Model, Phase};
 
 /// Everything a solver starts from.
@@ -202,7 +202,7 @@ fn shifting(case: &ResolvedCase) -> Shifting {
     }
 }
 
-/// |∇c| h above which a particle counts as an interface particle (METHOD D.4).
+/// |∇c| h above which a particle counts as an interface particle (method.md D.4).
 const INTERFACE_COLOUR_THRESHOLD: f64 = 0.1;
 
 /// Builds the initial state of a resolved `D`-dimensional case.

@@ -1,4 +1,4 @@
-//! The time step as one readable pipeline (METHOD H.2):
+//! The time step as one readable pipeline (method.md H.2):
 //!
 //! ```text
 //! [sort (every few steps) → neighbours] when the Verlet skin is used up or the open
@@ -9,7 +9,7 @@
 //!     rows refreshed if the skin is used up)
 //!   → predict → evaluate(state n+½) → correct → [damped start]
 //!   → [open: buffer relaxation (velocity, density eq. 3) → kind transitions and the pool
-//!     (METHOD F.7) → outflow state] → health check
+//!     (method.md F.7) → outflow state] → health check
 //! evaluate = records → walls (Adami, per phase) → [turbulence closure] → rates (continuity,
 //!            diffusion, pressure, viscosity, body force) → [wall-function shear]
 //! ```
@@ -20,20 +20,20 @@
 //! scratch, so the time loop allocates nothing once the buffers have grown.
 
 use crate::boundaries::open::OpenState;
-use crate::boundaries::walls::{self, WallInputs, WallPhaseState, WallState};
+use crate::boundaries::walls::{self, WallInputs, WallState};
 use crate::diagnostics::{health_check, HealthLimits, Unphysical};
 use crate::integrate::{
     max_speed_and_acceleration, refresh_pressure, time_step, Symplectic, TimeStepFactors,
 };
 use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
 use crate::particles::{Kind, Particles};
-use crate::physics::rates::{
-    compute_rates, compute_rates_and_shift_sums, prepare_records, NeighbourRecord, Rate, RateInputs,
-};
+use crate::physics::pairs::{prepare_records, NeighbourRecord, Rate, RateInputs};
+use crate::physics::rates::{compute_rates, compute_rates_and_shift_sums};
 use crate::physics::shifting::{self, Shift, ShiftSums, StepState};
 use crate::physics::turbulence::{self, LesFields};
 use crate::physics::viscosity;
 use crate::physics::Model;
+use crate::physics::WallPhaseState;
 use crate::setup::Setup;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};

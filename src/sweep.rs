@@ -65,7 +65,7 @@ use crate::diagnostics::Unphysical;
 use crate::io::chart::{ChartError, GridCell, GridChart};
 use crate::io::write_atomic;
 use crate::report;
-use crate::run::{self, Progress, RunError, RunOptions, Summary};
+use crate::run::{self, RunError, RunOptions, Summary};
 use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -963,7 +963,6 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
     let options = RunOptions {
         out_dir: dir.clone(),
         threads: Some(threads),
-        progress: Progress::Quiet,
         replay: None,
         restart: None,
     };
@@ -1116,7 +1115,7 @@ fn opt<T: ToString>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// `sweep.csv`: a header, then one row per record (columns: the module docs, README).
+/// `sweep.csv`: a header, then one row per record (columns: the module docs, docs/user-guide.md).
 pub fn csv(study: &Study, records: &[RunRecord]) -> String {
     let names = validation_names(records);
     let mut header: Vec<String> = study.axes.iter().map(|a| a.name.clone()).collect();

@@ -5,9 +5,9 @@
 //! error is one paragraph on stderr starting with `error:` that names the file, the key and the
 //! problem, without a panic or a backtrace.
 //!
-//! The snapshot read-back with libhdf5 (`tests/py/check_snapshot.py`) needs python3 with h5py
-//! and numpy; without them that part is skipped with a note, unless `PIPESPH_REQUIRE_H5PY=1`
-//! (set in CI), which turns the skip into a failure.
+//! The snapshot read-back with libhdf5 (`tests/py/check_snapshot.py`) runs on the interpreter of
+//! `common::python` (h5py and numpy; a virtual environment under `target/` when the system
+//! python3 lacks them): it never skips.
 
 mod common;
 
@@ -124,32 +124,15 @@ fn assert_hdf5_files(files: &[PathBuf]) {
     }
 }
 
-/// Runs `tests/py/check_snapshot.py DIR` if python3 has h5py and numpy. Returns false (after a
-/// note) when they are missing, unless `PIPESPH_REQUIRE_H5PY=1`, which makes that a failure.
-fn h5py_check(dir: &Path) -> bool {
+/// Runs `tests/py/check_snapshot.py DIR` on the interpreter of `common::python`.
+fn h5py_check(dir: &Path) {
     py_check("check_snapshot.py", &[dir.as_os_str()])
 }
 
 /// Runs `tests/py/SCRIPT ARGS` as [`h5py_check`] does; the script must print an `OK:` line.
-fn py_check(script: &str, args: &[&std::ffi::OsStr]) -> bool {
-    let have = Command::new("python3")
-        .args(["-c", "import h5py, numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have {
-        let required = std::env::var("PIPESPH_REQUIRE_H5PY").is_ok_and(|v| v == "1");
-        assert!(
-            !required,
-            "PIPESPH_REQUIRE_H5PY=1 but `python3 -c \"import h5py, numpy\"` fails; pip install h5py numpy"
-        );
-        eprintln!(
-            "note: python3 with h5py and numpy not found; skipping {script} {args:?} \
-             (set PIPESPH_REQUIRE_H5PY=1 to make this a failure)"
-        );
-        return false;
-    }
+fn py_check(script: &str, args: &[&std::ffi::OsStr]) {
     let script = repo().join("tests").join("py").join(script);
-    let out = Command::new("python3")
+    let out = Command::new(common::python::python())
         .arg(&script)
         .args(args)
         .output()
@@ -169,7 +152,6 @@ fn py_check(script: &str, args: &[&std::ffi::OsStr]) -> bool {
         script.display(),
         String::from_utf8_lossy(&out.stdout)
     );
-    true
 }
 
 /// The short Poiseuille run, done once and shared by the tests that inspect it.
@@ -551,9 +533,8 @@ fn unphysical_run_exits_3_with_failure_report_and_final_snapshot() {
         "expected the initial and the final snapshot, found {files:?}"
     );
     assert_hdf5_files(&files);
-    if h5py_check(&out) {
-        let _ = std::fs::remove_dir_all(&out);
-    }
+    h5py_check(&out);
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -643,7 +624,7 @@ fn bad_phase_regions_and_properties_are_rejected() {
 #[test]
 fn light_phase_sound_speed_covers_the_heavy_phase_pressure_unless_shared() {
     let case = repo().join("cases/co_current/stacked_force1_ratio1000.toml");
-    // METHOD C.4: c_k ≥ 10 sqrt(Δp_max/ρ0_k); at 1000:1 the light phase needs sqrt(1000) ≈ 31.6×.
+    // method.md C.4: c_k ≥ 10 sqrt(Δp_max/ρ0_k); at 1000:1 the light phase needs sqrt(1000) ≈ 31.6×.
     let r = check(&case, &["physics.shared_sound_speed=false"]);
     r.expect_code(EXIT_OK);
     assert!(r.stdout.contains("c0 = 1.5811e-2 m/s"), "{}", r.describe());

@@ -9,8 +9,9 @@
 //! prints the C side; `python3` prints the ctypes side and checks the numpy dtype, and the module
 //! must import and work without numpy.
 //!
-//! `cc` (or `$CC`), `python3` and numpy are required: without them the test fails with a message
-//! naming what is missing (CI installs them); it never skips.
+//! `cc` (or `$CC`) and Python 3 are required (numpy comes from `common::python`, which makes a
+//! virtual environment when the system python3 lacks it): without them the test fails with a
+//! message naming what is missing; it never skips.
 
 mod common;
 
@@ -362,9 +363,9 @@ except ImportError:
 
 fn python_side(dir: &Path, case: &str) -> BTreeSet<String> {
     let module_dir = interfaces_dir().join("python");
-    let hint = "install Python 3 (Debian: apt-get install python3) and numpy (pip install numpy)";
+    let hint = "install Python 3 (Debian: apt-get install python3); the harness adds numpy";
     let no_numpy = run(
-        Command::new("python3")
+        Command::new(common::python::python())
             .arg("-B")
             .arg("-c")
             .arg(PYTHON_NO_NUMPY)
@@ -379,7 +380,7 @@ fn python_side(dir: &Path, case: &str) -> BTreeSet<String> {
         "the Python module must work without numpy"
     );
     let lines = stdout_lines(&run(
-        Command::new("python3")
+        Command::new(common::python::python())
             .arg("-B")
             .arg("-c")
             .arg(PYTHON_DUMP)

@@ -10,8 +10,10 @@
 //! overrides. Every input must
 //!
 //! * not panic (caught with `catch_unwind`; the input is reported),
-//! * finish in under [`SLOW`] (measured with `Instant`; an input slow once is timed again,
-//!   since the machine may be shared),
+//! * in the long run and `fuzz_one` only, finish in under [`SLOW`] (measured with `Instant`;
+//!   an input slow once is timed again, since the machine may be shared). The default run
+//!   asserts nothing about time, so its verdict does not depend on the machine's load; it
+//!   reports the slowest input instead,
 //! * not allocate absurdly: the process's peak virtual size (`VmPeak`, Linux) must not grow by
 //!   more than [`MAX_PEAK_GROWTH`] during the input (the resolver refuses a huge case before
 //!   anything per-particle is allocated),
@@ -19,12 +21,12 @@
 //!   whose message names the file and the key (or the line, or the `--set` assignment).
 //!
 //! `fuzz_case_files` tries [`DEFAULT_INPUTS`] inputs. The long run is
-//! `PIPESPH_FUZZ_INPUTS=200000 cargo test --release --test fuzz_case -- --ignored --nocapture`
+//! `PIPESPH_FUZZ_INPUTS=200000 cargo test --test fuzz_case -- --ignored --nocapture`
 //! (`PIPESPH_FUZZ_SECONDS` stops it early, `PIPESPH_FUZZ_SEED` changes the stream). Before
 //! each input its text is written to `$CARGO_TARGET_TMPDIR/fuzz-current.toml`, so an abort
 //! that no test can catch (stack overflow, failed allocation) leaves the culprit behind;
 //! failing inputs go to `$CARGO_TARGET_TMPDIR/fuzz-failures/`, the slowest one to
-//! `fuzz-slowest.toml`. `PIPESPH_FUZZ_FILE=FILE cargo test --release --test fuzz_case fuzz_one
+//! `fuzz-slowest.toml`. `PIPESPH_FUZZ_FILE=FILE cargo test --test fuzz_case fuzz_one
 //! -- --ignored --nocapture` runs one such file. On a shared machine, run under
 //! `ulimit -v 8000000`.
 //!
@@ -930,7 +932,7 @@ fn accepted_problem(case: &ResolvedCase) -> Option<String> {
 }
 
 /// Runs one input; `Err` says which invariant broke.
-fn run_one(input: &Input) -> Result<Outcome, String> {
+fn run_one(input: &Input, slow: Option<Duration>) -> Result<Outcome, String> {
     let started = Instant::now();
     let peak_before = vm_peak();
     let result = catch_unwind(AssertUnwindSafe(|| {
@@ -951,7 +953,7 @@ fn run_one(input: &Input) -> Result<Outcome, String> {
             ));
         }
     }
-    if elapsed > SLOW {
+    if slow.is_some_and(|limit| elapsed > limit) {
         // The machine is shared: only an input that is slow twice is a failure.
         let again = Instant::now();
         let _ = catch_unwind(AssertUnwindSafe(|| {
@@ -961,7 +963,7 @@ fn run_one(input: &Input) -> Result<Outcome, String> {
                     (lattice_sites(&r) <= DESCRIBE_MAX_SITES).then(|| pipesph::report::describe(&r))
                 })
         }));
-        if again.elapsed() > SLOW {
+        if slow.is_some_and(|limit| again.elapsed() > limit) {
             return Err(format!(
                 "took {:.2} s, and {:.2} s again",
                 elapsed.as_secs_f64(),
@@ -999,7 +1001,7 @@ struct Stats {
     slowest: Duration,
 }
 
-fn fuzz(inputs: usize, budget: Option<Duration>, base: u64) -> Stats {
+fn fuzz(inputs: usize, budget: Option<Duration>, base: u64, slow: Option<Duration>) -> Stats {
     let seeds = seeds();
     let dict = Dictionary::new(&seeds);
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
@@ -1013,7 +1015,7 @@ fn fuzz(inputs: usize, budget: Option<Duration>, base: u64) -> Stats {
         let input = generate(base, index, &seeds, &dict);
         let _ = std::fs::write(&current, input.corpus_text());
         let t0 = Instant::now();
-        let outcome = run_one(&input);
+        let outcome = run_one(&input, slow);
         if t0.elapsed() > stats.slowest {
             stats.slowest = t0.elapsed();
             let _ = std::fs::write(tmp.join("fuzz-slowest.toml"), input.corpus_text());
@@ -1076,7 +1078,7 @@ fn env_number(name: &str) -> Option<u64> {
 
 #[test]
 fn fuzz_case_files() {
-    let stats = fuzz(DEFAULT_INPUTS, None, 0x5eed);
+    let stats = fuzz(DEFAULT_INPUTS, None, 0x5eed, None);
     assert!(
         stats.failures.is_empty(),
         "{} inputs broke an invariant (listed above)",
@@ -1095,12 +1097,12 @@ fn fuzz_case_files() {
 
 /// The documented long run (see the module docs).
 #[test]
-#[ignore = "long: PIPESPH_FUZZ_INPUTS=200000 cargo test --release --test fuzz_case -- --ignored --nocapture"]
+#[ignore = "long: PIPESPH_FUZZ_INPUTS=200000 cargo test --test fuzz_case -- --ignored --nocapture"]
 fn fuzz_case_files_long() {
     let inputs = env_number("PIPESPH_FUZZ_INPUTS").map_or(LONG_INPUTS, |n| n as usize);
     let budget = env_number("PIPESPH_FUZZ_SECONDS").map(Duration::from_secs);
     let base = env_number("PIPESPH_FUZZ_SEED").unwrap_or(0x10_0000_5eed);
-    let stats = fuzz(inputs, budget, base);
+    let stats = fuzz(inputs, budget, base, Some(SLOW));
     assert!(
         stats.failures.is_empty(),
         "{} inputs broke an invariant (listed above)",
@@ -1157,7 +1159,7 @@ fn fuzz_corpus_is_handled() {
             problems.push(format!("{name}: no `#! expect` line"));
             continue;
         };
-        match run_one(&input) {
+        match run_one(&input, None) {
             Err(p) => problems.push(format!("{name}: {p}")),
             Ok(Outcome::Accepted) if expect != "accepted" => {
                 problems.push(format!("{name}: accepted, expected {expect}"))
@@ -1183,14 +1185,14 @@ fn fuzz_corpus_is_handled() {
 
 /// Runs one input file (corpus format) named by `PIPESPH_FUZZ_FILE`, for debugging a failure.
 #[test]
-#[ignore = "debugging: PIPESPH_FUZZ_FILE=input.toml cargo test --release --test fuzz_case fuzz_one -- --ignored --nocapture"]
+#[ignore = "debugging: PIPESPH_FUZZ_FILE=input.toml cargo test --test fuzz_case fuzz_one -- --ignored --nocapture"]
 fn fuzz_one() {
     let Some(path) = std::env::var_os("PIPESPH_FUZZ_FILE") else {
         return;
     };
     let (input, expect) = corpus_input(Path::new(&path));
     let started = Instant::now();
-    let outcome = run_one(&input);
+    let outcome = run_one(&input, Some(SLOW));
     let message = case::parse(&input.text, &input.path, &input.overrides)
         .and_then(|f| case::resolve(f, &input.path))
         .err()

@@ -1,4 +1,4 @@
-//! Open boundaries (METHOD F): every kind transition, recycling that keeps the inflow lattice,
+//! Open boundaries (method.md F): every kind transition, recycling that keeps the inflow lattice,
 //! ids that stay unique through deletion and slot reuse, the pool that never reallocates,
 //! the mirrored pressure extrapolation, the buffer relaxation and the outflow damping.
 

@@ -7,13 +7,14 @@ use common::solver;
 use pipesph::boundaries::walls::{self, WallInputs};
 use pipesph::case::ResolvedCase;
 use pipesph::diagnostics::{fluid_mass, fluid_momentum};
+use pipesph::physics::pairs::{prepare_records, RateInputs};
 use pipesph::physics::rates::{
     compute_rates, compute_rates_and_shift_sums, compute_rates_and_shift_sums_scalar,
-    compute_rates_scalar, prepare_records, RateInputs,
+    compute_rates_scalar,
 };
 use pipesph::physics::turbulence;
 use pipesph::physics::viscosity;
-use pipesph::run::{self, poiseuille_reference, Progress, RunOptions};
+use pipesph::run::{self, poiseuille_reference, RunOptions};
 use pipesph::setup;
 use pipesph::solver::Solver;
 use std::path::PathBuf;
@@ -65,11 +66,11 @@ fn shift_fields<const D: usize>(
 
 /// Neighbour records with the walls' states applied, as a step's evaluation prepares them.
 struct WallPass<const D: usize> {
-    records: Vec<pipesph::physics::rates::NeighbourRecord<D>>,
+    records: Vec<pipesph::physics::pairs::NeighbourRecord<D>>,
     wall_ids: Vec<u32>,
     /// SIMD wall states.
     states: Vec<pipesph::boundaries::walls::WallState<D>>,
-    by_phase: Vec<pipesph::boundaries::walls::WallPhaseState>,
+    by_phase: Vec<pipesph::physics::WallPhaseState>,
     /// Interface distances (empty unless the distance-weighted interface viscosity).
     distances_m: Vec<f32>,
 }
@@ -109,7 +110,7 @@ fn wall_pass<const D: usize>(s: &mut Solver<D>) -> WallPass<D> {
 
 fn wall_inputs<'a, const D: usize>(
     s: &'a Solver<D>,
-    records: &'a [pipesph::physics::rates::NeighbourRecord<D>],
+    records: &'a [pipesph::physics::pairs::NeighbourRecord<D>],
 ) -> WallInputs<'a, D> {
     WallInputs {
         particles: &s.particles,
@@ -295,8 +296,8 @@ fn wall_approach_pressure_matches_scalar_and_only_raises_the_wall_pressure() {
     assert!(raised > 0, "no wall pressure rose by more than 1 Pa");
 }
 
-const CORE_ANNULAR_1000: &str =
-    include_str!("../cases/co_current/core_annular_force1_ratio1000.toml");
+/// The 1000:1 core-annular case (a file: it names a base case).
+const CORE_ANNULAR_1000: &str = "cases/co_current/core_annular_force1_ratio1000.toml";
 
 /// On the layered lattice of the core-annular case the interface distances of the rows next
 /// to each flat interface are 0.5 Δx, 1.5 Δx, ... (as far as the kernel support reaches the
@@ -533,7 +534,6 @@ fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
     let options = RunOptions {
         out_dir: out_dir(name),
         threads: None,
-        progress: Progress::Quiet,
         replay: None,
         restart: None,
     };
@@ -603,7 +603,8 @@ fn poiseuille_3d_coarse_converges() {
     );
 }
 
-const CO_CURRENT_1000: &str = include_str!("../cases/co_current/stacked_force1_ratio1000.toml");
+/// The 1000:1 stacked case (a file: it names a base case).
+const CO_CURRENT_1000: &str = "cases/co_current/stacked_force1_ratio1000.toml";
 
 #[test]
 fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
@@ -611,7 +612,6 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
     let options = RunOptions {
         out_dir: out_dir("cc1000"),
         threads: None,
-        progress: Progress::Quiet,
         replay: None,
         restart: None,
     };
@@ -653,7 +653,6 @@ fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
     let options = RunOptions {
         out_dir: out_dir("hydrostatic_short"),
         threads: None,
-        progress: Progress::Quiet,
         replay: None,
         restart: None,
     };
@@ -726,7 +725,6 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
     let options = RunOptions {
         out_dir: out_dir("cc1000_mc"),
         threads: None,
-        progress: Progress::Quiet,
         replay: None,
         restart: None,
     };

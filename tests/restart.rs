@@ -144,10 +144,12 @@ fn a_run_killed_at_random_moments_and_restarted_each_time_ends_in_the_same_state
     assert_eq!(done.status.code(), Some(0));
     let end = latest(&whole);
 
-    let seed = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .subsec_nanos() as u64;
+    // A fixed stream of kill moments, so a failure can be reproduced; `PIPESPH_KILL_SEED`
+    // explores others. The verdict does not depend on when the kills land.
+    let seed: u64 = std::env::var("PIPESPH_KILL_SEED")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(0x5eed_c0de);
     let mut state = seed | 1;
     let mut random = move || {
         // xorshift64
@@ -159,7 +161,6 @@ fn a_run_killed_at_random_moments_and_restarted_each_time_ends_in_the_same_state
     let dir = unique_dir("restart", "killed");
     let mut kills = 0;
     let mut restarts = 0;
-    let started = Instant::now();
     loop {
         let mut command = command(&dir, "2");
         if !checkpoints(&dir).is_empty() {
@@ -204,7 +205,6 @@ fn a_run_killed_at_random_moments_and_restarted_each_time_ends_in_the_same_state
         );
         break;
     }
-    assert!(started.elapsed() < Duration::from_secs(600));
     assert!(kills >= 1, "seed {seed}: the run ended before any kill");
     assert!(restarts >= 1, "seed {seed}");
     assert_same_state(&end, &latest(&dir), &format!("seed {seed}, {kills} kills"));

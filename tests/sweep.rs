@@ -2,7 +2,7 @@
 //! with the study file and key named for bad study files; invalid and diverging grid points
 //! recorded as `invalid` and `diverged` while the sweep goes on and exits 0; the dry run.
 //!
-//! Run in release (`cargo test --release --test sweep`): the smoke study is four short runs.
+//! Optimised code (the default test profile; `cargo test --test sweep`): the smoke study is four short runs.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! δ-LES closure (METHOD G): the renormalised velocity gradient and the eddy viscosity it
+//! δ-LES closure (method.md G): the renormalised velocity gradient and the eddy viscosity it
 //! gives, the wall's ghost velocity in it, and that a laminar case pays nothing for it.
 
 mod common;
@@ -175,7 +175,7 @@ fn run_coarse_ratio_3(name: &str, extra: &[&str]) -> (serde_json::Value, String)
 /// The log-law wall function on the same coarse pipe (first particle at y⁺ ≈ 380): the wall
 /// stress it applies is of the order of Dean's, so the mean pressure gradient is too. With the
 /// no-slip wall the first layer's eddy viscosity enters the wall pairs at full strength and the
-/// same run measures 18 times Dean's gradient and 0.055 ½ρU² of pressure noise (README
+/// same run measures 18 times Dean's gradient and 0.055 ½ρU² of pressure noise (docs/notebook/turbulent_pipe.md
 /// "Wall function"); with the wall function 0.63 times and 0.005 ½ρU².
 #[test]
 fn the_wall_function_puts_the_coarse_pipes_pressure_gradient_near_deans() {

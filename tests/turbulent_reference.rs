@@ -1,5 +1,5 @@
 //! The turbulent channel reference (`validation.reference = { profile = "turbulent_channel" }`,
-//! METHOD J.2, J.3) end to end: the ratio-3 turbulent pipe at D/dx = 10 for 0.05 s writes a
+//! method.md J.2, J.3) end to end: the ratio-3 turbulent pipe at D/dx = 10 for 0.05 s writes a
 //! `turbulence_reference` block of finite numbers to `summary.json`, and the laminar checks
 //! that make no sense for it (the Poiseuille profile, ten flow-throughs) are not applied.
 

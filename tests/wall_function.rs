@@ -1,4 +1,4 @@
-//! The log-law wall function (METHOD J.4, `physics.wall_function`): Spalding's law and its
+//! The log-law wall function (method.md J.4, `physics.wall_function`): Spalding's law and its
 //! inversion, the laminar limit on the Poiseuille case, the wall stress of a high-Reynolds
 //! plug flow, the untouched default path, and the refused inputs.
 
@@ -84,7 +84,7 @@ fn friction_velocity_is_safe_at_rest_and_matches_the_law() {
     let law = Spalding::default();
     let nu = 1e-6;
     assert_eq!(law.friction_velocity(0.0, 1e-3, nu), 0.0);
-    // The turbulent pipe's first particle (METHOD J.1): 2 m/s at 0.5 mm.
+    // The turbulent pipe's first particle (method.md J.1): 2 m/s at 0.5 mm.
     for (speed, y) in [(2.0, 5e-4), (1e-9, 5e-4), (50.0, 1.0)] {
         let u_tau = law.friction_velocity(speed, y, nu);
         let (u_plus, y_plus) = (speed / u_tau, y * u_tau / nu);

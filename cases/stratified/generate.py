@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the inflow profile of cases/stratified_inflow_outflow.toml: the steady stacked
-two-layer solution (Huang & Lu 2009; METHOD I.1; src/validation/co_current.rs), phase 1 below
+two-layer solution (Huang & Lu 2009; method.md I.1; src/validation/co_current.rs), phase 1 below
 the interface at y = h, driven by G1 = rho1 g1 on phase 1 only.
 
     u1(y) = -G1 y^2/(2 mu1) + A1 y                   0 <= y <= h

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The README's tables of the turbulent stability map (cases/studies/stability_turbulent.toml).
+"""The tables of the turbulent stability map (docs/validation.md) (cases/studies/stability_turbulent.toml).
 
 Reads DIR/sweep.json and each run's summary.json and prints, in markdown:
   1. the stability map: one row per method variant, one column per density ratio, each cell
@@ -33,7 +33,7 @@ try:
 except ImportError:
     h5py = None
 
-WALL_KIND = 1  # particle kind code of a wall (README "Output")
+WALL_KIND = 1  # particle kind code of a wall (docs/user-guide.md, "Output")
 ZONES = ("inflow", "buffer", "first diameter")
 
 
@@ -80,7 +80,7 @@ def snapshot_zone_noise(run_dir, ob):
             n[z] += (zone == z).sum()
     return [float(np.sqrt(dev2[z] / n[z])) if n[z] else float("nan") for z in range(3)]
 
-# Kinds of failure, from the checks a completed run failed (README "Stability map").
+# Kinds of failure, from the checks a completed run failed (docs/validation.md, "Stability maps").
 CHECK_KIND = {
     "open_wall_crossings": "wall penetration",
     "open_particle_count": "particle loss",

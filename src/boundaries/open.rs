@@ -1,4 +1,4 @@
-//! Open boundaries along +x: inflow, buffer, outflow (METHOD F; the paper's §II-B).
+//! Open boundaries along +x: inflow, buffer, outflow (method.md F; the paper's §II-B).
 //!
 //! ```text
 //!  x_in0 ── inflow ── x_in1 ── buffer ── x_b1 ──── fluid ──── x_o0 ── outflow ── x_max
@@ -23,7 +23,7 @@
 //!   plane's mean pressure averaged over `mean_time_s`, p̄ += (1 − e^(−Δt/T)) (p_plane − p̄),
 //!   so the mean inflow stays the prescribed one and only the fluctuation about it is passed.
 //!   (Measured at 1:1000: it does not remove the level's oscillation there, which the
-//!   pressure outlet drives; README "Turbulence".)
+//!   pressure outlet drives; docs/validation.md, "The turbulent two-layer pipe".)
 //! * **Recycling** (F.2): an inflow particle reaching x_in1 spawns a buffer particle (a copy,
 //!   with a new id) and jumps back by the zone length N_in Δx; only there its phase is
 //!   re-assigned from the inflow phase map, more than 2h upstream of the fluid, and its mass
@@ -35,9 +35,10 @@
 //!   1 − κ ramped like α. ρ_ref is by default the local mean (the density of the Shepard mean
 //!   pressure of the particle and its neighbours): it damps the particle-scale fluctuation and
 //!   keeps the level and gradient the flow sets. The alternative, `reference`, is EoS⁻¹(p_in)
-//!   of the row's inflow pressure (METHOD F.3), which pins the inlet against the outlet's
+//!   of the row's inflow pressure (method.md F.3), which pins the inlet against the outlet's
 //!   level (measured: the developed channel filled at 0.35 % of its particles per second).
-//!   By default the mass follows the density (m ← m ρ_new/ρ_old, the volume m/ρ kept).
+//!   By default the mass stays fixed (the paper's eq. 3); with `keep = "volume"` it follows the
+//!   density (m ← m ρ_new/ρ_old, the volume m/ρ kept).
 //! * **Outflow** particles (F.4–F.6) keep the velocity they had at x_o0 and move with it;
 //!   their density is the one they had (`frozen`, the paper), that of the outlet pressure
 //!   p_b + gauge (`uniform`: a pressure outlet, the pressure reference a velocity inlet lacks),
@@ -77,7 +78,7 @@ use crate::physics::Model;
 use rayon::prelude::*;
 
 /// Below this |det| of the first-order system the extrapolation falls back to Shepard
-/// (DualSPHysics `determlimit`, METHOD F.2).
+/// (DualSPHysics `determlimit`, method.md F.2).
 pub const FIRST_ORDER_DETERMINANT: f64 = 1e-3;
 
 /// Positions of the zone boundaries along x [m].
@@ -176,7 +177,7 @@ pub enum DensityRelaxation {
     },
 }
 
-/// The density an outflow particle carries (METHOD F.4).
+/// The density an outflow particle carries (method.md F.4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum OutflowPressure {
     /// The density it had at x_o0 (the paper).
@@ -236,7 +237,7 @@ impl OutflowPressure {
     }
 }
 
-/// The velocity outflow particles move with (METHOD F.4).
+/// The velocity outflow particles move with (method.md F.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OutflowVelocity {
     /// The velocity each had at x_o0 (the paper).
@@ -844,7 +845,7 @@ impl<const D: usize> OpenState<D> {
     }
 
     /// Relaxes every buffer particle's velocity towards the target and its density towards
-    /// the reference (METHOD F.3), then p = EoS(ρ).
+    /// the reference (method.md F.3), then p = EoS(ρ).
     pub fn relax_buffer(
         &mut self,
         particles: &mut Particles<D>,
@@ -964,7 +965,7 @@ impl<const D: usize> OpenState<D> {
             .reduce(|| 0.0, f64::max)
     }
 
-    /// The kind transitions of METHOD F.7 and the pool bookkeeping. Kind changes in place
+    /// The kind transitions of method.md F.7 and the pool bookkeeping. Kind changes in place
     /// (buffer → fluid, fluid ⇄ outflow) happen at every call; the exchanges that change the
     /// store (inflow → spawn + recycle, deletion at the outlet and of backflow) only with
     /// `exchange`, which the solver passes when it rebuilds the neighbour rows anyway, so

@@ -1,4 +1,4 @@
-//! Prescribed inflow profiles u(y) and their time factors f(t) (METHOD F.2, J.3).
+//! Prescribed inflow profiles u(y) and their time factors f(t) (method.md F.2, J.3).
 //!
 //! The profile coordinate is the wall-normal axis y; the walls sit at `y0` and `y0 + H`
 //! (η = (y − y0)/H). Every profile is a function of η and a bulk velocity U:

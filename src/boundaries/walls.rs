@@ -1,4 +1,4 @@
-//! No-slip walls by fixed ghost particles (Adami, Hu & Adams 2012; METHOD E).
+//! No-slip walls by fixed ghost particles (Adami, Hu & Adams 2012; method.md E).
 //!
 //! For each wall particle w, over its fluid-like neighbours f (all phases):
 //!
@@ -69,9 +69,8 @@
 //! W(0).
 
 use crate::particles::Particles;
-use crate::physics::rates::{gather_records, NeighbourRecord, MU, P, PARTICLE_CHUNK, RHO};
-use crate::physics::wall_function::WallFace;
-use crate::physics::{Model, MAX_PHASES};
+use crate::physics::pairs::{gather_records, NeighbourRecord, MU, P, PARTICLE_CHUNK, RHO};
+use crate::physics::{Model, WallPhaseState, MAX_PHASES};
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
 
@@ -80,31 +79,6 @@ const INACTIVE_WEIGHT_FRACTION: f32 = 1e-6;
 
 /// Limiter slope β of the approach pressure, min(β U/c, 1) (Zhang, Hu & Adams 2017).
 pub const APPROACH_LIMITER: f32 = 3.0;
-
-/// The approach pressure's geometry: the walled faces (see the module docs).
-#[derive(Clone, Debug, PartialEq)]
-pub struct WallApproach<const D: usize> {
-    /// Walled faces of the domain box.
-    pub faces: Vec<WallFace<D>>,
-}
-
-impl<const D: usize> WallApproach<D> {
-    /// Outward unit normal n_w at a wall particle at `x` (zero if it lies beyond no face).
-    pub fn outward_normal(&self, x: &[f64; D]) -> [f32; D] {
-        let mut n = [0.0f64; D];
-        for face in &self.faces {
-            if face.distance_m(x[face.axis]) < 0.0 {
-                n[face.axis] -= face.inward_sign;
-            }
-        }
-        let norm = n.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm > 0.0 {
-            n.map(|v| (v / norm) as f32)
-        } else {
-            [0.0; D]
-        }
-    }
-}
 
 /// Approach pressure ρ c U min(β U/c, 1) of a neighbour with normal velocity u_n towards the
 /// wall (`u_n` = (u_f − u_w)·n_w), density ρ and sound speed c.
@@ -132,10 +106,6 @@ pub struct WallState<const D: usize> {
     /// What a fluid particle of each phase sees (used with more than one phase).
     pub by_phase: WallPhaseState,
 }
-
-/// `[p_w^(k), ρ_w^(k)]` for each phase k [Pa, kg/m^3]; phases without neighbours of the wall
-/// take the mixed state.
-pub type WallPhaseState = [[f32; 2]; MAX_PHASES];
 
 struct WallSums<T, const D: usize> {
     w: T,
@@ -480,24 +450,5 @@ mod tests {
         // Fast (β U > c): the acoustic impedance times the jump, ρ c 2 u_n.
         let fast = 5.0f32;
         assert_eq!(approach_pressure(fast, RHO, C), RHO * C * 2.0 * fast);
-    }
-
-    #[test]
-    fn outward_normal_points_from_the_fluid_into_the_walls_beyond_which_a_particle_lies() {
-        let face = |axis, upper: bool, plane_m| WallFace::<2> {
-            axis,
-            inward_sign: if upper { -1.0 } else { 1.0 },
-            plane_m,
-            velocity_m_s: [0.0; 2],
-        };
-        let approach = WallApproach {
-            faces: vec![face(1, false, 0.0), face(1, true, 0.2), face(0, true, 1.0)],
-        };
-        assert_eq!(approach.outward_normal(&[0.5, 0.201]), [0.0, 1.0]);
-        assert_eq!(approach.outward_normal(&[0.5, -0.001]), [0.0, -1.0]);
-        let corner = approach.outward_normal(&[1.001, -0.001]);
-        let half = std::f32::consts::FRAC_1_SQRT_2;
-        assert!((corner[0] - half).abs() < 1e-6 && (corner[1] + half).abs() < 1e-6);
-        assert_eq!(approach.outward_normal(&[0.5, 0.1]), [0.0, 0.0]);
     }
 }

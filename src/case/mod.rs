@@ -1,14 +1,18 @@
 //! Case files: TOML → [`CaseFile`] (schema) → [`ResolvedCase`] (every derived quantity computed
 //! and checked).
 //!
-//! Loading reads the file, applies `--set KEY=VALUE` overrides to the parsed table by dotted
-//! path, and deserialises with unknown keys rejected. Every failure is a [`CaseError`] that
-//! names the file, the key and what is wrong, in one paragraph.
+//! Loading reads the file, merges it over its base case when it names one (`base = "PATH"`,
+//! relative to the file: the case states only what differs), applies `--set KEY=VALUE`
+//! overrides to the parsed table by dotted path, and deserialises with unknown keys rejected.
+//! Every failure is a [`CaseError`] that names the file, the key and what is wrong, in one
+//! paragraph.
 
 mod coupling;
 pub mod limits;
 pub mod open;
 mod overrides;
+#[cfg(test)]
+mod reference;
 mod resolve;
 pub mod schema;
 
@@ -67,9 +71,8 @@ pub enum CaseError {
 /// huge file named by mistake (`pipesph check /dev/zero`) before it fills the memory.
 pub const MAX_CASE_BYTES: u64 = 64 * 1024 * 1024;
 
-/// Reads, overrides and deserialises a case file (a regular file of at most
-/// [`MAX_CASE_BYTES`]).
-pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
+/// The text of a case file (a regular file of at most [`MAX_CASE_BYTES`]).
+fn read_case_text(path: &Path) -> Result<String, CaseError> {
     let read_error = |source| CaseError::Read {
         file: path.to_path_buf(),
         source,
@@ -88,7 +91,101 @@ pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
     let file = std::fs::File::open(path).map_err(read_error)?;
     std::io::Read::read_to_string(&mut std::io::Read::take(file, MAX_CASE_BYTES), &mut text)
         .map_err(read_error)?;
-    parse(&text, path, overrides)
+    Ok(text)
+}
+
+/// Reads, merges over its base, overrides and deserialises a case file (a regular file of at
+/// most [`MAX_CASE_BYTES`]).
+pub fn load(path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
+    parse(&read_case_text(path)?, path, overrides)
+}
+
+/// The key that names a case's base case.
+pub const BASE_KEY: &str = "base";
+
+/// Longest chain of base cases (a case, its base, the base's base, ...).
+pub const MAX_BASE_DEPTH: usize = 8;
+
+/// The TOML table of case text, merged over its chain of base cases. `chain` receives each
+/// file of the chain with its own table, this case first (a cycle is refused, and an error
+/// names the file that sets the key).
+fn merged_table(
+    text: &str,
+    path: &Path,
+    chain: &mut Vec<(PathBuf, toml::Table)>,
+) -> Result<toml::Table, CaseError> {
+    let mut table = syntax_checked(text, path)?;
+    let base = table.remove(BASE_KEY);
+    chain.push((path.to_path_buf(), table.clone()));
+    let Some(base) = base else {
+        return Ok(table);
+    };
+    let invalid = |message: String| CaseError::Invalid {
+        file: path.to_path_buf(),
+        key: BASE_KEY.into(),
+        message,
+    };
+    let toml::Value::String(base) = base else {
+        return Err(invalid(format!(
+            "must be the path of the base case file (a string), not {}",
+            base.type_str()
+        )));
+    };
+    let base_path = path.parent().unwrap_or(Path::new("")).join(&base);
+    if chain.len() > MAX_BASE_DEPTH {
+        return Err(invalid(format!(
+            "more than {MAX_BASE_DEPTH} base cases in a chain"
+        )));
+    }
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if chain.iter().any(|(c, _)| same(c, &base_path)) {
+        return Err(invalid(format!(
+            "`{base}` includes this case again (a cycle of base cases)"
+        )));
+    }
+    let base_text = read_case_text(&base_path).map_err(|e| match e {
+        CaseError::Read { file, source } => invalid(format!(
+            "cannot read the base case {}: {source}",
+            file.display()
+        )),
+        other => other,
+    })?;
+    // An error in the chain is reported at this case's `base` key: the file the user gave.
+    let mut merged = merged_table(&base_text, &base_path, chain)
+        .map_err(|e| invalid(format!("in the base case: {e}")))?;
+    merge_into(&mut merged, table);
+    Ok(merged)
+}
+
+/// Merges `over` into `base`: tables key by key, recursively; any other value (numbers,
+/// strings, arrays, arrays of tables such as `[[phase]]`) replaces the base's whole.
+fn merge_into(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_into(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+fn syntax_checked(text: &str, path: &Path) -> Result<toml::Table, CaseError> {
+    text.parse().map_err(|e: toml::de::Error| {
+        let (line, column) = e
+            .span()
+            .map(|s| line_column(text, s.start))
+            .unwrap_or((1, 1));
+        CaseError::Syntax {
+            file: path.to_path_buf(),
+            line,
+            column,
+            message: first_line(e.message()),
+        }
+    })
 }
 
 /// Whether `recorded` (the resolved case text a run wrote, e.g. into its checkpoints) describes
@@ -105,7 +202,8 @@ pub fn same_case(recorded: &str, case: &ResolvedCase, source: &Path) -> bool {
     }
 }
 
-/// Parses case text (`path` is used in messages only), applying `--set` style overrides.
+/// Parses case text (`path` locates its base case, if it names one, and is used in messages),
+/// applying `--set` style overrides.
 ///
 /// ```
 /// use std::path::Path;
@@ -119,18 +217,8 @@ pub fn same_case(recorded: &str, case: &ResolvedCase, source: &Path) -> bool {
 /// assert!(err.to_string().contains("physics.foo"));
 /// ```
 pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, CaseError> {
-    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let (line, column) = e
-            .span()
-            .map(|s| line_column(text, s.start))
-            .unwrap_or((1, 1));
-        CaseError::Syntax {
-            file: path.to_path_buf(),
-            line,
-            column,
-            message: first_line(e.message()),
-        }
-    })?;
+    let mut chain = Vec::new();
+    let mut table = merged_table(text, path, &mut chain)?;
     for assignment in overrides {
         apply_override(&mut table, assignment).map_err(|message| CaseError::Override {
             file: path.to_path_buf(),
@@ -161,12 +249,36 @@ pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, 
                 format!("{key}.{field}")
             };
         }
+        // A key that this case inherits: say which base case sets it.
+        let message = match chain.iter().find(|(_, t)| sets_key(t, &key)) {
+            Some((base, _)) if base != path => {
+                format!(
+                    "{message} (the key is set in the base case {})",
+                    base.display()
+                )
+            }
+            _ => message,
+        };
         CaseError::Invalid {
             file: path.to_path_buf(),
             key,
             message,
         }
     })
+}
+
+/// Whether `table` sets the dotted `key` (in any element of an array of tables on the way).
+fn sets_key(table: &toml::Table, key: &str) -> bool {
+    fn walk(value: &toml::Value, rest: &[&str]) -> bool {
+        match (rest.split_first(), value) {
+            (None, _) => true,
+            (Some((k, more)), toml::Value::Table(t)) => t.get(*k).is_some_and(|v| walk(v, more)),
+            (Some(_), toml::Value::Array(items)) => items.iter().any(|v| walk(v, rest)),
+            _ => false,
+        }
+    }
+    let parts: Vec<&str> = key.split('.').collect();
+    walk(&toml::Value::Table(table.clone()), &parts)
 }
 
 /// The field of serde's "missing field `x`".
@@ -236,13 +348,98 @@ mod tests {
         assert_eq!(key_path_at(text, at), "phase.name");
     }
 
+    /// A fresh folder with the given files (name, text).
+    fn folder(tag: &str, files: &[(&str, &str)]) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("pipesph-case-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("sub")).unwrap_or_default();
+        for (name, text) in files {
+            std::fs::write(dir.join(name), text).unwrap_or_default();
+        }
+        dir
+    }
+
+    #[test]
+    fn a_case_with_a_base_is_the_base_with_its_own_keys_on_top() {
+        let base = std::fs::read_to_string("cases/poiseuille_2d.toml").unwrap_or_default();
+        let dir = folder(
+            "base",
+            &[
+                ("base.toml", &base),
+                (
+                    "sub/case.toml",
+                    "base = \"../base.toml\"\nname = \"derived\"\n[time]\nend_s = 0.25\n",
+                ),
+            ],
+        );
+        let derived = load(&dir.join("sub/case.toml"), &[]);
+        let plain = parse(&base, Path::new("base.toml"), &[]);
+        let (Ok(derived), Ok(mut plain)) = (derived, plain) else {
+            panic!("the cases do not load");
+        };
+        assert_eq!(derived.name, "derived");
+        assert_eq!(derived.time.end_s, 0.25);
+        // Every other key is the base's, [time]'s other keys included.
+        plain.name = "derived".into();
+        plain.time.end_s = 0.25;
+        assert_eq!(toml::to_string(&derived).ok(), toml::to_string(&plain).ok());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_bad_base_is_named_with_its_file_and_key() {
+        let base = std::fs::read_to_string("cases/poiseuille_2d.toml").unwrap_or_default();
+        let bad_base = base.replace("[physics]", "[physics]\nretired_key = 1");
+        let dir = folder(
+            "badbase",
+            &[
+                ("loop_a.toml", "base = \"loop_b.toml\"\n"),
+                ("loop_b.toml", "base = \"loop_a.toml\"\n"),
+                ("number.toml", "base = 3\n"),
+                ("missing.toml", "base = \"nowhere.toml\"\n"),
+                ("bad_base.toml", &bad_base),
+                ("on_bad.toml", "base = \"bad_base.toml\"\nname = \"x\"\n"),
+            ],
+        );
+        let message = |name: &str| match load(&dir.join(name), &[]) {
+            Ok(_) => panic!("{name} loads"),
+            Err(e) => e.to_string(),
+        };
+        let cycle = message("loop_a.toml");
+        assert!(
+            cycle.contains("key `base`") && cycle.contains("cycle"),
+            "{cycle}"
+        );
+        let number = message("number.toml");
+        assert!(
+            number.contains("number.toml: key `base`: must be the path"),
+            "{number}"
+        );
+        let missing = message("missing.toml");
+        assert!(
+            missing.contains("missing.toml: key `base`: cannot read the base case")
+                && missing.contains("nowhere.toml"),
+            "{missing}"
+        );
+        // The unknown key sits in the base: the message names the case and the base file.
+        let on_bad = message("on_bad.toml");
+        assert!(
+            on_bad.contains("on_bad.toml: key `physics.retired_key`")
+                && on_bad.contains("set in the base case")
+                && on_bad.contains("bad_base.toml"),
+            "{on_bad}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn a_recorded_case_without_the_keys_added_since_is_the_same_case() {
         let source = Path::new("cases/poiseuille_2d.toml");
         let Ok(case) = load(source, &[]).and_then(|file| resolve(file, source)) else {
             panic!("cases/poiseuille_2d.toml does not load");
         };
-        let recorded = crate::report::resolved_case_toml(&case);
+        // The body of `case.toml` as a run records it (its comment header does not count).
+        let recorded = toml::to_string(&case.file).unwrap_or_default();
         assert!(same_case(&recorded, &case, source));
         // An earlier pipesph wrote no `open_boundary.inflow.acoustics` (added 2026-12-19):
         // a case without an open boundary has no such table, so drop a defaulted key that

@@ -1,5 +1,5 @@
 //! Resolution of `[open_boundary]`: zone layout, profiles (tables read and checked), and the
-//! checks of METHOD F (zone lengths against the kernel support, a velocity that enters).
+//! checks of method.md F (zone lengths against the kernel support, a velocity that enters).
 
 use super::schema::{
     CaseFile, DensityRelaxationSpec, Face, InflowAcousticsSpec, InflowPressureSpec,

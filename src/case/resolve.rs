@@ -3,8 +3,8 @@
 //! * h = ratio · Δx, support 2h; wall layers default to ceil(2h/Δx).
 //! * Sound speed per phase: given, or `sound_speed_factor · U` with the velocity scale
 //!   `U = max(U_ref, sqrt(|g_k · e_a| H_a))` over the bounded axes a (not an open boundary's x;
-//!   hydrostatic pressure, METHOD C.4); the Mach number `U / c_k` must not exceed 0.1.
-//! * Time-step limits (METHOD C.5): acoustic `C_a h/(c_max + U)`, viscous `C_v h²/ν_max`, body
+//!   hydrostatic pressure, method.md C.4); the Mach number `U / c_k` must not exceed 0.1.
+//! * Time-step limits (method.md C.5): acoustic `C_a h/(c_max + U)`, viscous `C_v h²/ν_max`, body
 //!   force `C_f sqrt(h/|g|max)`; the run recomputes the first and last from the state each step.
 //! * Domain: each bounded axis at least one kernel support long; each periodic axis at least
 //!   two supports (minimum image) and an integer number of spacings (the lattice must tile the
@@ -162,7 +162,7 @@ fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> C
     }
 }
 
-/// Ranges of the δ-LES constants (METHOD G): positive, and well inside what the closure's
+/// Ranges of the δ-LES constants (method.md G): positive, and well inside what the closure's
 /// derivation allows (C_S ≈ 0.1–0.2, C_δ of order 1–10, l of order h).
 fn check_turbulence(f: &Path, t: &crate::case::schema::TurbulenceSpec) -> Result<(), CaseError> {
     use crate::case::schema::TurbulenceSpec;
@@ -245,7 +245,7 @@ fn check_wall_function(
     Ok(())
 }
 
-/// Ranges of the shifting constants (METHOD D): each must keep the shift a small, bounded
+/// Ranges of the shifting constants (method.md D): each must keep the shift a small, bounded
 /// regularisation.
 fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
     let ranges: [(&str, f64, f64, f64); 4] = [
@@ -474,7 +474,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             ),
         ));
     }
-    // Velocity scale of each phase (METHOD C.4): the flow's, the hydrostatic sqrt(|g| H) along
+    // Velocity scale of each phase (method.md C.4): the flow's, the hydrostatic sqrt(|g| H) along
     // bounded axes, and — unless one sound speed is shared — the largest pressure variation
     // anywhere, Δp_max = max_k ρ0_k max(U², |g_k| H), seen by phase k as sqrt(Δp_max/ρ0_k).
     let open_axis = file.open_boundary.is_some();
@@ -692,7 +692,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             ((upper[a] - lower[a]) / dx).round() + grow as f64
         })
         .product();
-    let memory = particles * crate::report::bytes_per_particle(d, ratio);
+    let memory = particles * crate::particles::bytes_per_particle(d, ratio);
     super::limits::check_size(f, &limits, particles, memory)?;
 
     check_fill_regions(f, &file, &lower, &upper, dx)?;

@@ -31,7 +31,7 @@ pub struct CaseFile {
     /// Walls on faces of the domain box.
     #[serde(rename = "wall", default)]
     pub walls: Vec<WallSpec>,
-    /// Inflow, buffer and outflow along x (METHOD F; default: none).
+    /// Inflow, buffer and outflow along x (method.md F; default: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub open_boundary: Option<OpenBoundarySpec>,
     /// Physical model options.
@@ -316,7 +316,7 @@ pub struct PhysicsSpec {
     pub gravity_m_s2: Option<Vec<f64>>,
     /// One sound speed for all phases, from the velocity scale alone (default false). Valid
     /// only where the pressure stays nearly uniform (layered flow driven along the layers,
-    /// METHOD C.4); otherwise each phase's sound speed also covers the largest pressure
+    /// method.md C.4); otherwise each phase's sound speed also covers the largest pressure
     /// variation, `sqrt(Δp_max/ρ0_k)`.
     #[serde(default)]
     pub shared_sound_speed: bool,
@@ -331,7 +331,7 @@ pub struct PhysicsSpec {
     #[serde(default)]
     pub density_diffusion: DiffusionSpec,
     /// Pressure-gradient form: `sum`, −(1/ρ_i) Σ (p_i + p_j) ∇W V_j (the default), or
-    /// `hu_adams`, the density-weighted pair pressure of Hu & Adams 2006 (METHOD C.1).
+    /// `hu_adams`, the density-weighted pair pressure of Hu & Adams 2006 (method.md C.1).
     #[serde(default)]
     pub pressure_gradient: PressureGradientSpec,
     /// Pressure the pressure gradient takes: `absolute` (p, the default) or `gauge` (p − p_b):
@@ -345,7 +345,7 @@ pub struct PhysicsSpec {
     /// instead of (p_i + p_j) (default false).
     #[serde(default)]
     pub tensile_instability_control: bool,
-    /// Particle shifting (default: adaptive, METHOD D).
+    /// Particle shifting (default: adaptive, method.md D).
     #[serde(default)]
     pub shifting: ShiftingSpec,
     /// In the pressure gradient, continue a cross-phase neighbour's pressure through the
@@ -368,12 +368,12 @@ pub struct PhysicsSpec {
     pub interface_viscosity: InterfaceViscositySpec,
     /// Turbulence closure: `{ model = "none" }` (the default: laminar, no closure pass) or
     /// `{ model = "delta_les", smagorinsky_constant, diffusivity_constant,
-    /// filter_length_ratio }` (METHOD G).
+    /// filter_length_ratio }` (method.md G).
     #[serde(default)]
     pub turbulence: TurbulenceSpec,
     /// Wall treatment of the viscous term: `{ kind = "none" }` (the default: the paper's
     /// no-slip walls) or `{ kind = "log_law", von_karman_constant, log_law_intercept }`, the
-    /// Spalding wall function of METHOD J.4 (needs at least one `[[wall]]`).
+    /// Spalding wall function of method.md J.4 (needs at least one `[[wall]]`).
     #[serde(default)]
     pub wall_function: WallFunctionSpec,
     /// Wall pressure against an approaching particle: `none` (the default: Adami's
@@ -395,7 +395,7 @@ pub enum WallApproachSpec {
     Riemann,
 }
 
-/// Wall function (METHOD J.4; see [`crate::physics::wall_function`]).
+/// Wall function (method.md J.4; see [`crate::physics::wall_function`]).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum WallFunctionSpec {
@@ -424,7 +424,7 @@ fn default_log_law_intercept() -> f64 {
     crate::physics::wall_function::DEFAULT_LOG_LAW_INTERCEPT
 }
 
-/// Turbulence closure (METHOD G, K.16–17).
+/// Turbulence closure (method.md G, K.16–17).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TurbulenceSpec {
@@ -482,7 +482,7 @@ pub struct ShiftingSpec {
     /// m: exponent of the own-phase kernel fraction f_i (default 1; 0 switches it off).
     #[serde(default = "default_shift_interface_exponent")]
     pub interface_exponent: u32,
-    /// Remove the interface-normal component at phase interfaces (default true, METHOD D.4).
+    /// Remove the interface-normal component at phase interfaces (default true, method.md D.4).
     #[serde(default = "default_true")]
     pub interface_treatment: bool,
     /// β: the largest shift per step as a fraction of Δx (default 0.1).
@@ -542,7 +542,7 @@ pub enum ShiftingKindSpec {
     Lind,
     /// ξ = 8 U_max Δt/h (Sun et al. 2017).
     DeltaPlus,
-    /// ξ_i = 2A max(|u_i|, ε_u U_ref) Δt/h · f_i^m (METHOD D.2).
+    /// ξ_i = 2A max(|u_i|, ε_u U_ref) Δt/h · f_i^m (method.md D.2).
     #[default]
     Adaptive,
 }
@@ -749,13 +749,13 @@ fn default_count_drift() -> f64 {
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ValidationSpec {
     /// Body-force-driven flow between walls on the y faces, flow along x, started from rest
-    /// (transient series solution, METHOD I.2).
+    /// (transient series solution, method.md I.2).
     Poiseuille {
         /// Output times at or after this are judged against the steady-state tolerance [s].
         steady_from_s: f64,
     },
     /// Two-phase co-current flow between walls on the y faces, flow along x (the first two
-    /// phases; METHOD I.1), compared with the steady solution.
+    /// phases; method.md I.1), compared with the steady solution.
     CoCurrent {
         /// Output times at or after this are judged against the steady tolerance [s].
         steady_from_s: f64,
@@ -771,7 +771,7 @@ pub enum ValidationSpec {
         /// The profile expected at the outflow threshold.
         reference: OpenReferenceSpec,
     },
-    /// Two layers at rest in a closed box under gravity along −y (METHOD I.3): the heavier of
+    /// Two layers at rest in a closed box under gravity along −y (method.md I.3): the heavier of
     /// the first two phases below `interface_height_m`, the lighter above. Judged at the end.
     Hydrostatic {
         /// Interface height above the lower wall [m].
@@ -786,13 +786,13 @@ pub enum OpenReferenceSpec {
     /// Developed plane Poiseuille flow, 6 U_b η (1 − η), with the bulk velocity U_b that
     /// carries the inflow's mass flux at the threshold's mean density.
     Poiseuille,
-    /// Two stacked layers driven by their body forces (METHOD I.1): the first two phases,
+    /// Two stacked layers driven by their body forces (method.md I.1): the first two phases,
     /// the first below `interface_height_m` (above the lower wall).
     Stacked {
         /// Interface height above the lower wall [m].
         interface_height_m: f64,
     },
-    /// A turbulent channel (METHOD J.2, J.3): the time-averaged profile against the power
+    /// A turbulent channel (method.md J.2, J.3): the time-averaged profile against the power
     /// law and the log law, the mean pressure gradient and U_c/U_b against Dean's
     /// correlations, reported as ratios in `summary.json`'s `turbulence_reference` block
     /// rather than checked (the Poiseuille profile and the flow-through count are not
@@ -850,21 +850,21 @@ fn yes() -> bool {
     true
 }
 
-/// Open boundaries along +x (METHOD F.1): the domain's x range is cut into
+/// Open boundaries along +x (method.md F.1): the domain's x range is cut into
 /// `inflow zone | buffer | fluid | outflow zone`, the outlet being the domain's upper x face.
 /// Walls on the y (and z) faces run the full length; the x faces carry no wall and x is not
 /// periodic.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OpenBoundarySpec {
-    /// Layers of inflow particles (default ceil(2h/Δx) + 1, METHOD K.10).
+    /// Layers of inflow particles (default ceil(2h/Δx) + 1, method.md K.10).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inflow_layers: Option<u32>,
-    /// Buffer length [m] (default 20 Δx, METHOD K.11); at least the kernel support 2h.
+    /// Buffer length [m] (default 20 Δx, method.md K.11); at least the kernel support 2h.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub buffer_length_m: Option<f64>,
     /// Outflow zone length [m] (default the smallest whole number of spacings ≥ 2h + 2Δx,
-    /// METHOD F.5); at least 2h + 2Δx.
+    /// method.md F.5); at least 2h + 2Δx.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub outflow_length_m: Option<f64>,
     /// Initial velocity of the fluid: `fill` (the fill regions' velocities, the default) or
@@ -901,7 +901,7 @@ pub struct InflowSpec {
     /// Time factor multiplying the velocity profile (default constant 1).
     #[serde(default)]
     pub time_function: TimeFunctionSpec,
-    /// Inflow pressure (default extrapolated from the fluid, METHOD F.2 / K.21).
+    /// Inflow pressure (default extrapolated from the fluid, method.md F.2 / K.21).
     #[serde(default)]
     pub pressure: InflowPressureSpec,
     /// What the inlet does to an acoustic wave arriving from the fluid (default
@@ -909,7 +909,7 @@ pub struct InflowSpec {
     #[serde(default)]
     pub acoustics: InflowAcousticsSpec,
     /// Phase bands over y (first match wins); none: the first phase everywhere. A recycled
-    /// inflow particle takes the phase of the band at its height (METHOD K.22).
+    /// inflow particle takes the phase of the band at its height (method.md K.22).
     #[serde(rename = "phase", default)]
     pub phases: Vec<PhaseBandSpec>,
 }
@@ -1031,7 +1031,7 @@ pub struct PhaseBandSpec {
     pub upper_m: f64,
 }
 
-/// Buffer relaxation (METHOD F.3).
+/// Buffer relaxation (method.md F.3).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BufferSpec {
@@ -1103,7 +1103,7 @@ pub enum DensityRelaxationSpec {
         #[serde(default)]
         target: RelaxationTargetSpec,
     },
-    /// κ = exp(−Δt/τ), τ = ratio · h / c_max (METHOD K.4; Δt-independent).
+    /// κ = exp(−Δt/τ), τ = ratio · h / c_max (method.md K.4; Δt-independent).
     TimeConstant {
         /// τ c_max / h (default 20).
         #[serde(default = "default_relaxation_ratio")]
@@ -1148,9 +1148,9 @@ pub enum RelaxationTargetSpec {
     #[default]
     Local,
     /// The reference density ρ_ref = EoS⁻¹(p_in) of the inflow pressure of the particle's
-    /// lattice row (METHOD F.3): the prescribed pressure, or the extrapolated one taken at the
+    /// lattice row (method.md F.3): the prescribed pressure, or the extrapolated one taken at the
     /// inflow plane. A pinned buffer fights the pressure level the velocity inlet and the
-    /// frozen outflow set: the channel fills or drains (measured in the README).
+    /// frozen outflow set: the channel fills or drains (measured in docs/notebook/open_boundaries.md).
     Reference,
 }
 
@@ -1158,7 +1158,7 @@ fn default_relaxation_ratio() -> f64 {
     20.0
 }
 
-/// Outflow zone options (METHOD F.4–F.6).
+/// Outflow zone options (method.md F.4–F.6).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OutflowSpec {
@@ -1177,7 +1177,7 @@ pub struct OutflowSpec {
     pub velocity: OutflowVelocitySpec,
 }
 
-/// Outflow velocity (METHOD F.4).
+/// Outflow velocity (method.md F.4).
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum OutflowVelocitySpec {
@@ -1188,7 +1188,7 @@ pub enum OutflowVelocitySpec {
     Extrapolated,
 }
 
-/// Outflow pressure (METHOD F.4).
+/// Outflow pressure (method.md F.4).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum OutflowPressureSpec {

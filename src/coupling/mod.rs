@@ -396,8 +396,8 @@ impl Coupler {
             match link.handshake(left, &mut answer)? {
                 Some((hello, welcome)) if welcome.accepted == 1 => break (hello, welcome),
                 Some(_) => {
-                    eprintln!(
-                        "pipesph: coupling: {}",
+                    log::warn!(
+                        "coupling: {}",
                         rejection.borrow().as_deref().unwrap_or("hello rejected")
                     );
                 }
@@ -564,8 +564,8 @@ impl Coupler {
                 );
             }
             if self.config.on_partner_loss == PartnerLoss::Wait && warned_at.elapsed() >= timeout {
-                eprintln!(
-                    "pipesph: coupling: still waiting for window {k} after {:.0} s",
+                log::warn!(
+                    "coupling: still waiting for window {k} after {:.0} s",
                     waited.as_secs_f64()
                 );
                 warned_at = Instant::now();
@@ -607,7 +607,7 @@ impl Coupler {
         time_s: f64,
         why: String,
     ) -> Result<Option<InflowFrame>, CouplingError> {
-        eprintln!("pipesph: coupling: partner lost in window {window}: {why}");
+        log::warn!("coupling: partner lost in window {window}: {why}");
         match self.config.on_partner_loss {
             PartnerLoss::Abort => Err(CouplingError::PartnerLost {
                 window,
@@ -675,7 +675,7 @@ impl Coupler {
 
     fn reject(&mut self, msg: &InflowMessage, r: Rejection) {
         let reason = format!("window {}: {r}", msg.header.window);
-        eprintln!("pipesph: coupling: rejected inflow message, {reason}");
+        log::warn!("coupling: rejected inflow message, {reason}");
         self.stats.inflow_rejected += 1;
         if self.stats.rejections.len() < MAX_LOGGED_REJECTIONS {
             self.stats.rejections.push(reason);

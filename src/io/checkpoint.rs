@@ -214,7 +214,7 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     let header = Header {
         schema: "pipesph.checkpoint".into(),
         version: VERSION,
-        solver_version: crate::run::SOLVER_VERSION.into(),
+        solver_version: crate::SOLVER_VERSION.into(),
         dimension: c.dimension,
         case_toml: c.case_toml.clone(),
         end_s: c.end_s,
@@ -376,7 +376,7 @@ pub fn read_where(
         match checked(&bytes, file) {
             Ok(c) => return Ok(c),
             Err(e) => {
-                eprintln!("pipesph: skipping {e}");
+                log::warn!("skipping {e}");
                 last_error = Some(e);
             }
         }

@@ -914,7 +914,7 @@ mod tests {
 
     /// Timing and size of a 200,000-particle 3D snapshot, contiguous vs
     /// chunked + shuffle + deflate(1). Run with
-    /// `cargo test --release -- --ignored --nocapture bench_200k_3d`.
+    /// `cargo test -- --ignored --nocapture bench_200k_3d`.
     #[test]
     #[ignore]
     fn bench_200k_3d() {

@@ -1,4 +1,4 @@
-//! Body force per unit mass (METHOD C.3): a gravity shared by all phases plus an optional
+//! Body force per unit mass (method.md C.3): a gravity shared by all phases plus an optional
 //! driving acceleration per phase (for a force acting on one phase only, G_k = ρ_k g_k).
 
 /// The body acceleration [m/s²] of each phase in `D` dimensions.

@@ -1,4 +1,4 @@
-//! Continuity equation in volume form (METHOD B.1):
+//! Continuity equation in volume form (method.md B.1):
 //!
 //! ```text
 //! dρ_i/dt = ρ_i Σ_j u_ij · ∇_i W_ij V_j + D_i,     ∇_i W_ij = F(r_ij) r_ij

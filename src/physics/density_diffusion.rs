@@ -1,4 +1,4 @@
-//! Density diffusion (δ-SPH, Molteni & Colagrossi 2009; METHOD B.2):
+//! Density diffusion (δ-SPH, Molteni & Colagrossi 2009; method.md B.2):
 //!
 //! ```text
 //! D_i = δ h c_i Σ_j 2 (ρ_j − ρ_i) (r_ji · ∇_i W_ij) / (r_ij² + ε h²) V_j   (ε: see viscosity)
@@ -6,7 +6,7 @@
 //! ```
 //!
 //! This is δ h c ∇²ρ with the Brookshaw/Morris Laplacian. Across an interface ρ jumps by up to
-//! a factor of 1000, so the multiphase model (Zheng & Chen 2019; the paper's eq. 1; METHOD B.3)
+//! a factor of 1000, so the multiphase model (Zheng & Chen 2019; the paper's eq. 1; method.md B.3)
 //! diffuses the EoS density increment instead: `ρ_j − ρ_i` becomes
 //!
 //! ```text
@@ -17,7 +17,7 @@
 //! For a same-phase neighbour `EoS_k(i)^{-1}(p_j) = ρ_j`, so the term is exactly δ-SPH; across
 //! phases it diffuses pressure, which is continuous at the interface, so the density jump is
 //! not smeared and no mass is pumped from one phase to the other at rest. Wall neighbours take
-//! part through their extrapolated pressure (METHOD K.18). [`Form`] selects, per owner, how the
+//! part through their extrapolated pressure (method.md K.18). [`Form`] selects, per owner, how the
 //! neighbour's target density is formed; `molteni_colagrossi` keeps ρ_j across phases (the
 //! simpler method that smears the interface).
 //!

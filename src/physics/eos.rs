@@ -1,4 +1,4 @@
-//! Equations of state per phase (METHOD C.4).
+//! Equations of state per phase (method.md C.4).
 //!
 //! ```text
 //! linear:  p = c² (ρ − ρ0) + p_b                  ρ = ρ0 + (p − p_b)/c²

@@ -8,11 +8,13 @@ pub mod body_force;
 pub mod continuity;
 pub mod density_diffusion;
 pub mod eos;
+pub mod pairs;
 pub mod pressure;
 pub mod rates;
 pub mod shifting;
 pub mod turbulence;
 pub mod viscosity;
+pub mod wall_faces;
 pub mod wall_function;
 
 use crate::kernels::WendlandC2;
@@ -26,7 +28,7 @@ pub struct NeighbourPass<'a, const D: usize> {
     /// The particle store.
     pub particles: &'a crate::particles::Particles<D>,
     /// Neighbour records (for the closure: walls completed with their ghost velocity).
-    pub records: &'a [rates::NeighbourRecord<D>],
+    pub records: &'a [pairs::NeighbourRecord<D>],
     /// Neighbour rows (wall rows hold fluid-like neighbours only).
     pub neighbours: &'a crate::neighbours::NeighbourList,
     /// Periodic axes.
@@ -37,6 +39,11 @@ pub struct NeighbourPass<'a, const D: usize> {
 
 /// Most phases a case may define (the per-phase wall states are fixed-size arrays).
 pub const MAX_PHASES: usize = 4;
+
+/// `[p_w^(k), ρ_w^(k)]` for each phase k [Pa, kg/m^3], as a wall particle shows them to a fluid
+/// particle of phase k ([`crate::boundaries::walls`]); phases without neighbours of the wall
+/// take the mixed state.
+pub type WallPhaseState = [[f32; 2]; MAX_PHASES];
 
 /// Material constants of one phase.
 #[derive(Clone, Debug, PartialEq)]
@@ -107,7 +114,7 @@ pub struct Model<const D: usize> {
     pub wall_function: Option<wall_function::WallFunction<D>>,
     /// Wall approach pressure (None: Adami's extrapolation alone; see
     /// [`crate::boundaries::walls`]).
-    pub wall_approach: Option<crate::boundaries::walls::WallApproach<D>>,
+    pub wall_approach: Option<wall_faces::WallApproach<D>>,
 }
 
 impl<const D: usize> Model<D> {

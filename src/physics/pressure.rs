@@ -1,4 +1,4 @@
-//! Pressure gradient (METHOD C.1), two forms selectable by `physics.pressure_gradient`.
+//! Pressure gradient (method.md C.1), two forms selectable by `physics.pressure_gradient`.
 //!
 //! `sum`, the δ-SPH / Colagrossi–Landrini form:
 //!
@@ -40,7 +40,7 @@
 //! with the opposite sign: first-order consistent, not conservative. With `absolute` and a
 //! sufficient background pressure it never triggers; with `gauge` the pressure sits near p_ref
 //! and it switches a large, changing share of the owners (most of a 1:1000 pipe's light phase
-//! at times, docs/turbulence_log.md, "The gauge momentum pressure").
+//! at times, docs/notebook/turbulence.md, "The gauge momentum pressure").
 
 use crate::simd::Real;
 

@@ -1,4 +1,4 @@
-//! Particle shifting (the paper's eq. 2; METHOD D), with the multiphase interface treatment
+//! Particle shifting (the paper's eq. 2; method.md D), with the multiphase interface treatment
 //! of D.4 and the Taylor correction of D.5.
 //!
 //! ```text
@@ -13,7 +13,7 @@
 //! | `none`       | 0                                                       |                       |
 //! | `lind`       | 1                                                       | Lind et al. 2012      |
 //! | `delta_plus` | 8 U_max Δt / h (one value for all particles)            | Sun et al. 2017       |
-//! | `adaptive`   | 2 A max(|u_i|, ε_u U_ref) Δt / h · f_i^m  (A = 2, ε_u = 0.1, m = 1) | METHOD D.2, K.1 |
+//! | `adaptive`   | 2 A max(|u_i|, ε_u U_ref) Δt / h · f_i^m  (A = 2, ε_u = 0.1, m = 1) | method.md D.2, K.1 |
 //!
 //! `f_i = Σ_{j own phase or wall} V_j W_ij / Σ_j V_j W_ij` (self included) is the own-phase kernel
 //! fraction: 1 in the bulk, about ½ at an interface, so interface particles shift less.
@@ -50,7 +50,7 @@ pub enum ShiftingKind {
     Lind,
     /// ξ = 8 U_max Δt / h (Sun et al. 2017, δ⁺-SPH).
     DeltaPlus,
-    /// ξ_i = 2 A max(|u_i|, ε_u U_ref) Δt / h · f_i^m (METHOD D.2).
+    /// ξ_i = 2 A max(|u_i|, ε_u U_ref) Δt / h · f_i^m (method.md D.2).
     #[default]
     Adaptive,
 }

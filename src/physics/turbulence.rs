@@ -1,4 +1,4 @@
-//! δ-LES-SPH closure (Antuono, Marrone, Di Mascio & Colagrossi 2021; METHOD G, K.16–17):
+//! δ-LES-SPH closure (Antuono, Marrone, Di Mascio & Colagrossi 2021; method.md G, K.16–17):
 //! a Smagorinsky-type eddy viscosity and turbulent density diffusivity from the resolved
 //! strain rate.
 //!
@@ -8,16 +8,16 @@
 //! ν_t,i = (C_S l)² ‖D_i‖,     ν_δ,i = (C_δ l)² ‖D_i‖,     l = (l/h) h
 //! ```
 //!
-//! `A_i⁻¹` is the renormalisation of METHOD G.1 (exact for a linear field, walls included);
+//! `A_i⁻¹` is the renormalisation of method.md G.1 (exact for a linear field, walls included);
 //! where `|det A_i|` falls below [`MIN_RENORMALISATION_DET`] the plain sum `G_i` is used. The
 //! sum runs over every neighbour, both phases and walls, a wall with its Adami ghost velocity
 //! `ũ_w = 2u_w − u_extrapolated` so that the wall shear is seen.
 //!
-//! How the closure enters the rates (choices, METHOD K.15–17):
+//! How the closure enters the rates (choices, method.md K.15–17):
 //! * **viscosity**: each particle carries the effective viscosity μ_i + ρ_i ν_t,i in the slot
 //!   the laminar term reads, and pairs take the harmonic mean of the effective viscosities (the
 //!   Morris form of [`super::viscosity`]). The harmonic mean keeps the total shear stress
-//!   continuous across a phase interface; METHOD G.2 averages ν_t alone, which for equal
+//!   continuous across a phase interface; method.md G.2 averages ν_t alone, which for equal
 //!   laminar viscosities differs from this by less than the laminar part.
 //! * **density diffusion**: the owner's coefficient becomes max(2δ h c, 2ν_δ,i) (K.17: the LES
 //!   diffusivity takes over where the strain is high, no double counting); it multiplies the
@@ -29,7 +29,7 @@
 //!   ([`GradientInputs::velocity_gradient_scalar`]), both through [`accumulate`].
 //! * **time step**: the explicit diffusion limit covers max(ν + ν_t, ν_δ).
 
-use super::rates::{gather_deltas, gather_records, NeighbourRecord, MU, VOL};
+use super::pairs::{gather_deltas, gather_records, NeighbourRecord, MU, PARTICLE_CHUNK, RHO, VOL};
 use crate::particles::{Kind, Particles};
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
@@ -41,11 +41,11 @@ pub const MIN_RENORMALISATION_DET: f64 = 1e-3;
 /// Constants of the δ-LES closure.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Les {
-    /// Smagorinsky constant C_S (0.12, METHOD G.2).
+    /// Smagorinsky constant C_S (0.12, method.md G.2).
     pub smagorinsky_constant: f64,
-    /// Density-diffusivity constant C_δ (6, METHOD G.2).
+    /// Density-diffusivity constant C_δ (6, method.md G.2).
     pub diffusivity_constant: f64,
-    /// Filter length l [m] (2h by default, METHOD K.16).
+    /// Filter length l [m] (2h by default, method.md K.16).
     pub filter_length_m: f64,
 }
 
@@ -242,7 +242,7 @@ pub fn compute<const D: usize>(les: &Les, inputs: &GradientInputs<'_, D>, out: &
     out.strain_rate_1_s
         .par_iter_mut()
         .enumerate()
-        .with_min_len(super::rates::PARTICLE_CHUNK)
+        .with_min_len(PARTICLE_CHUNK)
         .for_each(|(i, s)| {
             *s = if particles.kind[i] == Kind::Wall as u8 {
                 0.0
@@ -271,7 +271,7 @@ pub fn apply_eddy_viscosity<const D: usize>(
     records.par_iter_mut().enumerate().for_each(|(i, r)| {
         if particles.kind[i] != Kind::Wall as u8 {
             if let Some(&nu_t) = fields.eddy_viscosity_m2_s.get(i) {
-                r.head[MU] += r.head[super::rates::RHO] * nu_t;
+                r.head[MU] += r.head[RHO] * nu_t;
             }
         }
     });

@@ -1,4 +1,4 @@
-//! Laminar viscosity, Morris (1997) form with a harmonic-mean viscosity (METHOD C.2):
+//! Laminar viscosity, Morris (1997) form with a harmonic-mean viscosity (method.md C.2):
 //!
 //! ```text
 //! (du_i/dt)^visc = (2/ρ_i) Σ_j μ̄_ij V_j (r_ij · ∇_i W_ij) / (r_ij² + ε h²) u_ij
@@ -31,7 +31,7 @@
 //! μ_i and μ_j, so a light particle with d_i → 0 paired with a far dense one sees up to μ_1;
 //! the time step still uses max μ_k/ρ0_k.
 
-use crate::physics::rates::{MU, PARTICLE_CHUNK};
+use crate::physics::pairs::{MU, PARTICLE_CHUNK};
 use crate::physics::NeighbourPass;
 use crate::simd::Real;
 use rayon::prelude::*;

@@ -1,10 +1,10 @@
-//! Optional log-law wall function (METHOD J.4; not in the paper, off by default).
+//! Optional log-law wall function (method.md J.4; not in the paper, off by default).
 //!
-//! At the turbulent pipe's resolution the first particle sits at y⁺ ≈ 75–150 (METHOD J.1),
+//! At the turbulent pipe's resolution the first particle sits at y⁺ ≈ 75–150 (method.md J.1),
 //! far outside the viscous sublayer, and no-slip walls then under-predict the wall shear. With
 //! `physics.wall_function = { kind = "log_law" }` the viscous term of every wall pair is
 //! replaced by the shear stress of the law of the wall. Spalding's composite law (Spalding
-//! 1961; METHOD J.3) holds from the sublayer to the log layer:
+//! 1961; method.md J.3) holds from the sublayer to the log layer:
 //!
 //! ```text
 //! y⁺ = u⁺ + e^{−κB} [e^{κu⁺} − 1 − κu⁺ − (κu⁺)²/2 − (κu⁺)³/6],   u⁺ = |u_t|/u_τ,  y⁺ = y u_τ/ν
@@ -38,7 +38,7 @@
 //!      = −2 ν_i (y⁺/u⁺) (u_t,f/y_p) Σ_{w beyond f} V_w |∇_iW_iw · n_f|
 //! ```
 //!
-//! **The factor 2** (METHOD J.4 prints the sum without it): it is the symmetric divergence
+//! **The factor 2** (method.md J.4 prints the sum without it): it is the symmetric divergence
 //! form `(σ_i + σ_w)·∇W` with a uniform stress σ_i = σ_w = τ_w, and it is exactly what the
 //! Morris term of [`super::viscosity`] gives for a linear profile u = γ y continued into the
 //! wall (pair: `2 μ V_w F (u_i − u_w) = 2 μ γ V_w F (y_i − y_w) = 2 τ_w V_w ∂W/∂y`). It is also
@@ -71,17 +71,18 @@
 //!   covers it through [`WallFunction::extra_viscosity_bound_m2_s`], y⁺/u⁺ at the largest
 //!   possible Re_y (kernel support × the fastest speed relative to a wall).
 //!
-//! Constants: κ = 0.41, B = 5.2 by default (channel, classic values; METHOD J.3 lists the
+//! Constants: κ = 0.41, B = 5.2 by default (channel, classic values; method.md J.3 lists the
 //! modern channel and pipe values). The accepted ranges are in [`VON_KARMAN_RANGE`] and
 //! [`LOG_LAW_INTERCEPT_RANGE`].
 
-use super::rates::{Rate, RateInputs, PARTICLE_CHUNK, VOL};
+use super::pairs::{Rate, RateInputs, PARTICLE_CHUNK, VOL};
+use super::wall_faces::WallFace;
 use crate::particles::Kind;
 use rayon::prelude::*;
 
-/// Default von Kármán constant κ (channel, classic value; METHOD J.3).
+/// Default von Kármán constant κ (channel, classic value; method.md J.3).
 pub const DEFAULT_VON_KARMAN_CONSTANT: f64 = 0.41;
-/// Default log-law intercept B (channel, classic value; METHOD J.3).
+/// Default log-law intercept B (channel, classic value; method.md J.3).
 pub const DEFAULT_LOG_LAW_INTERCEPT: f64 = 5.2;
 /// Accepted κ, exclusive: measured values lie in 0.37–0.43 (Lee & Moser 2015, McKeon 2004);
 /// the range leaves room for studies without admitting a law with no log layer.
@@ -236,27 +237,6 @@ impl Spalding {
         let reynolds_y = distance_m * speed_m_s / nu_m2_s;
         // u_τ² = ν (y⁺/u⁺) |u_t|/y, finite at |u_t| = 0.
         (nu_m2_s * self.wall_viscosity_ratio(reynolds_y) * speed_m_s / distance_m).sqrt()
-    }
-}
-
-/// A walled face of the domain box, as the wall function and the wall approach pressure see it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WallFace<const D: usize> {
-    /// Axis normal to the face.
-    pub axis: usize,
-    /// +1 for a lower face (the fluid lies at larger coordinates), −1 for an upper one.
-    pub inward_sign: f64,
-    /// Coordinate of the wall surface along `axis` [m] (the domain face).
-    pub plane_m: f64,
-    /// Prescribed wall velocity [m/s].
-    pub velocity_m_s: [f64; D],
-}
-
-impl<const D: usize> WallFace<D> {
-    /// Signed distance of the point `x` from the wall surface, positive on the fluid side [m].
-    #[inline]
-    pub fn distance_m(&self, x: f64) -> f64 {
-        self.inward_sign * (x - self.plane_m)
     }
 }
 

@@ -1,5 +1,5 @@
 //! Immiscible two-phase co-current flow between walls (Huang & Lu 2009; the paper's Fig. 3;
-//! METHOD I.1): steady Stokes flow driven by a body force per unit volume `G_k = ρ_k g_k` on
+//! method.md I.1): steady Stokes flow driven by a body force per unit volume `G_k = ρ_k g_k` on
 //! either phase, periodic along x, walls on the y faces, no slip, continuous velocity and shear
 //! stress at the interfaces.
 //!

@@ -1,4 +1,4 @@
-//! Two layers at rest under gravity (METHOD I.3): a closed box of height H, the heavy phase
+//! Two layers at rest under gravity (method.md I.3): a closed box of height H, the heavy phase
 //! (ρ_1) below the interface at H_1, the light phase (ρ_2) above, gravity −g ŷ.
 //!
 //! ```text

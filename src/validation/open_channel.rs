@@ -5,7 +5,7 @@
 //!   x_o0) averaged over the steady window, against the reference: developed Poiseuille
 //!   flow 6 U_b η(1 − η) with U_b = ṁ_in/(ρ̄ A) (the mass flux into the fluid region carried
 //!   at the threshold's mean density through the section A; mass conservation of a weakly
-//!   compressible fluid), or the stacked two-layer solution of METHOD I.1 per phase, each
+//!   compressible fluid), or the stacked two-layer solution of method.md I.1 per phase, each
 //!   phase against its own analytic values.
 //! * **Mass balance** of the fluid region [x_b1, x_o0], the part no boundary treatment touches:
 //!   mass crossing the buffer threshold against mass crossing the outflow threshold, per
@@ -63,9 +63,9 @@ pub const GRADIENT_BIN_DX: f64 = 4.0;
 pub enum Reference {
     /// Developed plane Poiseuille flow carrying the inflow's mass flux.
     Poiseuille,
-    /// Stacked layers (METHOD I.1).
+    /// Stacked layers (method.md I.1).
     Stacked(CoCurrent),
-    /// A turbulent channel, reported against its correlations (METHOD J.2, J.3).
+    /// A turbulent channel, reported against its correlations (method.md J.2, J.3).
     TurbulentChannel {
         /// Power-law exponent n (None: from Dean's C_f).
         exponent: Option<f64>,

@@ -1,4 +1,4 @@
-//! Transient plane Poiseuille flow (Morris, Fox & Zhu 1997; METHOD I.2).
+//! Transient plane Poiseuille flow (Morris, Fox & Zhu 1997; method.md I.2).
 //!
 //! Plates at y = 0 and y = L, body force F along x, fluid at rest at t = 0:
 //!

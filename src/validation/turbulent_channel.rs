@@ -1,6 +1,6 @@
-//! Mean-flow references of a turbulent plane channel (METHOD J.2, J.3), reported as ratios
+//! Mean-flow references of a turbulent plane channel (method.md J.2, J.3), reported as ratios
 //! for `validation.reference = { profile = "turbulent_channel" }`: a 2D LES is not 3D
-//! turbulence (METHOD J.1), so these are numbers to read, not pass/fail checks.
+//! turbulence (method.md J.1), so these are numbers to read, not pass/fail checks.
 //!
 //! A channel of height H = 2δ with bulk velocity U_b and kinematic viscosity ν, Reynolds
 //! number Re = U_b H/ν (Re_m of Dean 1978, as quoted in Pope 2000 §7.1):
@@ -10,13 +10,13 @@
 //! * **Centre-line velocity** (Dean): U_c/U_b = 1.28 Re^(−0.0116).
 //! * **Power law**: u = U_c (y/δ)^(1/n), y the distance from the nearer wall, with
 //!   U_c/U_b = (n + 1)/n in a channel; by default n = 1/sqrt(f) with the Darcy friction
-//!   factor f = 4 C_f of Dean's C_f (METHOD J.3 gives n ≈ 1/√f; n = 9.3 at Re = 4e5).
+//!   factor f = 4 C_f of Dean's C_f (method.md J.3 gives n ≈ 1/√f; n = 9.3 at Re = 4e5).
 //! * **Log law**: u⁺ = ln(y⁺)/κ + B, κ = 0.41, B = 5.2, u⁺ = u/u_τ, y⁺ = y u_τ/ν, valid for
-//!   y⁺ ≥ 30 and y/δ ≤ 0.2 (METHOD J.3). The measured u_τ is the mean over those rows of the
+//!   y⁺ ≥ 30 and y/δ ≤ 0.2 (method.md J.3). The measured u_τ is the mean over those rows of the
 //!   friction velocity for which each row's mean velocity satisfies the log law (the rows
 //!   are picked with Dean's u_τ, so the window does not move with the fit).
 //!
-//! At Re = 4e5, U_b = 2 m/s, H = 0.2 m, water (METHOD J.2): C_f = 2.90e-3,
+//! At Re = 4e5, U_b = 2 m/s, H = 0.2 m, water (method.md J.2): C_f = 2.90e-3,
 //! U_c/U_b = 1.102, u_τ = 0.0762 m/s, dp/dx = −58 Pa/m.
 
 /// Coefficient of Dean's skin-friction correlation C_f = 0.073 Re^(−1/4).
@@ -307,7 +307,7 @@ impl Channel {
 mod tests {
     use super::*;
 
-    /// METHOD J.2: Re = 4e5, U_b = 2 m/s, H = 0.2 m, water.
+    /// method.md J.2: Re = 4e5, U_b = 2 m/s, H = 0.2 m, water.
     const U_B: f64 = 2.0;
     const H: f64 = 0.2;
     const NU: f64 = 1.0e-6;

@@ -5,11 +5,13 @@
 // Each test crate uses a subset of these.
 #![allow(dead_code)]
 
+pub mod python;
+
 use pipesph::case::{self, ResolvedCase};
 use pipesph::run;
 use pipesph::setup;
 use pipesph::solver::Solver;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -114,13 +116,20 @@ pub fn pipesph(args: &[&str]) -> Run {
     invoke(args, &[])
 }
 
-/// Parses and resolves `text` (as `test.toml`) with `KEY=VALUE` overrides; panics with the
-/// error's message.
-pub fn resolve(text: &str, overrides: &[&str]) -> ResolvedCase {
+/// Parses and resolves a case with `KEY=VALUE` overrides; panics with the error's message.
+/// `source` is case text (read as `test.toml`) or, for a case that names a base case, the
+/// path of its file relative to the repository (one line ending in `.toml`).
+pub fn resolve(source: &str, overrides: &[&str]) -> ResolvedCase {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let path = Path::new("test.toml");
-    let file = case::parse(text, path, &overrides).unwrap_or_else(|e| panic!("{e}"));
-    case::resolve(file, path).unwrap_or_else(|e| panic!("{e}"))
+    let (path, file) = if source.ends_with(".toml") && !source.contains('\n') {
+        let path = repo().join(source);
+        (path.clone(), case::load(&path, &overrides))
+    } else {
+        let path = PathBuf::from("test.toml");
+        (path.clone(), case::parse(source, &path, &overrides))
+    };
+    let file = file.unwrap_or_else(|e| panic!("{e}"));
+    case::resolve(file, &path).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The solver of a resolved case, with the run's solver options.

@@ -20,13 +20,17 @@
 //! missing or malformed `sweep.json`, an unknown axis or entry, an output path that cannot be
 //! written), as `plot` does.
 
+mod logger;
+mod progress;
+
 use clap::{Args, Parser, Subcommand};
 use pipesph::case::{self, CaseError};
 use pipesph::plot::{self, Field, PlotOptions};
 use pipesph::report;
-use pipesph::run::{self, Progress, RunError, RunOptions};
+use pipesph::run::{self, RunError, RunOptions};
 use pipesph::speed_accuracy;
 use pipesph::sweep::{self, RunRecord, Status, SweepOptions};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -380,6 +384,7 @@ fn replay_record(
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    logger::install();
     match cli.command {
         Command::Sweep(args) => sweep_command(args),
         Command::Plot(args) => plot_command(args),
@@ -457,18 +462,18 @@ fn main() -> ExitCode {
             let options = RunOptions {
                 out_dir: out_dir.clone(),
                 threads,
-                progress: if quiet {
-                    Progress::Quiet
-                } else {
-                    Progress::Auto
-                },
                 replay,
                 restart: restart.map(std::sync::Arc::new),
             };
             if let Err(e) = run::end_runs_on_signals() {
                 eprintln!("pipesph: warning: SIGINT/SIGTERM will not end the run cleanly: {e}");
             }
-            match run::run(&resolved, &options) {
+            let mut progress = progress::ProgressReporter::new(
+                std::io::stderr().is_terminal(),
+                quiet,
+                resolved.file.time.end_s,
+            );
+            match run::run_with_progress(&resolved, &options, &mut progress) {
                 Ok(summary) => {
                     eprintln!(
                         "pipesph: {} completed: {} steps to t = {:.6e} s in {:.2} s ({:.3e} particle-steps/s on {} threads); output in {}",
