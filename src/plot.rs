@@ -444,27 +444,8 @@ pub fn plot(options: &PlotOptions) -> Result<PlotOutcome, PlotError> {
         reason,
     };
 
-    // The particles drawn: all in 2D, the mid-plane slab in 3D; walls first.
-    let n = snap.id.len();
     let is_wall = |i: usize| snap.kind[i] == Kind::Wall as u8;
-    let mut slice_z_m = None;
-    let mut selected: Vec<usize> = (0..n).collect();
-    if snap.dimension == 3 {
-        let z0 = mid_plane_layer_z(&snap, &is_wall);
-        selected.retain(|&i| (snap.pos_m[2][i] - z0).abs() < snap.dx_m / 2.0);
-        slice_z_m = Some(z0);
-    }
-    if !options.walls {
-        selected.retain(|&i| !is_wall(i));
-    }
-    selected.sort_by_key(|&i| !is_wall(i));
-    if selected.is_empty() {
-        return Err(nothing(if n == 0 {
-            "the snapshot holds no particles".into()
-        } else {
-            "it holds wall particles only, and --no-walls hides them".into()
-        }));
-    }
+    let (selected, slice_z_m) = drawn_particles(&snap, options.walls).map_err(nothing)?;
 
     let values = field.values(&snap);
     let fluid_values = || {
@@ -569,6 +550,32 @@ pub fn plot(options: &PlotOptions) -> Result<PlotOutcome, PlotError> {
         range,
         notes,
     })
+}
+
+/// The particles drawn: all in 2D, the mid-plane slab in 3D (with its z), walls first and
+/// only when `walls`; `Err` says why nothing is left to draw.
+fn drawn_particles(snap: &Snapshot, walls: bool) -> Result<(Vec<usize>, Option<f64>), String> {
+    let n = snap.id.len();
+    let is_wall = |i: usize| snap.kind[i] == Kind::Wall as u8;
+    let mut slice_z_m = None;
+    let mut selected: Vec<usize> = (0..n).collect();
+    if snap.dimension == 3 {
+        let z0 = mid_plane_layer_z(snap, &is_wall);
+        selected.retain(|&i| (snap.pos_m[2][i] - z0).abs() < snap.dx_m / 2.0);
+        slice_z_m = Some(z0);
+    }
+    if !walls {
+        selected.retain(|&i| !is_wall(i));
+    }
+    selected.sort_by_key(|&i| !is_wall(i));
+    if selected.is_empty() {
+        return Err(if n == 0 {
+            "the snapshot holds no particles".into()
+        } else {
+            "it holds wall particles only, and --no-walls hides them".into()
+        });
+    }
+    Ok((selected, slice_z_m))
 }
 
 /// The z of the particle nearest to the mid-plane of all particles' z range (non-wall

@@ -229,6 +229,52 @@ pub fn curves(sweeps: &[Sweep], options: &Options) -> Result<Curves, SpeedAccura
     Ok(out)
 }
 
+/// The index of each of run `r`'s labels among its axis' values.
+fn axis_indices(
+    file: &Path,
+    view: &SweepView,
+    r: usize,
+    labels: &[String],
+) -> Result<Vec<usize>, SpeedAccuracyError> {
+    if labels.len() != view.axes.len() {
+        return Err(invalid(
+            file,
+            format!("runs.{r}.labels"),
+            format!(
+                "{} labels for {} axes ({})",
+                labels.len(),
+                view.axes.len(),
+                axis_names(view)
+            ),
+        ));
+    }
+    let mut indices = Vec::with_capacity(labels.len());
+    for (a, (label, axis)) in labels.iter().zip(&view.axes).enumerate() {
+        let i = axis
+            .values
+            .iter()
+            .position(|v| &v.label == label)
+            .ok_or_else(|| {
+                invalid(
+                    file,
+                    format!("runs.{r}.labels.{a}"),
+                    format!("`{label}` is not a value of axis `{}`", axis.name),
+                )
+            })?;
+        indices.push(i);
+    }
+    Ok(indices)
+}
+
+/// The sweep's axis names, for messages.
+fn axis_names(view: &SweepView) -> String {
+    view.axes
+        .iter()
+        .map(|a| a.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The curves of one sweep, and notes on its runs left out.
 fn sweep_curves(
     sweep: &Sweep,
@@ -237,13 +283,6 @@ fn sweep_curves(
     resolution_axis: Option<&str>,
 ) -> Result<(Vec<Curve>, Vec<String>), SpeedAccuracyError> {
     let (file, view) = (&sweep.file, &sweep.view);
-    let axis_names = || {
-        view.axes
-            .iter()
-            .map(|a| a.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     if view.axes.is_empty() {
         return Err(invalid(file, "axes", "the sweep has no axes"));
     }
@@ -258,7 +297,7 @@ fn sweep_curves(
                     "axes",
                     format!(
                         "no axis named `{name}` (--resolution-axis; axes: {})",
-                        axis_names()
+                        axis_names(view)
                     ),
                 )
             })?,
@@ -298,33 +337,7 @@ fn sweep_curves(
     let mut notes = Vec::new();
     let mut entry_seen = false;
     for (r, run) in view.runs.iter().enumerate() {
-        if run.labels.len() != view.axes.len() {
-            return Err(invalid(
-                file,
-                format!("runs.{r}.labels"),
-                format!(
-                    "{} labels for {} axes ({})",
-                    run.labels.len(),
-                    view.axes.len(),
-                    axis_names()
-                ),
-            ));
-        }
-        let mut indices = Vec::with_capacity(run.labels.len());
-        for (a, (label, axis)) in run.labels.iter().zip(&view.axes).enumerate() {
-            let i = axis
-                .values
-                .iter()
-                .position(|v| &v.label == label)
-                .ok_or_else(|| {
-                    invalid(
-                        file,
-                        format!("runs.{r}.labels.{a}"),
-                        format!("`{label}` is not a value of axis `{}`", axis.name),
-                    )
-                })?;
-            indices.push(i);
-        }
+        let indices = axis_indices(file, view, r, &run.labels)?;
         let other: Vec<usize> = others.iter().map(|&a| indices[a]).collect();
         let c = combinations.iter().position(|x| *x == other).unwrap_or(0);
         let what = format!("{}: {}", view.study, run.run_dir);

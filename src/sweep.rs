@@ -546,40 +546,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
     check("base_case", &[])?;
     check("set", &set)?;
 
-    if raw_axes.is_empty() {
-        return Err(invalid(
-            path,
-            "axis",
-            "the study needs at least one [[axis]]",
-        ));
-    }
-    let mut axes: Vec<Axis> = Vec::new();
-    for (a, raw) in raw_axes.into_iter().enumerate() {
-        let axis = parse_axis(path, a, raw)?;
-        if FIXED_COLUMNS.contains(&axis.name.as_str()) {
-            return Err(invalid(
-                path,
-                format!("axis.{a}.name"),
-                format!(
-                    "`{}` is a column of sweep.csv; name the axis otherwise",
-                    axis.name
-                ),
-            ));
-        }
-        if axes.iter().any(|b| b.name == axis.name) {
-            return Err(invalid(
-                path,
-                format!("axis.{a}.name"),
-                format!("a second axis named `{}`", axis.name),
-            ));
-        }
-        for (v, value) in axis.values.iter().enumerate() {
-            let mut overrides = set.clone();
-            overrides.extend(value.set.iter().cloned());
-            check(&format!("axis.{a}.values.{v}.set"), &overrides)?;
-        }
-        axes.push(axis);
-    }
+    let axes = parse_axes(path, raw_axes, &set, &check)?;
     let points = axes
         .iter()
         .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
@@ -637,6 +604,54 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
         ));
     }
     Ok(study)
+}
+
+/// Checks overrides (`--set` strings) on the base case; the key names them in an error.
+type OverrideCheck<'a> = dyn Fn(&str, &[String]) -> Result<(), StudyError> + 'a;
+
+/// The study's axes, each checked (names unique and not a `sweep.csv` column, every value's
+/// overrides valid on the base case: `check`).
+fn parse_axes(
+    path: &Path,
+    raw_axes: Vec<toml::Value>,
+    set: &[String],
+    check: &OverrideCheck<'_>,
+) -> Result<Vec<Axis>, StudyError> {
+    if raw_axes.is_empty() {
+        return Err(invalid(
+            path,
+            "axis",
+            "the study needs at least one [[axis]]",
+        ));
+    }
+    let mut axes: Vec<Axis> = Vec::new();
+    for (a, raw) in raw_axes.into_iter().enumerate() {
+        let axis = parse_axis(path, a, raw)?;
+        if FIXED_COLUMNS.contains(&axis.name.as_str()) {
+            return Err(invalid(
+                path,
+                format!("axis.{a}.name"),
+                format!(
+                    "`{}` is a column of sweep.csv; name the axis otherwise",
+                    axis.name
+                ),
+            ));
+        }
+        if axes.iter().any(|b| b.name == axis.name) {
+            return Err(invalid(
+                path,
+                format!("axis.{a}.name"),
+                format!("a second axis named `{}`", axis.name),
+            ));
+        }
+        for (v, value) in axis.values.iter().enumerate() {
+            let mut overrides = set.to_vec();
+            overrides.extend(value.set.iter().cloned());
+            check(&format!("axis.{a}.values.{v}.set"), &overrides)?;
+        }
+        axes.push(axis);
+    }
+    Ok(axes)
 }
 
 fn parse_axis(path: &Path, a: usize, raw: toml::Value) -> Result<Axis, StudyError> {

@@ -335,7 +335,8 @@ fn check_vector(file: &Path, key: &str, v: &[f64], d: usize) -> Result<(), CaseE
     Ok(())
 }
 
-/// Resolves and checks a case read from `source`.
+/// Resolves and checks a case read from `source`: the sections below in order, so the first
+/// problem found is the one reported.
 pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseError> {
     let f = source;
     let d = file.dimension as usize;
@@ -343,6 +344,84 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         return Err(invalid(f, "dimension", format!("must be 2 or 3, got {d}")));
     }
     let limits = super::limits::resolve(f, &file.limits)?;
+    let lattice = resolve_lattice(f, &mut file, d)?;
+    let (u_ref, gravity) = check_physics(f, &file, d)?;
+    let phases = resolve_phases(f, &mut file, &lattice, u_ref, gravity)?;
+    check_fills(f, &file, &phases, d)?;
+    let (wall_layers, faces) = resolve_walls(f, &mut file, &lattice)?;
+    check_wall_function(f, &file.physics.wall_function, file.walls.len())?;
+
+    // Particle count of the lattice box grown by the wall layers (an upper bound).
+    let Lattice {
+        dx,
+        ratio,
+        h,
+        support,
+        ..
+    } = lattice;
+    let particles: f64 = (0..d)
+        .map(|a| {
+            let grow: usize = file
+                .walls
+                .iter()
+                .zip(&wall_layers)
+                .filter(|(w, _)| w.face.axis() == a)
+                .map(|(_, l)| *l)
+                .sum();
+            ((lattice.upper[a] - lattice.lower[a]) / dx).round() + grow as f64
+        })
+        .product();
+    let memory = particles * crate::particles::bytes_per_particle(d, ratio);
+    super::limits::check_size(f, &limits, particles, memory)?;
+    check_fill_regions(f, &file, &lattice.lower, &lattice.upper, dx)?;
+
+    let open = resolve_open_boundary(f, &mut file, &lattice, &phases)?;
+    check_time_numerics_health(f, &file)?;
+    check_references(f, &file, &lattice, &faces, &phases)?;
+    let t = &file.time;
+    let time_step = time_step_limits(t, h, &phases);
+    let steps = (t.end_s / time_step.min()).ceil();
+    let snapshots = t.end_s / t.output_interval_s;
+    super::limits::check_time(f, &limits, steps, time_step.min(), snapshots)?;
+    let steps_estimate = steps as u64;
+
+    let coupling = super::coupling::resolve(f, &file, open.as_ref(), &phases, time_step.min())?;
+    Ok(ResolvedCase {
+        coupling,
+        source: source.to_path_buf(),
+        dimension: d,
+        dx_m: dx,
+        h_m: h,
+        support_m: support,
+        lower_m: lattice.lower,
+        upper_m: lattice.upper,
+        periodic: lattice.periodic,
+        phases,
+        wall_layers,
+        time_step,
+        steps_estimate,
+        particles_estimate: particles,
+        memory_estimate_bytes: memory,
+        limits,
+        open,
+        file,
+    })
+}
+
+/// The lattice and the domain box every later check uses.
+struct Lattice {
+    d: usize,
+    dx: f64,
+    ratio: f64,
+    h: f64,
+    support: f64,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    periodic: Vec<bool>,
+}
+
+/// The domain box and the lattice: extents, periodic axes, spacing and smoothing length.
+fn resolve_lattice(f: &Path, file: &mut CaseFile, d: usize) -> Result<Lattice, CaseError> {
     check_vector(f, "domain.lower_m", &file.domain.lower_m, d)?;
     check_vector(f, "domain.upper_m", &file.domain.upper_m, d)?;
     if file.domain.periodic.is_empty() {
@@ -422,7 +501,20 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         }
     }
 
-    // Physics.
+    Ok(Lattice {
+        d,
+        dx,
+        ratio,
+        h,
+        support,
+        lower,
+        upper,
+        periodic,
+    })
+}
+
+/// The physics keys that hold for every phase; returns u_ref and the gravity vector.
+fn check_physics(f: &Path, file: &CaseFile, d: usize) -> Result<(f64, Vec<f64>), CaseError> {
     let u_ref = file.physics.reference_velocity_m_s;
     check_positive(f, "physics.reference_velocity_m_s", u_ref)?;
     check_positive(
@@ -474,6 +566,25 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             ),
         ));
     }
+    Ok((u_ref, gravity))
+}
+
+/// Each phase's constants, velocity scale and sound speed (the sound speed and the gravity are
+/// written back into the file: the resolved case records them).
+fn resolve_phases(
+    f: &Path,
+    file: &mut CaseFile,
+    lattice: &Lattice,
+    u_ref: f64,
+    gravity: Vec<f64>,
+) -> Result<Vec<ResolvedPhase>, CaseError> {
+    let Lattice {
+        d,
+        ref lower,
+        ref upper,
+        ref periodic,
+        ..
+    } = *lattice;
     // Velocity scale of each phase (method.md C.4): the flow's, the hydrostatic sqrt(|g| H) along
     // bounded axes, and — unless one sound speed is shared — the largest pressure variation
     // anywhere, Δp_max = max_k ρ0_k max(U², |g_k| H), seen by phase k as sqrt(Δp_max/ρ0_k).
@@ -576,7 +687,16 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     }
     file.physics.gravity_m_s2 = Some(gravity);
 
-    // Fills and walls.
+    Ok(phases)
+}
+
+/// Each fill names a phase and a region of the case's dimension.
+fn check_fills(
+    f: &Path,
+    file: &CaseFile,
+    phases: &[ResolvedPhase],
+    d: usize,
+) -> Result<(), CaseError> {
     for (k, fill) in file.fills.iter().enumerate() {
         if !phases.iter().any(|p| p.name == fill.phase) {
             return Err(invalid(
@@ -622,6 +742,23 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             check_vector(f, &format!("fill[{k}].velocity_m_s"), v, d)?;
         }
     }
+    Ok(())
+}
+
+/// Each wall: a face that exists and is not periodic, at most one wall per face, a tangential
+/// velocity, enough layers for the kernel support. Returns the layers and faces.
+fn resolve_walls(
+    f: &Path,
+    file: &mut CaseFile,
+    lattice: &Lattice,
+) -> Result<(Vec<usize>, Vec<Face>), CaseError> {
+    let Lattice {
+        d,
+        dx,
+        support,
+        ref periodic,
+        ..
+    } = *lattice;
     let default_layers = (support / dx - 1e-9).ceil() as usize;
     let mut wall_layers = Vec::new();
     let mut faces: Vec<Face> = Vec::new();
@@ -677,34 +814,32 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         wall.layers = Some(layers as u32);
         wall_layers.push(layers);
     }
-    check_wall_function(f, &file.physics.wall_function, file.walls.len())?;
+    Ok((wall_layers, faces))
+}
 
-    // Particle count of the lattice box grown by the wall layers (an upper bound).
-    let particles: f64 = (0..d)
-        .map(|a| {
-            let grow: usize = file
-                .walls
-                .iter()
-                .zip(&wall_layers)
-                .filter(|(w, _)| w.face.axis() == a)
-                .map(|(_, l)| *l)
-                .sum();
-            ((upper[a] - lower[a]) / dx).round() + grow as f64
-        })
-        .product();
-    let memory = particles * crate::particles::bytes_per_particle(d, ratio);
-    super::limits::check_size(f, &limits, particles, memory)?;
-
-    check_fill_regions(f, &file, &lower, &upper, dx)?;
-
+/// The open boundaries ([`super::open`]) and the inflow-outflow reference's keys.
+fn resolve_open_boundary(
+    f: &Path,
+    file: &mut CaseFile,
+    lattice: &Lattice,
+    phases: &[ResolvedPhase],
+) -> Result<Option<crate::boundaries::open::OpenBoundary>, CaseError> {
+    let Lattice {
+        dx,
+        h,
+        ref lower,
+        ref upper,
+        ref periodic,
+        ..
+    } = *lattice;
     let c_max_open = phases.iter().map(|p| p.sound_speed_m_s).fold(0.0, f64::max);
     let open = super::open::resolve(
         f,
-        &mut file,
+        file,
         &super::open::Geometry {
-            lower_m: &lower,
-            upper_m: &upper,
-            periodic: &periodic,
+            lower_m: lower,
+            upper_m: upper,
+            periodic,
             dx_m: dx,
             h_m: h,
             max_sound_speed_m_s: c_max_open,
@@ -751,7 +886,11 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         }
     }
 
-    // Time.
+    Ok(open)
+}
+
+/// The time, numerics and health keys.
+fn check_time_numerics_health(f: &Path, file: &CaseFile) -> Result<(), CaseError> {
     let t = &file.time;
     check_positive(f, "time.end_s", t.end_s)?;
     check_positive(f, "time.output_interval_s", t.output_interval_s)?;
@@ -822,6 +961,23 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             format!("must lie in (0, 1), got {drift}"),
         ));
     }
+    Ok(())
+}
+
+/// The Poiseuille, co-current and hydrostatic references' requirements on the case.
+fn check_references(
+    f: &Path,
+    file: &CaseFile,
+    lattice: &Lattice,
+    faces: &[Face],
+    phases: &[ResolvedPhase],
+) -> Result<(), CaseError> {
+    let Lattice {
+        ref lower,
+        ref upper,
+        ref periodic,
+        ..
+    } = *lattice;
     let channel = faces.contains(&Face::YMinus) && faces.contains(&Face::YPlus) && periodic[0];
     match &file.validation {
         None
@@ -838,7 +994,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                     "the Poiseuille reference needs walls on the y- and y+ faces and a periodic x axis",
                 ));
             }
-            check_walls_move_together(f, &file)?;
+            check_walls_move_together(f, file)?;
         }
         Some(ValidationSpec::CoCurrent {
             steady_from_s,
@@ -854,7 +1010,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                     "the co-current reference needs two phases, walls on the y- and y+ faces and a periodic x axis",
                 ));
             }
-            check_walls_move_together(f, &file)?;
+            check_walls_move_together(f, file)?;
             let gap = upper[1] - lower[1];
             let (key, v, limit) = match layout {
                 CoCurrentLayout::Stacked { interface_height_m } => (
@@ -901,6 +1057,15 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         }
     }
 
+    Ok(())
+}
+
+/// The time-step limits of the resolved phases (method.md C.5).
+fn time_step_limits(
+    t: &super::schema::TimeSpec,
+    h: f64,
+    phases: &[ResolvedPhase],
+) -> TimeStepLimits {
     let c_max = phases.iter().map(|p| p.sound_speed_m_s).fold(0.0, f64::max);
     let u_max = phases
         .iter()
@@ -920,7 +1085,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 .sqrt()
         })
         .fold(0.0, f64::max);
-    let time_step = TimeStepLimits {
+    TimeStepLimits {
         acoustic_s: t.cfl_acoustic * h / (c_max + u_max),
         viscous_s: if nu_max > 0.0 {
             t.cfl_viscous * h * h / nu_max
@@ -932,33 +1097,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         } else {
             f64::INFINITY
         },
-    };
-    let steps = (t.end_s / time_step.min()).ceil();
-    let snapshots = t.end_s / t.output_interval_s;
-    super::limits::check_time(f, &limits, steps, time_step.min(), snapshots)?;
-    let steps_estimate = steps as u64;
-
-    let coupling = super::coupling::resolve(f, &file, open.as_ref(), &phases, time_step.min())?;
-    Ok(ResolvedCase {
-        coupling,
-        source: source.to_path_buf(),
-        dimension: d,
-        dx_m: dx,
-        h_m: h,
-        support_m: support,
-        lower_m: lower,
-        upper_m: upper,
-        periodic,
-        phases,
-        wall_layers,
-        time_step,
-        steps_estimate,
-        particles_estimate: particles,
-        memory_estimate_bytes: memory,
-        limits,
-        open,
-        file,
-    })
+    }
 }
 
 /// Fill regions may not overlap, and when there are any they must cover every lattice point

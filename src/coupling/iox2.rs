@@ -144,6 +144,23 @@ fn data_qos<P: std::fmt::Debug + IceoryxSend + ?Sized>(
         .max_subscribers(qos::DATA_MAX_SUBSCRIBERS)
 }
 
+/// The solver's iceoryx2 node, after removing what dead nodes of earlier runs left behind (it
+/// would otherwise hold the services' port limits).
+fn solver_node() -> Result<Node<Ipc>, CouplingError> {
+    let node = NodeBuilder::new()
+        .name(&NodeName::new("pipesph").map_err(err("node name"))?)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(err("creating the iceoryx2 node"))?;
+    let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            let _ = view.try_remove_stale_resources();
+        }
+        CallbackProgression::Continue
+    });
+    Ok(node)
+}
+
 impl Iox2Link {
     /// Creates every service of `case` for a run with sync mode `sync`, with room for outflow
     /// profiles of `outlet_points` (the partner's publisher sizes the inflow's).
@@ -153,18 +170,7 @@ impl Iox2Link {
         outlet_points: u32,
         partner_provides_inflow: bool,
     ) -> Result<Self, CouplingError> {
-        let node = NodeBuilder::new()
-            .name(&NodeName::new("pipesph").map_err(err("node name"))?)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-            .map_err(err("creating the iceoryx2 node"))?;
-        // What a crashed earlier run left would otherwise hold the port limits.
-        let _ = Node::<Ipc>::list(Config::global_config(), |state| {
-            if let NodeState::Dead(view) = state {
-                let _ = view.try_remove_stale_resources();
-            }
-            CallbackProgression::Continue
-        });
+        let node = solver_node()?;
         let spec = attributes(case, sync)?;
         let free_running = sync == sync_mode::FREE_RUNNING;
         let (buffer, safe_overflow) = if free_running {
