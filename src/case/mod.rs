@@ -278,7 +278,10 @@ fn sets_key(table: &toml::Table, key: &str) -> bool {
         }
     }
     let parts: Vec<&str> = key.split('.').collect();
-    walk(&toml::Value::Table(table.clone()), &parts)
+    match parts.split_first() {
+        Some((first, rest)) => table.get(*first).is_some_and(|v| walk(v, rest)),
+        None => false,
+    }
 }
 
 /// The field of serde's "missing field `x`".

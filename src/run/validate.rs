@@ -287,11 +287,7 @@ impl Validators {
         }
         if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
             for (name, e) in m.interval_errors(solver.time_s, &open.totals) {
-                observed.samples.push(ValidationSample {
-                    name,
-                    time_s: solver.time_s,
-                    relative_l2: e,
-                });
+                observed.samples.push(sample(name, e));
             }
         }
     }
@@ -419,13 +415,12 @@ impl Validators {
                 ("poiseuille_steady_max", steady, STEADY_TOLERANCE),
             ] {
                 if let Some(value) = value {
-                    validation.push(ValidationEntry {
-                        name: name.into(),
-                        metric: "relative_l2_velocity_profile".into(),
+                    validation.push(ValidationEntry::within(
+                        name,
+                        "relative_l2_velocity_profile",
                         value,
                         tolerance,
-                        passed: value <= tolerance,
-                    });
+                    ));
                 }
             }
             if case.file.output.charts && !profiles.is_empty() && error.is_none() {
@@ -449,13 +444,12 @@ impl Validators {
             for name in names {
                 let key = format!("co_current_{name}");
                 if let Some(value) = max_error(samples, &key, *steady_from, true) {
-                    validation.push(ValidationEntry {
-                        name: format!("{key}_steady_max"),
-                        metric: "relative_l2_velocity_profile".into(),
+                    validation.push(ValidationEntry::within(
+                        format!("{key}_steady_max"),
+                        "relative_l2_velocity_profile",
                         value,
-                        tolerance: co_current::STEADY_TOLERANCE,
-                        passed: value <= co_current::STEADY_TOLERANCE,
-                    });
+                        co_current::STEADY_TOLERANCE,
+                    ));
                 }
             }
         }
@@ -484,13 +478,7 @@ impl Validators {
             );
             let masses_end = phase_masses(&solver.particles, case.phases.len());
             let mut entry = |name: &str, metric: &str, value: f64, tolerance: f64| {
-                validation.push(ValidationEntry {
-                    name: name.into(),
-                    metric: metric.into(),
-                    value,
-                    tolerance,
-                    passed: value <= tolerance,
-                })
+                validation.push(ValidationEntry::within(name, metric, value, tolerance))
             };
             use crate::validation::hydrostatic as hs;
             entry(

@@ -24,6 +24,19 @@ pub struct ValidationEntry {
     pub passed: bool,
 }
 
+impl ValidationEntry {
+    /// An entry that passes when `value <= tolerance` (NaN fails).
+    pub fn within(name: impl Into<String>, metric: &str, value: f64, tolerance: f64) -> Self {
+        Self {
+            name: name.into(),
+            metric: metric.into(),
+            value,
+            tolerance,
+            passed: value <= tolerance,
+        }
+    }
+}
+
 /// x-averaged profile of u_x − `frame_m_s` (the velocity relative to walls moving at
 /// `frame_m_s` along x) over the fluid particles that `select` accepts (by phase), in bins of
 /// height `dx_m` between `y0_m` and `y0_m + gap_m`: (mean height, mean relative u_x) per

@@ -658,13 +658,7 @@ impl OpenMonitor {
     ) -> Vec<ValidationEntry> {
         let mut out = Vec::new();
         let mut entry = |name: String, metric: &str, value: f64, tolerance: f64| {
-            out.push(ValidationEntry {
-                name,
-                metric: metric.into(),
-                value,
-                tolerance,
-                passed: value <= tolerance,
-            })
+            out.push(ValidationEntry::within(name, metric, value, tolerance))
         };
         let Some((reference, steady_from)) = &self.reference else {
             return out;

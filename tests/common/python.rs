@@ -38,13 +38,14 @@ fn pins() -> Vec<(String, String)> {
 
 /// True when `python` imports every pinned package at its pinned version.
 fn has_pins(python: &Path) -> bool {
-    let checks: Vec<String> = pins()
+    let pins = pins();
+    let checks: Vec<String> = pins
         .iter()
         .map(|(name, version)| {
             format!("assert importlib.metadata.version('{name}') == '{version}'")
         })
         .collect();
-    let imports: Vec<String> = pins()
+    let imports: Vec<String> = pins
         .iter()
         .map(|(name, _)| format!("import {name}"))
         .collect();

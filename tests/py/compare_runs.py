@@ -25,8 +25,11 @@ import h5py
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
-# summary.json keys that measure the machine, not the physics.
-CLOCK_KEYS = re.compile(r"(wall|elapsed|seconds_per|per_s$|_s_wall|stage|threads|started|duration|rate|exchange_s|particle_steps_per_s)")
+# summary.json keys that measure the machine, not the physics (everything else is compared).
+CLOCK_KEYS = re.compile(
+    r"^(wall_time_s|particle_steps_per_second|threads|stage_times_s\..*"
+    r"|coupling\.(wait_s|exchange_s))$"
+)
 
 
 def cases():
@@ -87,8 +90,6 @@ def compare_h5(a, b):
             if isinstance(x, h5py.Dataset):
                 if x.shape != y.shape or x.dtype != y.dtype:
                     return f"{a.name}:{name}: shape/type {x.shape} {x.dtype} vs {y.shape} {y.dtype}"
-                if name.endswith("wall_s") or "stage" in name:
-                    continue
                 vx, vy = np.asarray(x[()]), np.asarray(y[()])
                 same = vx.tobytes() == vy.tobytes() if vx.dtype.kind in "fiub" else np.array_equal(vx, vy)
                 if not same:
