@@ -110,7 +110,7 @@ impl Field {
         }
     }
 
-    /// Symbol as drawn (the 5×9 font is ASCII).
+    /// Symbol as drawn (ASCII, as on the command line and in the summary).
     fn symbol(self) -> &'static str {
         match self {
             Field::Pressure => "p",

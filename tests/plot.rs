@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{pipesph, repo, Run};
+use common::{pipesph, repo, svg_texts, Run};
 use pipesph::io::chart::{palette_color, viridis, WALL_GREY};
 use pipesph::plot::{compact_number, nearest_snapshot, TIME_SLACK};
 use std::collections::HashMap;
@@ -23,7 +23,7 @@ const TWO_PHASE_TIMES_S: [f64; 3] = [0.0, 0.01, 0.02];
 const FLUID_2D: usize = 400;
 const WALL_2D: usize = 60;
 /// A colour covering at least this many pixels fills disc interiors, not a single colour-bar
-/// row (20 pixels) or anti-aliased edges.
+/// row (20 pixels) or anti-aliased edges and text.
 const DISC_FILL_PIXELS: usize = 150;
 /// Spread of the channels above which a colour is not white, black or grey.
 const MIN_SATURATION: u8 = 30;
@@ -184,13 +184,12 @@ fn images(r: &Run) -> (Image, String) {
         text.matches("</text>").count(),
         "{svg}"
     );
-    for needle in [
-        r#"<image id="particles""#,
-        "data:image/png;base64,",
-        ">x (m)</text>",
-        ">y (m)</text>",
-    ] {
+    for needle in [r#"<image id="particles""#, "data:image/png;base64,"] {
         assert!(text.contains(needle), "{svg} lacks {needle}");
+    }
+    let texts = svg_texts(&text);
+    for label in ["x (m)", "y (m)"] {
+        assert!(texts.iter().any(|t| t == label), "{svg} lacks {label}");
     }
     (image, text)
 }
@@ -216,7 +215,10 @@ fn every_field_draws_a_coloured_image_with_its_key() {
             r.describe()
         );
         let hist = image.histogram();
-        assert!(hist.contains_key(&WALL_GREY), "{field}: no grey walls");
+        assert!(
+            hist.get(&WALL_GREY).is_some_and(|&n| n >= DISC_FILL_PIXELS),
+            "{field}: no grey walls"
+        );
         let fills = image.fill_colours();
         if field == "phase" {
             for k in 0..2 {
@@ -225,8 +227,11 @@ fn every_field_draws_a_coloured_image_with_its_key() {
                     "{field}: no phase {k} discs"
                 );
             }
-            for name in [">water</text>", ">fluid2</text>", ">wall</text>"] {
-                assert!(svg.contains(name), "{field}: legend lacks {name}");
+            for name in ["water", "fluid2", "wall"] {
+                assert!(
+                    svg_texts(&svg).iter().any(|t| t == name),
+                    "{field}: legend lacks {name}"
+                );
             }
             assert!(
                 !svg.contains("colour-bar"),
@@ -242,7 +247,7 @@ fn every_field_draws_a_coloured_image_with_its_key() {
                 "{field}: no colour bar"
             );
             assert!(
-                svg.contains(&format!("{unit}</text>")),
+                svg_texts(&svg).iter().any(|t| t.ends_with(unit)),
                 "{field}: no unit {unit}"
             );
             // The bar runs from the low end of viridis (bottom) to the high end (top).
@@ -326,11 +331,13 @@ fn no_walls_and_a_fixed_range_change_what_is_drawn() {
         particles.starts_with(&format!("{FLUID_2D} (p from -1.0000e-3 to 1.0000e-3 Pa)")),
         "{particles}"
     );
+    // Anti-aliased text has a few pixels of every grey; a wall disc fills many.
+    let wall_pixels = image.histogram().get(&WALL_GREY).copied().unwrap_or(0);
     assert!(
-        !image.histogram().contains_key(&WALL_GREY),
-        "walls drawn with --no-walls"
+        wall_pixels < DISC_FILL_PIXELS,
+        "walls drawn with --no-walls: {wall_pixels} pixels"
     );
-    assert!(!svg.contains(">wall</text>"));
+    assert!(!svg_texts(&svg).iter().any(|t| t == "wall"));
 }
 
 #[test]
@@ -359,7 +366,7 @@ fn phase_of_a_single_phase_run_is_drawn_with_a_note() {
         r.describe()
     );
     assert_eq!(image.fill_colours(), [palette_color(0)]);
-    assert!(svg.contains(">water</text>"));
+    assert!(svg_texts(&svg).iter().any(|t| t == "water"));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{pipesph, repo, Run};
+use common::{pipesph, repo, svg_texts, Run};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -168,20 +168,21 @@ fn charts_synthetic_sweeps_with_a_curve_per_study_and_option() {
     r.expect_code(EXIT_OK);
     let svg = assert_images(&out);
     // Curve names: the study less the shared prefix, then the option; the prefix in the title.
-    for text in [
-        "alpha, fast",
-        "alpha, fine",
-        ">beta<",
-        "speed_accuracy: validation error",
-    ] {
-        assert!(svg.contains(text), "SVG lacks {text}");
+    let texts = svg_texts(&svg);
+    for text in ["alpha, fast", "alpha, fine", "beta", "10", "20", "40", "16"] {
+        assert!(
+            texts.iter().any(|t| t == text),
+            "SVG lacks {text}: {texts:?}"
+        );
     }
-    assert!(
-        svg.contains("point labels: resolution / particles_across"),
-        "axis names"
-    );
-    for label in [">10<", ">20<", ">40<", ">16<"] {
-        assert!(svg.contains(label), "SVG lacks the point label {label}");
+    for text in [
+        "speed_accuracy: validation error",
+        "point labels: resolution / particles_across",
+    ] {
+        assert!(
+            texts.iter().any(|t| t.contains(text)),
+            "SVG lacks {text}: {texts:?}"
+        );
     }
     // The table: the largest matching entry (water's), the diverged run noted, not drawn.
     assert!(
@@ -228,11 +229,12 @@ fn the_studys_cell_entry_is_the_default_and_else_the_largest_value() {
     );
 }
 
-/// The points of the first data polyline of the SVG (clipped to the plot).
+/// The points of the first data curve of the SVG: the first polyline in the first palette
+/// colour (the legend's sample line of that colour comes after the data).
 fn first_curve(svg: &str) -> Vec<(f64, f64)> {
     let line = svg
         .lines()
-        .find(|l| l.starts_with("<polyline") && l.contains("clip-path=\"url(#plot0)\""))
+        .find(|l| l.starts_with("<polyline") && l.contains(r##"stroke="#0072B2""##))
         .expect("no data polyline in the SVG");
     let points = line
         .split("points=\"")
@@ -275,13 +277,14 @@ fn points_sit_on_log_log_axes() {
     let (dy1, dy2) = (pts[1].1 - pts[0].1, pts[2].1 - pts[1].1);
     // Longer runs to the right, smaller errors lower (SVG y grows downwards).
     assert!(dx1 > 50.0 && dy1 > 50.0, "{pts:?}");
-    // Equal pixels per decade: the two-decade step is twice the one-decade step.
+    // Equal pixels per decade: the two-decade step is twice the one-decade step, to the
+    // rounding of the SVG's whole-pixel coordinates (up to 1 px on each step).
     assert!(
-        (dx2 / dx1 - 2.0).abs() < 0.01,
+        (dx2 / dx1 - 2.0).abs() <= 3.0 / dx1,
         "x is not logarithmic: {pts:?}"
     );
     assert!(
-        (dy2 / dy1 - 2.0).abs() < 0.01,
+        (dy2 / dy1 - 2.0).abs() <= 3.0 / dy1,
         "y is not logarithmic: {pts:?}"
     );
 }
@@ -330,7 +333,13 @@ cell_entry = "poiseuille_steady_max"
     let r = chart(&[&sweep_dir], &out, &[]);
     r.expect_code(EXIT_OK);
     let svg = assert_images(&out);
-    assert!(svg.contains(">tiny_poiseuille<") && svg.contains(">8<") && svg.contains(">10<"));
+    let texts = svg_texts(&svg);
+    for text in ["tiny_poiseuille", "8", "10"] {
+        assert!(
+            texts.iter().any(|t| t == text),
+            "SVG lacks {text}: {texts:?}"
+        );
+    }
     assert_eq!(
         r.stdout.matches("| tiny_poiseuille |").count(),
         2,

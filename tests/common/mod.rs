@@ -138,3 +138,15 @@ pub fn solver<const D: usize>(case: &ResolvedCase) -> Solver<D> {
     let opts = run::solver_options(case, &s);
     Solver::new(s, opts)
 }
+
+/// The text content of every `<text>` element of an SVG, trimmed (labels, legend entries,
+/// titles), in document order.
+pub fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|element| {
+            let body = &element[element.find('>')? + 1..];
+            Some(body[..body.find("</text>")?].trim().to_string())
+        })
+        .collect()
+}

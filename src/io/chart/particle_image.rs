@@ -1,56 +1,64 @@
 //! Particle images: every particle a filled disc at its position, in metres, with a colour key
 //! (`pipesph plot`).
 //!
-//! A [`ParticleImage`] is laid out like a chart [`super::Panel`], with the same font, frame,
-//! 1-2-5 ticks and labels, but:
-//!
-//! * **equal aspect**: one pixel is the same length along x and y. The plot area is the
-//!   particles' extent (padded by one disc diameter) scaled to fit
-//!   [`PARTICLE_LAYER_MAX_PX`]; a long thin domain gives a long thin image;
-//! * each particle is an anti-aliased disc of [`ParticleImage::diameter_m`] (the particle
-//!   spacing Δx, so a lattice looks like touching discs), at least [`MIN_DISC_DIAMETER_PX`]
-//!   across, drawn in the order given (later on top);
-//! * a key on the right: a continuous colour bar with its own ticks and a rotated label
+//! * **Equal aspect**: one pixel is the same length along x and y. The plot area is the
+//!   particles' extent (padded by one disc diameter) scaled to fit [`PARTICLE_LAYER_MAX_PX`];
+//!   a long thin domain gives a long thin image.
+//! * Each particle is a disc of [`ParticleImage::diameter_m`] (the particle spacing Δx, so a
+//!   lattice looks like touching discs), at least [`MIN_DISC_DIAMETER_PX`] across, drawn in
+//!   the order given (later on top) and not anti-aliased, so every disc keeps its exact
+//!   colour.
+//! * A key on the right: a continuous colour bar with ticks and a rotated label
 //!   ([`ColorKey::Bar`]), or one swatch and name per category ([`ColorKey::Categories`]);
 //!   extra swatches (walls, non-finite values) follow under it.
 //!
-//! The particles are rasterised once into an RGB layer the size of the plot area. The PNG
-//! copies it 1:1. The SVG embeds the same layer as one base64 PNG `<image id="particles">`
-//! (and the colour bar as `<image id="colour-bar">`), while the frame, ticks, text and
-//! swatches stay vector: the SVG's size is bounded by the layer's pixel count (at most
-//! [`PARTICLE_LAYER_MAX_PX`]), not by the number of particles. A 10⁶-particle snapshot gives
-//! a file of the same order as a 10³-particle one (measured 100–480 kB on the project's 2D
-//! cases, about 1.3 times the PNG: base64 adds a third).
+//! The discs and the colour bar are raster layers (see [the chart module](super)): the SVG
+//! embeds them as PNG images `particles` and `colour-bar`, so a 10⁶-particle snapshot gives a
+//! file of the same order as a 10³-particle one.
 
-use super::widen_linear;
 use super::{
-    draw_frame_and_ticks, draw_titles, make_ticks, plot_bottom_space, plot_left, plot_top,
-    write_scene_pair, Anchor, Axis, Canvas, ChartError, Metrics, Prim, Rect, RenderOptions, Scale,
-    Scene, Text, FRAME, MAX_SIDE_PX, PAD, TICK,
+    bold, compact, font, rgb, text_size, ChartError, DrawResult, Figure, Layer, INK, TEXT_PX,
+    TITLE_PX,
 };
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
 /// Largest particle layer (plot area), in pixels (width, height): the extent is scaled by
 /// one factor so that it fits.
 pub const PARTICLE_LAYER_MAX_PX: (u32, u32) = (1000, 700);
 
-/// Smallest disc drawn, in pixels: a finer particle would fade into its anti-aliasing.
+/// Smallest disc drawn, in pixels: a finer particle would vanish.
 pub const MIN_DISC_DIAMETER_PX: f64 = 2.0;
 
 /// Margin around the particles' extent, in disc diameters.
 const EDGE_PAD_DIAMETERS: f64 = 1.0;
-/// Gap between the plot area (or its last x tick label) and the key [px].
-const KEY_GAP_PX: f64 = 24.0;
+/// Margin around the image [px].
+const PAD: u32 = 12;
+/// Height of the x tick labels and the x label under the plot [px].
+const X_LABEL_AREA_PX: u32 = 52;
+/// Space for the y label beside the y tick labels [px].
+const Y_DESC_PX: u32 = 30;
+/// Gap between the plot area and the key [px].
+const KEY_GAP_PX: u32 = 40;
 /// Width of the colour bar [px].
-const COLORBAR_W_PX: f64 = 20.0;
+const COLORBAR_W_PX: u32 = 20;
 /// Shortest colour bar [px]; a flatter plot gets a bar taller than itself.
-const COLORBAR_MIN_H_PX: f64 = 160.0;
-/// Gap between the colour bar's tick labels and its rotated label [px].
-const COLORBAR_LABEL_GAP_PX: f64 = 8.0;
-/// Gap between a swatch and its text, and between the bar and the swatches under it [px].
-const SWATCH_GAP_PX: f64 = 8.0;
-/// Vertical space between swatch rows, beyond a text line [px].
-const SWATCH_ROW_GAP_PX: f64 = 6.0;
+const COLORBAR_MIN_H_PX: u32 = 160;
+/// Tick length on the colour bar, and the gap to its labels [px].
+const TICK_PX: u32 = 5;
+/// Distance between x ticks, and between y ticks, at least [px] (room for a label such as
+/// `2.5e-4`).
+const X_TICK_SPACING_PX: u32 = 90;
+const Y_TICK_SPACING_PX: u32 = 50;
+/// Vertical distance between colour bar ticks, at least [px].
+const COLORBAR_TICK_SPACING_PX: u32 = 40;
+/// Side of a swatch and height of one key row [px].
+const SWATCH_PX: u32 = 18;
+/// Gap between a swatch and its text, and between key rows [px].
+const SWATCH_GAP_PX: u32 = 8;
 
 /// One particle of a [`ParticleImage`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,10 +107,28 @@ pub struct ParticleImage {
     pub swatches: Vec<(String, [u8; 3])>,
 }
 
+/// Where everything of a [`ParticleImage`] goes.
+struct Layout {
+    /// x and y ranges of the plot area [m].
+    x_m: (f64, f64),
+    y_m: (f64, f64),
+    px_per_m: f64,
+    /// Width of the y tick labels and the y label, left of the plot [px].
+    y_area: u32,
+    /// Top-left corner and size of the plot area [px].
+    plot_at: (u32, u32),
+    plot_size: (u32, u32),
+    /// Left edge of the key [px].
+    key_x: u32,
+    bar_h: u32,
+    width: u64,
+    height: u64,
+}
+
 impl ParticleImage {
     /// Writes `stem.png` and `stem.svg` (stem has no extension); returns both paths.
     pub fn write_png_and_svg(&self, stem: &Path) -> Result<(PathBuf, PathBuf), ChartError> {
-        write_scene_pair(self.scene(), stem)
+        super::write_png_and_svg(self, stem)
     }
 
     /// The particles' extent in metres, padded, as ((x_lo, x_hi), (y_lo, y_hi)).
@@ -128,199 +154,265 @@ impl ParticleImage {
         (pad(fold(|c| c.x_m)), pad(fold(|c| c.y_m)))
     }
 
-    /// Lays the image out; `Err((width, height))` if the image size is unusable.
-    fn scene(&self) -> Result<Scene, (u64, u64)> {
-        let m = Metrics::new(RenderOptions::default().text_scale);
-        let has = |s: &str| !s.trim().is_empty();
+    fn layout(&self) -> Layout {
         let ((x0, x1), (y0, y1)) = self.extent_m();
         let (max_w, max_h) = (
             f64::from(PARTICLE_LAYER_MAX_PX.0),
             f64::from(PARTICLE_LAYER_MAX_PX.1),
         );
         let px_per_m = (max_w / (x1 - x0)).min(max_h / (y1 - y0));
-        let layer_w = ((x1 - x0) * px_per_m).round().clamp(1.0, max_w);
-        let layer_h = ((y1 - y0) * px_per_m).round().clamp(1.0, max_h);
+        let w = ((x1 - x0) * px_per_m).round().clamp(1.0, max_w);
+        let h = ((y1 - y0) * px_per_m).round().clamp(1.0, max_h);
         // Exactly equal aspect after rounding: widen the ranges about their centres.
         let fit = |(lo, hi): (f64, f64), px: f64| {
             let (mid, half) = ((lo + hi) / 2.0, px / px_per_m / 2.0);
             (mid - half, mid + half)
         };
-        let (xr, yr) = (fit((x0, x1), layer_w), fit((y0, y1), layer_h));
-
-        // Margins as in a chart panel; the origin cell is as large as an image may be.
-        let cell = Rect::new(0.0, 0.0, MAX_SIDE_PX as f64, MAX_SIDE_PX as f64);
-        let top = plot_top(&cell, has(&self.title), &m);
-        let yticks = make_ticks(Scale::Linear, yr.0, yr.1, layer_h, false, &m);
-        let left = plot_left(&cell, &yticks, has(&self.y_label), &m);
-        let plot = Rect::new(left, top, layer_w, layer_h);
-        let xticks = make_ticks(Scale::Linear, xr.0, xr.1, layer_w, true, &m);
-        let axis = |(lo, hi): (f64, f64), p0: f64, p1: f64| Axis {
-            scale: Scale::Linear,
-            lo,
-            hi,
-            p0,
-            p1,
+        let (x_m, y_m) = (fit((x0, x1), w), fit((y0, y1), h));
+        let (w, h) = (w as u32, h as u32);
+        let label_w = |v: f64| text_size(&compact(v), &font(TEXT_PX)).0;
+        let y_area = label_w(y_m.0).max(label_w(y_m.1)) + 12 + Y_DESC_PX;
+        let top = if self.title.trim().is_empty() {
+            PAD
+        } else {
+            2 * PAD + text_size(&self.title, &bold(TITLE_PX)).1
         };
-        let (xa, ya) = (axis(xr, plot.x0, plot.x1), axis(yr, plot.y1, plot.y0));
-        let last_label_end = xticks
-            .major
-            .iter()
-            .map(|(t, l)| xa.pos(*t) + m.width(l) / 2.0)
-            .fold(plot.x1, f64::max);
-        let key_x = (plot.x1 + KEY_GAP_PX)
-            .max(last_label_end + KEY_GAP_PX / 2.0)
-            .round();
-
-        let mut key = Scene::default();
-        let (key_right, key_bottom) = self.draw_key(&mut key, (key_x, top), layer_h, &m);
-        let title_w = super::text_width(&self.title, m.scale, true) + 2.0 * PAD;
-        let width = (key_right + PAD).max(title_w).ceil();
-        let bottom = plot.y1 + plot_bottom_space(has(&self.x_label), &m);
-        let height = (bottom.max(key_bottom) + PAD).ceil();
-        let mut scene = Scene::new(width as u64, height as u64)?;
-        scene.prims.push(Prim::Image {
-            at: (plot.x0 as u32, plot.y0 as u32),
-            width: layer_w as u32,
-            height: layer_h as u32,
-            rgb: self.particle_layer((xr.0, yr.1), px_per_m, (layer_w, layer_h)),
-            id: "particles",
-        });
-        draw_frame_and_ticks(&mut scene, &plot, (&xa, &ya), (&xticks, &yticks), &m);
-        let image = Rect::new(0.0, 0.0, width, height);
-        draw_titles(
-            &mut scene,
-            &image,
-            &plot,
-            &m,
-            [&self.title, &self.x_label, &self.y_label],
-        );
-        scene.prims.append(&mut key.prims);
-        Ok(scene)
+        let plot_at = (PAD + y_area, top);
+        let key_x = plot_at.0 + w + KEY_GAP_PX;
+        let bar_h = h.max(COLORBAR_MIN_H_PX);
+        let (key_w, key_h) = self.key_size(bar_h);
+        let title_w = u64::from(text_size(&self.title, &bold(TITLE_PX)).0 + 2 * PAD);
+        Layout {
+            x_m,
+            y_m,
+            px_per_m,
+            y_area,
+            plot_at,
+            plot_size: (w, h),
+            key_x,
+            bar_h,
+            width: u64::from(key_x + key_w + PAD).max(title_w),
+            height: u64::from((top + h + X_LABEL_AREA_PX).max(top + key_h) + PAD),
+        }
     }
 
-    /// The discs rasterised on white: `origin` is the data point (x_lo, y_hi) at the top-left
-    /// pixel corner, `size` the layer in pixels.
-    fn particle_layer(&self, origin: (f64, f64), px_per_m: f64, size: (f64, f64)) -> Vec<u8> {
-        let mut canvas = Canvas::new(size.0 as usize, size.1 as usize);
-        let r = (self.diameter_m * px_per_m).max(MIN_DISC_DIAMETER_PX) / 2.0;
+    /// Width and height of the key: the bar or the categories, then the swatches [px].
+    fn key_size(&self, bar_h: u32) -> (u32, u32) {
+        let text_w = |t: &str| text_size(t.trim(), &font(TEXT_PX)).0;
+        let rows = |entries: &[(String, [u8; 3])]| {
+            let w = entries.iter().map(|(t, _)| text_w(t)).max().unwrap_or(0);
+            (
+                SWATCH_PX + SWATCH_GAP_PX + w,
+                entries.len() as u32 * (SWATCH_PX + SWATCH_GAP_PX),
+            )
+        };
+        let (key_w, key_h) = match &self.key {
+            ColorKey::Bar { label, range, .. } => {
+                let ticks = bar_ticks(*range, bar_h);
+                let tick_w = ticks
+                    .iter()
+                    .map(|&v| text_w(&compact(v)))
+                    .max()
+                    .unwrap_or(0);
+                let label_h = text_size(label, &font(TEXT_PX)).1;
+                (
+                    COLORBAR_W_PX + 2 * TICK_PX + tick_w + SWATCH_GAP_PX + label_h,
+                    bar_h + SWATCH_GAP_PX + TEXT_PX as u32 / 2,
+                )
+            }
+            ColorKey::Categories(entries) => rows(entries),
+        };
+        let (swatch_w, swatch_h) = rows(&self.swatches);
+        (key_w.max(swatch_w), key_h + swatch_h)
+    }
+
+    /// The discs rasterised into the plot area's pixels (plain discs: exact colours).
+    fn particle_layer(&self, l: &Layout) -> Vec<u8> {
+        let (w, h) = (l.plot_size.0 as usize, l.plot_size.1 as usize);
+        let mut rgb = vec![0xFF; 3 * w * h];
+        let r = (self.diameter_m * l.px_per_m).max(MIN_DISC_DIAMETER_PX) / 2.0;
         for d in &self.discs {
-            let at = ((d.x_m - origin.0) * px_per_m, (origin.1 - d.y_m) * px_per_m);
-            if at.0.is_finite() && at.1.is_finite() {
-                canvas.disc(at, r, d.color);
+            let (cx, cy) = (
+                (d.x_m - l.x_m.0) * l.px_per_m,
+                (l.y_m.1 - d.y_m) * l.px_per_m,
+            );
+            if !(cx.is_finite() && cy.is_finite()) {
+                continue;
+            }
+            // Pixels whose centres lie in the disc; the range casts saturate off the image.
+            let columns = ((cx - r - 0.5).ceil().max(0.0) as usize)
+                ..((cx + r + 0.5).ceil().max(0.0) as usize).min(w);
+            let rows = ((cy - r - 0.5).ceil().max(0.0) as usize)
+                ..((cy + r + 0.5).ceil().max(0.0) as usize).min(h);
+            for y in rows {
+                for x in columns.clone() {
+                    let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
+                    if dx * dx + dy * dy <= r * r {
+                        rgb[3 * (y * w + x)..][..3].copy_from_slice(&d.color);
+                    }
+                }
             }
         }
-        canvas.rgb
+        rgb
     }
 
-    /// Draws the key with its top-left corner at `at`; returns its right and bottom edges.
-    fn draw_key(&self, scene: &mut Scene, at: (f64, f64), layer_h: f64, m: &Metrics) -> (f64, f64) {
-        let (x, mut y) = at;
-        let mut right = x;
-        match &self.key {
-            ColorKey::Bar { label, range, map } => {
-                let bar_h = layer_h.max(COLORBAR_MIN_H_PX).round();
-                let bar = Rect::new(x, y, COLORBAR_W_PX, bar_h);
-                let (lo, hi) = widen(*range);
-                scene.prims.push(Prim::Image {
-                    at: (bar.x0 as u32, bar.y0 as u32),
-                    width: COLORBAR_W_PX as u32,
-                    height: bar_h as u32,
-                    rgb: (0..bar_h as usize)
-                        .flat_map(|row| {
-                            let c = map(1.0 - (row as f64 + 0.5) / bar_h);
-                            std::iter::repeat_n(c, COLORBAR_W_PX as usize).flatten()
-                        })
-                        .collect(),
-                    id: "colour-bar",
-                });
-                let frame = bar.inflate(-0.5);
-                scene.prims.push(Prim::Stroke {
-                    pts: vec![
-                        (frame.x0, frame.y0),
-                        (frame.x1, frame.y0),
-                        (frame.x1, frame.y1),
-                        (frame.x0, frame.y1),
-                    ],
-                    closed: true,
-                    color: FRAME,
-                    width: 1.0,
-                    dash: None,
-                    clip: None,
-                });
-                let ticks = make_ticks(Scale::Linear, lo, hi, bar_h, false, m);
-                let ta = Axis {
-                    scale: Scale::Linear,
-                    lo,
-                    hi,
-                    p0: bar.y1,
-                    p1: bar.y0,
-                };
-                let label_x = bar.x1 + TICK + 4.0;
-                let mut tick_w: f64 = 0.0;
-                for (t, text) in &ticks.major {
-                    let ty = super::snap(ta.pos(*t));
-                    scene.line(vec![(bar.x1, ty), (bar.x1 + TICK, ty)], FRAME, 1.0);
-                    let top_of_label = (ty - m.cap / 2.0).round();
-                    scene.text(m.label(label_x, top_of_label, text, Anchor::Start));
-                    tick_w = tick_w.max(m.width(text));
-                }
-                let title_x = (label_x + tick_w + COLORBAR_LABEL_GAP_PX).round();
-                scene.text(Text {
-                    vertical: true,
-                    ..m.label(title_x, (bar.y0 + bar.y1) / 2.0, label, Anchor::Middle)
-                });
-                right = right.max(title_x + m.line).max(label_x + tick_w);
-                y = bar.y1 + m.cap + SWATCH_GAP_PX;
-            }
-            ColorKey::Categories(entries) => {
-                (right, y) = swatches(scene, entries, (x, y), m);
-            }
+    /// Draws the swatches `entries` downwards from `(x, y)`; returns the y under them.
+    fn draw_swatches<DB: DrawingBackend>(
+        root: &DrawingArea<DB, Shift>,
+        entries: &[(String, [u8; 3])],
+        (x, mut y): (i32, i32),
+    ) -> Result<i32, DrawingAreaErrorKind<DB::ErrorType>> {
+        let side = SWATCH_PX as i32;
+        for (text, color) in entries {
+            root.draw(&Rectangle::new(
+                [(x, y), (x + side, y + side)],
+                rgb(*color).filled(),
+            ))?;
+            let style = font(TEXT_PX).pos(Pos::new(HPos::Left, VPos::Center));
+            root.draw_text(
+                text.trim(),
+                &style,
+                (x + side + SWATCH_GAP_PX as i32, y + side / 2),
+            )?;
+            y += side + SWATCH_GAP_PX as i32;
         }
-        let (r, bottom) = swatches(scene, &self.swatches, (x, y), m);
-        (right.max(r), bottom.max(y))
+        Ok(y)
     }
 }
 
-/// A usable linear range: `range` if it is finite and increasing, (0, 1) if it or its span
-/// is not finite (no data, or data beyond any drawable range), else widened about its low end.
+/// Values of the colour bar's ticks over `range` on a bar `bar_h` pixels high.
+fn bar_ticks(range: (f64, f64), bar_h: u32) -> Vec<f64> {
+    let (lo, hi) = widen(range);
+    RangedCoordf64::from(lo..hi).key_points((bar_h / COLORBAR_TICK_SPACING_PX).max(2) as usize)
+}
+
+impl Figure for ParticleImage {
+    fn size_px(&self) -> (u64, u64) {
+        let l = self.layout();
+        (l.width, l.height)
+    }
+
+    fn layers(&self) -> Vec<Layer> {
+        let l = self.layout();
+        let mut layers = vec![Layer {
+            id: "particles",
+            at: l.plot_at,
+            size: l.plot_size,
+            rgb: self.particle_layer(&l),
+        }];
+        if let ColorKey::Bar { map, .. } = &self.key {
+            let rgb = (0..l.bar_h)
+                .flat_map(|row| {
+                    let c = map(1.0 - (f64::from(row) + 0.5) / f64::from(l.bar_h));
+                    std::iter::repeat_n(c, COLORBAR_W_PX as usize).flatten()
+                })
+                .collect();
+            layers.push(Layer {
+                id: "colour-bar",
+                at: (l.key_x, l.plot_at.1),
+                size: (COLORBAR_W_PX, l.bar_h),
+                rgb,
+            });
+        }
+        layers
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let l = self.layout();
+        let title = bold(TITLE_PX).pos(Pos::new(HPos::Center, VPos::Top));
+        root.draw_text(
+            self.title.trim(),
+            &title,
+            ((l.width / 2) as i32, PAD as i32),
+        )?;
+
+        // Axes in metres around the particle layer: the chart's plot area is the layer.
+        let (w, h) = l.plot_size;
+        let area = root.clone().shrink(
+            (l.plot_at.0 - l.y_area, l.plot_at.1),
+            (l.y_area + w, h + X_LABEL_AREA_PX),
+        );
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(X_LABEL_AREA_PX)
+            .y_label_area_size(l.y_area)
+            .build_cartesian_2d(l.x_m.0..l.x_m.1, l.y_m.0..l.y_m.1)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels((w / X_TICK_SPACING_PX).max(2) as usize)
+            .y_labels((h / Y_TICK_SPACING_PX).max(2) as usize)
+            .x_desc(self.x_label.as_str())
+            .y_desc(self.y_label.as_str())
+            .label_style(font(TEXT_PX))
+            .axis_desc_style(font(TEXT_PX))
+            .x_label_formatter(&|v| compact(*v))
+            .y_label_formatter(&|v| compact(*v))
+            .axis_style(INK)
+            .draw()?;
+        let frame = [(l.x_m.0, l.y_m.0), (l.x_m.1, l.y_m.1)];
+        chart
+            .plotting_area()
+            .draw(&Rectangle::new(frame, INK.stroke_width(1)))?;
+
+        let (x, top) = (l.key_x as i32, l.plot_at.1 as i32);
+        let mut y = top;
+        match &self.key {
+            ColorKey::Bar { label, range, .. } => {
+                let (bar_w, bar_h) = (COLORBAR_W_PX as i32, l.bar_h as i32);
+                root.draw(&Rectangle::new(
+                    [(x, top), (x + bar_w, top + bar_h)],
+                    INK.stroke_width(1),
+                ))?;
+                let (lo, hi) = widen(*range);
+                let tick = TICK_PX as i32;
+                let mut right = x + bar_w;
+                for v in bar_ticks(*range, l.bar_h) {
+                    let ty = top + ((hi - v) / (hi - lo) * f64::from(bar_h)).round() as i32;
+                    root.draw(&PathElement::new(
+                        [(x + bar_w, ty), (x + bar_w + tick, ty)],
+                        INK,
+                    ))?;
+                    let style = font(TEXT_PX).pos(Pos::new(HPos::Left, VPos::Center));
+                    let text = compact(v);
+                    root.draw_text(&text, &style, (x + bar_w + 2 * tick, ty))?;
+                    right =
+                        right.max(x + bar_w + 2 * tick + text_size(&text, &font(TEXT_PX)).0 as i32);
+                }
+                let rotated = font(TEXT_PX)
+                    .transform(FontTransform::Rotate270)
+                    .pos(Pos::new(HPos::Center, VPos::Top));
+                root.draw_text(
+                    label.trim(),
+                    &rotated,
+                    (right + SWATCH_GAP_PX as i32, top + bar_h / 2),
+                )?;
+                y = top + bar_h + SWATCH_GAP_PX as i32 + TEXT_PX as i32 / 2;
+            }
+            ColorKey::Categories(entries) => {
+                y = Self::draw_swatches(root, entries, (x, y))?;
+            }
+        }
+        Self::draw_swatches(root, &self.swatches, (x, y))?;
+        Ok(())
+    }
+}
+
+/// `(lo, hi)` if finite and increasing; a single value widened about itself; else `(0, 1)`.
 fn widen((lo, hi): (f64, f64)) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite() && (hi - lo).is_finite()) {
         (0.0, 1.0)
     } else if hi > lo {
         (lo, hi)
     } else {
-        widen_linear(lo)
+        let half = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        (lo - half, lo + half)
     }
-}
-
-/// Draws one swatch and text per entry, a row each from `at` down; returns the right edge and
-/// the bottom of the last row.
-fn swatches(
-    scene: &mut Scene,
-    entries: &[(String, [u8; 3])],
-    at: (f64, f64),
-    m: &Metrics,
-) -> (f64, f64) {
-    let side = m.line.round();
-    let row_h = m.line + SWATCH_ROW_GAP_PX;
-    let (x, mut y) = at;
-    let mut right = x;
-    for (text, color) in entries {
-        scene.prims.push(Prim::Fill {
-            rect: Rect::new(x, y, side, side),
-            color: *color,
-        });
-        let tx = x + side + SWATCH_GAP_PX;
-        scene.text(m.label(tx, y + (side - m.cap) / 2.0, text.trim(), Anchor::Start));
-        right = right.max(tx + m.width(text.trim()));
-        y += row_h;
-    }
-    (right, y)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::{rasterize, svg_document, viridis, WALL_GREY};
+    use super::super::tests::{read_png, scratch, svg_texts};
+    use super::super::{viridis, WALL_GREY};
     use super::*;
 
     fn image(discs: Vec<Disc>, diameter_m: f64) -> ParticleImage {
@@ -339,24 +431,6 @@ mod tests {
         }
     }
 
-    /// The particle layer's top-left corner and size.
-    fn layer(scene: &Scene) -> ((u32, u32), (u32, u32)) {
-        scene
-            .prims
-            .iter()
-            .find_map(|p| match p {
-                Prim::Image {
-                    at,
-                    width,
-                    height,
-                    id: "particles",
-                    ..
-                } => Some((*at, (*width, *height))),
-                _ => None,
-            })
-            .expect("no particle layer")
-    }
-
     #[test]
     fn equal_aspect_and_discs_in_their_colours() {
         // A 2 m × 1 m lattice of 0.1 m discs, one red disc at (1, 0.5).
@@ -373,57 +447,64 @@ mod tests {
                 });
             }
         }
-        let scene = image(discs, 0.1).scene().unwrap();
-        let (at, (w, h)) = layer(&scene);
+        let img = image(discs, 0.1);
+        let l = img.layout();
         // Extent 2.2 m × 1.2 m (one diameter of margin), fitted to 1000 × 700 px.
-        assert_eq!((w, h), (1000, 545));
-        let rgb = rasterize(&scene);
-        let centre = |x_px: u32, y_px: u32| {
-            let i = ((y_px * scene.width + x_px) * 3) as usize;
+        assert_eq!(l.plot_size, (1000, 545));
+        let (png, svg) = img
+            .write_png_and_svg(&scratch("particles").join("p"))
+            .unwrap();
+        let (width, _, rgb) = read_png(&png);
+        let at = |x: u32, y: u32| {
+            let i = 3 * (y * width + x) as usize;
             [rgb[i], rgb[i + 1], rgb[i + 2]]
         };
-        // The middle of the layer is the red disc's centre.
-        assert_eq!(centre(at.0 + w / 2, at.1 + h / 2), red);
-        assert_eq!(centre(at.0 + w / 2 + 50, at.1 + h / 2), viridis(0.5));
-        let svg = svg_document(&scene);
-        assert!(svg.contains(r#"<image id="particles""#));
-        assert!(svg.contains(r#"<image id="colour-bar""#));
-        assert!(svg.contains(">wall</text>"));
+        // The middle of the plot area is the red disc's centre; a disc to the right is not.
+        let (cx, cy) = (l.plot_at.0 + 500, l.plot_at.1 + 545 / 2);
+        assert_eq!(at(cx, cy), red);
+        assert_eq!(at(cx + 45, cy), viridis(0.5));
+        let svg = std::fs::read_to_string(svg).unwrap();
+        for needle in [r#"<image id="particles""#, r#"<image id="colour-bar""#] {
+            assert!(svg.contains(needle), "{needle}");
+        }
+        let texts = svg_texts(&svg);
+        for needle in ["wall", "x (m)"] {
+            assert!(
+                texts.iter().any(|t| t == needle),
+                "{needle} not in {texts:?}"
+            );
+        }
     }
 
     #[test]
     fn degenerate_input_still_renders() {
-        let nan = Disc {
-            x_m: f64::NAN,
-            y_m: 0.0,
-            color: WALL_GREY,
-        };
-        let far = |x_m: f64| Disc {
+        let disc = |x_m: f64| Disc {
             x_m,
             y_m: 0.0,
             color: WALL_GREY,
         };
-        for (discs, d) in [
+        for (k, (discs, d)) in [
             (vec![], 0.1),
-            (vec![nan], 0.1),
-            (vec![far(0.0)], 0.0),
-            (vec![far(-1e308), far(1e308)], 1.0),
-            (vec![far(1.0), far(2.0)], f64::NAN),
-        ] {
-            let scene = image(discs, d).scene().unwrap();
-            let (_, (w, h)) = layer(&scene);
-            assert!(w >= 1 && h >= 1);
-            assert_eq!(
-                rasterize(&scene).len(),
-                (scene.width * scene.height * 3) as usize
-            );
+            (vec![disc(f64::NAN)], 0.1),
+            (vec![disc(0.0)], 0.0),
+            (vec![disc(-1e308), disc(1e308)], 1.0),
+            (vec![disc(1.0), disc(2.0)], f64::NAN),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let img = image(discs, d);
+            let l = img.layout();
+            assert!(l.plot_size.0 >= 1 && l.plot_size.1 >= 1);
+            img.write_png_and_svg(&scratch("degenerate").join(format!("d{k}")))
+                .unwrap();
         }
-        let mut flat = image(vec![far(0.0)], 0.1);
+        let mut flat = image(vec![disc(0.0)], 0.1);
         flat.key = ColorKey::Bar {
             label: String::new(),
             range: (5.0, 5.0),
             map: viridis,
         };
-        assert!(flat.scene().is_ok());
+        flat.write_png_and_svg(&scratch("flat").join("f")).unwrap();
     }
 }
