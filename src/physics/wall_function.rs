@@ -46,7 +46,7 @@
 //! |∂W/∂n|` tends to `∫_0^∞ s |W₁'(s)| ds = ½` (W₁ the kernel integrated over the wall-parallel
 //! directions), so without the 2 the wall would carry half its stress. The simpler form of J.4,
 //! `−τ_w/(ρ_i Δx)` on the first layer only, has the same total. Measured on the lattice (h =
-//! 1.5Δx, `tests/wall_function.rs`): the fluid carries 0.997 of the wall stress, and the first
+//! 1.5Δx, `tests/integration/wall_function.rs`): the fluid carries 0.997 of the wall stress, and the first
 //! layer's acceleration is 0.84 τ_w/(ρ Δx).
 //!
 //! Geometry: walls are planar domain faces, so y_p and n_f are analytic (the wall surface is the

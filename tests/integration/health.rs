@@ -1,14 +1,13 @@
 //! The per-step health checks of issue 7 that need a running solver: a particle inside a wall
 //! and the particle count of an open-boundary run (NaN, density and domain checks are covered
-//! by `tests/cli.rs` and `tests/physics.rs`).
+//! by `tests/integration/cli.rs` and `tests/integration/physics.rs`).
 
-mod common;
 
-use common::{resolve, solver};
+use crate::common::{resolve, solver};
 use pipesph::particles::Kind;
 
-const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
-const CHANNEL: &str = include_str!("../cases/channel_inflow_outflow.toml");
+const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
+const CHANNEL: &str = include_str!("../../cases/channel_inflow_outflow.toml");
 
 /// Moves the fluid particle nearest the lower wall to `depth_m` below the wall's surface
 /// (y = 0); returns its stable id.

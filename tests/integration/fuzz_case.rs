@@ -21,12 +21,12 @@
 //!   whose message names the file and the key (or the line, or the `--set` assignment).
 //!
 //! `fuzz_case_files` tries [`DEFAULT_INPUTS`] inputs. The long run is
-//! `PIPESPH_FUZZ_INPUTS=200000 cargo test --test fuzz_case -- --ignored --nocapture`
+//! `PIPESPH_FUZZ_INPUTS=200000 cargo test --test integration fuzz_case:: -- --ignored --nocapture`
 //! (`PIPESPH_FUZZ_SECONDS` stops it early, `PIPESPH_FUZZ_SEED` changes the stream). Before
 //! each input its text is written to `$CARGO_TARGET_TMPDIR/fuzz-current.toml`, so an abort
 //! that no test can catch (stack overflow, failed allocation) leaves the culprit behind;
 //! failing inputs go to `$CARGO_TARGET_TMPDIR/fuzz-failures/`, the slowest one to
-//! `fuzz-slowest.toml`. `PIPESPH_FUZZ_FILE=FILE cargo test --test fuzz_case fuzz_one
+//! `fuzz-slowest.toml`. `PIPESPH_FUZZ_FILE=FILE cargo test --test integration fuzz_case::fuzz_one
 //! -- --ignored --nocapture` runs one such file. On a shared machine, run under
 //! `ulimit -v 8000000`.
 //!
@@ -34,7 +34,7 @@
 //! error). Header lines `#! set KEY=VALUE` are `--set` overrides; `#! expect accepted` or
 //! `#! expect error TEXT` (TEXT in the message) state the outcome.
 
-mod common;
+use crate::common;
 
 use pipesph::case::{self, CaseError, ResolvedCase};
 use std::collections::BTreeMap;
@@ -1097,7 +1097,7 @@ fn fuzz_case_files() {
 
 /// The documented long run (see the module docs).
 #[test]
-#[ignore = "long: PIPESPH_FUZZ_INPUTS=200000 cargo test --test fuzz_case -- --ignored --nocapture"]
+#[ignore = "long: PIPESPH_FUZZ_INPUTS=200000 cargo test --test integration fuzz_case:: -- --ignored --nocapture"]
 fn fuzz_case_files_long() {
     let inputs = env_number("PIPESPH_FUZZ_INPUTS").map_or(LONG_INPUTS, |n| n as usize);
     let budget = env_number("PIPESPH_FUZZ_SECONDS").map(Duration::from_secs);
@@ -1185,7 +1185,7 @@ fn fuzz_corpus_is_handled() {
 
 /// Runs one input file (corpus format) named by `PIPESPH_FUZZ_FILE`, for debugging a failure.
 #[test]
-#[ignore = "debugging: PIPESPH_FUZZ_FILE=input.toml cargo test --test fuzz_case fuzz_one -- --ignored --nocapture"]
+#[ignore = "debugging: PIPESPH_FUZZ_FILE=input.toml cargo test --test integration fuzz_case::fuzz_one -- --ignored --nocapture"]
 fn fuzz_one() {
     let Some(path) = std::env::var_os("PIPESPH_FUZZ_FILE") else {
         return;

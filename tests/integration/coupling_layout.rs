@@ -13,7 +13,7 @@
 //! virtual environment when the system python3 lacks it): without them the test fails with a
 //! message naming what is missing; it never skips.
 
-mod common;
+use crate::common;
 
 use pipesph_interfaces::payload::{all_layouts, PayloadLayout};
 use pipesph_interfaces::{service_name, Channel, ENUMS, ICEORYX2_VERSION, NUMBERS, STRINGS};

@@ -1,9 +1,8 @@
 //! Physics and solver tests: SIMD against scalar references, conservation, thread-count
 //! determinism, and the Poiseuille validation with its convergence trend.
 
-mod common;
-use common::resolve;
-use common::solver;
+use crate::common::resolve;
+use crate::common::solver;
 use pipesph::boundaries::walls::{self, WallInputs};
 use pipesph::case::ResolvedCase;
 use pipesph::diagnostics::{fluid_mass, fluid_momentum};
@@ -19,9 +18,9 @@ use pipesph::setup;
 use pipesph::solver::Solver;
 use std::path::PathBuf;
 
-const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
-const POISEUILLE_3D: &str = include_str!("../cases/poiseuille_3d.toml");
-const HYDROSTATIC: &str = include_str!("../cases/hydrostatic_two_layer.toml");
+const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
+const POISEUILLE_3D: &str = include_str!("../../cases/poiseuille_3d.toml");
+const HYDROSTATIC: &str = include_str!("../../cases/hydrostatic_two_layer.toml");
 
 struct Lcg(u64);
 impl Lcg {
@@ -741,7 +740,7 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
 
 #[test]
 fn hydrostatic_initial_pressure_matches_the_two_layer_solution() {
-    let text = include_str!("../cases/hydrostatic_two_layer.toml");
+    let text = include_str!("../../cases/hydrostatic_two_layer.toml");
     let case = resolve(text, &[]);
     let s = setup::build::<2>(&case);
     let (g, h, h1) = (9.81, 0.1, 0.05);

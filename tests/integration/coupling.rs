@@ -2,9 +2,9 @@
 //! lock-step inflow, the outflow every window, a killed partner, a silent one under `hold`,
 //! malformed messages, and bad `[coupling]` input.
 
-mod common;
+use crate::common;
 
-use common::{pipesph, repo, unique_dir};
+use crate::common::{pipesph, repo, unique_dir};
 use pipesph::coupling::record::read as read_record;
 use pipesph::io::snapshot::read_snapshot;
 use pipesph::particles::Kind;

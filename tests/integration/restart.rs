@@ -2,9 +2,8 @@
 //! threads), a run killed with SIGKILL at random moments and restarted each time ends in the
 //! same state, no torn checkpoint is ever left, and bad restarts are refused.
 
-mod common;
 
-use common::{pipesph, repo, unique_dir};
+use crate::common::{pipesph, repo, unique_dir};
 use pipesph::io::checkpoint::{self, Checkpoint};
 use pipesph::io::series::SeriesReader;
 use std::path::{Path, PathBuf};

@@ -2,14 +2,14 @@
 //! inversion, the laminar limit on the Poiseuille case, the wall stress of a high-Reynolds
 //! plug flow, the untouched default path, and the refused inputs.
 
-mod common;
-use common::{pipesph, repo, resolve};
+use crate::common;
+use crate::common::{pipesph, repo, resolve};
 use pipesph::particles::Kind;
 use pipesph::physics::wall_function::Spalding;
 use pipesph::run;
 use pipesph::solver::Solver;
 
-const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
+const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
 const LOG_LAW: &str = "physics.wall_function={kind=\"log_law\"}";
 const EXIT_BAD_INPUT: i32 = 2;
 
@@ -122,7 +122,7 @@ fn in_the_sublayer_the_wall_function_is_the_no_slip_wall() {
         "Poiseuille 2D, 40 across: no-slip {t_off:.4e} at 0.1 s, {s_off:.4e} at 1 s; \
          log law {t_on:.4e} at 0.1 s, {s_on:.4e} at 1 s"
     );
-    // The case's own targets (tests/physics.rs), and within a quarter of the no-slip errors.
+    // The case's own targets (tests/integration/physics.rs), and within a quarter of the no-slip errors.
     assert!(s_on <= 0.01 && t_on <= 0.03, "{s_on} {t_on}");
     assert!(
         (s_on - s_off).abs() <= 0.25 * s_off && (t_on - t_off).abs() <= 0.25 * t_off,

@@ -2,15 +2,15 @@
 //! ids that stay unique through deletion and slot reuse, the pool that never reallocates,
 //! the mirrored pressure extrapolation, the buffer relaxation and the outflow damping.
 
-mod common;
-use common::resolve;
+use crate::common;
+use crate::common::resolve;
 use pipesph::boundaries::open::ShiftingDamping;
 use pipesph::case::ResolvedCase;
 use pipesph::particles::Kind;
 use pipesph::solver::Solver;
 use std::collections::HashSet;
 
-const CHANNEL: &str = include_str!("../cases/channel_inflow_outflow.toml");
+const CHANNEL: &str = include_str!("../../cases/channel_inflow_outflow.toml");
 
 /// The channel at 10 particles across (Δx = 1 mm), short enough for a test.
 const COARSE: &[&str] = &[
@@ -389,7 +389,7 @@ fn a_relaxed_outlet_takes_its_weight_of_the_step_to_the_outlet_pressure() {
 /// more override.
 fn coarse_pipe_ratio_100(set: &str) -> ResolvedCase {
     resolve(
-        include_str!("../cases/turbulent_pipe/ratio_100.toml"),
+        include_str!("../../cases/turbulent_pipe/ratio_100.toml"),
         &[
             "particles.spacing_m=1.0e-2",
             "open_boundary.outflow_length_m=5.0e-2",

@@ -1,9 +1,6 @@
 //! Helpers shared by the integration tests: fresh output folders, running the binary, and the
-//! checks of its exit status and error report (`tests/cli.rs`, `tests/sweep.rs`,
-//! `tests/plot.rs`); a case from text with `--set` overrides and the solver it starts (the
+//! checks of its exit status and error report (`cli`, `sweep`, `plot`); a case from text with `--set` overrides and the solver it starts (the
 //! library-level tests).
-// Each test crate uses a subset of these.
-#![allow(dead_code)]
 
 pub mod python;
 

@@ -2,12 +2,12 @@
 //! and from a tiny real sweep; the log–log placement of the points (read back from the SVG);
 //! runs left out with a note; exit status 2 with the file and key named for bad input.
 //!
-//! Optimised code (the default test profile; `cargo test --test speed_accuracy`): the real sweep is two
+//! Optimised code (the default test profile; `cargo test --test integration speed_accuracy::`): the real sweep is two
 //! Poiseuille runs of a few hundred steps.
 
-mod common;
+use crate::common;
 
-use common::{pipesph, repo, svg_texts, Run};
+use crate::common::{pipesph, repo, svg_texts, Run};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 

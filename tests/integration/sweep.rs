@@ -2,11 +2,11 @@
 //! with the study file and key named for bad study files; invalid and diverging grid points
 //! recorded as `invalid` and `diverged` while the sweep goes on and exits 0; the dry run.
 //!
-//! Optimised code (the default test profile; `cargo test --test sweep`): the smoke study is four short runs.
+//! Optimised code (the default test profile; `cargo test --test integration sweep::`): the smoke study is four short runs.
 
-mod common;
+use crate::common;
 
-use common::{pipesph, repo, Run};
+use crate::common::{pipesph, repo, Run};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 

@@ -9,9 +9,9 @@
 //! `common::python` (h5py and numpy; a virtual environment under `target/` when the system
 //! python3 lacks them): it never skips.
 
-mod common;
+use crate::common;
 
-use common::{pipesph, repo, Run};
+use crate::common::{pipesph, repo, Run};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,14 +1,14 @@
 //! δ-LES closure (method.md G): the renormalised velocity gradient and the eddy viscosity it
 //! gives, the wall's ghost velocity in it, and that a laminar case pays nothing for it.
 
-mod common;
-use common::resolve;
+use crate::common;
+use crate::common::resolve;
 use pipesph::case::{self, ResolvedCase};
 use pipesph::particles::Kind;
 use pipesph::solver::Solver;
 use std::path::Path;
 
-const POISEUILLE_2D: &str = include_str!("../cases/poiseuille_2d.toml");
+const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
 const LES: &str = "physics.turbulence={model=\"delta_les\"}";
 
 fn solver(case: &ResolvedCase) -> Solver<2> {

@@ -5,9 +5,9 @@
 //! Two short runs are made once and shared: the two-phase co-current channel (snapshots at 0,
 //! 0.01 and 0.02 s) and the single-phase Poiseuille channel (0 and 0.005 s).
 
-mod common;
+use crate::common;
 
-use common::{pipesph, repo, svg_texts, Run};
+use crate::common::{pipesph, repo, svg_texts, Run};
 use pipesph::io::chart::{palette_color, viridis, WALL_GREY};
 use pipesph::plot::{compact_number, nearest_snapshot, TIME_SLACK};
 use std::collections::HashMap;

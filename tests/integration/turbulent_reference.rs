@@ -3,8 +3,7 @@
 //! `turbulence_reference` block of finite numbers to `summary.json`, and the laminar checks
 //! that make no sense for it (the Poiseuille profile, ten flow-throughs) are not applied.
 
-mod common;
-use common::{pipesph, repo, unique_dir};
+use crate::common::{pipesph, repo, unique_dir};
 use serde_json::Value;
 
 /// The case at D/dx = 10 (zones: buffer 1 D, outflow 2h + 2dx = 0.1 m), steady window from

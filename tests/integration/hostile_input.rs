@@ -3,9 +3,9 @@
 //! that raises it (`[limits]`, or `--set limits.KEY=VALUE`); an output directory that cannot
 //! be created ends the run with an error naming it.
 
-mod common;
+use crate::common;
 
-use common::{pipesph, repo, Run};
+use crate::common::{pipesph, repo, Run};
 use std::path::{Path, PathBuf};
 
 const EXIT_OK: i32 = 0;
