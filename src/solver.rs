@@ -16,8 +16,9 @@
 //!
 //! Shifting uses the sums of the step's first rate pass (the state it shifts), so it costs no
 //! neighbour pass of its own; with `physics.shifting.kind = "none"` that pass is the plain
-//! rate loop. Each stage's wall time is accumulated in [`StageTimes`]. The solver owns all
-//! scratch, so the time loop allocates nothing once the buffers have grown.
+//! rate loop. Each stage runs under `Solver::timed`, which adds its wall time to the
+//! stage's entry of [`StageTimes`]. The solver owns all scratch, so the time loop allocates
+//! nothing once the buffers have grown.
 
 use crate::boundaries::open::OpenState;
 use crate::boundaries::walls::{self, WallInputs, WallState};
@@ -60,6 +61,44 @@ pub struct StageTimes {
     pub open_s: f64,
     /// Turbulence closure (velocity gradient and eddy viscosity pass; zero when off).
     pub turbulence_s: f64,
+}
+
+/// The timed stages: each names one field of [`StageTimes`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stage {
+    Sort,
+    Neighbours,
+    Walls,
+    Rates,
+    Update,
+    Open,
+    Turbulence,
+}
+
+impl StageTimes {
+    /// The accumulator of `stage` [s].
+    fn entry_s(&mut self, stage: Stage) -> &mut f64 {
+        match stage {
+            Stage::Sort => &mut self.sort_s,
+            Stage::Neighbours => &mut self.neighbours_s,
+            Stage::Walls => &mut self.walls_s,
+            Stage::Rates => &mut self.rates_s,
+            Stage::Update => &mut self.update_s,
+            Stage::Open => &mut self.open_s,
+            Stage::Turbulence => &mut self.turbulence_s,
+        }
+    }
+}
+
+/// The size of one step.
+#[derive(Clone, Copy, Debug)]
+struct StepSize {
+    /// Δt [s] (cut so the step ends at the time limit).
+    dt_s: f64,
+    /// Time at the end of the step [s] (the limit itself when Δt was cut to it).
+    end_s: f64,
+    /// Largest particle speed of state n [m/s].
+    u_max_m_s: f64,
 }
 
 /// Solver options that are not physics.
@@ -130,10 +169,6 @@ pub struct Solver<const D: usize> {
     pub open: Option<OpenState<D>>,
     /// The rows no longer match the store (particles spawned, deleted or recycled).
     rows_stale: bool,
-}
-
-fn seconds(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64()
 }
 
 impl<const D: usize> Solver<D> {
@@ -315,7 +350,16 @@ impl<const D: usize> Solver<D> {
     /// `closure` the turbulence closure recomputed first (once per step; the second
     /// evaluation reuses it).
     fn evaluate_with(&mut self, shift_sums: bool, closure: bool) {
-        let t = Instant::now();
+        self.timed(Stage::Walls, Self::records_and_walls);
+        if self.model.turbulence.is_some() {
+            self.timed(Stage::Turbulence, |s| s.turbulence_closure(closure));
+        }
+        self.timed(Stage::Rates, |s| s.rate_pass(shift_sums));
+    }
+
+    /// The neighbour records, the wall states (Adami, per phase) applied to them, and the
+    /// interface states and distances the rate pass reads.
+    fn records_and_walls(&mut self) {
         prepare_records(&self.particles, &self.model, &mut self.records);
         let inputs = WallInputs {
             particles: &self.particles,
@@ -351,23 +395,30 @@ impl<const D: usize> Solver<D> {
         } else {
             self.interface_distance_m.clear();
         }
-        self.stage_times.walls_s += seconds(t);
-        if let Some(les) = &self.model.turbulence {
-            let t = Instant::now();
-            if closure {
-                let inputs = turbulence::GradientInputs {
-                    particles: &self.particles,
-                    records: &self.records,
-                    neighbours: &self.neighbours,
-                    periodicity: &self.periodicity,
-                    model: &self.model,
-                };
-                turbulence::compute(les, &inputs, &mut self.les);
-            }
-            turbulence::apply_eddy_viscosity(&self.particles, &self.les, &mut self.records);
-            self.stage_times.turbulence_s += seconds(t);
+    }
+
+    /// The eddy viscosity of the turbulence closure applied to the records, its fields
+    /// recomputed first when `recompute` (nothing without a closure).
+    fn turbulence_closure(&mut self, recompute: bool) {
+        let Some(les) = &self.model.turbulence else {
+            return;
+        };
+        if recompute {
+            let inputs = turbulence::GradientInputs {
+                particles: &self.particles,
+                records: &self.records,
+                neighbours: &self.neighbours,
+                periodicity: &self.periodicity,
+                model: &self.model,
+            };
+            turbulence::compute(les, &inputs, &mut self.les);
         }
-        let t = Instant::now();
+        turbulence::apply_eddy_viscosity(&self.particles, &self.les, &mut self.records);
+    }
+
+    /// The rates (continuity, diffusion, pressure, viscosity, body force, wall-function
+    /// shear), with `shift_sums` also the shifting sums in the same pass.
+    fn rate_pass(&mut self, shift_sums: bool) {
         let inputs = RateInputs {
             particles: &self.particles,
             records: &self.records,
@@ -384,7 +435,6 @@ impl<const D: usize> Solver<D> {
         } else {
             compute_rates(&inputs, &mut self.rates);
         }
-        self.stage_times.rates_s += seconds(t);
     }
 
     /// The extra viscosity the wall function's shear can act with at the largest speed
@@ -454,41 +504,69 @@ impl<const D: usize> Solver<D> {
         if !stale {
             return;
         }
-        if let Some(open) = &mut self.open {
-            // The rows are rebuilt anyway: the store may change now (spawn, recycle, delete).
-            let t = Instant::now();
-            open.transitions(&mut self.particles, &self.model, self.time_s, true);
-            self.stage_times.open_s += seconds(t);
-        }
+        // The rows are rebuilt anyway: the store may change now (spawn, recycle, delete).
+        self.timed_open(|s| s.open_transitions(s.time_s, true));
         let sort_due = self
             .sorted_at_step
             .is_none_or(|s| self.step >= s + self.options.sort_interval_steps);
         if sort_due {
-            let t = Instant::now();
-            self.sort();
-            self.sorted_at_step = Some(self.step);
-            self.stage_times.sort_s += seconds(t);
+            self.timed(Stage::Sort, |s| {
+                s.sort();
+                s.sorted_at_step = Some(s.step);
+            });
         }
-        let t = Instant::now();
-        self.build_neighbours();
-        self.skin_used_m = margin;
-        self.stage_times.neighbours_s += seconds(t);
+        self.timed(Stage::Neighbours, |s| {
+            s.build_neighbours();
+            s.skin_used_m = margin;
+        });
+    }
+
+    /// Runs `stage` (`f` on the solver) and adds its wall time to the stage's entry of
+    /// [`Self::stage_times`].
+    fn timed<R>(&mut self, stage: Stage, f: impl FnOnce(&mut Self) -> R) -> R {
+        let start = Instant::now();
+        let result = f(self);
+        *self.stage_times.entry_s(stage) += start.elapsed().as_secs_f64();
+        result
+    }
+
+    /// [`Self::timed`] as [`Stage::Open`] when there are open boundaries; without them the
+    /// stage is skipped and its time stays zero.
+    fn timed_open(&mut self, f: impl FnOnce(&mut Self)) {
+        if self.open.is_some() {
+            self.timed(Stage::Open, f);
+        }
     }
 
     /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
     /// unphysical (the state is kept for a final snapshot).
     pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
         self.refresh_neighbours();
-        if let Some(open) = &mut self.open {
-            let t = Instant::now();
-            open.prescribe_inflow(&mut self.particles, &self.model, self.time_s);
-            open.prescribe_outflow(&mut self.particles, &self.model);
-            self.stage_times.open_s += seconds(t);
-        }
-
+        self.timed_open(Self::prescribe_open_boundaries);
         let shifting_on = self.model.shifting.is_on();
         self.evaluate_with(shifting_on, true);
-        let mut t = Instant::now();
+        let size = self.timed(Stage::Update, |s| s.step_size(t_limit_s));
+        if shifting_on {
+            self.shift(&size);
+        }
+        self.timed(Stage::Update, |s| s.predict(size.dt_s));
+        self.evaluate();
+        self.timed(Stage::Update, |s| s.correct(size.dt_s));
+        self.timed_open(|s| s.close_open_boundaries(&size));
+        self.timed(Stage::Update, |s| s.advance_clock(&size))
+    }
+
+    /// The inflow state at tⁿ (profile; pressure prescribed or mirrored from the fluid) and
+    /// the outflow state.
+    fn prescribe_open_boundaries(&mut self) {
+        if let Some(open) = &mut self.open {
+            open.prescribe_inflow(&mut self.particles, &self.model, self.time_s);
+            open.prescribe_outflow(&mut self.particles, &self.model);
+        }
+    }
+
+    /// Δt from the rates of state n, cut so that the step ends at `t_limit_s` at the latest.
+    fn step_size(&self, t_limit_s: f64) -> StepSize {
         let (u_max, a_max) = max_speed_and_acceleration(&self.particles, &self.rates);
         let mut dt = time_step(
             &self.model,
@@ -503,46 +581,65 @@ impl<const D: usize> Solver<D> {
         if remaining > 0.0 && dt >= remaining {
             dt = remaining;
         }
-        if shifting_on {
-            // Shift state n with the sums of its own rate pass, then integrate from there.
-            let step = StepState {
-                dt_s: dt as f32,
-                u_max_m_s: u_max as f32,
-                h_m: self.model.kernel.h_m as f32,
-            };
-            let mut max_shift_m = shifting::compute(
-                &self.particles,
-                &self.model,
-                &self.shift_sums,
-                &step,
-                &mut self.shifts,
-            );
-            if let Some(open) = &self.open {
-                // The outflow's undamped shifts (large at the outlet, where the support is
-                // cut) would trigger a mid-step rebuild every other step: the skin check uses
-                // the damped ones, as applied.
-                max_shift_m = open.damp_outflow_shifts(&self.particles, &mut self.shifts);
-            }
-            shifting::apply(
-                &mut self.particles,
-                &self.model,
-                &self.periodicity,
-                &self.shifts,
-            );
-            // The rows must still cover the shifted positions through the rest of the step
-            // (a bound: no particle moved more than the largest shift). Without a skin they
-            // are rebuilt once per step anyway; mid-step the store is not re-sorted (the rates
-            // are indexed like it).
-            let skin = self.options.skin_m;
-            if skin > 0.0 && self.skin_used_m + max_shift_m > 0.5 * skin {
-                self.stage_times.update_s += seconds(t);
-                t = Instant::now();
-                self.build_neighbours();
-                self.skin_used_m = 0.0;
-                self.stage_times.neighbours_s += seconds(t);
-                t = Instant::now();
-            }
+        StepSize {
+            dt_s: dt,
+            end_s: if dt == remaining {
+                t_limit_s
+            } else {
+                self.time_s + dt
+            },
+            u_max_m_s: u_max,
         }
+    }
+
+    /// Shifts state n with the sums of its own rate pass, then rebuilds the rows if they may
+    /// no longer cover the shifted positions through the rest of the step.
+    fn shift(&mut self, size: &StepSize) {
+        let max_shift_m = self.timed(Stage::Update, |s| s.apply_shifts(size));
+        // A bound: no particle moved more than the largest shift. Without a skin the rows are
+        // rebuilt once per step anyway; mid-step the store is not re-sorted (the rates are
+        // indexed like it).
+        let skin = self.options.skin_m;
+        if skin > 0.0 && self.skin_used_m + max_shift_m > 0.5 * skin {
+            self.timed(Stage::Neighbours, |s| {
+                s.build_neighbours();
+                s.skin_used_m = 0.0;
+            });
+        }
+    }
+
+    /// Computes and applies the shifts of state n (damped in the outflow); returns the
+    /// largest shift applied [m].
+    fn apply_shifts(&mut self, size: &StepSize) -> f64 {
+        let step = StepState {
+            dt_s: size.dt_s as f32,
+            u_max_m_s: size.u_max_m_s as f32,
+            h_m: self.model.kernel.h_m as f32,
+        };
+        let mut max_shift_m = shifting::compute(
+            &self.particles,
+            &self.model,
+            &self.shift_sums,
+            &step,
+            &mut self.shifts,
+        );
+        if let Some(open) = &self.open {
+            // The outflow's undamped shifts (large at the outlet, where the support is cut)
+            // would trigger a mid-step rebuild every other step: the skin check uses the
+            // damped ones, as applied.
+            max_shift_m = open.damp_outflow_shifts(&self.particles, &mut self.shifts);
+        }
+        shifting::apply(
+            &mut self.particles,
+            &self.model,
+            &self.periodicity,
+            &self.shifts,
+        );
+        max_shift_m
+    }
+
+    /// Predicts state n+½ from the rates of state n.
+    fn predict(&mut self, dt: f64) {
         self.integrator.predict(
             &mut self.particles,
             &self.rates,
@@ -550,10 +647,11 @@ impl<const D: usize> Solver<D> {
             &self.periodicity,
             &self.model,
         );
-        self.stage_times.update_s += seconds(t);
+    }
 
-        self.evaluate();
-        let t = Instant::now();
+    /// Corrects to state n+1 with the rates of state n+½, then damps the fluid velocities
+    /// during the damped start.
+    fn correct(&mut self, dt: f64) {
         self.integrator.correct(
             &mut self.particles,
             &self.rates,
@@ -572,40 +670,49 @@ impl<const D: usize> Solver<D> {
                 });
             }
         }
-        let t_new = if dt == remaining {
-            t_limit_s
-        } else {
-            self.time_s + dt
-        };
-        self.stage_times.update_s += seconds(t);
+    }
+
+    /// The open boundaries at the end of the step: buffer relaxation (velocity, density
+    /// eq. 3), kind transitions and the pool (method.md F.7), outflow state.
+    fn close_open_boundaries(&mut self, size: &StepSize) {
         if let Some(open) = &mut self.open {
-            let t = Instant::now();
             open.relax_buffer(
                 &mut self.particles,
                 &self.model,
                 &self.neighbours,
                 &self.periodicity,
-                t_new,
-                dt,
+                size.end_s,
+                size.dt_s,
             );
-            let overshoot = open.transitions(&mut self.particles, &self.model, t_new, false);
-            self.rows_stale |= overshoot > MAX_EXCHANGE_OVERSHOOT_DX * self.model.dx_m;
-            open.update_outflow_profile(&self.particles, self.model.phases.len());
-            self.stage_times.open_s += seconds(t);
         }
-        let t = Instant::now();
-        self.time_s = t_new;
-        self.dt_s = dt;
+        self.open_transitions(size.end_s, false);
+        if let Some(open) = &mut self.open {
+            open.update_outflow_profile(&self.particles, self.model.phases.len());
+        }
+    }
+
+    /// The kind transitions and the pool at `time_s`, with `exchange` the ones that change
+    /// the store (when the rows are rebuilt next anyway; see [`OpenState::transitions`]).
+    /// Marks the rows stale if a pending exchange has overshot its threshold too far.
+    fn open_transitions(&mut self, time_s: f64, exchange: bool) {
+        if let Some(open) = &mut self.open {
+            let overshoot = open.transitions(&mut self.particles, &self.model, time_s, exchange);
+            self.rows_stale |= overshoot > MAX_EXCHANGE_OVERSHOOT_DX * self.model.dx_m;
+        }
+    }
+
+    /// Moves the clock to the end of the step and checks the state's health.
+    fn advance_clock(&mut self, size: &StepSize) -> Result<(), Unphysical> {
+        self.time_s = size.end_s;
+        self.dt_s = size.dt_s;
         self.step += 1;
-        let health = health_check(
+        match health_check(
             &self.particles,
             &self.model,
             &self.options.health,
             self.step,
             self.time_s,
-        );
-        self.stage_times.update_s += seconds(t);
-        match health {
+        ) {
             Some(u) => Err(u),
             None => Ok(()),
         }

@@ -2,9 +2,10 @@
 //! checks of method.md F (zone lengths against the kernel support, a velocity that enters).
 
 use super::schema::{
-    CaseFile, DensityRelaxationSpec, Face, InflowAcousticsSpec, InflowPressureSpec,
-    OutflowPressureSpec, OutflowVelocitySpec, RelaxationKeepsSpec, RelaxationTargetSpec,
-    ShiftingDampingSpec, TimeFunctionSpec, VelocityProfileSpec, VelocityRampSpec,
+    BufferSpec, CaseFile, DensityRelaxationSpec, Face, InflowAcousticsSpec, InflowPressureSpec,
+    InflowSpec, OpenBoundarySpec, OutflowPressureSpec, OutflowVelocitySpec, PhaseBandSpec,
+    PhaseSpec, RelaxationKeepsSpec, RelaxationTargetSpec, ShiftingDampingSpec, TimeFunctionSpec,
+    VelocityProfileSpec, VelocityRampSpec, WallSpec,
 };
 use super::CaseError;
 use crate::boundaries::open::{
@@ -38,6 +39,13 @@ pub struct Geometry<'a> {
     pub max_sound_speed_m_s: f64,
 }
 
+/// Default buffer length in particle spacings (method.md K.11).
+const DEFAULT_BUFFER_SPACINGS: f64 = 20.0;
+
+/// Relative slack of the length and velocity checks: a length computed from Δx (or a peak
+/// velocity equal to the reference) must not fail on its last bit.
+const ROUNDING_SLACK: f64 = 1e-9;
+
 /// Resolves the open boundary of `file` (read from `f`), filling in its defaults.
 pub fn resolve(
     f: &Path,
@@ -47,8 +55,55 @@ pub fn resolve(
     let Some(spec) = file.open_boundary.as_mut() else {
         return Ok(None);
     };
-    let dx = g.dx_m;
-    let support = 2.0 * g.h_m;
+    check_channel(f, &file.walls, g)?;
+    let layout = resolve_layout(f, spec, g)?;
+    let y0 = g.lower_m[1];
+    let height = g.upper_m[1] - g.lower_m[1];
+    let bands = resolve_phase_bands(f, &spec.inflow.phases, &file.phases)?;
+    let (velocity, time_function) = resolve_inflow_velocity(
+        f,
+        &spec.inflow,
+        &file.phases,
+        &bands,
+        file.physics.reference_velocity_m_s,
+        (y0, height),
+    )?;
+    let (pressure, acoustics) = resolve_inflow_pressure(f, &spec.inflow)?;
+    let outflow_pressure = resolve_outflow_pressure(f, &spec.outflow.pressure)?;
+    let b = &spec.buffer;
+    let density_relaxation = resolve_buffer_relaxation(f, b, g)?;
+    Ok(Some(OpenBoundary {
+        layout,
+        y0_m: y0,
+        height_m: height,
+        dx_m: g.dx_m,
+        velocity,
+        time_function,
+        pressure,
+        acoustics,
+        phase_bands: bands,
+        velocity_relaxation: b.velocity_relaxation,
+        quadratic_ramp: b.velocity_ramp == VelocityRampSpec::Quadratic,
+        relax_transverse: b.relax_transverse_velocity,
+        density_ramp: b.density_ramp == VelocityRampSpec::Quadratic,
+        density_relaxation,
+        outflow_pressure,
+        outflow_velocity: match spec.outflow.velocity {
+            OutflowVelocitySpec::Frozen => OutflowVelocity::Frozen,
+            OutflowVelocitySpec::Extrapolated => OutflowVelocity::Extrapolated,
+        },
+        shifting_damping: match spec.outflow.shifting_damping {
+            ShiftingDampingSpec::Paper => ShiftingDamping::Paper,
+            ShiftingDampingSpec::Continuous => ShiftingDamping::Continuous,
+            ShiftingDampingSpec::Off => ShiftingDamping::Off,
+        },
+        coupled: None,
+    }))
+}
+
+/// The channel an open boundary needs: x not periodic, no wall on the x faces (the inflow and
+/// the outlet), walls on both y faces (the profiles are over y).
+fn check_channel(f: &Path, walls: &[WallSpec], g: &Geometry<'_>) -> Result<(), CaseError> {
     if g.periodic[0] {
         return Err(invalid(
             f,
@@ -56,8 +111,7 @@ pub fn resolve(
             "an open boundary runs along x: the x axis must not be periodic",
         ));
     }
-    if let Some(w) = file
-        .walls
+    if let Some(w) = walls
         .iter()
         .position(|w| matches!(w.face, Face::XMinus | Face::XPlus))
     {
@@ -67,8 +121,8 @@ pub fn resolve(
             "the x faces are the inflow and the outlet of the open boundary: they carry no wall",
         ));
     }
-    if !(file.walls.iter().any(|w| w.face == Face::YMinus)
-        && file.walls.iter().any(|w| w.face == Face::YPlus))
+    if !(walls.iter().any(|w| w.face == Face::YMinus)
+        && walls.iter().any(|w| w.face == Face::YPlus))
     {
         return Err(invalid(
             f,
@@ -76,7 +130,19 @@ pub fn resolve(
             "an open-boundary channel needs walls on the y- and y+ faces (the profiles are over y)",
         ));
     }
-    let min_layers = (support / dx - 1e-9).ceil() as u32 + 1;
+    Ok(())
+}
+
+/// The zone lengths (inflow layers, buffer, outflow; defaults written back into `spec`)
+/// against the kernel support, and the layout they give along x.
+fn resolve_layout(
+    f: &Path,
+    spec: &mut OpenBoundarySpec,
+    g: &Geometry<'_>,
+) -> Result<Layout, CaseError> {
+    let dx = g.dx_m;
+    let support = 2.0 * g.h_m;
+    let min_layers = (support / dx - ROUNDING_SLACK).ceil() as u32 + 1;
     let layers = spec.inflow_layers.unwrap_or(min_layers);
     if layers < min_layers {
         return Err(invalid(
@@ -86,7 +152,7 @@ pub fn resolve(
         ));
     }
     spec.inflow_layers = Some(layers);
-    let buffer = spec.buffer_length_m.unwrap_or(20.0 * dx);
+    let buffer = spec.buffer_length_m.unwrap_or(DEFAULT_BUFFER_SPACINGS * dx);
     if !(buffer.is_finite() && buffer >= support) {
         return Err(invalid(
             f,
@@ -98,8 +164,8 @@ pub fn resolve(
     let min_out = support + 2.0 * dx;
     let outflow = spec
         .outflow_length_m
-        .unwrap_or_else(|| (min_out / dx - 1e-9).ceil() * dx);
-    if !(outflow.is_finite() && outflow >= min_out * (1.0 - 1e-9)) {
+        .unwrap_or_else(|| (min_out / dx - ROUNDING_SLACK).ceil() * dx);
+    if !(outflow.is_finite() && outflow >= min_out * (1.0 - ROUNDING_SLACK)) {
         return Err(invalid(
             f,
             "open_boundary.outflow_length_m",
@@ -128,11 +194,18 @@ pub fn resolve(
             ),
         ));
     }
-    let y0 = g.lower_m[1];
-    let height = g.upper_m[1] - g.lower_m[1];
-    let phase_index = |name: &str| file.phases.iter().position(|p| p.name == name);
+    Ok(layout)
+}
+
+/// The inflow's phase map: each band names a phase and spans finite lower_m < upper_m.
+fn resolve_phase_bands(
+    f: &Path,
+    specs: &[PhaseBandSpec],
+    phases: &[PhaseSpec],
+) -> Result<Vec<PhaseBand>, CaseError> {
+    let phase_index = |name: &str| phases.iter().position(|p| p.name == name);
     let mut bands = Vec::new();
-    for (k, b) in spec.inflow.phases.iter().enumerate() {
+    for (k, b) in specs.iter().enumerate() {
         let key = format!("open_boundary.inflow.phase[{k}]");
         let phase = phase_index(&b.phase).ok_or_else(|| {
             invalid(
@@ -157,11 +230,24 @@ pub fn resolve(
             phase: phase as u8,
         });
     }
+    Ok(bands)
+}
+
+/// The inflow velocity u(y) f(t) over the channel `(y0, height)` [m]: it must enter
+/// everywhere, and its peak must not exceed the reference velocity `u_ref` [m/s] (which sets
+/// the sound speeds). A log-law profile takes ν of the first band's phase.
+fn resolve_inflow_velocity(
+    f: &Path,
+    inflow: &InflowSpec,
+    phases: &[PhaseSpec],
+    bands: &[PhaseBand],
+    u_ref: f64,
+    (y0, height): (f64, f64),
+) -> Result<(VelocityProfile, TimeFunction), CaseError> {
     let first_phase = bands.first().map_or(0, |b| b.phase as usize);
-    let nu = file.phases[first_phase].dynamic_viscosity_pa_s
-        / file.phases[first_phase].rest_density_kg_m3;
-    let velocity = velocity_profile(f, &spec.inflow.velocity, height, nu)?;
-    let time_function = time_function(f, &spec.inflow.time_function)?;
+    let nu = phases[first_phase].dynamic_viscosity_pa_s / phases[first_phase].rest_density_kg_m3;
+    let velocity = velocity_profile(f, &inflow.velocity, height, nu)?;
+    let time_function = time_function(f, &inflow.time_function)?;
     let (u_lo, u_hi) = velocity.range(y0, height);
     let (f_lo, f_hi) = time_function.range();
     if u_lo < 0.0 || f_lo < 0.0 || u_hi.is_nan() || u_hi <= 0.0 {
@@ -172,15 +258,23 @@ pub fn resolve(
         ));
     }
     let peak = u_hi * f_hi;
-    let u_ref = file.physics.reference_velocity_m_s;
-    if peak > u_ref * (1.0 + 1e-9) {
+    if peak > u_ref * (1.0 + ROUNDING_SLACK) {
         return Err(invalid(
             f,
             "physics.reference_velocity_m_s",
             format!("{u_ref:e} m/s is below the inflow's peak velocity {peak:e} m/s: the sound speeds and the Mach check would not cover the inflow"),
         ));
     }
-    let pressure = match spec.inflow.pressure {
+    Ok((velocity, time_function))
+}
+
+/// The inflow pressure and the inlet's acoustics (an absorbing inlet needs the extrapolated
+/// pressure).
+fn resolve_inflow_pressure(
+    f: &Path,
+    inflow: &InflowSpec,
+) -> Result<(InflowPressure, InflowAcoustics), CaseError> {
+    let pressure = match inflow.pressure {
         InflowPressureSpec::Extrapolated => InflowPressure::Extrapolated,
         InflowPressureSpec::Uniform { gauge_pa } => {
             if !gauge_pa.is_finite() {
@@ -193,7 +287,7 @@ pub fn resolve(
             InflowPressure::Uniform { gauge_pa }
         }
     };
-    let acoustics = match spec.inflow.acoustics {
+    let acoustics = match inflow.acoustics {
         InflowAcousticsSpec::Reflecting => InflowAcoustics::Reflecting,
         InflowAcousticsSpec::Absorbing { mean_time_s } => {
             if !(mean_time_s.is_finite() && mean_time_s > 0.0) {
@@ -213,7 +307,15 @@ pub fn resolve(
             InflowAcoustics::Absorbing { mean_time_s }
         }
     };
-    let outflow_gauge_pa = match spec.outflow.pressure {
+    Ok((pressure, acoustics))
+}
+
+/// The outflow pressure: a finite gauge, and a weight in the range of its kind.
+fn resolve_outflow_pressure(
+    f: &Path,
+    spec: &OutflowPressureSpec,
+) -> Result<OutflowPressure, CaseError> {
+    let outflow_gauge_pa = match *spec {
         OutflowPressureSpec::Frozen => 0.0,
         OutflowPressureSpec::Uniform { gauge_pa, .. }
         | OutflowPressureSpec::Relaxed { gauge_pa, .. }
@@ -227,7 +329,7 @@ pub fn resolve(
         ));
     }
     let weight_key = "open_boundary.outflow.pressure.weight";
-    let outflow_pressure = match spec.outflow.pressure {
+    Ok(match *spec {
         OutflowPressureSpec::Frozen => OutflowPressure::Frozen,
         OutflowPressureSpec::Uniform {
             gauge_pa,
@@ -273,8 +375,16 @@ pub fn resolve(
                 density_weighted,
             }
         }
-    };
-    let b = &spec.buffer;
+    })
+}
+
+/// The buffer's relaxation: the velocity relaxation α0 in [0, 1] is checked, and the density
+/// relaxation resolved (its time constant from h and the stiffest phase's sound speed).
+fn resolve_buffer_relaxation(
+    f: &Path,
+    b: &BufferSpec,
+    g: &Geometry<'_>,
+) -> Result<DensityRelaxation, CaseError> {
     if !(b.velocity_relaxation.is_finite() && (0.0..=1.0).contains(&b.velocity_relaxation)) {
         return Err(invalid(
             f,
@@ -282,7 +392,7 @@ pub fn resolve(
             format!("must lie in [0, 1], got {}", b.velocity_relaxation),
         ));
     }
-    let density_relaxation = match b.density_relaxation {
+    Ok(match b.density_relaxation {
         DensityRelaxationSpec::Off => DensityRelaxation::Off,
         DensityRelaxationSpec::PerStep {
             kappa,
@@ -320,34 +430,7 @@ pub fn resolve(
                 local: target == RelaxationTargetSpec::Local,
             }
         }
-    };
-    Ok(Some(OpenBoundary {
-        layout,
-        y0_m: y0,
-        height_m: height,
-        dx_m: dx,
-        velocity,
-        time_function,
-        pressure,
-        acoustics,
-        phase_bands: bands,
-        velocity_relaxation: b.velocity_relaxation,
-        quadratic_ramp: b.velocity_ramp == VelocityRampSpec::Quadratic,
-        relax_transverse: b.relax_transverse_velocity,
-        density_ramp: b.density_ramp == VelocityRampSpec::Quadratic,
-        density_relaxation,
-        outflow_pressure,
-        outflow_velocity: match spec.outflow.velocity {
-            OutflowVelocitySpec::Frozen => OutflowVelocity::Frozen,
-            OutflowVelocitySpec::Extrapolated => OutflowVelocity::Extrapolated,
-        },
-        shifting_damping: match spec.outflow.shifting_damping {
-            ShiftingDampingSpec::Paper => ShiftingDamping::Paper,
-            ShiftingDampingSpec::Continuous => ShiftingDamping::Continuous,
-            ShiftingDampingSpec::Off => ShiftingDamping::Off,
-        },
-        coupled: None,
-    }))
+    })
 }
 
 /// Checks a table of points: at least one, finite, strictly increasing first coordinate.

@@ -47,6 +47,7 @@
 //! ```
 
 use std::fmt;
+use std::fmt::Write as _;
 use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
@@ -1374,127 +1375,200 @@ fn plot_left(cell: &Rect, yticks: &Ticks, has_y_label: bool, m: &Metrics) -> f64
     (cell.x0 + PAD + ylabel_w + ytick_w + 4.0 + TICK).round()
 }
 
+/// Lays out and draws one panel in `cell`: grid, data, frame and ticks, titles, annotations,
+/// legend (on top of everything).
 fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptions) {
     let m = Metrics::new(opts.text_scale);
-    let xr = axis_range(panel, false);
-    let yr = axis_range(panel, true);
-    let has = |s: &str| !s.trim().is_empty();
-
-    // Vertical extent first: it fixes the y ticks, whose labels fix the left margin.
-    let top = plot_top(&cell, has(&panel.title), &m);
-    let bottom = (cell.y1 - PAD - plot_bottom_space(has(&panel.x_label), &m))
-        .round()
-        .max(top + 10.0);
-    let yticks = make_ticks(panel.y_scale, yr.0, yr.1, bottom - top, false, &m);
-    let left = plot_left(&cell, &yticks, has(&panel.y_label), &m);
-
-    // Legend size.
-    let entries: Vec<usize> = (0..panel.series.len())
-        .filter(|&i| !panel.series[i].label.trim().is_empty())
-        .collect();
-    let row_h = m.line + 4.0;
-    let label_w = entries
-        .iter()
-        .map(|&i| m.width(panel.series[i].label.trim()))
-        .fold(0.0, f64::max);
-    let legend_size = (
-        (8.0 + SWATCH + 8.0 + label_w + 10.0).round(),
-        (entries.len() as f64 * row_h + 10.0).round(),
+    let l = PanelLayout::new(panel, &cell, opts, &m);
+    draw_grid(scene, &l);
+    draw_series(scene, &l, opts);
+    draw_frame_and_ticks(scene, &l.plot, (&l.xa, &l.ya), (&l.xticks, &l.yticks), &m);
+    draw_titles(
+        scene,
+        &cell,
+        &l.plot,
+        &m,
+        [&panel.title, &panel.x_label, &panel.y_label],
     );
+    draw_annotations(scene, panel, &l, &m, opts);
+    draw_legend(scene, &l, &m, opts);
+}
 
-    let (mut right, mut xticks) = fit_x_axis(panel, xr, left, cell.x1 - PAD, &m);
-    let axes = |right: f64| {
-        (
-            Axis {
-                scale: panel.x_scale,
-                lo: xr.0,
-                hi: xr.1,
-                p0: left,
-                p1: right,
-            },
-            Axis {
-                scale: panel.y_scale,
-                lo: yr.0,
-                hi: yr.1,
-                p0: bottom,
-                p1: top,
-            },
-        )
-    };
-    let (mut xa, mut ya) = axes(right);
-    let mut mapped = map_series(panel, &xa, &ya);
+/// A panel fitted into its cell: the plot area, its axes and ticks, the series in pixels,
+/// and the legend's box (if any) with the series it lists.
+struct PanelLayout {
+    plot: Rect,
+    xa: Axis,
+    ya: Axis,
+    xticks: Ticks,
+    yticks: Ticks,
+    mapped: Vec<Mapped>,
+    legend: Option<Rect>,
+    /// Indices of the labelled series, in legend order.
+    entries: Vec<usize>,
+}
 
-    // Legend: the emptiest inside corner, else outside on the right.
-    let mut legend: Option<Rect> = None;
-    if !entries.is_empty() {
-        let (lw, lh) = legend_size;
-        let plot = Rect {
-            x0: left,
-            y0: top,
-            x1: right,
-            y1: bottom,
-        };
-        let inset = 8.0;
-        let notes: Vec<Rect> = panel
-            .annotations
-            .iter()
-            .filter_map(|(x, y, t)| {
-                let p = (xa.px(*x)?, ya.px(*y)?);
-                Some(note_boxes(p, m.width(t), &m)[0])
-            })
+impl PanelLayout {
+    fn new(panel: &Panel, cell: &Rect, opts: &RenderOptions, m: &Metrics) -> Self {
+        let xr = axis_range(panel, false);
+        let yr = axis_range(panel, true);
+        let has = |s: &str| !s.trim().is_empty();
+
+        // Vertical extent first: it fixes the y ticks, whose labels fix the left margin.
+        let top = plot_top(cell, has(&panel.title), m);
+        let bottom = (cell.y1 - PAD - plot_bottom_space(has(&panel.x_label), m))
+            .round()
+            .max(top + 10.0);
+        let yticks = make_ticks(panel.y_scale, yr.0, yr.1, bottom - top, false, m);
+        let left = plot_left(cell, &yticks, has(&panel.y_label), m);
+
+        let entries: Vec<usize> = (0..panel.series.len())
+            .filter(|&i| !panel.series[i].label.trim().is_empty())
             .collect();
-        let corners = [
-            Rect::new(plot.x1 - inset - lw, plot.y0 + inset, lw, lh),
-            Rect::new(plot.x0 + inset, plot.y0 + inset, lw, lh),
-            Rect::new(plot.x1 - inset - lw, plot.y1 - inset - lh, lw, lh),
-            Rect::new(plot.x0 + inset, plot.y1 - inset - lh, lw, lh),
-        ];
-        let fits_inside = lw + 2.0 * inset < plot.w() * 0.6 && lh + 2.0 * inset < plot.h();
-        let best = corners
-            .iter()
-            .map(|c| (occupancy(c, &mapped, &notes, opts), *c))
-            .min_by_key(|(n, _)| *n);
-        match best {
-            Some((0, c)) if fits_inside => legend = Some(c),
-            _ => {
+        let (mut right, mut xticks) = fit_x_axis(panel, xr, left, cell.x1 - PAD, m);
+        let axes = |right: f64| {
+            (
+                Axis {
+                    scale: panel.x_scale,
+                    lo: xr.0,
+                    hi: xr.1,
+                    p0: left,
+                    p1: right,
+                },
+                Axis {
+                    scale: panel.y_scale,
+                    lo: yr.0,
+                    hi: yr.1,
+                    p0: bottom,
+                    p1: top,
+                },
+            )
+        };
+        let (mut xa, mut ya) = axes(right);
+        let mut mapped = map_series(panel, &xa, &ya);
+
+        // Legend: the emptiest inside corner, else outside on the right.
+        let mut legend: Option<Rect> = None;
+        if !entries.is_empty() {
+            let (lw, lh) = legend_size(panel, &entries, m);
+            let plot = Rect {
+                x0: left,
+                y0: top,
+                x1: right,
+                y1: bottom,
+            };
+            let notes = annotation_boxes(panel, &xa, &ya, m);
+            legend = inside_legend_corner(&plot, (lw, lh), &mapped, &notes, opts);
+            if legend.is_none() {
                 let x0 = (cell.x1 - PAD - lw).round();
-                (right, xticks) = fit_x_axis(panel, xr, left, x0 - 12.0, &m);
+                (right, xticks) = fit_x_axis(panel, xr, left, x0 - 12.0, m);
                 (xa, ya) = axes(right);
                 mapped = map_series(panel, &xa, &ya);
                 legend = Some(Rect::new(x0, top, lw, lh));
             }
         }
+        PanelLayout {
+            plot: Rect {
+                x0: left,
+                y0: top,
+                x1: right,
+                y1: bottom,
+            },
+            xa,
+            ya,
+            xticks,
+            yticks,
+            mapped,
+            legend,
+            entries,
+        }
     }
-    let plot = Rect {
-        x0: left,
-        y0: top,
-        x1: right,
-        y1: bottom,
-    };
+}
 
-    // Grid.
-    for &t in &yticks.minor {
-        let y = snap(ya.pos(t));
+/// Height of one legend row.
+fn legend_row_height(m: &Metrics) -> f64 {
+    m.line + 4.0
+}
+
+/// Width and height of the legend listing the series `entries` of `panel`.
+fn legend_size(panel: &Panel, entries: &[usize], m: &Metrics) -> (f64, f64) {
+    let label_w = entries
+        .iter()
+        .map(|&i| m.width(panel.series[i].label.trim()))
+        .fold(0.0, f64::max);
+    (
+        (8.0 + SWATCH + 8.0 + label_w + 10.0).round(),
+        (entries.len() as f64 * legend_row_height(m) + 10.0).round(),
+    )
+}
+
+/// The first candidate box of each annotation's text (what a legend should not cover).
+fn annotation_boxes(panel: &Panel, xa: &Axis, ya: &Axis, m: &Metrics) -> Vec<Rect> {
+    panel
+        .annotations
+        .iter()
+        .filter_map(|(x, y, t)| {
+            let p = (xa.px(*x)?, ya.px(*y)?);
+            Some(note_boxes(p, m.width(t), m)[0])
+        })
+        .collect()
+}
+
+/// The emptiest inside corner of `plot` for a legend of `size`, if it covers no data and no
+/// note and the legend fits inside.
+fn inside_legend_corner(
+    plot: &Rect,
+    (lw, lh): (f64, f64),
+    mapped: &[Mapped],
+    notes: &[Rect],
+    opts: &RenderOptions,
+) -> Option<Rect> {
+    let inset = 8.0;
+    let corners = [
+        Rect::new(plot.x1 - inset - lw, plot.y0 + inset, lw, lh),
+        Rect::new(plot.x0 + inset, plot.y0 + inset, lw, lh),
+        Rect::new(plot.x1 - inset - lw, plot.y1 - inset - lh, lw, lh),
+        Rect::new(plot.x0 + inset, plot.y1 - inset - lh, lw, lh),
+    ];
+    let fits_inside = lw + 2.0 * inset < plot.w() * 0.6 && lh + 2.0 * inset < plot.h();
+    let best = corners
+        .iter()
+        .map(|c| (occupancy(c, mapped, notes, opts), *c))
+        .min_by_key(|(n, _)| *n);
+    match best {
+        Some((0, c)) if fits_inside => Some(c),
+        _ => None,
+    }
+}
+
+/// The minor, then the major grid lines.
+fn draw_grid(scene: &mut Scene, l: &PanelLayout) {
+    let plot = &l.plot;
+    for &t in &l.yticks.minor {
+        let y = snap(l.ya.pos(t));
         scene.line(vec![(plot.x0, y), (plot.x1, y)], GRID_MINOR, 1.0);
     }
-    for &t in &xticks.minor {
-        let x = snap(xa.pos(t));
+    for &t in &l.xticks.minor {
+        let x = snap(l.xa.pos(t));
         scene.line(vec![(x, plot.y0), (x, plot.y1)], GRID_MINOR, 1.0);
     }
-    for (t, _) in &yticks.major {
-        let y = snap(ya.pos(*t));
+    for (t, _) in &l.yticks.major {
+        let y = snap(l.ya.pos(*t));
         scene.line(vec![(plot.x0, y), (plot.x1, y)], GRID, 1.0);
     }
-    for (t, _) in &xticks.major {
-        let x = snap(xa.pos(*t));
+    for (t, _) in &l.xticks.major {
+        let x = snap(l.xa.pos(*t));
         scene.line(vec![(x, plot.y0), (x, plot.y1)], GRID, 1.0);
     }
+}
 
-    // Data, clipped to the plot area.
+/// The series' lines and markers, clipped to the plot area.
+fn draw_series(scene: &mut Scene, l: &PanelLayout, opts: &RenderOptions) {
+    let plot = l.plot;
     scene.clips.push(plot);
     let clip = Some(scene.clips.len() - 1);
     let lw = opts.line_width;
-    for s in &mapped {
+    for s in &l.mapped {
         if s.has_line() {
             let dash = (s.style == Style::Dashed).then(|| dash_pattern(lw));
             for run in &s.runs {
@@ -1530,20 +1604,21 @@ fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptio
             }
         }
     }
+}
 
-    draw_frame_and_ticks(scene, &plot, (&xa, &ya), (&xticks, &yticks), &m);
-    draw_titles(
-        scene,
-        &cell,
-        &plot,
-        &m,
-        [&panel.title, &panel.x_label, &panel.y_label],
-    );
-
-    // Annotations: the candidate position that collides least.
-    let mut taken: Vec<Rect> = legend.iter().copied().collect();
+/// Each annotation at the candidate position that collides least (with the legend, earlier
+/// notes, the plot's edges and the data).
+fn draw_annotations(
+    scene: &mut Scene,
+    panel: &Panel,
+    l: &PanelLayout,
+    m: &Metrics,
+    opts: &RenderOptions,
+) {
+    let plot = &l.plot;
+    let mut taken: Vec<Rect> = l.legend.iter().copied().collect();
     for (x, y, note) in &panel.annotations {
-        let (Some(px), Some(py)) = (xa.px(*x), ya.px(*y)) else {
+        let (Some(px), Some(py)) = (l.xa.px(*x), l.ya.px(*y)) else {
             continue;
         };
         if !plot.contains((px, py)) || note.trim().is_empty() {
@@ -1551,14 +1626,14 @@ fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptio
         }
         let w = m.width(note);
         let mut best: Option<(usize, Rect)> = None;
-        for (k, b) in note_boxes((px, py), w, &m).into_iter().enumerate() {
+        for (k, b) in note_boxes((px, py), w, m).into_iter().enumerate() {
             let b_pad = b.inflate(2.0);
             let mut cost = k;
             if !plot.inflate(-2.0).contains_rect(&b) {
                 cost += 10_000;
             }
             cost += 1000 * taken.iter().filter(|t| t.intersects(&b_pad)).count();
-            cost += 20 * occupancy(&b, &mapped, &[], opts);
+            cost += 20 * occupancy(&b, &l.mapped, &[], opts);
             if best.is_none_or(|(c, _)| cost < c) {
                 best = Some((cost, b));
             }
@@ -1572,52 +1647,57 @@ fn layout_panel(scene: &mut Scene, panel: &Panel, cell: Rect, opts: &RenderOptio
             });
         }
     }
+}
 
-    // Legend on top of everything.
-    if let Some(r) = legend {
-        scene.prims.push(Prim::Fill {
-            rect: r,
-            color: WHITE,
-        });
-        scene.prims.push(Prim::Stroke {
-            pts: vec![
-                (r.x0 + 0.5, r.y0 + 0.5),
-                (r.x1 - 0.5, r.y0 + 0.5),
-                (r.x1 - 0.5, r.y1 - 0.5),
-                (r.x0 + 0.5, r.y1 - 0.5),
-            ],
-            closed: true,
-            color: LEGEND_EDGE,
-            width: 1.0,
-            dash: None,
-            clip: None,
-        });
-        for (row, &i) in entries.iter().enumerate() {
-            let s = &mapped[i];
-            let cy = (r.y0 + 5.0 + row_h * (row as f64 + 0.5)).round();
-            let (sx0, sx1) = (r.x0 + 8.0, r.x0 + 8.0 + SWATCH);
-            if s.has_line() {
-                scene.prims.push(Prim::Stroke {
-                    pts: vec![(sx0, cy), (sx1, cy)],
-                    closed: false,
-                    color: s.color,
-                    width: lw,
-                    dash: (s.style == Style::Dashed).then(|| dash_pattern(lw)),
-                    clip: None,
-                });
-            }
-            if s.has_markers() {
-                scene.prims.push(Prim::Marker {
-                    at: ((sx0 + sx1) / 2.0, cy),
-                    shape: s.shape,
-                    size: opts.marker_size,
-                    color: s.color,
-                    clip: None,
-                });
-            }
-            let text_top = (cy - m.cap / 2.0).round();
-            scene.text(m.label(sx1 + 8.0, text_top, &s.label, Anchor::Start));
+/// The legend (if any): a framed white box with a swatch and the label of each entry.
+fn draw_legend(scene: &mut Scene, l: &PanelLayout, m: &Metrics, opts: &RenderOptions) {
+    let Some(r) = l.legend else {
+        return;
+    };
+    let lw = opts.line_width;
+    let row_h = legend_row_height(m);
+    scene.prims.push(Prim::Fill {
+        rect: r,
+        color: WHITE,
+    });
+    scene.prims.push(Prim::Stroke {
+        pts: vec![
+            (r.x0 + 0.5, r.y0 + 0.5),
+            (r.x1 - 0.5, r.y0 + 0.5),
+            (r.x1 - 0.5, r.y1 - 0.5),
+            (r.x0 + 0.5, r.y1 - 0.5),
+        ],
+        closed: true,
+        color: LEGEND_EDGE,
+        width: 1.0,
+        dash: None,
+        clip: None,
+    });
+    for (row, &i) in l.entries.iter().enumerate() {
+        let s = &l.mapped[i];
+        let cy = (r.y0 + 5.0 + row_h * (row as f64 + 0.5)).round();
+        let (sx0, sx1) = (r.x0 + 8.0, r.x0 + 8.0 + SWATCH);
+        if s.has_line() {
+            scene.prims.push(Prim::Stroke {
+                pts: vec![(sx0, cy), (sx1, cy)],
+                closed: false,
+                color: s.color,
+                width: lw,
+                dash: (s.style == Style::Dashed).then(|| dash_pattern(lw)),
+                clip: None,
+            });
         }
+        if s.has_markers() {
+            scene.prims.push(Prim::Marker {
+                at: ((sx0 + sx1) / 2.0, cy),
+                shape: s.shape,
+                size: opts.marker_size,
+                color: s.color,
+                clip: None,
+            });
+        }
+        let text_top = (cy - m.cap / 2.0).round();
+        scene.text(m.label(sx1 + 8.0, text_top, &s.label, Anchor::Start));
     }
 }
 
@@ -2397,9 +2477,19 @@ fn points_attr(pts: &[Pt]) -> String {
     v.join(" ")
 }
 
+/// The scene as an SVG document: header, background and clip paths, then each primitive.
 fn svg_document(scene: &Scene) -> String {
-    use std::fmt::Write as _;
     let mut o = String::new();
+    svg_header(&mut o, scene);
+    for p in &scene.prims {
+        svg_prim(&mut o, p);
+    }
+    o.push_str("</svg>\n");
+    o
+}
+
+/// The XML declaration, the `<svg>` element, a white background and the clip paths.
+fn svg_header(o: &mut String, scene: &Scene) {
     let (w, h) = (scene.width, scene.height);
     // Writing to a String cannot fail; the results are ignored.
     let _ = writeln!(o, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
@@ -2431,132 +2521,139 @@ fn svg_document(scene: &Scene) -> String {
         }
         let _ = writeln!(o, "</defs>");
     }
-    let clip_attr = |c: &Option<usize>| match c {
+}
+
+/// The `clip-path` attribute of clip `c` (empty for none).
+fn svg_clip_attr(c: &Option<usize>) -> String {
+    match c {
         Some(i) => format!(r##" clip-path="url(#plot{i})""##),
         None => String::new(),
-    };
-    for p in &scene.prims {
-        match p {
-            Prim::Fill { rect, color } => {
+    }
+}
+
+/// One primitive as an SVG element.
+fn svg_prim(o: &mut String, p: &Prim) {
+    match p {
+        Prim::Fill { rect, color } => {
+            let _ = writeln!(
+                o,
+                r#"<rect x="{}" y="{}" width="{}" height="{}" fill="{}"/>"#,
+                num(rect.x0),
+                num(rect.y0),
+                num(rect.w()),
+                num(rect.h()),
+                hex(*color)
+            );
+        }
+        Prim::Stroke {
+            pts,
+            closed,
+            color,
+            width,
+            dash,
+            clip,
+        } => {
+            let tag = if *closed { "polygon" } else { "polyline" };
+            let dash_attr = match dash {
+                Some((a, b)) => format!(r#" stroke-dasharray="{},{}""#, num(*a), num(*b)),
+                None => String::new(),
+            };
+            let _ = writeln!(
+                o,
+                r#"<{tag} points="{}" fill="none" stroke="{}" stroke-width="{}" stroke-linecap="round" stroke-linejoin="round"{dash_attr}{}/>"#,
+                points_attr(pts),
+                hex(*color),
+                num(*width),
+                svg_clip_attr(clip)
+            );
+        }
+        Prim::Marker {
+            at,
+            shape,
+            size,
+            color,
+            clip,
+        } => {
+            let r = size / 2.0;
+            let paint = format!(
+                r##"fill="{}" stroke="#ffffff" stroke-width="1"{}"##,
+                hex(*color),
+                svg_clip_attr(clip)
+            );
+            if *shape == Shape::Circle {
                 let _ = writeln!(
                     o,
-                    r#"<rect x="{}" y="{}" width="{}" height="{}" fill="{}"/>"#,
-                    num(rect.x0),
-                    num(rect.y0),
-                    num(rect.w()),
-                    num(rect.h()),
-                    hex(*color)
+                    r#"<circle cx="{}" cy="{}" r="{}" {paint}/>"#,
+                    num(at.0),
+                    num(at.1),
+                    num(r)
                 );
-            }
-            Prim::Stroke {
-                pts,
-                closed,
-                color,
-                width,
-                dash,
-                clip,
-            } => {
-                let tag = if *closed { "polygon" } else { "polyline" };
-                let dash_attr = match dash {
-                    Some((a, b)) => format!(r#" stroke-dasharray="{},{}""#, num(*a), num(*b)),
-                    None => String::new(),
-                };
+            } else {
                 let _ = writeln!(
                     o,
-                    r#"<{tag} points="{}" fill="none" stroke="{}" stroke-width="{}" stroke-linecap="round" stroke-linejoin="round"{dash_attr}{}/>"#,
-                    points_attr(pts),
-                    hex(*color),
-                    num(*width),
-                    clip_attr(clip)
-                );
-            }
-            Prim::Marker {
-                at,
-                shape,
-                size,
-                color,
-                clip,
-            } => {
-                let r = size / 2.0;
-                let paint = format!(
-                    r##"fill="{}" stroke="#ffffff" stroke-width="1"{}"##,
-                    hex(*color),
-                    clip_attr(clip)
-                );
-                if *shape == Shape::Circle {
-                    let _ = writeln!(
-                        o,
-                        r#"<circle cx="{}" cy="{}" r="{}" {paint}/>"#,
-                        num(at.0),
-                        num(at.1),
-                        num(r)
-                    );
-                } else {
-                    let _ = writeln!(
-                        o,
-                        r#"<polygon points="{}" {paint}/>"#,
-                        points_attr(&marker_polygon(*shape, *at, r))
-                    );
-                }
-            }
-            Prim::Image {
-                at,
-                width,
-                height,
-                rgb,
-                id,
-            } => match encode_png(*width, *height, rgb) {
-                Ok(png) => {
-                    let _ = writeln!(
-                        o,
-                        r#"<image id="{id}" x="{}" y="{}" width="{width}" height="{height}" preserveAspectRatio="none" xlink:href="data:image/png;base64,{}"/>"#,
-                        at.0,
-                        at.1,
-                        base64(&png)
-                    );
-                }
-                Err(e) => {
-                    let _ = writeln!(o, "<!-- {id}: {} -->", escape_xml(&e.to_string()));
-                }
-            },
-            Prim::Text(t) => {
-                let m = Metrics::new(t.scale);
-                let size = m.cap / 0.72;
-                let anchor = match t.anchor {
-                    Anchor::Start => "start",
-                    Anchor::Middle => "middle",
-                    Anchor::End => "end",
-                };
-                let weight = if t.bold { r#" font-weight="bold""# } else { "" };
-                let halo = if t.halo {
-                    r##" stroke="#ffffff" stroke-width="3" stroke-linejoin="round" paint-order="stroke""##
-                } else {
-                    ""
-                };
-                let (x, y, rotate) = if t.vertical {
-                    let (x, y) = (t.x + m.cap, t.y);
-                    (
-                        x,
-                        y,
-                        format!(r#" transform="rotate(-90 {} {})""#, num(x), num(y)),
-                    )
-                } else {
-                    (t.x, t.y + m.cap, String::new())
-                };
-                let _ = writeln!(
-                    o,
-                    r#"<text x="{}" y="{}" font-family="sans-serif" font-size="{}" fill="{}" text-anchor="{anchor}"{weight}{halo}{rotate}>{}</text>"#,
-                    num(x),
-                    num(y),
-                    num(size),
-                    hex(t.color),
-                    escape_xml(&t.text)
+                    r#"<polygon points="{}" {paint}/>"#,
+                    points_attr(&marker_polygon(*shape, *at, r))
                 );
             }
         }
+        Prim::Image {
+            at,
+            width,
+            height,
+            rgb,
+            id,
+        } => match encode_png(*width, *height, rgb) {
+            Ok(png) => {
+                let _ = writeln!(
+                    o,
+                    r#"<image id="{id}" x="{}" y="{}" width="{width}" height="{height}" preserveAspectRatio="none" xlink:href="data:image/png;base64,{}"/>"#,
+                    at.0,
+                    at.1,
+                    base64(&png)
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(o, "<!-- {id}: {} -->", escape_xml(&e.to_string()));
+            }
+        },
+        Prim::Text(t) => svg_text(o, t),
     }
-    o.push_str("</svg>\n");
-    o
+}
+
+/// A text run as an SVG `<text>` (rotated when vertical, with a white halo when asked).
+fn svg_text(o: &mut String, t: &Text) {
+    let m = Metrics::new(t.scale);
+    let size = m.cap / 0.72;
+    let anchor = match t.anchor {
+        Anchor::Start => "start",
+        Anchor::Middle => "middle",
+        Anchor::End => "end",
+    };
+    let weight = if t.bold { r#" font-weight="bold""# } else { "" };
+    let halo = if t.halo {
+        r##" stroke="#ffffff" stroke-width="3" stroke-linejoin="round" paint-order="stroke""##
+    } else {
+        ""
+    };
+    let (x, y, rotate) = if t.vertical {
+        let (x, y) = (t.x + m.cap, t.y);
+        (
+            x,
+            y,
+            format!(r#" transform="rotate(-90 {} {})""#, num(x), num(y)),
+        )
+    } else {
+        (t.x, t.y + m.cap, String::new())
+    };
+    let _ = writeln!(
+        o,
+        r#"<text x="{}" y="{}" font-family="sans-serif" font-size="{}" fill="{}" text-anchor="{anchor}"{weight}{halo}{rotate}>{}</text>"#,
+        num(x),
+        num(y),
+        num(size),
+        hex(t.color),
+        escape_xml(&t.text)
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -34,7 +34,7 @@
 use super::co_current::CoCurrent;
 use super::turbulent_channel::{self, TurbulenceReference};
 use super::ValidationEntry;
-use crate::boundaries::open::{OpenBoundary, OpenState};
+use crate::boundaries::open::{BoundaryTotals, Layout, OpenBoundary, OpenState};
 use crate::particles::{Kind, Particles, KIND_COUNT};
 
 /// Tolerance on the relative L2 error of the developed profile (issue #4).
@@ -233,6 +233,205 @@ struct ZoneStats {
     rms: f64,
 }
 
+/// Sums of the pressure over one zone at one step.
+#[derive(Clone, Copy, Debug, Default)]
+struct ZoneSums {
+    sum: f64,
+    sum2: f64,
+    count: f64,
+}
+
+impl ZoneSums {
+    fn add(&mut self, p: f64) {
+        self.sum += p;
+        self.sum2 += p * p;
+        self.count += 1.0;
+    }
+
+    /// Mean and RMS deviation (NaN for an empty zone).
+    fn stats(self) -> ZoneStats {
+        if self.count > 0.0 {
+            let mean = self.sum / self.count;
+            ZoneStats {
+                mean,
+                rms: (self.sum2 / self.count - mean * mean).max(0.0).sqrt(),
+            }
+        } else {
+            ZoneStats {
+                mean: f64::NAN,
+                rms: f64::NAN,
+            }
+        }
+    }
+}
+
+/// What one pass over the particles found (see [`OpenMonitor::observe`]).
+#[derive(Debug, Default)]
+struct StepScan {
+    /// Non-wall particles beyond a wall surface.
+    crossings: usize,
+    /// Largest speed of an outflow particle [m/s].
+    outflow_speed_max_m_s: f64,
+    /// Pressure sums per zone of [`ZONES`].
+    zones: [ZoneSums; 4],
+}
+
+/// The zones along x, the Eulerian cells of the pressure-fluctuation metric (over the
+/// inflow zone, the buffer and the first channel height) and the x bins of the gradient fit
+/// (over the fluid region).
+struct StepGrids {
+    layout: Layout,
+    y0_m: f64,
+    /// End of the first channel height of fluid, x_b1 + H [m].
+    region_end_m: f64,
+    /// Cell edge [m].
+    cell_m: f64,
+    cols: usize,
+    rows: usize,
+    /// Bin width [m].
+    bin_m: f64,
+    bins: usize,
+}
+
+impl StepGrids {
+    fn new(b: &OpenBoundary) -> Self {
+        let l = b.layout;
+        let cell = PRESSURE_CELL_DX * b.dx_m;
+        let region_end = l.x_b1_m + b.height_m;
+        let bin = GRADIENT_BIN_DX * b.dx_m;
+        Self {
+            layout: l,
+            y0_m: b.y0_m,
+            region_end_m: region_end,
+            cell_m: cell,
+            cols: ((region_end - l.x_in0_m) / cell).ceil().max(1.0) as usize,
+            rows: (b.height_m / cell).ceil().max(1.0) as usize,
+            bin_m: bin,
+            bins: ((l.x_o0_m - l.x_b1_m) / bin).ceil().max(1.0) as usize,
+        }
+    }
+
+    /// The zone of [`ZONES`] holding `x` (none between the first channel height and the
+    /// outflow threshold).
+    fn zone(&self, x: f64) -> Option<usize> {
+        let l = &self.layout;
+        if x < l.x_in1_m {
+            Some(0)
+        } else if x < l.x_b1_m {
+            Some(1)
+        } else if x < self.region_end_m {
+            Some(2)
+        } else if x >= l.x_o0_m {
+            Some(3)
+        } else {
+            None
+        }
+    }
+
+    /// The pressure cell holding (x, y), clamped to the grid.
+    fn cell(&self, x: f64, y: f64) -> usize {
+        let cx = (((x - self.layout.x_in0_m) / self.cell_m) as usize).min(self.cols - 1);
+        let cy = (((y - self.y0_m).max(0.0) / self.cell_m) as usize).min(self.rows - 1);
+        cy * self.cols + cx
+    }
+
+    /// The zone (inflow, buffer, first channel height) of pressure cell `k`'s centre.
+    fn cell_zone(&self, k: usize) -> usize {
+        let l = &self.layout;
+        let centre_x = l.x_in0_m + ((k % self.cols) as f64 + 0.5) * self.cell_m;
+        if centre_x < l.x_in1_m {
+            0
+        } else if centre_x < l.x_b1_m {
+            1
+        } else {
+            2
+        }
+    }
+
+    /// The gradient bin holding `x` (in the fluid region), clamped to the last.
+    fn bin(&self, x: f64) -> usize {
+        (((x - self.layout.x_b1_m) / self.bin_m) as usize).min(self.bins - 1)
+    }
+}
+
+/// Empties `columns` and refills them with `len` zeros (keeping their allocations).
+fn zero_columns(columns: [&mut Vec<f64>; 3], len: usize) {
+    for v in columns {
+        v.clear();
+        v.resize(len, 0.0);
+    }
+}
+
+impl PressureCells {
+    /// Clears the per-step sums of `cells` cells.
+    fn start_step(&mut self, cells: usize) {
+        zero_columns([&mut self.sum, &mut self.sum2, &mut self.count], cells);
+    }
+
+    fn add(&mut self, cell: usize, p: f64) {
+        self.sum[cell] += p;
+        self.sum2[cell] += p * p;
+        self.count[cell] += 1.0;
+    }
+
+    /// Accumulates this step's squared deviations from the cell means, in total and by the
+    /// zone of each cell's centre: Σ (p − p̄_cell)² = Σ p² − n p̄² per cell.
+    fn end_step(&mut self, grids: &StepGrids) {
+        for k in 0..self.count.len() {
+            if self.count[k] > 1.0 {
+                let mean = self.sum[k] / self.count[k];
+                let deviation2 = (self.sum2[k] - self.count[k] * mean * mean).max(0.0);
+                self.deviation2 += deviation2;
+                self.samples += self.count[k];
+                let zone = grids.cell_zone(k);
+                self.deviation2_by_zone[zone] += deviation2;
+                self.samples_by_zone[zone] += self.count[k];
+            }
+        }
+    }
+}
+
+impl GradientSums {
+    /// Clears the per-step sums of `bins` bins.
+    fn start_step(&mut self, bins: usize) {
+        zero_columns([&mut self.x, &mut self.p, &mut self.count], bins);
+    }
+
+    fn add(&mut self, bin: usize, x: f64, p: f64) {
+        self.x[bin] += x;
+        self.p[bin] += p;
+        self.count[bin] += 1.0;
+    }
+
+    /// Adds the least-squares slope of this step's bin means to the running sum.
+    fn end_step(&mut self) {
+        self.means.clear();
+        self.means.extend(
+            (0..self.count.len())
+                .filter(|&k| self.count[k] > 0.0)
+                .map(|k| (self.x[k] / self.count[k], self.p[k] / self.count[k])),
+        );
+        if let Some(slope) = turbulent_channel::least_squares_slope(&self.means) {
+            self.slope_sum_pa_m += slope;
+            self.steps += 1;
+        }
+    }
+}
+
+impl WallCrossing {
+    /// Particle `i`, of `kind`, seen beyond a wall after the step ending at `time_s`.
+    fn of<const D: usize>(particles: &Particles<D>, i: usize, kind: Kind, time_s: f64) -> Self {
+        Self {
+            time_s,
+            id: particles.id[i],
+            kind: kind.name().into(),
+            phase: particles.phase[i],
+            pos_m: (0..D).map(|a| particles.pos_m[a][i]).collect(),
+            vel_m_s: (0..D).map(|a| particles.vel_m_s[a][i]).collect(),
+        }
+    }
+}
+
 impl OpenMonitor {
     /// What the monitor has accumulated so far.
     pub fn state(&self) -> OpenMonitorState {
@@ -330,7 +529,9 @@ impl OpenMonitor {
         &self.acc.row
     }
 
-    /// Observes the state after a step.
+    /// Observes the state after a step: the particle count, one pass over the particles
+    /// (wall crossings, outflow speed, zone pressures and, over the steady window, the
+    /// pressure cells and gradient bins), the mass record and profile sums, the series row.
     pub fn observe<const D: usize>(
         &mut self,
         particles: &Particles<D>,
@@ -338,9 +539,36 @@ impl OpenMonitor {
         time_s: f64,
         dt_s: f64,
     ) {
-        let b = &self.boundary;
-        let l = b.layout;
         let counts = particles.count_by_kind();
+        let steady = self.reference.is_some_and(|(_, t0)| time_s >= t0);
+        self.track_count(&counts, steady);
+        let grids = StepGrids::new(&self.boundary);
+        let gradient = steady
+            && matches!(
+                self.reference,
+                Some((Reference::TurbulentChannel { .. }, _))
+            );
+        if steady {
+            self.acc.pressure.start_step(grids.cols * grids.rows);
+        }
+        if gradient {
+            self.acc.gradient.start_step(grids.bins);
+        }
+        let scan = self.scan(particles, time_s, &grids, steady, gradient);
+        if steady {
+            self.acc.pressure.end_step(&grids);
+        }
+        if gradient {
+            self.acc.gradient.end_step();
+        }
+        let ratio = self.track_extremes(&scan);
+        self.record_outflow(open, time_s, dt_s, steady);
+        self.write_row(time_s, dt_s, &counts, &open.totals, &scan, ratio);
+    }
+
+    /// The drift of the non-wall particle count from the initial count and, once `steady`,
+    /// from the count at the start of the steady window.
+    fn track_count(&mut self, counts: &[usize; KIND_COUNT], steady: bool) {
         let n = (0..KIND_COUNT)
             .filter(|&k| k != Kind::Wall as usize)
             .map(|k| counts[k])
@@ -349,41 +577,27 @@ impl OpenMonitor {
             .acc
             .count_drift_max
             .max((n / self.acc.count_start - 1.0).abs());
-        let (y_lo, y_hi) = (b.y0_m, b.y0_m + b.height_m);
-        let steady = self.reference.is_some_and(|(_, t0)| time_s >= t0);
         if steady {
             let n_s = *self.acc.count_steady.get_or_insert(n);
             self.acc.count_steady_drift_max =
                 self.acc.count_steady_drift_max.max((n / n_s - 1.0).abs());
         }
-        let mut crossings = 0usize;
-        let mut speed_max = 0.0f64;
-        let mut zones: [(f64, f64, f64); 4] = [(0.0, 0.0, 0.0); 4];
-        let cell = PRESSURE_CELL_DX * b.dx_m;
-        let region_end = l.x_b1_m + b.height_m;
-        let cols = ((region_end - l.x_in0_m) / cell).ceil().max(1.0) as usize;
-        let rows = (b.height_m / cell).ceil().max(1.0) as usize;
-        let gradient_bin = GRADIENT_BIN_DX * b.dx_m;
-        let gradient_bins = ((l.x_o0_m - l.x_b1_m) / gradient_bin).ceil().max(1.0) as usize;
-        let gradient = steady
-            && matches!(
-                self.reference,
-                Some((Reference::TurbulentChannel { .. }, _))
-            );
-        if steady {
-            let c = &mut self.acc.pressure;
-            for v in [&mut c.sum, &mut c.sum2, &mut c.count] {
-                v.clear();
-                v.resize(cols * rows, 0.0);
-            }
-        }
-        if gradient {
-            let g = &mut self.acc.gradient;
-            for v in [&mut g.x, &mut g.p, &mut g.count] {
-                v.clear();
-                v.resize(gradient_bins, 0.0);
-            }
-        }
+    }
+
+    /// One pass over the non-wall particles: wall crossings (the first one kept for the
+    /// diagnosis), the largest outflow speed, the pressure sums per zone, and (when `steady`,
+    /// resp. `gradient`) the pressure cells and gradient bins of this step.
+    fn scan<const D: usize>(
+        &mut self,
+        particles: &Particles<D>,
+        time_s: f64,
+        grids: &StepGrids,
+        steady: bool,
+        gradient: bool,
+    ) -> StepScan {
+        let l = grids.layout;
+        let (y_lo, y_hi) = (grids.y0_m, grids.y0_m + self.boundary.height_m);
+        let mut scan = StepScan::default();
         for i in 0..particles.len() {
             let Some(kind) = Kind::from_code(particles.kind[i]) else {
                 continue;
@@ -394,97 +608,52 @@ impl OpenMonitor {
             let x = particles.pos_m[0][i];
             let y = particles.pos_m[1][i];
             if y < y_lo || y > y_hi {
-                crossings += 1;
+                scan.crossings += 1;
                 if self.acc.first_wall_crossing.is_none() {
-                    self.acc.first_wall_crossing = Some(WallCrossing {
-                        time_s,
-                        id: particles.id[i],
-                        kind: kind.name().into(),
-                        phase: particles.phase[i],
-                        pos_m: (0..D).map(|a| particles.pos_m[a][i]).collect(),
-                        vel_m_s: (0..D).map(|a| particles.vel_m_s[a][i]).collect(),
-                    });
+                    self.acc.first_wall_crossing =
+                        Some(WallCrossing::of(particles, i, kind, time_s));
                 }
             }
             if kind == Kind::Outflow {
                 let s2: f64 = (0..D).map(|a| particles.vel_m_s[a][i].powi(2)).sum();
-                speed_max = speed_max.max(s2.sqrt());
+                scan.outflow_speed_max_m_s = scan.outflow_speed_max_m_s.max(s2.sqrt());
             }
             let p = particles.p_pa[i] as f64;
-            let zone = if x < l.x_in1_m {
-                Some(0)
-            } else if x < l.x_b1_m {
-                Some(1)
-            } else if x < region_end {
-                Some(2)
-            } else if x >= l.x_o0_m {
-                Some(3)
-            } else {
-                None
-            };
-            if let Some(z) = zone {
-                zones[z].0 += p;
-                zones[z].1 += p * p;
-                zones[z].2 += 1.0;
+            if let Some(z) = grids.zone(x) {
+                scan.zones[z].add(p);
             }
             if gradient && kind == Kind::Fluid && x >= l.x_b1_m && x < l.x_o0_m {
-                let k = (((x - l.x_b1_m) / gradient_bin) as usize).min(gradient_bins - 1);
-                self.acc.gradient.x[k] += x;
-                self.acc.gradient.p[k] += p;
-                self.acc.gradient.count[k] += 1.0;
+                self.acc.gradient.add(grids.bin(x), x, p);
             }
-            if steady && x < region_end && x >= l.x_in0_m {
-                let cx = (((x - l.x_in0_m) / cell) as usize).min(cols - 1);
-                let cy = (((y - y_lo).max(0.0) / cell) as usize).min(rows - 1);
-                let c = cy * cols + cx;
-                self.acc.pressure.sum[c] += p;
-                self.acc.pressure.sum2[c] += p * p;
-                self.acc.pressure.count[c] += 1.0;
+            if steady && x < grids.region_end_m && x >= l.x_in0_m {
+                self.acc.pressure.add(grids.cell(x, y), p);
             }
         }
-        if steady {
-            // Σ (p − p̄_cell)² = Σ p² − n p̄² per cell, at this step.
-            let c = &mut self.acc.pressure;
-            for k in 0..c.count.len() {
-                if c.count[k] > 1.0 {
-                    let mean = c.sum[k] / c.count[k];
-                    let deviation2 = (c.sum2[k] - c.count[k] * mean * mean).max(0.0);
-                    c.deviation2 += deviation2;
-                    c.samples += c.count[k];
-                    let centre_x = l.x_in0_m + ((k % cols) as f64 + 0.5) * cell;
-                    let zone = if centre_x < l.x_in1_m {
-                        0
-                    } else if centre_x < l.x_b1_m {
-                        1
-                    } else {
-                        2
-                    };
-                    c.deviation2_by_zone[zone] += deviation2;
-                    c.samples_by_zone[zone] += c.count[k];
-                }
-            }
-        }
-        if gradient {
-            let g = &mut self.acc.gradient;
-            g.means.clear();
-            g.means.extend(
-                (0..g.count.len())
-                    .filter(|&k| g.count[k] > 0.0)
-                    .map(|k| (g.x[k] / g.count[k], g.p[k] / g.count[k])),
-            );
-            if let Some(slope) = turbulent_channel::least_squares_slope(&g.means) {
-                g.slope_sum_pa_m += slope;
-                g.steps += 1;
-            }
-        }
-        self.acc.wall_crossings_max = self.acc.wall_crossings_max.max(crossings);
+        scan
+    }
+
+    /// The largest wall-crossing count and outflow speed ratio |u|/U_in so far; returns this
+    /// step's ratio.
+    fn track_extremes(&mut self, scan: &StepScan) -> f64 {
+        self.acc.wall_crossings_max = self.acc.wall_crossings_max.max(scan.crossings);
         let ratio = if self.bulk_inflow_m_s > 0.0 {
-            speed_max / self.bulk_inflow_m_s
+            scan.outflow_speed_max_m_s / self.bulk_inflow_m_s
         } else {
             0.0
         };
         self.acc.outflow_speed_ratio_max = self.acc.outflow_speed_ratio_max.max(ratio);
+        ratio
+    }
 
+    /// The cumulative mass record (when a sample is due), the start of the current interval,
+    /// and the outflow profile sums of the interval and (when `steady`) the steady window.
+    fn record_outflow<const D: usize>(
+        &mut self,
+        open: &OpenState<D>,
+        time_s: f64,
+        dt_s: f64,
+        steady: bool,
+    ) {
         let totals = &open.totals;
         let due = self
             .acc
@@ -509,46 +678,40 @@ impl OpenMonitor {
         if steady {
             self.acc.steady.add(&open.outflow);
         }
+    }
 
-        let stats = zones.map(|(s, s2, c)| {
-            if c > 0.0 {
-                let mean = s / c;
-                ZoneStats {
-                    mean,
-                    rms: (s2 / c - mean * mean).max(0.0).sqrt(),
-                }
-            } else {
-                ZoneStats {
-                    mean: f64::NAN,
-                    rms: f64::NAN,
-                }
-            }
-        });
-        self.acc.row.clear();
-        self.acc.row.push(time_s);
-        self.acc.row.push(dt_s);
-        self.acc.row.extend(counts.iter().map(|&c| c as f64));
+    /// The series row of this step, matching [`Self::columns`].
+    fn write_row(
+        &mut self,
+        time_s: f64,
+        dt_s: f64,
+        counts: &[usize; KIND_COUNT],
+        totals: &BoundaryTotals,
+        scan: &StepScan,
+        outflow_speed_ratio: f64,
+    ) {
+        let row = &mut self.acc.row;
+        row.clear();
+        row.push(time_s);
+        row.push(dt_s);
+        row.extend(counts.iter().map(|&c| c as f64));
         for k in 0..self.phases {
-            self.acc.row.push(totals.mass_in_kg[k]);
-            self.acc.row.push(totals.mass_into_fluid_kg[k]);
-            self.acc.row.push(totals.mass_out_kg[k]);
-            self.acc.row.push(totals.mass_outlet_kg[k]);
+            row.push(totals.mass_in_kg[k]);
+            row.push(totals.mass_into_fluid_kg[k]);
+            row.push(totals.mass_out_kg[k]);
+            row.push(totals.mass_outlet_kg[k]);
         }
-        for s in &stats {
-            self.acc.row.push(s.mean);
-            self.acc.row.push(s.rms);
+        for s in scan.zones.map(|z| z.stats()) {
+            row.push(s.mean);
+            row.push(s.rms);
         }
-        self.acc.row.push(ratio);
-        self.acc.row.push(crossings as f64);
+        row.push(outflow_speed_ratio);
+        row.push(scan.crossings as f64);
     }
 
     /// The error of the profile averaged since the last call (for `validation_series`), per
     /// compared quantity, and resets the interval.
-    pub fn interval_errors(
-        &mut self,
-        time_s: f64,
-        totals: &crate::boundaries::open::BoundaryTotals,
-    ) -> Vec<(String, f64)> {
+    pub fn interval_errors(&mut self, time_s: f64, totals: &BoundaryTotals) -> Vec<(String, f64)> {
         let sums = std::mem::take(&mut self.acc.interval);
         let start = self.acc.interval_mass.take();
         let mass_in: f64 = match &start {
@@ -619,11 +782,7 @@ impl OpenMonitor {
 
     /// Mass flux into the fluid region averaged over the steady window up to `time_s` [kg/s]
     /// (None before the window has a record).
-    fn steady_mass_flux_kg_s(
-        &self,
-        time_s: f64,
-        totals: &crate::boundaries::open::BoundaryTotals,
-    ) -> Option<f64> {
+    fn steady_mass_flux_kg_s(&self, time_s: f64, totals: &BoundaryTotals) -> Option<f64> {
         let (_, steady_from) = self.reference.as_ref()?;
         self.acc
             .record
@@ -641,7 +800,7 @@ impl OpenMonitor {
     pub fn steady_profile_errors_at_bin_centres(
         &self,
         time_s: f64,
-        totals: &crate::boundaries::open::BoundaryTotals,
+        totals: &BoundaryTotals,
     ) -> Vec<(String, f64)> {
         match self.steady_mass_flux_kg_s(time_s, totals) {
             Some(flux) => self.profile_errors(&self.acc.steady, flux, true),
@@ -653,7 +812,7 @@ impl OpenMonitor {
     pub fn entries(
         &self,
         time_s: f64,
-        totals: &crate::boundaries::open::BoundaryTotals,
+        totals: &BoundaryTotals,
         phase_names: &[String],
     ) -> Vec<ValidationEntry> {
         let mut out = Vec::new();
@@ -777,7 +936,7 @@ impl OpenMonitor {
     pub fn turbulence_reference(
         &self,
         time_s: f64,
-        totals: &crate::boundaries::open::BoundaryTotals,
+        totals: &BoundaryTotals,
     ) -> Option<TurbulenceReference> {
         let Some((
             Reference::TurbulentChannel {
