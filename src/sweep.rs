@@ -41,7 +41,7 @@
 //!
 //! Loading checks every override on its own over the base case and the study's `set`
 //! (syntax, key path, schema), so a typo is a [`StudyError`] naming the study file and the key
-//! (`axis.1.values.2.set`, counted from 0). What depends on the combination — resolution of
+//! (`axis[1].values[2].set`, counted from 0). What depends on the combination — resolution of
 //! each grid point (Mach number, lattice fit, time step), or a schema error of the combined
 //! overrides — is found per point and recorded as status `invalid` with the message; the
 //! sweep goes on.
@@ -60,6 +60,7 @@
 //! DIR/runs/<point>/         each run's own output (case.toml, summary.json, snapshots, charts)
 //! ```
 
+use crate::case::keys::{self, KeyPath, Rejection};
 use crate::case::{self, CaseError, ResolvedCase};
 use crate::diagnostics::Unphysical;
 use crate::io::chart::{ChartError, GridCell, GridChart};
@@ -123,7 +124,8 @@ pub enum StudyError {
     Invalid {
         /// The study file.
         file: PathBuf,
-        /// Dotted key path (array entries by 0-based index: `axis.0.values.1.set`).
+        /// Key path: tables joined by `.`, array elements by 0-based index
+        /// (`axis[0].values[1].set`).
         key: String,
         /// What is wrong.
         message: String,
@@ -444,32 +446,69 @@ impl SweepOptions {
 // Loading
 // ---------------------------------------------------------------------------------------------
 
-/// Keys of a study file.
-const STUDY_KEYS: [&str; 6] = ["name", "description", "base_case", "set", "axis", "chart"];
-/// Keys of its `[chart]` table.
-const CHART_KEYS: [&str; 2] = ["x_axis", "cell_entry"];
-
+/// A study file as serde reads it (keys and types); [`parse`] checks the values.
 #[derive(Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
+struct StudySpec {
+    // Optional here, so that a missing one gets the study's own message.
+    name: Option<String>,
+    description: Option<String>,
+    base_case: Option<String>,
+    #[serde(default, deserialize_with = "overrides")]
+    set: Vec<String>,
+    #[serde(default, deserialize_with = "axes")]
+    axis: Vec<AxisSpec>,
+    #[serde(default)]
+    chart: ChartSpec,
+}
+
+fn overrides<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<String>, D::Error> {
+    keys::array_of(d, "an array of \"KEY=VALUE\" strings")
+}
+
+fn axes<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<AxisSpec>, D::Error> {
+    keys::array_of(d, "an array of tables: one [[axis]] section per axis")
+}
+
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [chart] table")]
+struct ChartSpec {
+    x_axis: Option<String>,
+    cell_entry: Option<String>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an [[axis]] table")]
 struct AxisSpec {
     name: String,
     key: Option<String>,
+    // Tables ({ label, set }) or, with `key`, plain values: which depends on `key`, so
+    // [`parse_axis`] reads each.
     values: Vec<toml::Value>,
 }
 
 #[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "{ label = \"...\", set = [\"KEY=VALUE\", ...] }"
+)]
 struct ValueSpec {
     label: String,
+    #[serde(deserialize_with = "overrides")]
     set: Vec<String>,
 }
 
-fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> StudyError {
+fn invalid(file: &Path, key: impl std::fmt::Display, message: impl Into<String>) -> StudyError {
     StudyError::Invalid {
         file: file.to_path_buf(),
-        key: key.into(),
+        key: key.to_string(),
         message: message.into(),
     }
+}
+
+/// The error for a study (or a part of it) that serde rejects.
+fn rejected(file: &Path) -> impl Fn(Rejection) -> StudyError + '_ {
+    move |Rejection { key, message }| invalid(file, key, message)
 }
 
 /// Reads and checks a study file.
@@ -483,53 +522,24 @@ pub fn load(path: &Path) -> Result<Study, StudyError> {
 
 /// Parses and checks study text (`path` locates the base case and names the file in errors).
 pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        let (line, column) = e
-            .span()
-            .map(|s| line_column(text, s.start))
-            .unwrap_or((1, 1));
-        StudyError::Syntax {
-            file: path.to_path_buf(),
-            line,
-            column,
-            message: first_line(e.message()),
-        }
+    keys::parse_table(text).map_err(|e| StudyError::Syntax {
+        file: path.to_path_buf(),
+        line: e.line,
+        column: e.column,
+        message: e.message,
     })?;
-    expect_keys(path, None, &table, &STUDY_KEYS)?;
-    let name = string(path, "name", table.get("name"))?
+    let spec: StudySpec = keys::from_text(text).map_err(rejected(path))?;
+    let name = spec
+        .name
         .filter(|n| !n.trim().is_empty())
         .ok_or_else(|| invalid(path, "name", "missing or empty: the study needs a name"))?;
-    let description = string(path, "description", table.get("description"))?;
-    let base = string(path, "base_case", table.get("base_case"))?.ok_or_else(|| {
+    let base = spec.base_case.ok_or_else(|| {
         invalid(
             path,
             "base_case",
             "missing: the case file the study varies, relative to the study file",
         )
     })?;
-    let set = strings(path, "set", table.get("set"))?;
-    let raw_axes = match table.get("axis") {
-        None => Vec::new(),
-        Some(toml::Value::Array(a)) => a.clone(),
-        Some(_) => {
-            return Err(invalid(
-                path,
-                "axis",
-                "expected an array of tables: one [[axis]] section per axis",
-            ))
-        }
-    };
-    let (x_axis, chart_cell_entry) = match table.get("chart") {
-        None => (None, None),
-        Some(toml::Value::Table(chart)) => {
-            expect_keys(path, Some("chart"), chart, &CHART_KEYS)?;
-            (
-                string(path, "chart.x_axis", chart.get("x_axis"))?,
-                string(path, "chart.cell_entry", chart.get("cell_entry"))?,
-            )
-        }
-        Some(_) => return Err(invalid(path, "chart", "expected a table: [chart]")),
-    };
     let base_case = path.parent().unwrap_or(Path::new("")).join(&base);
     let base_text = std::fs::read_to_string(&base_case).map_err(|e| {
         invalid(
@@ -544,9 +554,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
             .map_err(|e: CaseError| invalid(path, key, e.to_string()))
     };
     check("base_case", &[])?;
+    let set = spec.set;
     check("set", &set)?;
 
-    let axes = parse_axes(path, raw_axes, &set, &check)?;
+    let axes = parse_axes(path, spec.axis, &set, &check)?;
     let points = axes
         .iter()
         .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
@@ -559,7 +570,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
         ));
     }
 
-    let chart_x_axis = match x_axis {
+    let chart_x_axis = match spec.chart.x_axis {
         None => axes.len() - 1,
         Some(x) => axes.iter().position(|a| a.name == x).ok_or_else(|| {
             invalid(
@@ -577,7 +588,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
     };
     let study = Study {
         name,
-        description,
+        description: spec.description,
         source: path.to_path_buf(),
         text: text.to_string(),
         base_case,
@@ -585,7 +596,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
         set,
         axes,
         chart_x_axis,
-        chart_cell_entry,
+        chart_cell_entry: spec.chart.cell_entry,
     };
     let mut seen = HashSet::new();
     if let Some(p) = study
@@ -613,11 +624,11 @@ type OverrideCheck<'a> = dyn Fn(&str, &[String]) -> Result<(), StudyError> + 'a;
 /// overrides valid on the base case: `check`).
 fn parse_axes(
     path: &Path,
-    raw_axes: Vec<toml::Value>,
+    specs: Vec<AxisSpec>,
     set: &[String],
     check: &OverrideCheck<'_>,
 ) -> Result<Vec<Axis>, StudyError> {
-    if raw_axes.is_empty() {
+    if specs.is_empty() {
         return Err(invalid(
             path,
             "axis",
@@ -625,12 +636,13 @@ fn parse_axes(
         ));
     }
     let mut axes: Vec<Axis> = Vec::new();
-    for (a, raw) in raw_axes.into_iter().enumerate() {
-        let axis = parse_axis(path, a, raw)?;
+    for (a, spec) in specs.into_iter().enumerate() {
+        let at = KeyPath::default().key("axis").index(a);
+        let axis = parse_axis(path, &at, spec)?;
         if FIXED_COLUMNS.contains(&axis.name.as_str()) {
             return Err(invalid(
                 path,
-                format!("axis.{a}.name"),
+                at.key("name"),
                 format!(
                     "`{}` is a column of sweep.csv; name the axis otherwise",
                     axis.name
@@ -640,38 +652,38 @@ fn parse_axes(
         if axes.iter().any(|b| b.name == axis.name) {
             return Err(invalid(
                 path,
-                format!("axis.{a}.name"),
+                at.key("name"),
                 format!("a second axis named `{}`", axis.name),
             ));
         }
         for (v, value) in axis.values.iter().enumerate() {
             let mut overrides = set.to_vec();
             overrides.extend(value.set.iter().cloned());
-            check(&format!("axis.{a}.values.{v}.set"), &overrides)?;
+            check(
+                &at.key("values").index(v).key("set").to_string(),
+                &overrides,
+            )?;
         }
         axes.push(axis);
     }
     Ok(axes)
 }
 
-fn parse_axis(path: &Path, a: usize, raw: toml::Value) -> Result<Axis, StudyError> {
-    let prefix = format!("axis.{a}");
-    let spec: AxisSpec = raw
-        .try_into()
-        .map_err(|e: toml::de::Error| invalid(path, &prefix, first_line(e.message())))?;
+/// The axis of `spec` (at `at` in the study), its values read and checked.
+fn parse_axis(path: &Path, at: &KeyPath, spec: AxisSpec) -> Result<Axis, StudyError> {
     if spec.name.trim().is_empty() {
-        return Err(invalid(path, format!("{prefix}.name"), "must not be empty"));
+        return Err(invalid(path, at.key("name"), "must not be empty"));
     }
     if spec.values.is_empty() {
         return Err(invalid(
             path,
-            format!("{prefix}.values"),
+            at.key("values"),
             "the axis needs at least one value",
         ));
     }
     let mut values = Vec::with_capacity(spec.values.len());
     for (v, raw) in spec.values.into_iter().enumerate() {
-        let key = format!("{prefix}.values.{v}");
+        let key = at.key("values").index(v);
         let value = match (&spec.key, raw) {
             (Some(k), toml::Value::Table(_)) => {
                 return Err(invalid(
@@ -687,12 +699,10 @@ fn parse_axis(path: &Path, a: usize, raw: toml::Value) -> Result<Axis, StudyErro
                 },
                 set: vec![format!("{k}={value}")],
             },
-            (None, raw @ toml::Value::Table(_)) => {
-                let spec: ValueSpec = raw
-                    .try_into()
-                    .map_err(|e: toml::de::Error| invalid(path, &key, first_line(e.message())))?;
+            (None, toml::Value::Table(table)) => {
+                let spec: ValueSpec = keys::from_table(&table, &key).map_err(rejected(path))?;
                 if spec.set.is_empty() {
-                    return Err(invalid(path, format!("{key}.set"), "needs at least one KEY=VALUE"));
+                    return Err(invalid(path, key.key("set"), "needs at least one KEY=VALUE"));
                 }
                 AxisValue {
                     label: spec.label,
@@ -708,7 +718,7 @@ fn parse_axis(path: &Path, a: usize, raw: toml::Value) -> Result<Axis, StudyErro
             }
         };
         if value.label.trim().is_empty() {
-            return Err(invalid(path, format!("{key}.label"), "must not be empty"));
+            return Err(invalid(path, key.key("label"), "must not be empty"));
         }
         if let Some(w) = values
             .iter()
@@ -716,7 +726,7 @@ fn parse_axis(path: &Path, a: usize, raw: toml::Value) -> Result<Axis, StudyErro
         {
             return Err(invalid(
                 path,
-                format!("{key}.label"),
+                key.key("label"),
                 format!(
                     "`{}` gives the same run folder name as value {w} (`{}`)",
                     value.label, values[w].label
@@ -729,60 +739,6 @@ fn parse_axis(path: &Path, a: usize, raw: toml::Value) -> Result<Axis, StudyErro
         name: spec.name,
         values,
     })
-}
-
-/// Rejects keys of `table` (at `prefix`) outside `allowed`, naming the first unknown one.
-fn expect_keys(
-    path: &Path,
-    prefix: Option<&str>,
-    table: &toml::Table,
-    allowed: &[&str],
-) -> Result<(), StudyError> {
-    match table.keys().find(|k| !allowed.contains(&k.as_str())) {
-        None => Ok(()),
-        Some(k) => Err(invalid(
-            path,
-            prefix.map_or_else(|| k.clone(), |p| format!("{p}.{k}")),
-            format!("unknown key, expected one of {}", allowed.join(", ")),
-        )),
-    }
-}
-
-/// An optional string value.
-fn string(path: &Path, key: &str, v: Option<&toml::Value>) -> Result<Option<String>, StudyError> {
-    match v {
-        None => Ok(None),
-        Some(toml::Value::String(s)) => Ok(Some(s.clone())),
-        Some(other) => Err(invalid(
-            path,
-            key,
-            format!("expected a string, got {}", other.type_str()),
-        )),
-    }
-}
-
-/// An optional array of strings (empty when absent).
-fn strings(path: &Path, key: &str, v: Option<&toml::Value>) -> Result<Vec<String>, StudyError> {
-    let expected = || invalid(path, key, "expected an array of \"KEY=VALUE\" strings");
-    match v {
-        None => Ok(Vec::new()),
-        Some(toml::Value::Array(a)) => a
-            .iter()
-            .map(|e| e.as_str().map(str::to_string).ok_or_else(expected))
-            .collect(),
-        Some(_) => Err(expected()),
-    }
-}
-
-fn first_line(message: &str) -> String {
-    message.lines().next().unwrap_or("").trim().to_string()
-}
-
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1390,25 +1346,61 @@ mod tests {
             (format!("name = \"t\"\nbase_case = \"{BASE}\""), "axis"),
             (
                 format!("name = \"t\"\nbase_case = \"{BASE}\"\n[[axis]]\nname = \"a\"\nvalues = [{{ label = \"x\", set = [\"physics.foo=1\"] }}]"),
-                "axis.0.values.0.set",
+                "axis[0].values[0].set",
             ),
             (
                 format!("name = \"t\"\nbase_case = \"{BASE}\"\n[[axis]]\nname = \"a\"\nvalues = [{{ lable = \"x\", set = [] }}]"),
-                "axis.0.values.0",
+                "axis[0].values[0].lable",
             ),
             (
                 format!("name = \"t\"\nbase_case = \"{BASE}\"\n{axis}\n[[axis]]\nname = \"a\"\nkey = \"time.end_s\"\nvalues = [0.2]"),
-                "axis.1.name",
+                "axis[1].name",
             ),
             (
                 format!("name = \"t\"\nbase_case = \"{BASE}\"\n[[axis]]\nname = \"a\"\nkey = \"time.end_s\"\nvalues = [\"a/b\", \"a_b\"]"),
-                "axis.0.values.1.label",
+                "axis[0].values[1].label",
             ),
             (format!("name = \"t\"\nbase_case = \"{BASE}\"\n{axis}\n[chart]\nx_axis = \"b\""), "chart.x_axis"),
             (format!("name = \"t\"\nbase_case = \"{BASE}\"\n{axis}\n[chart]\ny_axis = \"a\""), "chart.y_axis"),
+            // Keys inside arrays of tables are named with their index.
+            (
+                format!("name = \"t\"\nbase_case = \"{BASE}\"\n{axis}\n[[axis]]\nname = \"b\"\nkee = \"time.end_s\"\nvalues = [0.2]"),
+                "axis[1].kee",
+            ),
+            (
+                format!("name = \"t\"\nbase_case = \"{BASE}\"\n{axis}\n[[axis]]\nkey = \"time.end_s\"\nvalues = [0.2]"),
+                "axis[1].name",
+            ),
+            (
+                format!("name = \"t\"\nbase_case = \"{BASE}\"\n[[axis]]\nname = \"a\"\nvalues = [{{ label = \"x\", set = [\"time.end_s=0.2\"] }}, {{ label = 2, set = [\"time.end_s=0.3\"] }}]"),
+                "axis[0].values[1].label",
+            ),
+            (format!("name = \"t\"\nbase_case = \"{BASE}\"\nset = [\"time.end_s=0.2\", 3]\n{axis}"), "set[1]"),
+            (format!("name = \"t\"\nbase_case = \"{BASE}\"\n{axis}\n[chart]\nx_axis = 1"), "chart.x_axis"),
         ];
         for (text, key) in cases {
             assert_eq!(key_of(study(&text).unwrap_err()), key, "{text}");
+        }
+    }
+
+    #[test]
+    fn a_value_of_the_wrong_type_is_named_with_what_was_expected() {
+        let head = format!("name = \"t\"\nbase_case = \"{BASE}\"\n");
+        let axis = "[[axis]]\nname = \"a\"\nkey = \"time.end_s\"\nvalues = [0.1]\n";
+        let cases = [
+            (format!("{head}axis = 1"), "key `axis`: invalid type: integer `1`, expected an array of tables: one [[axis]] section per axis"),
+            (format!("{head}set = \"time.end_s=1\"\n{axis}"), "key `set`: invalid type: string \"time.end_s=1\", expected an array of \"KEY=VALUE\" strings"),
+            (format!("{head}chart = 1\n{axis}"), "key `chart`: invalid type: integer `1`, expected a [chart] table"),
+            (format!("{head}description = 1979-05-27\n{axis}"), "key `description`: invalid type: datetime `1979-05-27`, expected a string"),
+            (format!("{head}[[axis]]\nname = \"a\"\nvalues = [{{ label = \"x\", set = \"time.end_s=1\" }}]"), "key `axis[0].values[0].set`: invalid type: string \"time.end_s=1\", expected an array of \"KEY=VALUE\" strings"),
+            (format!("{head}[[axis]]\nname = \"a\"\nvalues = [{{ label = 1979-05-27, set = [] }}]"), "key `axis[0].values[0].label`: invalid type: datetime `1979-05-27`, expected a string"),
+        ];
+        for (text, expected) in cases {
+            let message = study(&text).map_or_else(|e| e.to_string(), |_| "accepted".into());
+            assert!(
+                message.contains(expected),
+                "{message}\nexpected: {expected}"
+            );
         }
     }
 

@@ -203,6 +203,16 @@ fn unknown_key_names_the_key_and_file() {
     check(&base, &["physics.foo=1"])
         .expect_code(EXIT_BAD_INPUT)
         .expect_error(&[&shown, "physics.foo", "unknown"]);
+    // A key in an array of tables is named with its element's index, here in a case whose
+    // phases come from its base case.
+    let case = repo().join("cases/co_current/stacked_force1_ratio1000.toml");
+    let shown = case.display().to_string();
+    check(&case, &["phase.1.viscosity_pa_s=1e-3"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "key `phase[1].viscosity_pa_s`", "unknown field"]);
+    check(&case, &["phase.1.rest_density_kg_m3=heavy"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "key `phase[1].rest_density_kg_m3`", "invalid type"]);
 }
 
 #[test]

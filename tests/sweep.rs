@@ -176,7 +176,12 @@ fn bad_study_files_exit_2_naming_file_and_key() {
         (
             "bad_override",
             "name = \"t\"\nbase_case = '{BASE}'\n[[axis]]\nname = \"k\"\nvalues = [ { label = \"a\", set = [\"physics.no_such_key=1\"] } ]\n".to_string(),
-            "axis.0.values.0.set",
+            "axis[0].values[0].set",
+        ),
+        (
+            "bad_axis_key",
+            format!("name = \"t\"\nbase_case = '{{BASE}}'\n{axis}[[axis]]\nname = \"b\"\nkey = \"time.end_s\"\nvalues = [0.1]\nlabels = [\"x\"]\n"),
+            "axis[1].labels",
         ),
         (
             "no_equals",

@@ -5,9 +5,11 @@
 //! relative to the file: the case states only what differs), applies `--set KEY=VALUE`
 //! overrides to the parsed table by dotted path, and deserialises with unknown keys rejected.
 //! Every failure is a [`CaseError`] that names the file, the key and what is wrong, in one
-//! paragraph.
+//! paragraph; the deserialiser gives the key path, array elements by index
+//! (`phase[1].rest_density_kg_m3`, [`keys`]).
 
 mod coupling;
+pub(crate) mod keys;
 pub mod limits;
 pub mod open;
 mod overrides;
@@ -20,6 +22,7 @@ pub use overrides::apply_override;
 pub use resolve::{resolve, ResolvedCase, ResolvedPhase, TimeStepLimits};
 pub use schema::CaseFile;
 
+use keys::{KeyPath, Rejection};
 use std::path::{Path, PathBuf};
 
 /// A case that cannot be used, with the file, the key and the reason.
@@ -50,7 +53,8 @@ pub enum CaseError {
     Invalid {
         /// The case file.
         file: PathBuf,
-        /// Dotted key path.
+        /// Key path: tables joined by `.`, array elements by 0-based index
+        /// (`phase[1].rest_density_kg_m3`).
         key: String,
         /// What is wrong.
         message: String,
@@ -174,17 +178,11 @@ fn merge_into(base: &mut toml::Table, over: toml::Table) {
 }
 
 fn syntax_checked(text: &str, path: &Path) -> Result<toml::Table, CaseError> {
-    text.parse().map_err(|e: toml::de::Error| {
-        let (line, column) = e
-            .span()
-            .map(|s| line_column(text, s.start))
-            .unwrap_or((1, 1));
-        CaseError::Syntax {
-            file: path.to_path_buf(),
-            line,
-            column,
-            message: first_line(e.message()),
-        }
+    keys::parse_table(text).map_err(|e| CaseError::Syntax {
+        file: path.to_path_buf(),
+        line: e.line,
+        column: e.column,
+        message: e.message,
     })
 }
 
@@ -226,130 +224,31 @@ pub fn parse(text: &str, path: &Path, overrides: &[String]) -> Result<CaseFile, 
             message,
         })?;
     }
-    // Deserialise from a canonical re-serialisation, so an error's span locates its key path
-    // whether or not overrides changed the text.
-    let canonical = toml::to_string(&table).map_err(|e| CaseError::Invalid {
-        file: path.to_path_buf(),
-        key: "(case)".into(),
-        message: e.to_string(),
-    })?;
-    toml::from_str::<CaseFile>(&canonical).map_err(|e| {
-        let message = first_line(e.message());
-        let start = e.span().map(|s| s.start);
-        let mut key = start
-            .map(|s| key_path_at(&canonical, s))
-            .unwrap_or_else(|| "(case)".into());
-        // The span of a missing field is its table (the whole text for a top-level key): name
-        // the field itself.
-        if let Some(field) = missing_field(&message) {
-            let top = start.is_none_or(|s| s == 0 && !canonical.starts_with('['));
-            key = if top || key == "(case)" {
-                field.to_string()
-            } else {
-                format!("{key}.{field}")
+    keys::from_table::<CaseFile>(&table, &KeyPath::default()).map_err(
+        |Rejection { key, message }| {
+            // A key that this case inherits: say which base case sets it (the first of the chain
+            // to set it is the one whose value the merge kept).
+            let message = match chain.iter().find(|(_, t)| key.is_set_in(t)) {
+                Some((base, _)) if base != path => {
+                    format!(
+                        "{message} (the key is set in the base case {})",
+                        base.display()
+                    )
+                }
+                _ => message,
             };
-        }
-        // A key that this case inherits: say which base case sets it.
-        let message = match chain.iter().find(|(_, t)| sets_key(t, &key)) {
-            Some((base, _)) if base != path => {
-                format!(
-                    "{message} (the key is set in the base case {})",
-                    base.display()
-                )
+            CaseError::Invalid {
+                file: path.to_path_buf(),
+                key: key.to_string(),
+                message,
             }
-            _ => message,
-        };
-        CaseError::Invalid {
-            file: path.to_path_buf(),
-            key,
-            message,
-        }
-    })
-}
-
-/// Whether `table` sets the dotted `key` (in any element of an array of tables on the way).
-fn sets_key(table: &toml::Table, key: &str) -> bool {
-    fn walk(value: &toml::Value, rest: &[&str]) -> bool {
-        match (rest.split_first(), value) {
-            (None, _) => true,
-            (Some((k, more)), toml::Value::Table(t)) => t.get(*k).is_some_and(|v| walk(v, more)),
-            (Some(_), toml::Value::Array(items)) => items.iter().any(|v| walk(v, rest)),
-            _ => false,
-        }
-    }
-    let parts: Vec<&str> = key.split('.').collect();
-    match parts.split_first() {
-        Some((first, rest)) => table.get(*first).is_some_and(|v| walk(v, rest)),
-        None => false,
-    }
-}
-
-/// The field of serde's "missing field `x`".
-fn missing_field(message: &str) -> Option<&str> {
-    message
-        .strip_prefix("missing field `")
-        .and_then(|rest| rest.split('`').next())
-        .filter(|f| !f.is_empty())
-}
-
-fn first_line(message: &str) -> String {
-    message.lines().next().unwrap_or("").trim().to_string()
-}
-
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
-}
-
-/// Dotted path of the key on the line containing `offset` in canonical TOML text.
-fn key_path_at(text: &str, offset: usize) -> String {
-    let offset = offset.min(text.len());
-    let line_start = text[..offset].rfind('\n').map_or(0, |p| p + 1);
-    let line_end = text[offset..].find('\n').map_or(text.len(), |p| offset + p);
-    let line = text[line_start..line_end].trim();
-    let mut table = String::new();
-    for l in text[..line_start].lines().rev() {
-        let l = l.trim();
-        if l.starts_with('[') {
-            table = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
-            break;
-        }
-    }
-    if line.starts_with('[') {
-        return line
-            .trim_matches(|c| c == '[' || c == ']')
-            .trim()
-            .to_string();
-    }
-    let key = line
-        .split('=')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .trim_matches('"');
-    match (table.is_empty(), key.is_empty()) {
-        (true, true) => "(case)".into(),
-        (true, false) => key.to_string(),
-        (false, true) => table,
-        (false, false) => format!("{table}.{key}"),
-    }
+        },
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn key_path_names_table_and_key() {
-        let text = "name = \"a\"\n[physics]\nfoo = 1\n[[phase]]\nname = \"w\"\n";
-        let at = text.find("foo").unwrap_or(0);
-        assert_eq!(key_path_at(text, at), "physics.foo");
-        assert_eq!(key_path_at(text, 0), "name");
-        let at = text.find("name = \"w\"").unwrap_or(0);
-        assert_eq!(key_path_at(text, at), "phase.name");
-    }
 
     /// A fresh folder with the given files (name, text).
     fn folder(tag: &str, files: &[(&str, &str)]) -> PathBuf {
@@ -393,6 +292,12 @@ mod tests {
     fn a_bad_base_is_named_with_its_file_and_key() {
         let base = std::fs::read_to_string("cases/poiseuille_2d.toml").unwrap_or_default();
         let bad_base = base.replace("[physics]", "[physics]\nretired_key = 1");
+        let two_layer =
+            std::fs::read_to_string("cases/hydrostatic_two_layer.toml").unwrap_or_default();
+        let bad_phase = two_layer.replace(
+            "dynamic_viscosity_pa_s = 1.0e-5",
+            "dynamic_viscosity_pa_s = 1.0e-5\nsound_speed = 3.0",
+        );
         let dir = folder(
             "badbase",
             &[
@@ -402,6 +307,11 @@ mod tests {
                 ("missing.toml", "base = \"nowhere.toml\"\n"),
                 ("bad_base.toml", &bad_base),
                 ("on_bad.toml", "base = \"bad_base.toml\"\nname = \"x\"\n"),
+                ("phases.toml", &bad_phase),
+                (
+                    "on_bad_phase.toml",
+                    "base = \"phases.toml\"\nname = \"x\"\n",
+                ),
             ],
         );
         let message = |name: &str| match load(&dir.join(name), &[]) {
@@ -432,6 +342,14 @@ mod tests {
                 && on_bad.contains("bad_base.toml"),
             "{on_bad}"
         );
+        // So is a key in an element of an array of tables of the base, by its index.
+        let on_bad_phase = message("on_bad_phase.toml");
+        assert!(
+            on_bad_phase.contains("on_bad_phase.toml: key `phase[1].sound_speed`: unknown field")
+                && on_bad_phase.contains("set in the base case")
+                && on_bad_phase.contains("phases.toml"),
+            "{on_bad_phase}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -455,6 +373,49 @@ mod tests {
         assert!(!same_case(&changed, &case, source));
         let unknown = recorded.replace(dropped, "retired_key = 1\n");
         assert!(!same_case(&unknown, &case, source));
+    }
+
+    /// The key of the error in `text` with one of its lines replaced.
+    fn key_with(text: &str, line: &str, by: &str) -> String {
+        assert_eq!(
+            text.matches(line).count(),
+            1,
+            "`{line}` is not one line of the case"
+        );
+        match parse(&text.replace(line, by), Path::new("p.toml"), &[]) {
+            Err(CaseError::Invalid { key, .. }) => key,
+            other => format!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn keys_in_arrays_of_tables_are_named_with_their_index() {
+        let text = std::fs::read_to_string("cases/hydrostatic_two_layer.toml").unwrap_or_default();
+        let light = "rest_density_kg_m3 = 1.0\n";
+        assert_eq!(
+            key_with(&text, light, "rest_density_kg_m3 = \"1.0\"\n"),
+            "phase[1].rest_density_kg_m3"
+        );
+        assert_eq!(
+            key_with(&text, light, "rest_density = 1.0\n"),
+            "phase[1].rest_density"
+        );
+        // A missing field is named in its element.
+        assert_eq!(key_with(&text, light, ""), "phase[1].rest_density_kg_m3");
+        assert_eq!(
+            key_with(&text, "face = \"y+\"", "face = \"w+\""),
+            "wall[3].face"
+        );
+        assert_eq!(
+            key_with(&text, "phase = \"light\"", "phase = 2"),
+            "fill[1].phase"
+        );
+        // The same through an override.
+        let err = parse(&text, Path::new("p.toml"), &["wall.2.layers=-1".into()]);
+        assert!(
+            matches!(&err, Err(CaseError::Invalid { key, .. }) if key == "wall[2].layers"),
+            "{err:?}"
+        );
     }
 
     #[test]
