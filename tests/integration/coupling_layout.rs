@@ -405,33 +405,48 @@ fn python_side(dir: &Path, case: &str) -> BTreeSet<String> {
 
 // --- JSON ---
 
+/// Problems found on the JSON side, one line each.
+#[derive(Default)]
+struct JsonProblems(Vec<String>);
+
+impl JsonProblems {
+    /// Records `what` unless `ok`.
+    fn that(&mut self, ok: bool, what: String) {
+        if !ok {
+            self.0.push(format!("JSON: {what}"));
+        }
+    }
+}
+
 fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
     let path = interfaces_dir().join("pipesph-coupling-v1.json");
     let text = std::fs::read_to_string(&path).unwrap();
     let json: Value = serde_json::from_str(&text)
         .unwrap_or_else(|e| panic!("{} is not valid JSON: {e}", path.display()));
-    let mut problems = Vec::new();
-    let mut check = |ok: bool, what: String| {
-        if !ok {
-            problems.push(format!("JSON: {what}"));
-        }
-    };
-
-    check(
+    let mut check = JsonProblems::default();
+    check.that(
         json["schema_major"] == pipesph_interfaces::SCHEMA_MAJOR
             && json["schema_minor"] == pipesph_interfaces::SCHEMA_MINOR,
         "schema_major/schema_minor".into(),
     );
-    check(
+    check.that(
         json["iceoryx2"]["version"] == ICEORYX2_VERSION,
         format!("iceoryx2.version is not {ICEORYX2_VERSION}"),
     );
 
-    // Structs.
+    json_structs(&json, layouts, &mut check);
+    json_enums_and_constants(&json, &mut check);
+    json_services(&json, layouts, &mut check);
+    check.0
+}
+
+/// The structs: names, type names, sizes, alignments, and every field's type, shape, offset,
+/// size, description and unit.
+fn json_structs(json: &Value, layouts: &[PayloadLayout], check: &mut JsonProblems) {
     let structs = json["structs"].as_array().cloned().unwrap_or_default();
     let names: Vec<_> = structs.iter().map(|s| s["name"].clone()).collect();
     let expected: Vec<Value> = layouts.iter().map(|l| l.name.into()).collect();
-    check(
+    check.that(
         names == expected,
         format!("structs {names:?}, expected {expected:?}"),
     );
@@ -440,24 +455,24 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
             continue;
         };
         let n = l.name;
-        check(s["type_name"] == l.type_name, format!("{n}.type_name"));
-        check(
+        check.that(s["type_name"] == l.type_name, format!("{n}.type_name"));
+        check.that(
             json["type_names"][n] == l.type_name,
             format!("type_names.{n}"),
         );
-        check(s["c_name"] == l.type_name, format!("{n}.c_name"));
-        check(s["python_name"] == n, format!("{n}.python_name"));
-        check(s["size"] == l.size, format!("{n}.size is not {}", l.size));
-        check(
+        check.that(s["c_name"] == l.type_name, format!("{n}.c_name"));
+        check.that(s["python_name"] == n, format!("{n}.python_name"));
+        check.that(s["size"] == l.size, format!("{n}.size is not {}", l.size));
+        check.that(
             s["align"] == l.align,
             format!("{n}.align is not {}", l.align),
         );
-        check(
+        check.that(
             s["description"].as_str().is_some_and(|d| !d.is_empty()),
             format!("{n}.description"),
         );
         let fields = s["fields"].as_array().cloned().unwrap_or_default();
-        check(
+        check.that(
             fields.len() == l.fields.len(),
             format!("{n} has {} fields, Rust {}", fields.len(), l.fields.len()),
         );
@@ -465,47 +480,49 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
             let at = format!("{n}.{}", f.name);
             let (elem, shape) = split_type(f.rust_type);
             let count: usize = shape.iter().product();
-            check(
+            check.that(
                 jf["name"] == f.name,
                 format!("{at}: name is {}", jf["name"]),
             );
-            check(
+            check.that(
                 jf["type"] == elem.as_str(),
                 format!("{at}.type is not {elem}"),
             );
-            check(
+            check.that(
                 jf["shape"] == serde_json::json!(shape),
                 format!("{at}.shape is not {shape:?}"),
             );
-            check(jf["count"] == count, format!("{at}.count is not {count}"));
-            check(
+            check.that(jf["count"] == count, format!("{at}.count is not {count}"));
+            check.that(
                 jf["offset"] == f.offset,
                 format!("{at}.offset is not {}", f.offset),
             );
-            check(jf["size"] == f.size, format!("{at}.size is not {}", f.size));
-            check(
+            check.that(jf["size"] == f.size, format!("{at}.size is not {}", f.size));
+            check.that(
                 jf["description"].as_str().is_some_and(|d| !d.is_empty()),
                 format!("{at}.description"),
             );
             let unit = jf["unit"].as_str().unwrap_or("missing");
             match unit_from_name(f.name) {
-                Some(expected) => check(
+                Some(expected) => check.that(
                     unit == expected,
                     format!("{at}.unit {unit:?}, the name says {expected:?}"),
                 ),
-                None => check(
+                None => check.that(
                     ["", "1", "1 or m (coord_kind)"].contains(&unit),
                     format!("{at}.unit {unit:?} but the name has no unit suffix"),
                 ),
             }
         }
     }
+}
 
-    // Enums, numbers, text.
+/// The enums, the numeric constants and the strings.
+fn json_enums_and_constants(json: &Value, check: &mut JsonProblems) {
     let enums = json["enums"].as_object().cloned().unwrap_or_default();
     let groups: BTreeSet<&str> = enums.keys().map(String::as_str).collect();
     let rust_groups: BTreeSet<&str> = ENUMS.iter().map(|(g, _)| *g).collect();
-    check(groups == rust_groups, format!("enum groups {groups:?}"));
+    check.that(groups == rust_groups, format!("enum groups {groups:?}"));
     for (group, values) in ENUMS {
         let jv = &enums.get(*group).cloned().unwrap_or_default()["values"];
         let keys: BTreeSet<String> = jv
@@ -513,9 +530,9 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
             .map(|o| o.keys().cloned().collect())
             .unwrap_or_default();
         let rust_keys: BTreeSet<String> = values.iter().map(|(n, _)| n.to_string()).collect();
-        check(keys == rust_keys, format!("enums.{group} names {keys:?}"));
+        check.that(keys == rust_keys, format!("enums.{group} names {keys:?}"));
         for (name, value) in *values {
-            check(
+            check.that(
                 jv[name]["value"] == *value,
                 format!("enums.{group}.{name} is not {value}"),
             );
@@ -525,7 +542,7 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
     let texts: Vec<(&str, Value)> = STRINGS.iter().map(|&(n, v)| (n, v.into())).collect();
     for (section, expected) in [("constants", numbers), ("strings", texts)] {
         let table = json[section].as_object().cloned().unwrap_or_default();
-        check(
+        check.that(
             table.len() == expected.len(),
             format!("{} {section}, Rust {}", table.len(), expected.len()),
         );
@@ -536,23 +553,27 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
                 (Some(a), Some(b)) => a == b,
                 _ => *got == value,
             };
-            check(same, format!("{section}.{name} is {got}, Rust {value}"));
+            check.that(same, format!("{section}.{name} is {got}, Rust {value}"));
         }
     }
+}
+
+/// The services (every channel, known types) and the constants their QoS, timeouts and
+/// validation name.
+fn json_services(json: &Value, layouts: &[PayloadLayout], check: &mut JsonProblems) {
     let constants = json["constants"].as_object().cloned().unwrap_or_default();
 
-    // Services: every channel, known types, QoS names that are constants.
     let services = json["services"].as_array().cloned().unwrap_or_default();
     let channels: Vec<_> = services.iter().map(|s| s["channel"].clone()).collect();
     let rust_channels: Vec<Value> = Channel::ALL.iter().map(|c| c.path().into()).collect();
-    check(
+    check.that(
         channels == rust_channels,
         format!("service channels {channels:?}"),
     );
     for s in &services {
         for key in ["payload", "user_header", "request", "response"] {
             if let Some(t) = s[key].as_str() {
-                check(
+                check.that(
                     layouts.iter().any(|l| l.name == t),
                     format!("service {}: {key} {t} is no struct", s["channel"]),
                 );
@@ -564,12 +585,11 @@ fn json_side(layouts: &[PayloadLayout]) -> Vec<String> {
     collect_constant_refs(&json["timeouts"], &mut referenced);
     collect_constant_refs(&json["validation"], &mut referenced);
     for name in referenced {
-        check(
+        check.that(
             constants.contains_key(&name),
             format!("{name} is referenced but not a constant"),
         );
     }
-    problems
 }
 
 /// Every string value that names a constant (`QOS_*`, `TIMEOUT_*`, `*_TOLERANCE`).

@@ -469,52 +469,14 @@ fn mutate_tree(rng: &mut Rng, root: &mut Value, dict: &Dictionary, recipe: &mut 
                 *slot = v;
             }
         }
-        4 | 5 => {
-            recipe.push("extreme number");
-            // Prefer numbers: they drive every estimate.
-            let numeric: Vec<&TreePath> = all
-                .iter()
-                .filter(|p| {
-                    matches!(
-                        get(root, p),
-                        Some(Value::Float(_)) | Some(Value::Integer(_))
-                    )
-                })
-                .collect();
-            let p = if numeric.is_empty() {
-                target.clone()
-            } else {
-                (*rng.pick(&numeric)).clone()
-            };
-            if let Some(slot) = get_mut(root, &p) {
-                *slot = extreme_number(rng);
-            }
-        }
+        4 | 5 => extreme_number_somewhere(rng, root, &all, &target, recipe),
         6 => {
             recipe.push("long string");
             if let Some(slot) = get_mut(root, &target) {
                 *slot = Value::String(long_string(rng));
             }
         }
-        7 => {
-            recipe.push("empty or huge array");
-            if let Some(slot) = get_mut(root, &target) {
-                let item = match &*slot {
-                    Value::Array(a) if !a.is_empty() => a[0].clone(),
-                    other => other.clone(),
-                };
-                // Huge arrays of small scalars only: tables, arrays and long strings would grow
-                // the input by gigabytes.
-                let small = match &item {
-                    Value::Table(_) | Value::Array(_) => false,
-                    Value::String(text) => text.len() <= 64,
-                    _ => true,
-                };
-                let huge = if small { 10_000 } else { 20 };
-                let n = *rng.pick(&[0usize, 0, 1, 7, huge]);
-                *slot = Value::Array(vec![item; n]);
-            }
-        }
+        7 => resize_array(rng, root, &target, recipe),
         8 => {
             recipe.push("deep nesting");
             if let Some(slot) = get_mut(root, &target) {
@@ -549,24 +511,89 @@ fn mutate_tree(rng: &mut Rng, root: &mut Value, dict: &Dictionary, recipe: &mut 
                 *slot = a;
             }
         }
-        _ => {
-            recipe.push("insert key");
-            let tables: Vec<&TreePath> = all
-                .iter()
-                .filter(|p| matches!(get(root, p), Some(Value::Table(_))))
-                .collect();
-            let v = random_value(rng, dict, 0);
-            let key = rng.pick(&dict.keys).clone();
-            let parent = if tables.is_empty() || rng.chance(0.2) {
-                Some(root)
-            } else {
-                let p = (*rng.pick(&tables)).clone();
-                get_mut(root, &p)
-            };
-            if let Some(Value::Table(t)) = parent {
-                t.insert(key, v);
-            }
-        }
+        _ => insert_key(rng, root, dict, &all, recipe),
+    }
+}
+
+/// A number of the tree (or `target`, when it holds none) set to an extreme value.
+fn extreme_number_somewhere(
+    rng: &mut Rng,
+    root: &mut Value,
+    all: &[TreePath],
+    target: &TreePath,
+    recipe: &mut Vec<&'static str>,
+) {
+    recipe.push("extreme number");
+    // Prefer numbers: they drive every estimate.
+    let numeric: Vec<&TreePath> = all
+        .iter()
+        .filter(|p| {
+            matches!(
+                get(root, p),
+                Some(Value::Float(_)) | Some(Value::Integer(_))
+            )
+        })
+        .collect();
+    let p = if numeric.is_empty() {
+        target.clone()
+    } else {
+        (*rng.pick(&numeric)).clone()
+    };
+    if let Some(slot) = get_mut(root, &p) {
+        *slot = extreme_number(rng);
+    }
+}
+
+/// The value at `target` replaced by an array of it (or of its first element): empty, short
+/// or huge.
+fn resize_array(
+    rng: &mut Rng,
+    root: &mut Value,
+    target: &TreePath,
+    recipe: &mut Vec<&'static str>,
+) {
+    recipe.push("empty or huge array");
+    if let Some(slot) = get_mut(root, target) {
+        let item = match &*slot {
+            Value::Array(a) if !a.is_empty() => a[0].clone(),
+            other => other.clone(),
+        };
+        // Huge arrays of small scalars only: tables, arrays and long strings would grow
+        // the input by gigabytes.
+        let small = match &item {
+            Value::Table(_) | Value::Array(_) => false,
+            Value::String(text) => text.len() <= 64,
+            _ => true,
+        };
+        let huge = if small { 10_000 } else { 20 };
+        let n = *rng.pick(&[0usize, 0, 1, 7, huge]);
+        *slot = Value::Array(vec![item; n]);
+    }
+}
+
+/// A dictionary key with a random value inserted into the root or one of its tables.
+fn insert_key(
+    rng: &mut Rng,
+    root: &mut Value,
+    dict: &Dictionary,
+    all: &[TreePath],
+    recipe: &mut Vec<&'static str>,
+) {
+    recipe.push("insert key");
+    let tables: Vec<&TreePath> = all
+        .iter()
+        .filter(|p| matches!(get(root, p), Some(Value::Table(_))))
+        .collect();
+    let v = random_value(rng, dict, 0);
+    let key = rng.pick(&dict.keys).clone();
+    let parent = if tables.is_empty() || rng.chance(0.2) {
+        Some(root)
+    } else {
+        let p = (*rng.pick(&tables)).clone();
+        get_mut(root, &p)
+    };
+    if let Some(Value::Table(t)) = parent {
+        t.insert(key, v);
     }
 }
 

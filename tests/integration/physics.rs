@@ -641,46 +641,6 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
     }
 }
 
-#[test]
-fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
-    // The first 0.1 s of cases/hydrostatic_two_layer.toml (about 33,000 steps; the full second
-    // is a documented command): the layers stay unmixed and flat, each phase's mass is exact.
-    let case = resolve(
-        HYDROSTATIC,
-        &["time.end_s=0.1", "time.output_interval_s=0.1"],
-    );
-    let options = RunOptions {
-        out_dir: out_dir("hydrostatic_short"),
-        threads: None,
-        replay: None,
-        restart: None,
-    };
-    let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
-    let _ = std::fs::remove_dir_all(&options.out_dir);
-    let entry = |name: &str| {
-        summary
-            .validation
-            .iter()
-            .find(|v| v.name == name)
-            .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation))
-    };
-    for name in [
-        "hydrostatic_mixed_particles",
-        "hydrostatic_interface_flatness",
-        "mass_water",
-        "mass_light",
-    ] {
-        let v = entry(name);
-        assert!(v.passed, "{name}: {} (tolerance {})", v.value, v.tolerance);
-    }
-    // Not judged at 0.1 s (the acoustic start-up has not died out), but bounded.
-    let p = entry("hydrostatic_pressure_profile").value;
-    assert!(
-        p < 0.05,
-        "binned pressure error {p} of rho_1 g H_1 at 0.1 s"
-    );
-}
-
 /// Largest |du/dt| [m/s²] of the light particles of the tank case at t = 0 (hydrostatic
 /// pressure on the lattice), with `overrides`.
 fn tank_light_acceleration_at_rest(overrides: &[&str]) -> f32 {
@@ -1121,57 +1081,108 @@ fn slow_core_ahead_at_rest() -> &'static (CoreState, CoreState) {
     RUN.get_or_init(|| slow_core_run(0.01, 0.0))
 }
 
-/// Issue 28 (1): started 1 % ahead (and 1 % behind), the slow core relaxes toward its own
-/// equilibrium with the analytic time constant; with f32 velocities it stayed frozen at its
-/// start. The equilibrium is measured, not assumed: relaxation is linear in the offset, so two
-/// starts give both the decay factor q over the run and the equilibrium e∞.
-#[test]
-fn a_slow_core_relaxes_with_its_analytic_time_constant() {
-    let (start_a, end_a) = slow_core_ahead_at_rest();
-    let (start_b, end_b) = slow_core_run(-0.01, 0.0);
-    let q = (end_a.core_offset - end_b.core_offset) / (start_a.core_offset - start_b.core_offset);
-    let equilibrium = (end_a.core_offset - q * start_a.core_offset) / (1.0 - q);
-    let decay = (-SLOW_CORE_RUN_S / SLOW_CORE_RELAXATION_S).exp();
-    println!(
-        "slow core: decay over {SLOW_CORE_RUN_S} s {q:.4} (analytic {decay:.4}), equilibrium \
-         {:+.4} %",
-        100.0 * equilibrium
-    );
-    // Both starts, each against its own prediction: a state frozen at one start would make
-    // that start its own "equilibrium" and pass alone, never both.
-    for (start, end) in [(start_a, end_a), (&start_b, &end_b)] {
-        let predicted = equilibrium + (start.core_offset - equilibrium) * decay;
-        println!(
-            "  start {:+.4} %, after {SLOW_CORE_RUN_S} s {:+.4} %, predicted {:+.4} %",
-            100.0 * start.core_offset,
-            100.0 * end.core_offset,
-            100.0 * predicted
+/// The slow tier: validation runs of minutes each (the hydrostatic tank's first 0.1 s, three
+/// 4 s runs of the slow core). The default `cargo test` lists them as ignored; `.ci/run` runs
+/// them after it: `cargo test --test integration -- --ignored slow_tier::`.
+mod slow_tier {
+    use super::*;
+
+    #[test]
+    #[ignore = "slow tier: cargo test --test integration -- --ignored slow_tier::"]
+    fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
+        // The first 0.1 s of cases/hydrostatic_two_layer.toml (about 33,000 steps; the full second
+        // is a documented command): the layers stay unmixed and flat, each phase's mass is exact.
+        let case = resolve(
+            HYDROSTATIC,
+            &["time.end_s=0.1", "time.output_interval_s=0.1"],
         );
+        let options = RunOptions {
+            out_dir: out_dir("hydrostatic_short"),
+            threads: None,
+            replay: None,
+            restart: None,
+        };
+        let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
+        let _ = std::fs::remove_dir_all(&options.out_dir);
+        let entry = |name: &str| {
+            summary
+                .validation
+                .iter()
+                .find(|v| v.name == name)
+                .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation))
+        };
+        for name in [
+            "hydrostatic_mixed_particles",
+            "hydrostatic_interface_flatness",
+            "mass_water",
+            "mass_light",
+        ] {
+            let v = entry(name);
+            assert!(v.passed, "{name}: {} (tolerance {})", v.value, v.tolerance);
+        }
+        // Not judged at 0.1 s (the acoustic start-up has not died out), but bounded.
+        let p = entry("hydrostatic_pressure_profile").value;
         assert!(
-            (end.core_offset - predicted).abs() < 0.001,
-            "core started {:+.4} % is at {:+.4} %, the analytic time constant predicts {:+.4} %",
-            100.0 * start.core_offset,
-            100.0 * end.core_offset,
-            100.0 * predicted
+            p < 0.05,
+            "binned pressure error {p} of rho_1 g H_1 at 0.1 s"
         );
     }
-}
 
-/// Issue 28 (2): the same case with both walls moving at −U (the core near rest in the lab
-/// frame) gives the same core and film errors as the case at rest, within 0.05 points.
-#[test]
-fn the_slow_core_is_galilean_invariant() {
-    let u_core = 2.5e-5;
-    let (_, rest) = slow_core_ahead_at_rest();
-    let (_, moving) = slow_core_run(0.01, -u_core);
-    println!("walls at rest {rest:?}, walls at -U {moving:?}");
-    for (k, phase) in ["core", "film"].iter().enumerate() {
-        let gap = (rest.relative_l2[k] - moving.relative_l2[k]).abs();
-        assert!(
-            gap < 5e-4,
-            "{phase} error {:.4} % at rest, {:.4} % with the walls at -U",
-            100.0 * rest.relative_l2[k],
-            100.0 * moving.relative_l2[k]
+    /// Issue 28 (1): started 1 % ahead (and 1 % behind), the slow core relaxes toward its own
+    /// equilibrium with the analytic time constant; with f32 velocities it stayed frozen at its
+    /// start. The equilibrium is measured, not assumed: relaxation is linear in the offset, so two
+    /// starts give both the decay factor q over the run and the equilibrium e∞.
+    #[test]
+    #[ignore = "slow tier: cargo test --test integration -- --ignored slow_tier::"]
+    fn a_slow_core_relaxes_with_its_analytic_time_constant() {
+        let (start_a, end_a) = slow_core_ahead_at_rest();
+        let (start_b, end_b) = slow_core_run(-0.01, 0.0);
+        let q =
+            (end_a.core_offset - end_b.core_offset) / (start_a.core_offset - start_b.core_offset);
+        let equilibrium = (end_a.core_offset - q * start_a.core_offset) / (1.0 - q);
+        let decay = (-SLOW_CORE_RUN_S / SLOW_CORE_RELAXATION_S).exp();
+        println!(
+            "slow core: decay over {SLOW_CORE_RUN_S} s {q:.4} (analytic {decay:.4}), equilibrium \
+             {:+.4} %",
+            100.0 * equilibrium
         );
+        // Both starts, each against its own prediction: a state frozen at one start would make
+        // that start its own "equilibrium" and pass alone, never both.
+        for (start, end) in [(start_a, end_a), (&start_b, &end_b)] {
+            let predicted = equilibrium + (start.core_offset - equilibrium) * decay;
+            println!(
+                "  start {:+.4} %, after {SLOW_CORE_RUN_S} s {:+.4} %, predicted {:+.4} %",
+                100.0 * start.core_offset,
+                100.0 * end.core_offset,
+                100.0 * predicted
+            );
+            assert!(
+                (end.core_offset - predicted).abs() < 0.001,
+                "core started {:+.4} % is at {:+.4} %, the analytic time constant predicts {:+.4} %",
+                100.0 * start.core_offset,
+                100.0 * end.core_offset,
+                100.0 * predicted
+            );
+        }
+    }
+
+    /// Issue 28 (2): the same case with both walls moving at −U (the core near rest in the lab
+    /// frame) gives the same core and film errors as the case at rest, within 0.05 points.
+    #[test]
+    #[ignore = "slow tier: cargo test --test integration -- --ignored slow_tier::"]
+    fn the_slow_core_is_galilean_invariant() {
+        let u_core = 2.5e-5;
+        let (_, rest) = slow_core_ahead_at_rest();
+        let (_, moving) = slow_core_run(0.01, -u_core);
+        println!("walls at rest {rest:?}, walls at -U {moving:?}");
+        for (k, phase) in ["core", "film"].iter().enumerate() {
+            let gap = (rest.relative_l2[k] - moving.relative_l2[k]).abs();
+            assert!(
+                gap < 5e-4,
+                "{phase} error {:.4} % at rest, {:.4} % with the walls at -U",
+                100.0 * rest.relative_l2[k],
+                100.0 * moving.relative_l2[k]
+            );
+        }
     }
 }

@@ -221,6 +221,9 @@ const LINE_WIDTH_PX: u32 = 2;
 const MARKER_RADIUS_PX: i32 = 5;
 /// Dash and gap of a [`Style::Dashed`] line [px].
 const DASH_PX: (u32, u32) = (8, 5);
+/// Height of one legend row as a fraction of the plot's height (a 20 px row of a plot about
+/// 450 px high).
+const LEGEND_ROW_FRACTION: f64 = 0.045;
 /// Length of a legend entry's line sample [px].
 const LEGEND_LINE_PX: u32 = 24;
 /// Margin around a panel [px].
@@ -354,35 +357,59 @@ fn marker_outline(index: usize) -> Vec<(i32, i32)> {
     }
 }
 
-/// The legend corner with the fewest points under it (a corner box is 40 % wide and 30 %
-/// high of the plot).
+/// The legend place that hides the least data: each series counts the fraction of its points
+/// under the legend's box (so a densely sampled line weighs as much as a few markers), the box
+/// 40 % of the plot wide and one [`LEGEND_ROW_FRACTION`] high per entry. Corners first, then
+/// the middles of the top and bottom edges.
 fn legend_corner(panel: &Panel, x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
     let unit = |scale: Scale, (lo, hi): (f64, f64), v: f64| match scale {
         Scale::Linear => (v - lo) / (hi - lo),
         Scale::Log10 => (v / lo).log10() / (hi / lo).log10(),
     };
-    let corners = [
-        (SeriesLabelPosition::UpperRight, (0.6, 1.0), (0.7, 1.0)),
-        (SeriesLabelPosition::UpperLeft, (0.0, 0.4), (0.7, 1.0)),
-        (SeriesLabelPosition::LowerRight, (0.6, 1.0), (0.0, 0.3)),
-        (SeriesLabelPosition::LowerLeft, (0.0, 0.4), (0.0, 0.3)),
-    ];
-    let points: Vec<(f64, f64)> = panel
+    let entries = panel
         .series
         .iter()
-        .flat_map(|s| panel.runs(s).into_iter().flatten())
-        .map(|(px, py)| (unit(panel.x_scale, x, px), unit(panel.y_scale, y, py)))
+        .filter(|s| !s.label.trim().is_empty())
+        .count();
+    let h = (LEGEND_ROW_FRACTION * (entries as f64 + 1.0)).min(0.9);
+    let (top, bottom) = ((1.0 - h, 1.0), (0.0, h));
+    let (left, middle, right) = ((0.0, 0.4), (0.3, 0.7), (0.6, 1.0));
+    let places = [
+        (SeriesLabelPosition::UpperRight, right, top),
+        (SeriesLabelPosition::UpperLeft, left, top),
+        (SeriesLabelPosition::LowerRight, right, bottom),
+        (SeriesLabelPosition::LowerLeft, left, bottom),
+        (SeriesLabelPosition::LowerMiddle, middle, bottom),
+        (SeriesLabelPosition::UpperMiddle, middle, top),
+    ];
+    let series: Vec<Vec<(f64, f64)>> = panel
+        .series
+        .iter()
+        .map(|s| {
+            let points = panel.runs(s).into_iter().flatten();
+            points
+                .map(|(px, py)| (unit(panel.x_scale, x, px), unit(panel.y_scale, y, py)))
+                .collect()
+        })
         .collect();
     let inside = |(lo, hi): (f64, f64), v: f64| (lo..=hi).contains(&v);
-    corners
+    let hidden = |bx: (f64, f64), by: (f64, f64)| -> f64 {
+        series
+            .iter()
+            .filter(|points| !points.is_empty())
+            .map(|points| {
+                let under = points
+                    .iter()
+                    .filter(|&&(u, v)| inside(bx, u) && inside(by, v));
+                under.count() as f64 / points.len() as f64
+            })
+            .sum()
+    };
+    places
         .into_iter()
-        .min_by_key(|(_, cx, cy)| {
-            points
-                .iter()
-                .filter(|&&(u, v)| inside(*cx, u) && inside(*cy, v))
-                .count()
-        })
-        .map_or(SeriesLabelPosition::UpperRight, |(corner, _, _)| corner)
+        .map(|(place, bx, by)| (place, hidden(bx, by)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(SeriesLabelPosition::UpperRight, |(place, _)| place)
 }
 
 /// Gives the series of `anno` the legend entry `label` (when there is one): its line and/or
@@ -630,6 +657,26 @@ mod tests {
             corner,
             SeriesLabelPosition::UpperLeft | SeriesLabelPosition::LowerRight
         ));
+    }
+
+    #[test]
+    fn under_arches_the_legend_goes_to_the_bottom_middle() {
+        // Profiles that fill every corner (they rise from and fall to zero at both ends) but
+        // leave the bottom middle free.
+        let arch = |peak: f64| -> Vec<(f64, f64)> {
+            (0..=100)
+                .map(|i| f64::from(i) / 100.0)
+                .map(|x| (x, peak * 4.0 * x * (1.0 - x)))
+                .collect()
+        };
+        let mut p = panel(Style::Line, arch(1.0));
+        p.series
+            .push(Series::new("half", arch(0.5), Style::Markers));
+        let place = legend_corner(&p, p.range(false), p.range(true));
+        assert!(
+            matches!(place, SeriesLabelPosition::LowerMiddle),
+            "{place:?}"
+        );
     }
 
     #[test]
