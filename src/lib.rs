@@ -27,9 +27,13 @@
 //! loop, output through [`io`], [`validation`]). Particle data live in one structure of arrays,
 //! [`particles::Particles`]; pair sums are SIMD ([`simd`]) with scalar references, threads by
 //! rayon with owner-computes loops (results are bit-identical for any thread count).
-//! [`sweep`] runs one case over a grid of overrides (parameter studies) and tabulates the
-//! outcomes; [`speed_accuracy`] charts the validation error of finished sweeps against their
-//! wall time; [`plot`] draws one snapshot of a run as a particle image.
+//!
+//! The library prints nothing and installs no signal handler: warnings go through the `log`
+//! facade, progress through [`run::ProgressSink`], and a run stops early only when asked
+//! through [`run::RunOptions::stop`]. The terminal concerns live in the `pipesph` binary
+//! (`src/bin/pipesph/`): the command line, progress bar and log lines, SIGINT / SIGTERM,
+//! parameter studies (`sweep`), particle images of snapshots (`plot`) and the
+//! speed-against-accuracy chart of finished sweeps (`chart speed-accuracy`).
 
 // Units are written in brackets, `[m/s]`, throughout the docs: not intra-doc links.
 #![allow(rustdoc::broken_intra_doc_links)]
@@ -44,14 +48,11 @@ pub mod kernels;
 pub mod neighbours;
 pub mod particles;
 pub mod physics;
-pub mod plot;
 pub mod report;
 pub mod run;
 pub mod setup;
 pub mod simd;
 pub mod solver;
-pub mod speed_accuracy;
-pub mod sweep;
 pub mod validation;
 
 /// Solver version written into every output file and checkpoint.

@@ -1,7 +1,8 @@
 //! TOML read through serde with the key path of an error taken from the deserialiser
 //! (`serde_path_to_error`), not recovered from the text: `phase[1].rest_density_kg_m3`, tables
 //! by name joined with `.`, array elements by 0-based index in brackets. Case and study errors
-//! alike name their keys this way.
+//! alike name their keys this way: public for the study files of the command line's `sweep`,
+//! which are read as cases are.
 
 use serde::de::{DeserializeOwned, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer};
@@ -20,16 +21,16 @@ pub(crate) enum Part {
 
 /// Where a value sits in a TOML document, from the top-level table.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub(crate) struct KeyPath(Vec<Part>);
+pub struct KeyPath(Vec<Part>);
 
 impl KeyPath {
     /// This path followed by a table key.
-    pub(crate) fn key(&self, key: impl Into<String>) -> Self {
+    pub fn key(&self, key: impl Into<String>) -> Self {
         self.then(Part::Key(key.into()))
     }
 
     /// This path followed by an array index.
-    pub(crate) fn index(&self, index: usize) -> Self {
+    pub fn index(&self, index: usize) -> Self {
         self.then(Part::Index(index))
     }
 
@@ -111,7 +112,7 @@ fn write_key(f: &mut fmt::Formatter<'_>, key: &str) -> fmt::Result {
 
 /// A document whose values do not fit the schema: the key and what is wrong.
 #[derive(Debug)]
-pub(crate) struct Rejection {
+pub struct Rejection {
     /// The key (for a missing field, the field itself).
     pub key: KeyPath,
     /// The deserialiser's message, first line.
@@ -121,7 +122,7 @@ pub(crate) struct Rejection {
 /// Deserialises `T` from TOML text that parses (see [`parse_table`]) through the document
 /// deserialiser, as a file's text is read (a datetime is not a string, say), naming the key of
 /// any error.
-pub(crate) fn from_text<T: DeserializeOwned>(text: &str) -> Result<T, Rejection> {
+pub fn from_text<T: DeserializeOwned>(text: &str) -> Result<T, Rejection> {
     let document = toml::de::Deserializer::parse(text).map_err(|e| Rejection {
         key: KeyPath::default(),
         message: first_line(e.message()),
@@ -137,10 +138,7 @@ pub(crate) fn from_text<T: DeserializeOwned>(text: &str) -> Result<T, Rejection>
 /// Deserialises `T` from a parsed table (a merged case, a table in an array) as from its text
 /// ([`from_text`]: a datetime is not a string), naming the key of any error below `at`, the
 /// table's own path.
-pub(crate) fn from_table<T: DeserializeOwned>(
-    table: &toml::Table,
-    at: &KeyPath,
-) -> Result<T, Rejection> {
+pub fn from_table<T: DeserializeOwned>(table: &toml::Table, at: &KeyPath) -> Result<T, Rejection> {
     let text = toml::to_string(table).map_err(|e| Rejection {
         key: at.clone(),
         message: first_line(&e.to_string()),
@@ -182,10 +180,7 @@ fn datetime_named(message: String, value: Option<&toml::Value>) -> String {
 
 /// An array of `T` (`#[serde(deserialize_with)]`), its elements' errors named by index as a
 /// `Vec`'s are, whose message for a value that is not an array says it expected `expecting`.
-pub(crate) fn array_of<'de, D, T>(
-    deserializer: D,
-    expecting: &'static str,
-) -> Result<Vec<T>, D::Error>
+pub fn array_of<'de, D, T>(deserializer: D, expecting: &'static str) -> Result<Vec<T>, D::Error>
 where
     D: Deserializer<'de>,
     T: Deserialize<'de>,
@@ -217,7 +212,7 @@ fn missing_field(message: &str) -> Option<&str> {
 
 /// A TOML syntax error: where in the text (the parser's own position) and what.
 #[derive(Debug)]
-pub(crate) struct SyntaxError {
+pub struct SyntaxError {
     /// 1-based line.
     pub line: usize,
     /// 1-based column.
@@ -227,7 +222,7 @@ pub(crate) struct SyntaxError {
 }
 
 /// The table of TOML text, or where its syntax is wrong.
-pub(crate) fn parse_table(text: &str) -> Result<toml::Table, SyntaxError> {
+pub fn parse_table(text: &str) -> Result<toml::Table, SyntaxError> {
     text.parse().map_err(|e: toml::de::Error| {
         let (line, column) = e.span().map_or((1, 1), |s| {
             let before = &text[..s.start.min(text.len())];

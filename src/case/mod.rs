@@ -9,7 +9,7 @@
 //! (`phase[1].rest_density_kg_m3`, [`keys`]).
 
 mod coupling;
-pub(crate) mod keys;
+pub mod keys;
 pub mod limits;
 pub mod open;
 mod overrides;

@@ -53,31 +53,9 @@ use crate::validation::ValidationEntry;
 use output::{Output, Series};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 use validate::Validators;
-
-/// SIGINT and SIGTERM: the signal number once one arrived (0: none). The time loop polls it
-/// after every step and ends the run cleanly: final snapshot and checkpoint, `summary.json`
-/// with status `interrupted`.
-static INTERRUPT: std::sync::LazyLock<std::sync::Arc<std::sync::atomic::AtomicUsize>> =
-    std::sync::LazyLock::new(Default::default);
-
-/// Makes SIGINT and SIGTERM end runs cleanly instead of killing the process (the command line
-/// calls it once; a library user may not want it).
-pub fn end_runs_on_signals() -> std::io::Result<()> {
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_usize(signal, INTERRUPT.clone(), signal as usize)?;
-    }
-    Ok(())
-}
-
-/// The signal that asked the runs to end, if one did.
-fn interrupt_signal() -> Option<i32> {
-    match INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
-        0 => None,
-        s => Some(s as i32),
-    }
-}
 
 /// Rows of `series.h5` buffered at most between two flushes (besides every output time).
 pub(crate) const SERIES_FLUSH_ROWS: usize = 1000;
@@ -109,6 +87,22 @@ pub struct RunOptions {
     pub replay: Option<std::sync::Arc<crate::coupling::record::Record>>,
     /// Continue from this checkpoint (`--restart`).
     pub restart: Option<std::sync::Arc<crate::io::checkpoint::Checkpoint>>,
+    /// A request to stop, polled before every step: 0 while none, else the number of the
+    /// signal that asked for it (the command line registers SIGINT and SIGTERM on it). A
+    /// request ends the run cleanly: final snapshot and checkpoint, `summary.json` with status
+    /// `interrupted`, [`RunError::Interrupted`] naming the signal. None: the run is never
+    /// asked to stop.
+    pub stop: Option<std::sync::Arc<AtomicUsize>>,
+}
+
+impl RunOptions {
+    /// The signal that asked the run to stop, if one did.
+    fn stop_signal(&self) -> Option<i32> {
+        match self.stop.as_ref()?.load(Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
 }
 
 /// Why a run did not complete.
@@ -146,8 +140,8 @@ pub enum RunError {
     /// A checkpoint could not be written or restored.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] crate::io::checkpoint::CheckpointError),
-    /// SIGINT or SIGTERM ended the run; a final snapshot, checkpoint and the summary were
-    /// written.
+    /// A stop request ([`RunOptions::stop`]: SIGINT or SIGTERM at the command line) ended the
+    /// run; a final snapshot, checkpoint and the summary were written.
     #[error("interrupted by signal {signal} at t = {time_s} s; final snapshot, checkpoint and summary.json written")]
     Interrupted {
         /// The signal number.
@@ -357,13 +351,14 @@ enum Stop {
     Unphysical(Unphysical),
     /// The coupling stopped the run (no partner, partner lost, partner aborted).
     Coupling(CouplingError),
-    /// SIGINT or SIGTERM (the signal number).
+    /// A stop request: SIGINT or SIGTERM (the signal number).
     Interrupted(i32),
 }
 
 /// The parts of a running case that the loop calls after a step and at an output time.
 struct TimeLoop<'a, const D: usize> {
     case: &'a ResolvedCase,
+    options: &'a RunOptions,
     dir: &'a Path,
     /// The resolved case text, carried by every checkpoint.
     case_toml: String,
@@ -386,7 +381,7 @@ impl<const D: usize> TimeLoop<'_, D> {
         progress: &mut dyn ProgressSink,
         stop: &mut Option<Stop>,
     ) -> Result<(), RunError> {
-        if let Some(signal) = interrupt_signal() {
+        if let Some(signal) = self.options.stop_signal() {
             *stop = Some(Stop::Interrupted(signal));
             return Ok(());
         }
@@ -543,6 +538,7 @@ fn run_dim<const D: usize>(
     };
     let mut run = TimeLoop {
         case,
+        options,
         dir,
         case_toml,
         // A restart continues at an output time: the next one follows it.

@@ -7,7 +7,6 @@
 //! (`unshare --map-root-user --mount`), so nothing outside the test sees it. Where the machine
 //! allows no such namespace the test says `SKIPPED` on stderr and passes without asserting.
 
-
 use crate::common::{pipesph, repo, unique_dir};
 use pipesph::io::checkpoint;
 use pipesph::io::series::SeriesReader;

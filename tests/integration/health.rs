@@ -2,7 +2,6 @@
 //! and the particle count of an open-boundary run (NaN, density and domain checks are covered
 //! by `tests/integration/cli.rs` and `tests/integration/physics.rs`).
 
-
 use crate::common::{resolve, solver};
 use pipesph::particles::Kind;
 

@@ -535,6 +535,7 @@ fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
         threads: None,
         replay: None,
         restart: None,
+        stop: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -613,6 +614,7 @@ fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
         threads: None,
         replay: None,
         restart: None,
+        stop: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -654,6 +656,7 @@ fn hydrostatic_tank_at_1000_to_1_keeps_its_layers() {
         threads: None,
         replay: None,
         restart: None,
+        stop: None,
     };
     let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&options.out_dir);
@@ -726,6 +729,7 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
         threads: None,
         replay: None,
         restart: None,
+        stop: None,
     };
     let result = run::run(&case, &options);
     let _ = std::fs::remove_dir_all(&options.out_dir);

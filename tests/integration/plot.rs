@@ -1,6 +1,7 @@
 //! End-to-end tests of `pipesph plot RUN_DIR`: the images of every field, the snapshot chosen
 //! by `--time`, the 3D section, and the bad inputs (exit status 2, one `error:` paragraph
-//! naming the problem). Also the colour map and the nearest-snapshot rule as functions.
+//! naming the problem). Also the colour map as a function (the nearest-snapshot rule and the
+//! number format of titles are unit tests of the binary, `src/bin/pipesph/plot.rs`).
 //!
 //! Two short runs are made once and shared: the two-phase co-current channel (snapshots at 0,
 //! 0.01 and 0.02 s) and the single-phase Poiseuille channel (0 and 0.005 s).
@@ -9,7 +10,6 @@ use crate::common;
 
 use crate::common::{pipesph, repo, svg_texts, Run};
 use pipesph::io::chart::{palette_color, viridis, WALL_GREY};
-use pipesph::plot::{compact_number, nearest_snapshot, TIME_SLACK};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -17,8 +17,8 @@ use std::sync::OnceLock;
 const EXIT_OK: i32 = 0;
 const EXIT_BAD_INPUT: i32 = 2;
 
-/// Snapshot times of the shared two-phase run [s].
-const TWO_PHASE_TIMES_S: [f64; 3] = [0.0, 0.01, 0.02];
+/// Snapshot times of the shared two-phase run [s], as `plot` prints them.
+const TWO_PHASE_TIMES_S: [&str; 3] = ["0", "0.01", "0.02"];
 /// Fluid and wall particles of the 2D channels (10 × 40 fluid, 2 × 3 wall layers of 10).
 const FLUID_2D: usize = 400;
 const WALL_2D: usize = 60;
@@ -260,8 +260,8 @@ fn every_field_draws_a_coloured_image_with_its_key() {
                 assert!(near, "{field}: no colour near the viridis end {end:?}");
             }
         }
-        let title = format!("at t = {} s", compact_number(0.02));
-        assert!(svg.contains(&title), "{field}: title lacks `{title}`");
+        let title = "at t = 0.02 s";
+        assert!(svg.contains(title), "{field}: title lacks `{title}`");
     }
 }
 
@@ -292,7 +292,7 @@ fn time_picks_the_nearest_snapshot_and_names_it() {
         let time = stdout_value(&r, "time");
         let expected = format!(
             "{} s (nearest to --time {requested} s; 3 snapshots",
-            compact_number(TWO_PHASE_TIMES_S[index])
+            TWO_PHASE_TIMES_S[index]
         );
         assert!(time.starts_with(&expected), "--time {requested}: `{time}`");
     }
@@ -465,41 +465,4 @@ fn viridis_runs_from_dark_purple_to_yellow_getting_lighter() {
             "luma falls between {a} and {b}"
         );
     }
-}
-
-#[test]
-fn nearest_snapshot_within_the_run_and_none_beyond() {
-    let times = TWO_PHASE_TIMES_S;
-    assert_eq!(nearest_snapshot(&times, 0.0), Some(0));
-    assert_eq!(nearest_snapshot(&times, 0.0049), Some(0));
-    assert_eq!(
-        nearest_snapshot(&times, 0.005),
-        Some(0),
-        "a tie goes to the earlier"
-    );
-    assert_eq!(nearest_snapshot(&times, 0.0051), Some(1));
-    assert_eq!(nearest_snapshot(&times, 0.02), Some(2));
-    // Rounding slack at the ends, nothing beyond it.
-    let slack = TIME_SLACK * 0.02;
-    assert_eq!(nearest_snapshot(&times, 0.02 + slack / 2.0), Some(2));
-    assert_eq!(nearest_snapshot(&times, -slack / 2.0), Some(0));
-    assert_eq!(nearest_snapshot(&times, 0.02 + 2.0 * slack), None);
-    assert_eq!(nearest_snapshot(&times, -2.0 * slack), None);
-    assert_eq!(nearest_snapshot(&times, f64::NAN), None);
-    assert_eq!(nearest_snapshot(&times, f64::INFINITY), None);
-    assert_eq!(nearest_snapshot(&[], 0.0), None);
-    // Unsorted times, and a single snapshot.
-    assert_eq!(nearest_snapshot(&[0.3, 0.1, 0.2], 0.12), Some(1));
-    assert_eq!(nearest_snapshot(&[0.25], 0.25), Some(0));
-    assert_eq!(nearest_snapshot(&[0.25], 0.26), None);
-}
-
-#[test]
-fn compact_numbers_for_titles_and_file_names() {
-    assert_eq!(compact_number(0.0), "0");
-    assert_eq!(compact_number(0.01), "0.01");
-    assert_eq!(compact_number(0.1 + 0.2), "0.3");
-    assert_eq!(compact_number(1.0 / 3.0), "0.333333");
-    assert_eq!(compact_number(1.5e-7), "0.00000015");
-    assert_eq!(compact_number(-0.0), "0");
 }

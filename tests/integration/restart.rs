@@ -2,7 +2,6 @@
 //! threads), a run killed with SIGKILL at random moments and restarted each time ends in the
 //! same state, no torn checkpoint is ever left, and bad restarts are refused.
 
-
 use crate::common::{pipesph, repo, unique_dir};
 use pipesph::io::checkpoint::{self, Checkpoint};
 use pipesph::io::series::SeriesReader;

@@ -21,18 +21,21 @@
 //! written), as `plot` does.
 
 mod logger;
+mod plot;
 mod progress;
+mod signals;
+mod speed_accuracy;
+mod sweep;
 
 use clap::{Args, Parser, Subcommand};
 use pipesph::case::{self, CaseError};
-use pipesph::plot::{self, Field, PlotOptions};
 use pipesph::report;
 use pipesph::run::{self, RunError, RunOptions};
-use pipesph::speed_accuracy;
-use pipesph::sweep::{self, RunRecord, Status, SweepOptions};
+use plot::{Field, PlotOptions};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use sweep::{RunRecord, Status, SweepOptions};
 
 /// Weakly-compressible SPH for multiphase pipe flow.
 #[derive(Parser, Debug)]
@@ -459,15 +462,17 @@ fn main() -> ExitCode {
                 );
                 return ExitCode::from(EXIT_FAILED);
             }
+            let stop = std::sync::Arc::default();
+            if let Err(e) = signals::stop_on_signals(&stop) {
+                eprintln!("pipesph: warning: SIGINT/SIGTERM will not end the run cleanly: {e}");
+            }
             let options = RunOptions {
                 out_dir: out_dir.clone(),
                 threads,
                 replay,
                 restart: restart.map(std::sync::Arc::new),
+                stop: Some(stop),
             };
-            if let Err(e) = run::end_runs_on_signals() {
-                eprintln!("pipesph: warning: SIGINT/SIGTERM will not end the run cleanly: {e}");
-            }
             let mut progress = progress::ProgressReporter::new(
                 std::io::stderr().is_terminal(),
                 quiet,

@@ -20,7 +20,7 @@ pub struct GridCell {
 /// the left, and a colour legend below: e.g. the outcome of every run of a parameter sweep.
 ///
 /// Every column is as wide as the widest column label or cell text (at least
-/// [`GRID_MIN_CELL_W`]); the image grows with the table and is refused
+/// `GRID_MIN_CELL_W`); the image grows with the table and is refused
 /// ([`ChartError::Size`]) beyond [`super::MAX_SIDE_PX`] on a side.
 #[derive(Clone, Debug, Default)]
 pub struct GridChart {

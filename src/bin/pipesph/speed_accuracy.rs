@@ -25,15 +25,15 @@
 //! values) is a [`SpeedAccuracyError`] naming the file and the key; the command exits 2, as
 //! `pipesph plot` does.
 
-use crate::io::chart::{palette_color, Chart, ChartError, Panel, Scale, Series, Style};
 use crate::sweep::{entry_value, Axis, Status, ValidationResult};
+use pipesph::io::chart::{palette_color, Chart, ChartError, Panel, Scale, Series, Style};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Name of the axis taken as the resolution axis when none is named.
-pub const DEFAULT_RESOLUTION_AXIS: &str = "resolution";
+const DEFAULT_RESOLUTION_AXIS: &str = "resolution";
 /// Pixel size of the chart's single panel (room for a legend beside the plot).
-pub const PANEL_SIZE_PX: (u32, u32) = (1100, 720);
+const PANEL_SIZE_PX: (u32, u32) = (1100, 720);
 
 /// Why the chart cannot be drawn; every variant names the file (or option) at fault.
 #[derive(Debug, thiserror::Error)]
@@ -109,21 +109,14 @@ struct SweepView {
 
 /// A finished sweep, read from `DIR/sweep.json`.
 #[derive(Clone, Debug)]
-pub struct Sweep {
+struct Sweep {
     /// The `sweep.json` file.
-    pub file: PathBuf,
+    file: PathBuf,
     view: SweepView,
 }
 
-impl Sweep {
-    /// The study's name.
-    pub fn study(&self) -> &str {
-        &self.view.study
-    }
-}
-
 /// Reads `dir/sweep.json`.
-pub fn load(dir: &Path) -> Result<Sweep, SpeedAccuracyError> {
+fn load(dir: &Path) -> Result<Sweep, SpeedAccuracyError> {
     let file = dir.join("sweep.json");
     let text = std::fs::read_to_string(&file).map_err(|source| SpeedAccuracyError::Read {
         file: file.clone(),
@@ -138,38 +131,38 @@ pub fn load(dir: &Path) -> Result<Sweep, SpeedAccuracyError> {
 
 /// One run of a curve.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Point {
+struct Point {
     /// The run's label on the resolution axis (the point's label).
-    pub resolution: String,
+    resolution: String,
     /// Validation error (the value of the curve's entry).
-    pub error: f64,
+    error: f64,
     /// Wall time of the run [s].
-    pub wall_time_s: f64,
+    wall_time_s: f64,
     /// Steps taken.
-    pub steps: Option<u64>,
+    steps: Option<u64>,
     /// Throughput [particle-steps/s].
-    pub particle_steps_per_second: Option<f64>,
+    particle_steps_per_second: Option<f64>,
     /// The run folder, relative to the sweep folder.
-    pub run_dir: String,
+    run_dir: String,
 }
 
 /// The runs of one sweep that share their values on every axis but the resolution axis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Curve {
     /// The study's name.
-    pub study: String,
+    study: String,
     /// Name of the resolution axis (whose labels mark the points).
-    pub resolution_axis: String,
+    resolution_axis: String,
     /// The other axes' labels, joined by ` / ` (empty with a resolution axis alone).
-    pub option: String,
+    option: String,
     /// The validation entry pattern its errors are read with (None: the largest value).
-    pub entry: Option<String>,
+    entry: Option<String>,
     /// Index of its sweep among the inputs (sets the colour).
-    pub sweep_index: usize,
+    sweep_index: usize,
     /// Index of its combination of the other axes (sets the marker shape).
-    pub option_index: usize,
+    option_index: usize,
     /// Its completed runs, in the resolution axis' order.
-    pub points: Vec<Point>,
+    points: Vec<Point>,
 }
 
 /// Curves of all sweeps, with notes on the runs left out.
@@ -202,7 +195,7 @@ fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> S
 }
 
 /// The curves of `sweeps` (see the module docs). Each sweep must have at least one point.
-pub fn curves(sweeps: &[Sweep], options: &Options) -> Result<Curves, SpeedAccuracyError> {
+fn curves(sweeps: &[Sweep], options: &Options) -> Result<Curves, SpeedAccuracyError> {
     let entries: Vec<Option<String>> = match options.entries.len() {
         0 => sweeps
             .iter()
@@ -413,7 +406,7 @@ fn sweep_curves(
 
 /// The prefix ending in `_`, `-` or a space that every name shares and that leaves each of
 /// them non-empty ("" for fewer than two distinct names).
-pub fn shared_prefix(names: &[&str]) -> String {
+fn shared_prefix(names: &[&str]) -> String {
     let Some(first) = names.first() else {
         return String::new();
     };
@@ -438,7 +431,7 @@ pub fn shared_prefix(names: &[&str]) -> String {
 }
 
 /// Legend names of the curves, in order: the study less the shared prefix, then the option.
-pub fn curve_names(curves: &[Curve]) -> (String, Vec<String>) {
+fn curve_names(curves: &[Curve]) -> (String, Vec<String>) {
     let studies: Vec<&str> = curves.iter().map(|c| c.study.as_str()).collect();
     let prefix = shared_prefix(&studies);
     let names = curves
@@ -457,7 +450,7 @@ pub fn curve_names(curves: &[Curve]) -> (String, Vec<String>) {
 
 /// The chart: one log–log panel, wall time along x, error along y, one series per curve and
 /// its resolution labels beside the points.
-pub fn chart(curves: &[Curve], title: Option<&str>) -> Chart {
+fn chart(curves: &[Curve], title: Option<&str>) -> Chart {
     let (prefix, names) = curve_names(curves);
     let mut axes: Vec<&str> = Vec::new();
     for c in curves {

@@ -27,7 +27,7 @@
 //! ```
 //!
 //! Unknown keys are rejected. Every override uses the `--set KEY=VALUE` syntax
-//! ([`crate::case::apply_override`]).
+//! ([`pipesph::case::apply_override`]).
 //!
 //! ## Grid and runs
 //!
@@ -60,13 +60,13 @@
 //! DIR/runs/<point>/         each run's own output (case.toml, summary.json, snapshots, charts)
 //! ```
 
-use crate::case::keys::{self, KeyPath, Rejection};
-use crate::case::{self, CaseError, ResolvedCase};
-use crate::diagnostics::Unphysical;
-use crate::io::chart::{ChartError, GridCell, GridChart};
-use crate::io::write_atomic;
-use crate::report;
-use crate::run::{self, RunError, RunOptions, Summary};
+use pipesph::case::keys::{self, KeyPath, Rejection};
+use pipesph::case::{self, CaseError, ResolvedCase};
+use pipesph::diagnostics::Unphysical;
+use pipesph::io::chart::{ChartError, GridCell, GridChart};
+use pipesph::io::write_atomic;
+use pipesph::report;
+use pipesph::run::{self, RunError, RunOptions, Summary};
 use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -75,14 +75,14 @@ use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
 /// Largest number of grid points of a study.
-pub const MAX_GRID_POINTS: usize = 10_000;
+const MAX_GRID_POINTS: usize = 10_000;
 /// Longest sanitised label, in characters (run folders stay well under file-name limits).
-pub const MAX_LABEL_CHARS: usize = 64;
+const MAX_LABEL_CHARS: usize = 64;
 /// Separator of the labels in a run folder's name.
-pub const LABEL_SEPARATOR: &str = "__";
+const LABEL_SEPARATOR: &str = "__";
 
 /// Columns of `sweep.csv` besides the axes and validation entries; no axis may use these names.
-pub const FIXED_COLUMNS: [&str; 11] = [
+const FIXED_COLUMNS: [&str; 11] = [
     "overrides",
     "status",
     "failure_time_s",
@@ -154,7 +154,7 @@ pub struct AxisValue {
     /// Label (column text in `sweep.csv`, part of the run folder's name).
     pub label: String,
     /// `KEY=VALUE` overrides.
-    pub set: Vec<String>,
+    set: Vec<String>,
 }
 
 /// A named axis of the grid.
@@ -172,38 +172,38 @@ pub struct Study {
     /// Study name.
     pub name: String,
     /// Free text.
-    pub description: Option<String>,
+    description: Option<String>,
     /// The study file.
-    pub source: PathBuf,
+    source: PathBuf,
     /// The study file's text (copied to `DIR/study.toml`).
-    pub text: String,
+    text: String,
     /// The base case file (resolved against the study file's folder).
-    pub base_case: PathBuf,
+    base_case: PathBuf,
     /// The base case's text, read once.
-    pub base_text: String,
+    base_text: String,
     /// Overrides applied to every run, before the axes'.
-    pub set: Vec<String>,
+    set: Vec<String>,
     /// The axes, in grid order.
-    pub axes: Vec<Axis>,
+    axes: Vec<Axis>,
     /// Axis drawn along the chart's x (index into `axes`).
-    pub chart_x_axis: usize,
+    chart_x_axis: usize,
     /// Validation entry whose value a completed run's cell shows (`chart.cell_entry`, a
     /// pattern of [`entry_value`]; default: the largest validation value of the run, whatever
     /// its metric).
-    pub chart_cell_entry: Option<String>,
+    chart_cell_entry: Option<String>,
 }
 
 /// One point of the grid.
 #[derive(Clone, Debug, PartialEq)]
-pub struct GridPoint {
+struct GridPoint {
     /// Index of the value on each axis.
-    pub indices: Vec<usize>,
+    indices: Vec<usize>,
     /// Label of the value on each axis.
-    pub labels: Vec<String>,
+    labels: Vec<String>,
     /// The axis values' overrides, in axis order (without the study's `set`).
-    pub overrides: Vec<String>,
+    overrides: Vec<String>,
     /// Run folder name under `DIR/runs/`.
-    pub dir_name: String,
+    dir_name: String,
 }
 
 /// How a run ended.
@@ -239,24 +239,16 @@ pub struct ValidationResult {
     pub name: String,
     /// Measured value (relative L2 error; infinite when the reference is zero).
     #[serde(deserialize_with = "null_as_infinity")]
-    pub value: f64,
+    value: f64,
     /// Largest acceptable value.
-    pub tolerance: f64,
+    tolerance: f64,
     /// `value <= tolerance`.
-    pub passed: bool,
+    passed: bool,
 }
 
 /// Whether validation entry `name` matches `pattern`, in which `*` stands for any run of
 /// characters (none included) and every other character for itself.
-///
-/// ```
-/// use pipesph::sweep::entry_matches;
-/// assert!(entry_matches("co_current_*_steady_max", "co_current_water_steady_max"));
-/// assert!(entry_matches("open_profile", "open_profile"));
-/// assert!(!entry_matches("open_profile", "open_profile_phase0"));
-/// assert!(entry_matches("*", "anything"));
-/// ```
-pub fn entry_matches(pattern: &str, name: &str) -> bool {
+fn entry_matches(pattern: &str, name: &str) -> bool {
     let mut parts = pattern.split('*');
     let first = parts.next().unwrap_or("");
     let Some(mut rest) = name.strip_prefix(first) else {
@@ -296,34 +288,34 @@ fn null_as_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Er
 pub struct RunRecord {
     /// Index of the value on each axis.
     #[serde(skip)]
-    pub indices: Vec<usize>,
+    indices: Vec<usize>,
     /// Label of the value on each axis (the study's axis order).
-    pub labels: Vec<String>,
+    labels: Vec<String>,
     /// The axis values' overrides, in axis order.
-    pub overrides: Vec<String>,
+    overrides: Vec<String>,
     /// The run folder, relative to the sweep's folder.
-    pub run_dir: String,
+    run_dir: String,
     /// How it ended.
     pub status: Status,
     /// What went unphysical, for a diverged run.
-    pub failure: Option<Unphysical>,
+    failure: Option<Unphysical>,
     /// Why an invalid or failed run did not complete.
-    pub message: Option<String>,
+    message: Option<String>,
     /// Reference comparisons.
-    pub validation: Vec<ValidationResult>,
+    validation: Vec<ValidationResult>,
     /// Largest validation value (None without validation entries).
-    pub max_validation_error: Option<f64>,
+    max_validation_error: Option<f64>,
     /// Wall time of the run [s].
-    pub wall_time_s: f64,
+    wall_time_s: f64,
     /// Steps taken (None if it never started).
-    pub steps: Option<u64>,
+    steps: Option<u64>,
     /// Throughput of the time loop [particle-steps/s] (None if it never started).
-    pub particle_steps_per_second: Option<f64>,
+    particle_steps_per_second: Option<f64>,
 }
 
 /// What the chart shows for a run: its status, split by validation for completed runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Outcome {
+enum Outcome {
     /// Completed, every validation entry within tolerance.
     Passed,
     /// Completed, some validation entry out of tolerance.
@@ -340,7 +332,7 @@ pub enum Outcome {
 
 impl Outcome {
     /// Every outcome, in legend order.
-    pub const ALL: [Outcome; 6] = [
+    const ALL: [Outcome; 6] = [
         Outcome::Passed,
         Outcome::OutOfTolerance,
         Outcome::Completed,
@@ -350,7 +342,7 @@ impl Outcome {
     ];
 
     /// Cell colour (light, under dark text).
-    pub fn color(self) -> [u8; 3] {
+    fn color(self) -> [u8; 3] {
         match self {
             Outcome::Passed => [0x9B, 0xD8, 0xA4],
             Outcome::OutOfTolerance => [0xF5, 0xD0, 0x7A],
@@ -362,7 +354,7 @@ impl Outcome {
     }
 
     /// Legend text.
-    pub fn legend(self) -> &'static str {
+    fn legend(self) -> &'static str {
         match self {
             Outcome::Passed => "completed, validation passed (cell: max validation error)",
             Outcome::OutOfTolerance => "completed, outside tolerance (cell: max validation error)",
@@ -376,7 +368,7 @@ impl Outcome {
 
 impl RunRecord {
     /// The chart's classification of this run.
-    pub fn outcome(&self) -> Outcome {
+    fn outcome(&self) -> Outcome {
         match self.status {
             Status::Completed if self.validation.is_empty() => Outcome::Completed,
             Status::Completed if self.validation.iter().all(|v| v.passed) => Outcome::Passed,
@@ -389,7 +381,7 @@ impl RunRecord {
 
     /// The text of this run's chart cell: for a completed run the value of validation entry
     /// `entry` (or the largest validation value without one).
-    pub fn cell_text(&self, entry: Option<&str>) -> String {
+    fn cell_text(&self, entry: Option<&str>) -> String {
         let value = match entry {
             Some(pattern) => entry_value(&self.validation, pattern),
             None => self.max_validation_error,
@@ -521,7 +513,7 @@ pub fn load(path: &Path) -> Result<Study, StudyError> {
 }
 
 /// Parses and checks study text (`path` locates the base case and names the file in errors).
-pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
+fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
     keys::parse_table(text).map_err(|e| StudyError::Syntax {
         file: path.to_path_buf(),
         line: e.line,
@@ -747,13 +739,6 @@ fn parse_axis(path: &Path, at: &KeyPath, spec: AxisSpec) -> Result<Axis, StudyEr
 
 /// Every combination of one index per axis of the given sizes, the first axis varying slowest:
 /// Π sizes combinations (none if an axis is empty, one empty combination for no axes).
-///
-/// ```
-/// assert_eq!(
-///     pipesph::sweep::grid(&[2, 3]),
-///     [[0, 0], [0, 1], [0, 2], [1, 0], [1, 1], [1, 2]]
-/// );
-/// ```
 pub fn grid(sizes: &[usize]) -> Vec<Vec<usize>> {
     let mut out = vec![Vec::new()];
     for &n in sizes {
@@ -774,13 +759,6 @@ pub fn grid(sizes: &[usize]) -> Vec<Vec<usize>> {
 /// A label as a folder-name part: ASCII letters, digits, `-`, `_` and `.` are kept, anything
 /// else becomes `_`; a leading `.` becomes `_` (no hidden folders, no `.` or `..`); at most
 /// [`MAX_LABEL_CHARS`] characters; never empty.
-///
-/// ```
-/// use pipesph::sweep::sanitise_label;
-/// assert_eq!(sanitise_label("1e-3"), "1e-3");
-/// assert_eq!(sanitise_label("δ = 0.1 / Tait"), "____0.1___Tait");
-/// assert_eq!(sanitise_label(".."), "_.");
-/// ```
 pub fn sanitise_label(label: &str) -> String {
     let mut s: String = label
         .trim()
@@ -805,7 +783,7 @@ pub fn sanitise_label(label: &str) -> String {
 
 impl Study {
     /// The grid points, first axis slowest.
-    pub fn points(&self) -> Vec<GridPoint> {
+    fn points(&self) -> Vec<GridPoint> {
         let sizes: Vec<usize> = self.axes.iter().map(|a| a.values.len()).collect();
         grid(&sizes)
             .into_iter()
@@ -830,7 +808,7 @@ impl Study {
     }
 
     /// Loads and resolves the case of a grid point: base case, study `set`, axis overrides.
-    pub fn resolve(&self, point: &GridPoint) -> Result<ResolvedCase, CaseError> {
+    fn resolve(&self, point: &GridPoint) -> Result<ResolvedCase, CaseError> {
         let mut overrides = self.set.clone();
         overrides.extend(point.overrides.iter().cloned());
         let file = case::parse(&self.base_text, &self.base_case, &overrides)?;
@@ -936,6 +914,9 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
         threads: Some(threads),
         replay: None,
         restart: None,
+        // No stop request: the command line registers SIGINT and SIGTERM for `run` only, so a
+        // signal ends a sweep, and the runs in it, at once (the default action).
+        stop: None,
     };
     let outcome =
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run::run(&case, &options)));
@@ -1087,7 +1068,7 @@ fn opt<T: ToString>(v: Option<T>) -> String {
 }
 
 /// `sweep.csv`: a header, then one row per record (columns: the module docs, docs/user-guide.md).
-pub fn csv(study: &Study, records: &[RunRecord]) -> String {
+fn csv(study: &Study, records: &[RunRecord]) -> String {
     let names = validation_names(records);
     let mut header: Vec<String> = study.axes.iter().map(|a| a.name.clone()).collect();
     header.extend(FIXED_COLUMNS[..6].iter().map(|c| c.to_string()));
@@ -1127,7 +1108,7 @@ pub fn csv(study: &Study, records: &[RunRecord]) -> String {
 }
 
 /// `sweep.json`: the study (name, files, axes, chart settings) and the records.
-pub fn json(study: &Study, records: &[RunRecord]) -> serde_json::Value {
+fn json(study: &Study, records: &[RunRecord]) -> serde_json::Value {
     serde_json::json!({
         "study": study.name,
         "description": study.description,
@@ -1155,7 +1136,7 @@ fn write_tables(study: &Study, out: &Path, records: &[RunRecord]) -> Result<(), 
 
 /// The outcome grid: the chart's x axis along the columns, every other axis combined (in
 /// axis order, labels joined by ` / `) along the rows.
-pub fn outcome_chart(study: &Study, records: &[RunRecord]) -> GridChart {
+fn outcome_chart(study: &Study, records: &[RunRecord]) -> GridChart {
     let x = study.chart_x_axis.min(study.axes.len().saturating_sub(1));
     let others: Vec<&Axis> = study
         .axes
@@ -1238,6 +1219,10 @@ mod tests {
     fn grid_is_the_cartesian_product_first_axis_slowest() {
         assert_eq!(grid(&[]), vec![Vec::<usize>::new()]);
         assert_eq!(grid(&[3]), vec![vec![0], vec![1], vec![2]]);
+        assert_eq!(
+            grid(&[2, 3]),
+            [[0, 0], [0, 1], [0, 2], [1, 0], [1, 1], [1, 2]]
+        );
         let g = grid(&[2, 3, 2]);
         assert_eq!(g.len(), 12);
         assert_eq!(g[0], [0, 0, 0]);
@@ -1255,6 +1240,11 @@ mod tests {
             ("open_profile", "open_profile", true),
             ("open_profile", "open_profile_phase0", false),
             ("open_*", "open_profile", true),
+            (
+                "co_current_*_steady_max",
+                "co_current_water_steady_max",
+                true,
+            ),
             ("*_steady_max", "co_current_water_steady_max", true),
             ("*_steady_max", "poiseuille_transient_max", false),
             ("a*b*c", "abc", true),
@@ -1262,6 +1252,7 @@ mod tests {
             ("a*b*c", "acb", false),
             ("a*a", "a", false),
             ("*", "", true),
+            ("*", "anything", true),
             ("", "x", false),
         ] {
             assert_eq!(entry_matches(pattern, name), expected, "{pattern} ~ {name}");
@@ -1272,6 +1263,9 @@ mod tests {
     fn labels_become_safe_folder_names() {
         assert_eq!(sanitise_label("zheng_chen"), "zheng_chen");
         assert_eq!(sanitise_label("1.5"), "1.5");
+        assert_eq!(sanitise_label("1e-3"), "1e-3");
+        assert_eq!(sanitise_label("δ = 0.1 / Tait"), "____0.1___Tait");
+        assert_eq!(sanitise_label(".."), "_.");
         assert_eq!(sanitise_label(" rho = 1e-3 kg/m^3 "), "rho___1e-3_kg_m_3");
         assert_eq!(sanitise_label("a/b\\c"), "a_b_c");
         assert_eq!(sanitise_label("."), "_");

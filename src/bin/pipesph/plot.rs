@@ -1,5 +1,5 @@
 //! `pipesph plot`: one snapshot of a run drawn as a particle image, PNG and SVG
-//! ([`crate::io::chart::ParticleImage`]).
+//! ([`pipesph::io::chart::ParticleImage`]).
 //!
 //! # Which snapshot
 //!
@@ -15,7 +15,7 @@
 //! # What is drawn
 //!
 //! * Fields ([`Field`]): `p` pressure [Pa], `vel` speed |u| [m/s], `rho` density [kg/m^3], each
-//!   on the perceptually uniform **viridis** map ([`crate::io::chart::viridis`]). One map
+//!   on the perceptually uniform **viridis** map ([`pipesph::io::chart::viridis`]). One map
 //!   serves every magnitude, pressure included: the background pressure of a weakly
 //!   compressible run is a free parameter, so a diverging map would have no natural centre.
 //!   The last field is `phase`: categorical Okabe–Ito colours, with a legend of the phase names
@@ -27,9 +27,9 @@
 //!   the file and the dataset named.
 //! * Colour range: min–max of the finite values of the drawn non-wall particles, or
 //!   `--range LO HI`. Values outside a fixed range take the end colours.
-//! * Wall particles are grey ([`crate::io::chart::WALL_GREY`]) and drawn first, under the
+//! * Wall particles are grey ([`pipesph::io::chart::WALL_GREY`]) and drawn first, under the
 //!   fluid. `--no-walls` hides them. Non-finite values (a diverged run's last snapshot) are red
-//!   ([`crate::io::chart::NON_FINITE_RED`]) and counted in the key.
+//!   ([`pipesph::io::chart::NON_FINITE_RED`]) and counted in the key.
 //! * Each particle is a disc of diameter Δx (the snapshot's `dx_m`) at its (x, y), with equal
 //!   aspect and axes in metres.
 //! * **3D**: a section, not a projection. The slab |z − z₀| < Δx/2 is drawn, where z₀ is the
@@ -43,26 +43,26 @@
 //! `RUN_DIR/plots/<field>_t<time>.png` and `.svg` (`--out STEM` writes `STEM.png` and
 //! `STEM.svg`; a `.png` or `.svg` ending of STEM is dropped), written atomically, folders
 //! created. The SVG embeds the particle layer as one PNG (see
-//! [`crate::io::chart::ParticleImage`]), so its size does not grow with the particle count.
+//! [`pipesph::io::chart::ParticleImage`]), so its size does not grow with the particle count.
 //!
 //! Every failure is a [`PlotError`] naming the path or the option and the problem; the command
 //! line exits with status 2 for all of them.
 
-use crate::io::chart::{
+use pipesph::io::chart::{
     palette_color, viridis, ChartError, ColorKey, Disc, ParticleImage, NON_FINITE_RED, WALL_GREY,
 };
-use crate::io::snapshot::{self, Snapshot, SnapshotError};
-use crate::io::xdmf;
-use crate::particles::Kind;
+use pipesph::io::snapshot::{self, Snapshot, SnapshotError};
+use pipesph::io::xdmf;
+use pipesph::particles::Kind;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Relative slack on `--time` beyond the first and last snapshot times (of the larger of the
 /// span and the last time): absorbs rounding in a time typed from a printed value.
-pub const TIME_SLACK: f64 = 1e-9;
+const TIME_SLACK: f64 = 1e-9;
 
 /// Significant digits of times and positions in titles and file names.
-pub const LABEL_DIGITS: usize = 6;
+const LABEL_DIGITS: usize = 6;
 
 /// Folder of the snapshot files in a run directory.
 const PARTICLES_DIR: &str = "particles";
@@ -88,7 +88,7 @@ pub enum Field {
 
 impl Field {
     /// Every field, in the order the help lists them.
-    pub const ALL: [Field; 4] = [Field::Pressure, Field::Speed, Field::Phase, Field::Density];
+    const ALL: [Field; 4] = [Field::Pressure, Field::Speed, Field::Phase, Field::Density];
 
     /// The field named `name` on the command line (`p`, `vel`, `phase`, `rho`).
     pub fn parse(name: &str) -> Result<Field, PlotError> {
@@ -101,7 +101,7 @@ impl Field {
     }
 
     /// Command-line name, also the start of the output file name.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
             Field::Pressure => "p",
             Field::Speed => "vel",
@@ -289,15 +289,7 @@ pub enum PlotError {
 /// The index of the time in `times_s` nearest to `t_s` (the first of equally near ones), or
 /// None if `t_s` is not finite or lies beyond the first or last time by more than
 /// [`TIME_SLACK`] × max(span, |last|), or `times_s` is empty. `times_s` need not be sorted.
-///
-/// ```
-/// use pipesph::plot::nearest_snapshot;
-/// let times = [0.0, 0.005, 0.01];
-/// assert_eq!(nearest_snapshot(&times, 0.004), Some(1));
-/// assert_eq!(nearest_snapshot(&times, 0.0025), Some(0)); // a tie: the earlier
-/// assert_eq!(nearest_snapshot(&times, 0.02), None);
-/// ```
-pub fn nearest_snapshot(times_s: &[f64], t_s: f64) -> Option<usize> {
+fn nearest_snapshot(times_s: &[f64], t_s: f64) -> Option<usize> {
     let (lo, hi) = times_s
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &t| {
@@ -323,7 +315,7 @@ pub fn nearest_snapshot(times_s: &[f64], t_s: f64) -> Option<usize> {
 /// The snapshot files of `run_dir` sorted by time, and notes on fallbacks taken (index
 /// unreadable, unreadable unindexed files skipped). When no file is usable, the error is the
 /// first file's read error, or [`PlotError::NoSnapshots`] if there is no file at all.
-pub fn list_snapshots(run_dir: &Path) -> Result<(Vec<SnapshotEntry>, Vec<String>), PlotError> {
+fn list_snapshots(run_dir: &Path) -> Result<(Vec<SnapshotEntry>, Vec<String>), PlotError> {
     let meta = std::fs::metadata(run_dir).map_err(|source| PlotError::RunDir {
         path: run_dir.to_path_buf(),
         source,
@@ -600,7 +592,7 @@ fn mid_plane_layer_z(snap: &Snapshot, is_wall: &dyn Fn(usize) -> bool) -> f64 {
 /// `case.toml`, else `phase k` (with a note).
 fn phase_names(dir: &Path, snap: &Snapshot, notes: &mut Vec<String>) -> Vec<String> {
     let highest = snap.phase.iter().copied().max().map_or(0, usize::from);
-    let from_case = match crate::case::load(&dir.join(CASE_FILE), &[]) {
+    let from_case = match pipesph::case::load(&dir.join(CASE_FILE), &[]) {
         Ok(case) => case.phases.into_iter().map(|p| p.name).collect(),
         Err(e) => {
             notes.push(format!("phase names unknown ({e})"));
@@ -623,5 +615,60 @@ fn strip_image_extension(stem: &Path) -> PathBuf {
     match stem.extension().and_then(|e| e.to_str()) {
         Some("png" | "svg") => stem.with_extension(""),
         _ => stem.to_path_buf(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_snapshot_picks_the_nearest_time_the_earlier_of_a_tie() {
+        let times = [0.0, 0.005, 0.01];
+        assert_eq!(nearest_snapshot(&times, 0.004), Some(1));
+        assert_eq!(
+            nearest_snapshot(&times, 0.0025),
+            Some(0),
+            "a tie: the earlier"
+        );
+        assert_eq!(nearest_snapshot(&times, 0.02), None);
+    }
+
+    #[test]
+    fn nearest_snapshot_within_the_run_and_none_beyond() {
+        let times = [0.0, 0.01, 0.02];
+        assert_eq!(nearest_snapshot(&times, 0.0), Some(0));
+        assert_eq!(nearest_snapshot(&times, 0.0049), Some(0));
+        assert_eq!(
+            nearest_snapshot(&times, 0.005),
+            Some(0),
+            "a tie goes to the earlier"
+        );
+        assert_eq!(nearest_snapshot(&times, 0.0051), Some(1));
+        assert_eq!(nearest_snapshot(&times, 0.02), Some(2));
+        // Rounding slack at the ends, nothing beyond it.
+        let slack = TIME_SLACK * 0.02;
+        assert_eq!(nearest_snapshot(&times, 0.02 + slack / 2.0), Some(2));
+        assert_eq!(nearest_snapshot(&times, -slack / 2.0), Some(0));
+        assert_eq!(nearest_snapshot(&times, 0.02 + 2.0 * slack), None);
+        assert_eq!(nearest_snapshot(&times, -2.0 * slack), None);
+        assert_eq!(nearest_snapshot(&times, f64::NAN), None);
+        assert_eq!(nearest_snapshot(&times, f64::INFINITY), None);
+        assert_eq!(nearest_snapshot(&[], 0.0), None);
+        // Unsorted times, and a single snapshot.
+        assert_eq!(nearest_snapshot(&[0.3, 0.1, 0.2], 0.12), Some(1));
+        assert_eq!(nearest_snapshot(&[0.25], 0.25), Some(0));
+        assert_eq!(nearest_snapshot(&[0.25], 0.26), None);
+    }
+
+    #[test]
+    fn compact_numbers_for_titles_and_file_names() {
+        assert_eq!(compact_number(0.0), "0");
+        assert_eq!(compact_number(0.01), "0.01");
+        assert_eq!(compact_number(0.02), "0.02");
+        assert_eq!(compact_number(0.1 + 0.2), "0.3");
+        assert_eq!(compact_number(1.0 / 3.0), "0.333333");
+        assert_eq!(compact_number(1.5e-7), "0.00000015");
+        assert_eq!(compact_number(-0.0), "0");
     }
 }
