@@ -1,6 +1,7 @@
 //! `--set KEY=VALUE`: change any case key by its dotted path before deserialisation.
 //!
-//! The path walks tables by name and arrays of tables by index (`phase.0.dynamic_viscosity_pa_s`).
+//! The path walks tables by name and arrays of tables by index, dotted or in brackets as error
+//! messages print it (`phase.0.dynamic_viscosity_pa_s` or `phase[0].dynamic_viscosity_pa_s`).
 //! VALUE is read as a TOML value (`1e-3`, `true`, `[0.0, 1.0]`, `"text"`, `{ kind = "tait", gamma = 7.0 }`);
 //! a bare word that is not valid TOML is taken as a string. Missing tables and keys are created
 //! (so optional sections such as `health` can be set); the deserialiser then rejects any key the
@@ -20,10 +21,8 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String>
         .split_once('=')
         .ok_or_else(|| "expected KEY=VALUE, for example time.end_s=0.5".to_string())?;
     let path = path.trim();
-    let parts: Vec<&str> = path.split('.').map(str::trim).collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err(format!("`{path}` is not a dotted key path"));
-    }
+    let parts = path_parts(path).ok_or_else(|| format!("`{path}` is not a dotted key path"))?;
+    let parts: Vec<&str> = parts.iter().map(String::as_str).collect();
     if parts.len() > MAX_PATH_PARTS {
         return Err(format!(
             "the key path has {} parts; case keys are at most {MAX_PATH_PARTS} deep",
@@ -72,6 +71,30 @@ pub fn apply_override(table: &mut Table, assignment: &str) -> Result<(), String>
     }
 }
 
+/// The parts of a key path: dotted names, each optionally followed by bracketed array indices
+/// (`points[0][1]` is `points.0.1`). `None` for an empty part or a malformed bracket.
+fn path_parts(path: &str) -> Option<Vec<String>> {
+    let mut parts = Vec::new();
+    for dotted in path.split('.').map(str::trim) {
+        let (name, mut brackets) = dotted.split_at(dotted.find('[').unwrap_or(dotted.len()));
+        let name = name.trim();
+        if name.is_empty() || name.contains(']') {
+            return None;
+        }
+        parts.push(name.to_string());
+        while !brackets.is_empty() {
+            let (index, after) = brackets.strip_prefix('[')?.split_once(']')?;
+            let index = index.trim();
+            if index.is_empty() || !index.bytes().all(|b| b.is_ascii_digit()) {
+                return None;
+            }
+            parts.push(index.to_string());
+            brackets = after;
+        }
+    }
+    Some(parts)
+}
+
 fn step<'a>(value: &'a mut Value, part: &str) -> Option<&'a mut Value> {
     match value {
         Value::Table(t) => Some(
@@ -112,6 +135,19 @@ mod tests {
         assert_eq!(t["health"]["max_density_deviation"].as_float(), Some(0.5));
         assert!(apply_override(&mut t, "phase.3.name=x").is_err());
         assert!(apply_override(&mut t, "time.end_s").is_err());
+        // The bracketed form that error messages print.
+        apply_override(&mut t, "phase[0].sound_speed_m_s=4e-3").unwrap_or_default();
+        assert_eq!(t["phase"][0]["sound_speed_m_s"].as_float(), Some(4e-3));
+        for bad in [
+            "phase[].x=1",
+            "phase[a].x=1",
+            "phase[0.x=1",
+            "phase]0[.x=1",
+            "[0].x=1",
+            "phase[0]x.y=1",
+        ] {
+            assert!(apply_override(&mut t, bad).is_err(), "{bad}");
+        }
         let deep = vec!["a"; 100_000].join(".");
         let err = apply_override(&mut t, &format!("{deep}=1")).unwrap_err();
         assert!(err.contains("100000 parts"), "{err}");
