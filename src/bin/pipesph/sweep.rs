@@ -404,10 +404,18 @@ impl RunRecord {
         if let Some(u) = &self.failure {
             let _ = write!(s, " at t = {:.4e} s ({}: {})", u.time_s, u.field, u.reason);
         }
-        if let Some(e) = self.max_validation_error {
-            let passed = self.validation.iter().all(|v| v.passed);
-            let verdict = if passed { "passed" } else { "FAILED" };
-            let _ = write!(s, ", max validation error {e:.3e} ({verdict})");
+        // A verdict only for a completed run: the checks of one that stopped early saw part of
+        // the run, and "passed" would read as success.
+        match (self.status, self.max_validation_error) {
+            (Status::Completed, Some(e)) => {
+                let passed = self.validation.iter().all(|v| v.passed);
+                let verdict = if passed { "passed" } else { "FAILED" };
+                let _ = write!(s, ", max validation error {e:.3e} ({verdict})");
+            }
+            (_, Some(e)) => {
+                let _ = write!(s, ", max validation error {e:.3e} up to the stop");
+            }
+            (_, None) => {}
         }
         if let Some(m) = &self.message {
             let _ = write!(s, ": {m}");
@@ -1423,6 +1431,17 @@ mod tests {
             steps: Some(3),
             particle_steps_per_second: Some(10.0),
         }
+    }
+
+    #[test]
+    fn log_line_gives_a_verdict_only_for_a_completed_run() {
+        let passed = record(vec![0], Status::Completed, &[(0.05, true)]).log_line();
+        assert!(passed.contains("(passed)"), "{passed}");
+        let failed = record(vec![0], Status::Completed, &[(0.5, false)]).log_line();
+        assert!(failed.contains("(FAILED)"), "{failed}");
+        let diverged = record(vec![0], Status::Diverged, &[(0.0, true)]).log_line();
+        assert!(diverged.contains("up to the stop"), "{diverged}");
+        assert!(!diverged.contains("passed"), "{diverged}");
     }
 
     #[test]
