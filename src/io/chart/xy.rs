@@ -188,12 +188,10 @@ fn padded(scale: Scale, lo: f64, hi: f64) -> (f64, f64) {
             (lo - pad, hi + pad)
         }
         Scale::Log10 => {
+            // At least one decade, so the axis carries labels to read the values by: within a
+            // narrower range plotters labels no point, and the tiniest spread fills the panel.
             let decades = (hi / lo).log10();
-            let pad = 10f64.powf(if decades > 0.0 {
-                RANGE_MARGIN * decades
-            } else {
-                0.5
-            });
+            let pad = 10f64.powf((RANGE_MARGIN * decades).max((1.0 - decades) / 2.0));
             (lo / pad, hi * pad)
         }
     }
@@ -636,13 +634,37 @@ mod tests {
         assert_eq!(p.range(true), (0.0, 100.0));
         p.y_scale = Scale::Log10;
         p.y_range = Some((0.0, 100.0)); // unusable on a log axis: the data's range instead
+                                        // Less than a decade of data: widened evenly (in decades) to one decade.
         let (lo, hi) = p.range(true);
-        assert!(lo < 10.0 && lo > 9.0 && hi > 20.0 && hi < 21.0, "{lo} {hi}");
+        assert!(
+            (hi / lo - 10.0).abs() < 1e-9 && (lo * hi - 200.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        // Wider data: the margin alone.
+        let (lo, hi) = padded(Scale::Log10, 1.0, 1e4);
+        assert!((lo - 10f64.powf(-0.2)).abs() < 1e-12 && (hi - 10f64.powf(4.2)).abs() < 1e-9);
         assert_eq!(padded(Scale::Linear, 3.0, 3.0), (2.7, 3.3));
         assert_eq!(
             padded(Scale::Linear, f64::INFINITY, f64::NEG_INFINITY),
             (0.0, 1.0)
         );
+    }
+
+    #[test]
+    fn a_log_axis_over_nearly_equal_values_still_has_labels() {
+        // Errors equal to three digits (a study whose checks do not move): the y axis must
+        // still carry numbers, not a bare line that makes 0.05 % look like the whole panel.
+        let mut p = panel(
+            Style::LineAndMarkers,
+            vec![(98.5, 6.673e-3), (121.3, 6.670e-3), (171.3, 6.670e-3)],
+        );
+        (p.x_scale, p.y_scale) = (Scale::Log10, Scale::Log10);
+        let (_, svg) = Chart::single(p)
+            .write_png_and_svg(&scratch("narrow_log").join("c"))
+            .unwrap();
+        let texts = svg_texts(&std::fs::read_to_string(svg).unwrap());
+        let numbers = texts.iter().filter(|t| t.parse::<f64>().is_ok()).count();
+        assert!(numbers >= 4, "tick labels on both axes: {texts:?}");
     }
 
     #[test]
