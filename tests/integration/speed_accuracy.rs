@@ -178,6 +178,8 @@ fn charts_synthetic_sweeps_with_a_curve_per_study_and_option() {
     for text in [
         "speed_accuracy: validation error",
         "point labels: resolution / particles_across",
+        // Two entries: the error axis points to the table instead of naming one.
+        "validation error: the entry of each curve (table)",
     ] {
         assert!(
             texts.iter().any(|t| t.contains(text)),
@@ -334,7 +336,12 @@ cell_entry = "poiseuille_steady_max"
     r.expect_code(EXIT_OK);
     let svg = assert_images(&out);
     let texts = svg_texts(&svg);
-    for text in ["tiny_poiseuille", "8", "10"] {
+    for text in [
+        "tiny_poiseuille",
+        "8",
+        "10",
+        "validation error: poiseuille_steady_max",
+    ] {
         assert!(
             texts.iter().any(|t| t == text),
             "SVG lacks {text}: {texts:?}"

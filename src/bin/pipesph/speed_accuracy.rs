@@ -448,6 +448,18 @@ fn curve_names(curves: &[Curve]) -> (String, Vec<String>) {
     (prefix, names)
 }
 
+/// The error axis names the entry the errors are: the one pattern every curve uses, else a
+/// pointer to the table.
+fn error_axis_label(curves: &[Curve]) -> String {
+    let mut entries: Vec<Option<&str>> = curves.iter().map(|c| c.entry.as_deref()).collect();
+    entries.dedup();
+    match entries.as_slice() {
+        [Some(pattern)] => format!("validation error: {pattern}"),
+        [None] => "validation error: the largest entry of each run".to_string(),
+        _ => "validation error: the entry of each curve (table)".to_string(),
+    }
+}
+
 /// The chart: one log–log panel, wall time along x, error along y, one series per curve and
 /// its resolution labels beside the points.
 fn chart(curves: &[Curve], title: Option<&str>) -> Chart {
@@ -464,7 +476,7 @@ fn chart(curves: &[Curve], title: Option<&str>) -> Chart {
             "wall time of the run (s); point labels: {}",
             axes.join(" / ")
         ),
-        "validation error (relative L2)",
+        error_axis_label(curves),
     );
     panel.x_scale = Scale::Log10;
     panel.y_scale = Scale::Log10;
