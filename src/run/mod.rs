@@ -96,6 +96,18 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
+    /// A run into `out_dir` on every core, from the case's start, with no partner record and no
+    /// stop request; set the other fields for more.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            out_dir: out_dir.into(),
+            threads: None,
+            replay: None,
+            restart: None,
+            stop: None,
+        }
+    }
+
     /// The signal that asked the run to stop, if one did.
     fn stop_signal(&self) -> Option<i32> {
         match self.stop.as_ref()?.load(Ordering::Relaxed) {

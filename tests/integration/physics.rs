@@ -16,7 +16,6 @@ use pipesph::physics::viscosity;
 use pipesph::run::{self, poiseuille_reference, RunOptions};
 use pipesph::setup;
 use pipesph::solver::Solver;
-use std::path::PathBuf;
 
 const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
 const POISEUILLE_3D: &str = include_str!("../../cases/poiseuille_3d.toml");
@@ -520,25 +519,20 @@ fn results_are_bit_identical_for_one_and_two_threads() {
     assert!(state_after::<3>(&case3, 1, 10) == state_after::<3>(&case3, 2, 10));
 }
 
-fn out_dir(name: &str) -> PathBuf {
+/// Runs `case` into a fresh scratch folder named after `name` and removes the folder.
+fn run_scratch(case: &ResolvedCase, name: &str) -> Result<run::Summary, run::RunError> {
     let dir = std::env::temp_dir().join(format!("pipesph-physics-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    dir
+    let result = run::run(case, &RunOptions::new(&dir));
+    let _ = std::fs::remove_dir_all(&dir);
+    result
 }
 
 /// Runs a Poiseuille case and returns (transient max, steady max) relative L2 errors.
 fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
     let case = resolve(text, overrides);
     assert!(poiseuille_reference(&case).is_some());
-    let options = RunOptions {
-        out_dir: out_dir(name),
-        threads: None,
-        replay: None,
-        restart: None,
-        stop: None,
-    };
-    let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
-    let _ = std::fs::remove_dir_all(&options.out_dir);
+    let summary = run_scratch(&case, name).unwrap_or_else(|e| panic!("{e}"));
     let get = |n: &str| {
         summary
             .validation
@@ -609,15 +603,7 @@ const CO_CURRENT_1000: &str = "cases/co_current/stacked_force1_ratio1000.toml";
 #[test]
 fn co_current_at_density_ratio_1000_matches_the_analytic_profiles() {
     let case = resolve(CO_CURRENT_1000, &[]);
-    let options = RunOptions {
-        out_dir: out_dir("cc1000"),
-        threads: None,
-        replay: None,
-        restart: None,
-        stop: None,
-    };
-    let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
-    let _ = std::fs::remove_dir_all(&options.out_dir);
+    let summary = run_scratch(&case, "cc1000").unwrap_or_else(|e| panic!("{e}"));
     let entries: Vec<_> = summary
         .validation
         .iter()
@@ -683,15 +669,7 @@ fn plain_delta_sph_across_phases_fails_at_density_ratio_1000() {
             "time.end_s=0.01",
         ],
     );
-    let options = RunOptions {
-        out_dir: out_dir("cc1000_mc"),
-        threads: None,
-        replay: None,
-        restart: None,
-        stop: None,
-    };
-    let result = run::run(&case, &options);
-    let _ = std::fs::remove_dir_all(&options.out_dir);
+    let result = run_scratch(&case, "cc1000_mc");
     match result {
         Err(run::RunError::Diverged(u)) => {
             assert_eq!(u.field, "rho_kg_m3");
@@ -1099,15 +1077,7 @@ mod slow_tier {
             HYDROSTATIC,
             &["time.end_s=0.1", "time.output_interval_s=0.1"],
         );
-        let options = RunOptions {
-            out_dir: out_dir("hydrostatic_short"),
-            threads: None,
-            replay: None,
-            restart: None,
-            stop: None,
-        };
-        let summary = run::run(&case, &options).unwrap_or_else(|e| panic!("{e}"));
-        let _ = std::fs::remove_dir_all(&options.out_dir);
+        let summary = run_scratch(&case, "hydrostatic_short").unwrap_or_else(|e| panic!("{e}"));
         let entry = |name: &str| {
             summary
                 .validation

@@ -917,14 +917,11 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
     // A summary left by an earlier sweep into the same folder must not be read back as this
     // run's; the file is usually absent, so the result is ignored.
     let _ = std::fs::remove_file(dir.join("summary.json"));
+    // No stop request: the command line registers SIGINT and SIGTERM for `run` only, so a
+    // signal ends a sweep, and the runs in it, at once (the default action).
     let options = RunOptions {
-        out_dir: dir.clone(),
         threads: Some(threads),
-        replay: None,
-        restart: None,
-        // No stop request: the command line registers SIGINT and SIGTERM for `run` only, so a
-        // signal ends a sweep, and the runs in it, at once (the default action).
-        stop: None,
+        ..RunOptions::new(&dir)
     };
     let outcome =
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run::run(&case, &options)));
