@@ -238,7 +238,7 @@ impl<const D: usize> WallInputs<'_, D> {
         let xw: [f64; D] = std::array::from_fn(|a| p.pos_m[a][w]);
         let mut sums = WallSums::<Lane, D>::zero();
         let wall = self.wall_side::<Lane>(w);
-        for js in self.neighbours.padded_row(w).chunks_exact(LANES) {
+        for js in self.neighbours.padded_row(w).as_chunks::<LANES>().0 {
             let mut dx = [[0.0f32; LANES]; D];
             let mut g = [[0.0f32; LANES]; D];
             let mut in_phase = [[0.0f32; LANES]; MAX_PHASES];

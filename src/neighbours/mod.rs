@@ -22,6 +22,7 @@ pub use morton::morton_key;
 
 use crate::simd::LANES;
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// Particles processed by one rayon task when building rows (fixed, so the work split and
 /// therefore the result never depend on the thread count).
@@ -61,6 +62,38 @@ impl<const D: usize> Periodicity<D> {
             }
         }
         d
+    }
+
+    /// [`Self::delta`] for four neighbours at once: the same operations lane by lane (so
+    /// bit-identical to the scalar fold), with selects instead of a branch per lane.
+    #[inline(always)]
+    pub fn delta_x4(&self, xi: f64, xj: f64x4, axis: usize) -> f64x4 {
+        let d = f64x4::splat(xi) - xj;
+        if !self.periodic[axis] {
+            return d;
+        }
+        let l = f64x4::splat(self.length_m[axis]);
+        let half = f64x4::splat(0.5 * self.length_m[axis]);
+        let above = d.simd_gt(half).bitselect(d - l, d);
+        d.simd_lt(-half).bitselect(d + l, above)
+    }
+
+    /// [`Self::delta`] for eight neighbours at once, rounded to `f32` (two [`Self::delta_x4`]).
+    #[inline(always)]
+    pub fn delta_lanes(&self, xi: f64, xj: &[f64; LANES], axis: usize) -> [f32; LANES] {
+        let lo = self.delta_x4(xi, f64x4::new([xj[0], xj[1], xj[2], xj[3]]), axis);
+        let hi = self.delta_x4(xi, f64x4::new([xj[4], xj[5], xj[6], xj[7]]), axis);
+        let (lo, hi) = (lo.to_array(), hi.to_array());
+        [
+            lo[0] as f32,
+            lo[1] as f32,
+            lo[2] as f32,
+            lo[3] as f32,
+            hi[0] as f32,
+            hi[1] as f32,
+            hi[2] as f32,
+            hi[3] as f32,
+        ]
     }
 
     /// Maps a coordinate back into the periodic box along `axis`.
@@ -334,17 +367,39 @@ impl<const D: usize> NeighbourSearch<D> {
                         for (lo, hi) in std::iter::once(first).chain(second) {
                             let k0 = cell_start[base + lo] as usize;
                             let k1 = cell_start[base + hi + 1] as usize;
-                            for k in k0..k1 {
+                            let mut take = |k: usize| {
+                                let j = sorted[k] as usize;
+                                if j != i && accept(i, j) {
+                                    idx.push(j as u32);
+                                }
+                            };
+                            // Four candidates at a time (contiguous in cell order), then the
+                            // rest one by one; the same sums in the same order either way.
+                            let mut k = k0;
+                            while k + 4 <= k1 {
+                                let mut d2 = f64x4::ZERO;
+                                for a in 0..D {
+                                    let xj = &sorted_pos[a][k..k + 4];
+                                    let xj = f64x4::new([xj[0], xj[1], xj[2], xj[3]]);
+                                    let d = per.delta_x4(xi[a], xj, a);
+                                    d2 += d * d;
+                                }
+                                // The candidates inside, in ascending order.
+                                let mut inside = d2.simd_lt(f64x4::splat(r2)).to_bitmask();
+                                while inside != 0 {
+                                    take(k + inside.trailing_zeros() as usize);
+                                    inside &= inside - 1;
+                                }
+                                k += 4;
+                            }
+                            for k in k..k1 {
                                 let mut d2 = 0.0;
                                 for a in 0..D {
                                     let d = per.delta(xi[a], sorted_pos[a][k], a);
                                     d2 += d * d;
                                 }
                                 if d2 < r2 {
-                                    let j = sorted[k] as usize;
-                                    if j != i && accept(i, j) {
-                                        idx.push(j as u32);
-                                    }
+                                    take(k);
                                 }
                             }
                         }
@@ -608,5 +663,30 @@ mod tests {
         assert_eq!(per.wrap(-7.0, 0), 1.0);
         assert_eq!(per.wrap(-7.0, 1), -7.0);
         assert!((per.delta(1.1, 2.9, 0) - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn lane_fold_is_the_scalar_fold_bit_for_bit() {
+        let per = Periodicity {
+            periodic: [true, false],
+            lower_m: [1.0, 0.0],
+            length_m: [2.0, 0.0],
+        };
+        // Both sides of ±L/2, exactly on it, far inside, and a NaN.
+        let xj = [2.95, 1.05, 2.0, 1.999_999_9, 0.0, 3.0, f64::NAN, 1.1];
+        for xi in [1.05, 1.0, 2.0, 2.95] {
+            for axis in 0..2 {
+                let lanes = per.delta_lanes(xi, &xj, axis);
+                for l in 0..LANES {
+                    let scalar = per.delta(xi, xj[l], axis) as f32;
+                    if scalar.is_nan() {
+                        // A NaN stays a NaN; its payload bits carry no meaning.
+                        assert!(lanes[l].is_nan(), "xi {xi} lane {l}");
+                    } else {
+                        assert_eq!(lanes[l].to_bits(), scalar.to_bits(), "xi {xi} lane {l}");
+                    }
+                }
+            }
+        }
     }
 }

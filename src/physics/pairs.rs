@@ -95,14 +95,29 @@ pub struct RecordLanes<const D: usize> {
 #[inline(always)]
 pub fn gather_records<const D: usize>(
     records: &[NeighbourRecord<D>],
-    js: &[u32],
+    js: &[u32; LANES],
 ) -> RecordLanes<D> {
-    let rows: [Lane; LANES] = std::array::from_fn(|l| Lane::new(records[js[l] as usize].head));
+    let mut rows = [Lane::ZERO; LANES];
+    for l in 0..LANES {
+        rows[l] = Lane::new(records[js[l] as usize].head);
+    }
     let f = Lane::transpose(rows);
-    let tail = |k: usize| lane(std::array::from_fn(|l| records[js[l] as usize].tail[k]));
+    // x and y from the transposed head, z from the tail.
+    let planar = D.min(2);
+    let mut vel = [Lane::ZERO; D];
+    let mut visc_vel = [Lane::ZERO; D];
+    vel[..planar].copy_from_slice(&f[..planar]);
+    visc_vel[..planar].copy_from_slice(&f[2..2 + planar]);
+    if D == 3 {
+        let (mut z, mut visc_z) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for l in 0..LANES {
+            [z[l], visc_z[l]] = records[js[l] as usize].tail;
+        }
+        (vel[D - 1], visc_vel[D - 1]) = (lane(z), lane(visc_z));
+    }
     RecordLanes {
-        vel: std::array::from_fn(|a| if a < 2 { f[a] } else { tail(0) }),
-        visc_vel: std::array::from_fn(|a| if a < 2 { f[2 + a] } else { tail(1) }),
+        vel,
+        visc_vel,
         rho: f[RHO],
         p: f[P],
         vol: f[VOL],
@@ -111,20 +126,22 @@ pub fn gather_records<const D: usize>(
 }
 
 /// r_i − r_j for the eight neighbours `js` of the particle at `xi`, folded to the nearest
-/// periodic image, one array per axis (a padding lane, j = i, gives zero).
+/// periodic image, one lane per axis (a padding lane, j = i, gives zero).
 #[inline(always)]
 pub fn gather_deltas<const D: usize>(
     periodicity: &Periodicity<D>,
     particles: &Particles<D>,
     xi: &[f64; D],
-    js: &[u32],
-) -> [[f32; LANES]; D] {
-    let mut dx = [[0.0f32; LANES]; D];
-    for l in 0..LANES {
-        let j = js[l] as usize;
-        for a in 0..D {
-            dx[a][l] = periodicity.delta(xi[a], particles.pos_m[a][j], a) as f32;
+    js: &[u32; LANES],
+) -> [Lane; D] {
+    let mut dx = [Lane::ZERO; D];
+    for a in 0..D {
+        let pos = &particles.pos_m[a];
+        let mut xj = [0.0f64; LANES];
+        for l in 0..LANES {
+            xj[l] = pos[js[l] as usize];
         }
+        dx[a] = lane(periodicity.delta_lanes(xi[a], &xj, a));
     }
     dx
 }

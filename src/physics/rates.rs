@@ -32,7 +32,7 @@ use super::pairs::{
     VOL,
 };
 use super::shifting::{self, ShiftPair, ShiftSums};
-use super::{continuity, density_diffusion, pressure, viscosity, wall_function, Model};
+use super::{continuity, density_diffusion, pressure, viscosity, wall_function, Model, MAX_PHASES};
 use crate::particles::Kind;
 use crate::simd::{lane, Lane, Real, LANES};
 use rayon::prelude::*;
@@ -62,6 +62,44 @@ struct Owner<T, const D: usize> {
     distance_weighted: bool,
 }
 
+/// What every owner of a pass shares, resolved once per pass rather than once per particle
+/// (the per-phase diffusion forms hold divisions).
+struct PassConstants<const D: usize> {
+    /// The diffusion form of each phase.
+    forms: [density_diffusion::Form; MAX_PHASES],
+    /// The laminar diffusion coefficient 2δhc of each phase.
+    laminar_diffusion: [f32; MAX_PHASES],
+    /// Gravity, when a hydrostatic correction uses it.
+    gravity: Option<[f32; D]>,
+    diffusion_hydrostatic: bool,
+    interface_hydrostatic: bool,
+    distance_weighted: bool,
+    /// ε h², the floor of the viscous term's r² + ε h² [m²].
+    eps_h2: f32,
+}
+
+impl<const D: usize> PassConstants<D> {
+    /// The table slot of `phase` (a phase past the last reads the last, as [`Model::eos`]).
+    #[inline(always)]
+    fn slot(phase: u8) -> usize {
+        (phase as usize).min(MAX_PHASES - 1)
+    }
+
+    fn new(inputs: &RateInputs<'_, D>) -> Self {
+        let model = inputs.model;
+        let phase = |k: usize| k.min(model.phases.len() - 1) as u8;
+        Self {
+            forms: std::array::from_fn(|k| model.diffusion_form(phase(k))),
+            laminar_diffusion: std::array::from_fn(|k| model.diffusion_coefficient(phase(k))),
+            gravity: model.hydrostatic_gravity(),
+            diffusion_hydrostatic: model.diffusion_hydrostatic(),
+            interface_hydrostatic: model.interface_hydrostatic(),
+            distance_weighted: !inputs.interface_distance_m.is_empty(),
+            eps_h2: viscosity::SINGULARITY_EPS * (model.kernel.h_m as f32).powi(2),
+        }
+    }
+}
+
 /// Row sums of one particle: ρ_i a_i without body force, and dρ_i/dt.
 struct Sums<T, const D: usize> {
     force: [T; D],
@@ -88,10 +126,17 @@ struct Neighbour<T, const D: usize> {
 }
 
 /// One pair's contributions (generic: the scalar and the lane loop share it).
-/// With `SHIFT`, also the shifting sums of the step's first evaluation; with
+/// With `SHIFT`, also the shifting sums of the step's first evaluation (`ONE_PHASE`: without
+/// the sums that only another phase makes non-zero, see [`shifting::accumulate`]); with
 /// `WALL_FUNCTION`, wall pairs carry no viscous term (the wall function's shear replaces it).
 #[inline(always)]
-fn accumulate<T: Real, const D: usize, const SHIFT: bool, const WALL_FUNCTION: bool>(
+fn accumulate<
+    T: Real,
+    const D: usize,
+    const SHIFT: bool,
+    const ONE_PHASE: bool,
+    const WALL_FUNCTION: bool,
+>(
     model: &Model<D>,
     eps_h2: T,
     own: &Owner<T, D>,
@@ -115,7 +160,7 @@ fn accumulate<T: Real, const D: usize, const SHIFT: bool, const WALL_FUNCTION: b
             du: std::array::from_fn(|a| nb.visc_vel[a] - own.vel[a]),
             dp: nb.p - own.p,
         };
-        shifting::accumulate(&model.shifting, &pair, shift);
+        shifting::accumulate::<T, D, ONE_PHASE>(&model.shifting, &pair, shift);
     }
     // Padding lanes have r = 0: the floor keeps s = 0 there when ε = 0.
     let s = f * r2 / (r2 + eps_h2).maximum(T::splat(f32::MIN_POSITIVE));
@@ -214,15 +259,15 @@ impl<const D: usize> RateInputs<'_, D> {
 
     /// The owner's density-diffusion coefficient (see [`Self::turbulent_diffusivity`]).
     #[inline(always)]
-    fn diffusion_coefficient(&self, i: usize, phase: u8) -> f32 {
-        let laminar = self.model.diffusion_coefficient(phase);
+    fn diffusion_coefficient(&self, pass: &PassConstants<D>, i: usize, phase: u8) -> f32 {
+        let laminar = pass.laminar_diffusion[PassConstants::<D>::slot(phase)];
         match self.turbulent_diffusivity.get(i) {
             Some(&nu_delta) if laminar > 0.0 => laminar.max(2.0 * nu_delta),
             _ => laminar,
         }
     }
 
-    fn owner<T: Real>(&self, i: usize) -> Owner<T, D> {
+    fn owner<T: Real>(&self, pass: &PassConstants<D>, i: usize) -> Owner<T, D> {
         let r = &self.records[i];
         let phase = self.particles.phase[i];
         Owner {
@@ -236,12 +281,12 @@ impl<const D: usize> RateInputs<'_, D> {
             p_reference: T::splat(self.model.momentum_reference_pa),
             vol: T::splat(r.head[VOL]),
             mu: T::splat(r.head[MU]),
-            diffusion: T::splat(self.diffusion_coefficient(i, phase)),
-            form: self.model.diffusion_form(phase),
-            gravity: self.model.hydrostatic_gravity().map(|g| g.map(T::splat)),
-            diffusion_hydrostatic: self.model.diffusion_hydrostatic(),
-            interface_hydrostatic: self.model.interface_hydrostatic(),
-            distance_weighted: !self.interface_distance_m.is_empty(),
+            diffusion: T::splat(self.diffusion_coefficient(pass, i, phase)),
+            form: pass.forms[PassConstants::<D>::slot(phase)],
+            gravity: pass.gravity.map(|g| g.map(T::splat)),
+            diffusion_hydrostatic: pass.diffusion_hydrostatic,
+            interface_hydrostatic: pass.interface_hydrostatic,
+            distance_weighted: pass.distance_weighted,
         }
     }
 
@@ -257,22 +302,22 @@ impl<const D: usize> RateInputs<'_, D> {
     /// SIMD rate of particle i; with `SHIFT` also its shifting sums (`WALL_FUNCTION`: see
     /// [`accumulate`]).
     #[inline]
-    fn rate_lanes<const SHIFT: bool, const WALL_FUNCTION: bool>(
+    fn rate_lanes<const SHIFT: bool, const ONE_PHASE: bool, const WALL_FUNCTION: bool>(
         &self,
+        pass: &PassConstants<D>,
         i: usize,
     ) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
         let phase = p.phase[i];
-        let own = self.owner::<Lane>(i);
-        let eps_h2 =
-            Lane::splat(viscosity::SINGULARITY_EPS * (self.model.kernel.h_m as f32).powi(2));
+        let own = self.owner::<Lane>(pass, i);
+        let eps_h2 = Lane::splat(pass.eps_h2);
         let xi: [f64; D] = std::array::from_fn(|a| p.pos_m[a][i]);
         let mut sums = Sums {
             force: [Lane::ZERO; D],
             drho: Lane::ZERO,
         };
         let mut shift = ShiftSums::<Lane, D>::zero();
-        for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
+        for js in self.neighbours.padded_row(i).as_chunks::<LANES>().0 {
             let dx = gather_deltas(self.periodicity, p, &xi, js);
             let mut rec = gather_records(self.records, js);
             if !self.interface_by_phase.is_empty()
@@ -286,9 +331,12 @@ impl<const D: usize> RateInputs<'_, D> {
                 (rec.p, rec.rho) = (lane(pj), lane(rhoj));
             }
             let (real, own_side) = if SHIFT {
-                let real = std::array::from_fn(|l| f32::from(u8::from(js[l] as usize != i)));
+                let mut real = [0.0f32; LANES];
+                for l in 0..LANES {
+                    real[l] = f32::from(u8::from(js[l] as usize != i));
+                }
                 // One phase: every neighbour is on the owner's side (no per-lane lookups).
-                let own_side = if self.model.phases.len() == 1 {
+                let own_side = if ONE_PHASE || self.model.phases.len() == 1 {
                     Lane::splat(1.0)
                 } else {
                     lane(std::array::from_fn(|l| {
@@ -305,7 +353,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 Lane::splat(viscosity::HARMONIC_WEIGHT)
             };
             let nb = Neighbour {
-                dx: dx.map(lane),
+                dx,
                 vel: rec.vel,
                 visc_vel: rec.visc_vel,
                 rho: rec.rho,
@@ -316,7 +364,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 own_side,
                 mu_weight,
             };
-            accumulate::<Lane, D, SHIFT, WALL_FUNCTION>(
+            accumulate::<Lane, D, SHIFT, ONE_PHASE, WALL_FUNCTION>(
                 self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
             );
         }
@@ -325,7 +373,12 @@ impl<const D: usize> RateInputs<'_, D> {
             sums.force.map(|f| f.reduce_add()),
             sums.drho.reduce_add(),
         );
-        (rate, shift.reduce())
+        let mut shift = shift.reduce();
+        if ONE_PHASE {
+            // Σ V_j W_ij over the owner's side is the sum over all; ∇c stays zero.
+            shift.w_own = shift.w_all;
+        }
+        (rate, shift)
     }
 
     /// 1 if neighbour j is of the owner's phase or a wall, else 0.
@@ -340,11 +393,12 @@ impl<const D: usize> RateInputs<'_, D> {
     /// Scalar reference of [`Self::rate_lanes`] (unpadded row, same pair functions).
     fn rate_scalar<const SHIFT: bool, const WALL_FUNCTION: bool>(
         &self,
+        pass: &PassConstants<D>,
         i: usize,
     ) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
-        let own = self.owner::<f32>(i);
-        let eps_h2 = viscosity::SINGULARITY_EPS * (self.model.kernel.h_m as f32).powi(2);
+        let own = self.owner::<f32>(pass, i);
+        let eps_h2 = pass.eps_h2;
         let mut sums = Sums {
             force: [0.0f32; D],
             drho: 0.0f32,
@@ -369,7 +423,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 own_side: self.own_side(p.phase[i], j),
                 mu_weight: self.mu_weight(i, j),
             };
-            accumulate::<f32, D, SHIFT, WALL_FUNCTION>(
+            accumulate::<f32, D, SHIFT, false, WALL_FUNCTION>(
                 self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
             );
         }
@@ -435,17 +489,28 @@ fn rates_with<const D: usize, const SHIFT: bool>(
     simd: bool,
 ) {
     let wall_function = inputs.model.wall_function.as_ref();
-    match (simd, wall_function.is_some()) {
-        (true, false) => {
-            for_integrated(inputs, out, shift, |i| inputs.rate_lanes::<SHIFT, false>(i))
-        }
-        (true, true) => for_integrated(inputs, out, shift, |i| inputs.rate_lanes::<SHIFT, true>(i)),
-        (false, false) => for_integrated(inputs, out, shift, |i| {
-            inputs.rate_scalar::<SHIFT, false>(i)
+    let pass = &PassConstants::new(inputs);
+    // The shifting sums of one phase skip the other phase's terms (a plain pass has none).
+    let one_phase = SHIFT && inputs.model.phases.len() == 1;
+    match (simd, wall_function.is_some(), one_phase) {
+        (true, false, false) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_lanes::<SHIFT, false, false>(pass, i)
         }),
-        (false, true) => {
-            for_integrated(inputs, out, shift, |i| inputs.rate_scalar::<SHIFT, true>(i))
-        }
+        (true, false, true) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_lanes::<SHIFT, true, false>(pass, i)
+        }),
+        (true, true, false) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_lanes::<SHIFT, false, true>(pass, i)
+        }),
+        (true, true, true) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_lanes::<SHIFT, true, true>(pass, i)
+        }),
+        (false, false, _) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_scalar::<SHIFT, false>(pass, i)
+        }),
+        (false, true, _) => for_integrated(inputs, out, shift, |i| {
+            inputs.rate_scalar::<SHIFT, true>(pass, i)
+        }),
     }
     if let Some(wall_function) = wall_function {
         wall_function::add_wall_shear(inputs, wall_function, out);

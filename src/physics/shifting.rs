@@ -153,27 +153,30 @@ pub struct ShiftPair<T, const D: usize> {
     pub dp: T,
 }
 
-/// One pair's contribution to the shift sums.
+/// One pair's contribution to the shift sums. With `ONE_PHASE` every neighbour is on the
+/// owner's side: `w_own` and `grad_colour` are left alone (the caller sets `w_own = w_all`;
+/// the colour gradient of one phase is zero), which gives the same sums bit for bit.
 #[inline(always)]
-pub fn accumulate<T: Real, const D: usize>(
+pub fn accumulate<T: Real, const D: usize, const ONE_PHASE: bool>(
     shifting: &Shifting,
     pair: &ShiftPair<T, D>,
     sums: &mut ShiftSums<T, D>,
 ) {
-    let ratio = pair.w * T::splat(shifting.inv_w_dx);
-    let mut ratio_n = ratio;
-    for _ in 1..shifting.n {
-        ratio_n = ratio_n * ratio;
-    }
+    let ratio_n =
+        crate::simd::power_left_to_right(pair.w * T::splat(shifting.inv_w_dx), shifting.n);
     let weight = (T::splat(1.0) + T::splat(shifting.r) * ratio_n) * pair.vol;
     let other = (T::splat(1.0) - pair.own_side) * pair.vol;
     let wv = pair.w * pair.vol;
     sums.w_all += wv;
-    sums.w_own += wv * pair.own_side;
+    if !ONE_PHASE {
+        sums.w_own += wv * pair.own_side;
+    }
     for b in 0..D {
         let g = pair.grad_w[b];
         sums.grad_c[b] += weight * g;
-        sums.grad_colour[b] += -(other * g);
+        if !ONE_PHASE {
+            sums.grad_colour[b] += -(other * g);
+        }
         let gv = g * pair.vol;
         sums.grad_p[b] += pair.dp * gv;
         for a in 0..D {

@@ -31,7 +31,7 @@
 
 use super::pairs::{gather_deltas, gather_records, NeighbourRecord, MU, PARTICLE_CHUNK, RHO, VOL};
 use crate::particles::{Kind, Particles};
-use crate::simd::{lane, Lane, Real, LANES};
+use crate::simd::{Lane, Real, LANES};
 use rayon::prelude::*;
 
 /// |det A_i| below which the renormalisation is skipped (A ≈ I in the bulk; a particle whose
@@ -162,9 +162,8 @@ impl<const D: usize> GradientInputs<'_, D> {
         let xi: [f64; D] = std::array::from_fn(|a| p.pos_m[a][i]);
         let own_vel: [Lane; D] = std::array::from_fn(|a| Lane::splat(own.vel(a)));
         let mut sums = GradientSums::<Lane, D>::zero();
-        for js in self.neighbours.padded_row(i).chunks_exact(LANES) {
+        for js in self.neighbours.padded_row(i).as_chunks::<LANES>().0 {
             let dx = gather_deltas(self.periodicity, p, &xi, js);
-            let dx = dx.map(lane);
             let rec = gather_records(self.records, js);
             let mut r2 = dx[0] * dx[0];
             for a in 1..D {
