@@ -1,6 +1,7 @@
 //! End-to-end tests of `pipesph chart speed-accuracy`: PNG and SVG from synthetic sweep tables
 //! and from a tiny real sweep; the log–log placement of the points (read back from the SVG);
-//! runs left out with a note; exit status 2 with the file and key named for bad input.
+//! runs left out with a note; reference points (`--reference`) drawn as their own curves and
+//! listed in the table; exit status 2 with the file and key named for bad input.
 //!
 //! Optimised code (the default test profile; `cargo test --test integration speed_accuracy::`): the real sweep is two
 //! Poiseuille runs of a few hundred steps.
@@ -234,10 +235,17 @@ fn the_studys_cell_entry_is_the_default_and_else_the_largest_value() {
 /// The points of the first data curve of the SVG: the first polyline in the first palette
 /// colour (the legend's sample line of that colour comes after the data).
 fn first_curve(svg: &str) -> Vec<(f64, f64)> {
+    curve_in(svg, "#0072B2")
+}
+
+/// The points of the first polyline drawn in `stroke` (`#RRGGBB`): the data curve of that
+/// colour.
+fn curve_in(svg: &str, stroke: &str) -> Vec<(f64, f64)> {
+    let stroke = format!(r#"stroke="{stroke}""#);
     let line = svg
         .lines()
-        .find(|l| l.starts_with("<polyline") && l.contains(r##"stroke="#0072B2""##))
-        .expect("no data polyline in the SVG");
+        .find(|l| l.starts_with("<polyline") && l.contains(&stroke))
+        .unwrap_or_else(|| panic!("no data polyline with {stroke} in the SVG"));
     let points = line
         .split("points=\"")
         .nth(1)
@@ -419,6 +427,186 @@ fn bad_input_is_refused_with_status_2() {
     let r = pipesph(&["chart", "speed-accuracy", &path_str(&a)]);
     r.expect_code(EXIT_BAD_INPUT);
     assert!(r.stderr.contains("--out"), "{}", r.describe());
+    assert!(
+        !out.with_extension("png").exists(),
+        "a refused chart must not be written"
+    );
+}
+
+/// The log–log sweep of `points_sit_on_log_log_axes`: (1 s, 1e-1), (10 s, 1e-2), (1000 s, 1e-4).
+fn loglog_sweep(tag: &str) -> PathBuf {
+    let runs = vec![
+        run(&["a"], "completed", &[("e", 1e-1)], 1.0),
+        run(&["b"], "completed", &[("e", 1e-2)], 10.0),
+        run(&["c"], "completed", &[("e", 1e-4)], 1000.0),
+    ];
+    write_sweep(
+        tag,
+        &sweep_table(
+            "loglog",
+            &[("resolution", &["a", "b", "c"])],
+            Some("e"),
+            runs,
+        ),
+    )
+}
+
+/// Writes `text` as `DIR/NAME` into a fresh folder; returns the file.
+fn write_file(tag: &str, name: &str, text: &str) -> PathBuf {
+    let dir = unique_dir(tag);
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+#[test]
+fn reference_points_are_drawn_as_their_own_curves() {
+    let sweep = loglog_sweep("reference_sweep");
+    // Two curves in one file, as benches/pysph/poiseuille.py writes it (extra keys ignored).
+    // The first point of the first curve sits where the sweep's point `b` sits.
+    let reference = json!({
+        "description": "ignored",
+        "machine": "ignored",
+        "curves": [
+            {"name": "PySPH TVF example", "points": [
+                {"label": "40", "wall_time_s": 10.0, "error": 1e-2, "steps": 12800,
+                 "particle_steps_per_second": 3.34e5, "machine": "ignored"},
+                {"label": "160", "wall_time_s": 100.0, "error": 1e-3},
+            ]},
+            {"name": "other code", "points": [
+                {"label": "x1", "wall_time_s": 2.0, "error": 0.05},
+            ]},
+        ],
+    });
+    let file = write_file(
+        "reference_file",
+        "ref.json",
+        &serde_json::to_string_pretty(&reference).unwrap(),
+    );
+    let out = unique_dir("reference_out").join("fig");
+    let r = chart(&[&sweep], &out, &["--reference", &path_str(&file)]);
+    r.expect_code(EXIT_OK);
+    let svg = assert_images(&out);
+    let texts = svg_texts(&svg);
+    // The reference curves in the legend under their own names, their points labelled (labels
+    // that are no axis tick).
+    for text in [
+        "loglog",
+        "PySPH TVF example",
+        "other code",
+        "40",
+        "160",
+        "x1",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == text),
+            "SVG lacks {text}: {texts:?}"
+        );
+    }
+    // The error axis still names the sweep's entry (references have none).
+    assert!(
+        texts.iter().any(|t| t == "validation error: e"),
+        "{texts:?}"
+    );
+    // Colours after the sweep's (one sweep: palette 1 and 2), in the same panel's coordinates:
+    // the reference point at (10 s, 1e-2) is drawn where the sweep's point `b` is.
+    let sweep_points = first_curve(&svg);
+    let pysph = curve_in(&svg, "#D55E00");
+    assert_eq!(pysph.len(), 2, "{pysph:?}");
+    assert_eq!(
+        pysph[0], sweep_points[1],
+        "{pysph:?} against {sweep_points:?}"
+    );
+    // One decade right and one decade down: as far as from the sweep's `a` to `b`.
+    let decade = (
+        sweep_points[1].0 - sweep_points[0].0,
+        sweep_points[1].1 - sweep_points[0].1,
+    );
+    assert!(
+        (pysph[1].0 - pysph[0].0 - decade.0).abs() <= 2.0
+            && (pysph[1].1 - pysph[0].1 - decade.1).abs() <= 2.0,
+        "{pysph:?} against {sweep_points:?}"
+    );
+    assert!(
+        svg.contains(r##"stroke="#009E73""##),
+        "the second reference curve is not drawn"
+    );
+    // Their rows in the table: name, label, the file as the entry, the optional columns.
+    for row in [
+        "| PySPH TVF example | 40 | - | --reference ref.json | 1.000e-2 | 10.00 | 12800 | 3.340e5 |",
+        "| PySPH TVF example | 160 | - | --reference ref.json | 1.000e-3 | 100.00 |  |  |",
+        "| other code | x1 | - | --reference ref.json | 5.000e-2 | 2.00 |  |  |",
+        "| loglog | b | - | e | 1.000e-2 | 10.00 |",
+    ] {
+        assert!(r.stdout.contains(row), "no row {row}\n{}", r.describe());
+    }
+}
+
+#[test]
+fn a_malformed_reference_file_is_refused_with_status_2() {
+    let sweep = loglog_sweep("bad_reference_sweep");
+    let out = unique_dir("bad_reference_out").join("fig");
+    let refuse = |file: &Path, needles: &[&str]| {
+        chart(&[&sweep], &out, &["--reference", &path_str(file)])
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(needles);
+    };
+    let missing = unique_dir("no_reference").join("ref.json");
+    refuse(&missing, &["ref.json", "cannot read the reference file"]);
+
+    let garbled = write_file(
+        "garbled_reference",
+        "ref.json",
+        r#"{"curves": [{"name": "a""#,
+    );
+    refuse(
+        &garbled,
+        &["ref.json", "not a reference file", "\"wall_time_s\""],
+    );
+
+    let point = |p: &str| format!(r#"{{"curves": [{{"name": "a", "points": [{p}]}}]}}"#);
+    for (text, needles) in [
+        (
+            point(
+                r#"{"label": "1", "wall_time_s": 1.0, "error": 0.1}, {"label": "2", "wall_time_s": 2.0}"#,
+            ),
+            vec!["key `curves.0.points.1.error`", "missing field `error`"],
+        ),
+        (
+            point(r#"{"label": "1", "wall_time_s": 1.0, "error": "small"}"#),
+            vec![
+                "key `curves.0.points.0.error`",
+                "invalid type: string \"small\"",
+            ],
+        ),
+        (
+            point(r#"{"label": "1", "wall_time_s": -3.0, "error": 0.1}"#),
+            vec!["key `curves.0.points.0.wall_time_s`", "-3e0", "positive"],
+        ),
+        (
+            point(r#"{"label": "1", "wall_time_s": 1.0, "error": 0.0}"#),
+            vec!["key `curves.0.points.0.error`", "positive"],
+        ),
+        (point(""), vec!["key `curves.0.points`", "no points"]),
+        (
+            r#"{"curves": []}"#.to_string(),
+            vec!["key `curves`", "no curves"],
+        ),
+        (
+            r#"{"points": []}"#.to_string(),
+            vec!["key `curves`", "missing field `curves`"],
+        ),
+        (
+            r#"{"curves": [{"name": " ", "points": []}]}"#.to_string(),
+            vec!["key `curves.0.name`", "empty"],
+        ),
+    ] {
+        let file = write_file("bad_reference", "ref.json", &text);
+        let mut all = vec!["ref.json"];
+        all.extend(needles);
+        refuse(&file, &all);
+    }
     assert!(
         !out.with_extension("png").exists(),
         "a refused chart must not be written"

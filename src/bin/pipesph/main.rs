@@ -17,8 +17,8 @@
 //! argument the user gave, unlike `run`'s mid-run I/O failures (1).
 //!
 //! `chart speed-accuracy` exits 0 when both images were written and 2 for every failure (a
-//! missing or malformed `sweep.json`, an unknown axis or entry, an output path that cannot be
-//! written), as `plot` does.
+//! missing or malformed `sweep.json` or `--reference` file, an unknown axis or entry, an output
+//! path that cannot be written), as `plot` does.
 
 mod logger;
 mod plot;
@@ -118,6 +118,11 @@ struct SpeedAccuracyArgs {
     /// Chart title (default: from the study names).
     #[arg(long, value_name = "TEXT")]
     title: Option<String>,
+    /// A JSON file of points measured elsewhere, drawn as their own curves and listed in the
+    /// table (repeatable): {"curves": [{"name": NAME, "points": [{"label": TEXT,
+    /// "wall_time_s": SECONDS, "error": FRACTION}, ...]}, ...]}; other keys are ignored.
+    #[arg(long = "reference", value_name = "FILE")]
+    references: Vec<PathBuf>,
 }
 
 fn speed_accuracy_command(args: SpeedAccuracyArgs) -> ExitCode {
@@ -125,6 +130,7 @@ fn speed_accuracy_command(args: SpeedAccuracyArgs) -> ExitCode {
         entries: args.entries,
         resolution_axis: args.resolution_axis,
         title: args.title,
+        references: args.references,
     };
     match speed_accuracy::speed_accuracy(&args.sweep_dirs, &args.out, &options) {
         Ok(done) => {

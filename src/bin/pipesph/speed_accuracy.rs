@@ -2,7 +2,8 @@
 //! of one or more finished sweeps against its wall time, on log–log axes.
 //!
 //! ```text
-//! pipesph chart speed-accuracy SWEEP_DIR... --out STEM [--entry PATTERN]... [--resolution-axis NAME] [--title TEXT]
+//! pipesph chart speed-accuracy SWEEP_DIR... --out STEM [--entry PATTERN]... [--resolution-axis NAME]
+//!     [--title TEXT] [--reference FILE]...
 //! ```
 //!
 //! Each `SWEEP_DIR` is the output folder of `pipesph sweep`; only its `sweep.json` is read.
@@ -19,10 +20,18 @@
 //!   option), through its points in the resolution axis' order. A curve is named after its
 //!   study (less the prefix ending in `_` that every study shares, which goes into the title)
 //!   and the other axes' labels. Colour by sweep, marker shape by combination.
+//! * **Reference points** (`--reference FILE`, repeatable): points measured elsewhere (another
+//!   code, an earlier machine), drawn as their own curves in the same panel and listed in the
+//!   table. The file is JSON ([`REFERENCE_SCHEMA`]): a list of curves, each a name and its
+//!   points in drawing order, each point a label, a wall time [s] and an error (both > 0, for
+//!   the log axes), optionally its steps and throughput for the table; other keys are ignored.
+//!   `benches/pysph/poiseuille.py` writes such a file. Each reference curve has a colour after
+//!   the sweeps' and a marker shape after the largest the sweeps use, its name as given.
 //!
 //! Every problem with the input (a missing or malformed `sweep.json`, an unknown axis, labels
 //! that do not match the axes, an entry no completed run has, the wrong number of `--entry`
-//! values) is a [`SpeedAccuracyError`] naming the file and the key; the command exits 2, as
+//! values, a reference file that is not JSON, lacks a key or holds a point that cannot be
+//! drawn) is a [`SpeedAccuracyError`] naming the file and the key; the command exits 2, as
 //! `pipesph plot` does.
 
 use crate::sweep::{entry_value, Axis, Status, ValidationResult};
@@ -34,6 +43,14 @@ use std::path::{Path, PathBuf};
 const DEFAULT_RESOLUTION_AXIS: &str = "resolution";
 /// Pixel size of the chart's single panel (room for a legend beside the plot).
 const PANEL_SIZE_PX: (u32, u32) = (1100, 720);
+/// The shape of a `--reference` file, for its error messages and the docs.
+///
+/// ```json
+/// {"curves": [{"name": "PySPH 1.0b2 TVF example, 1 thread",
+///              "points": [{"label": "40", "wall_time_s": 60.5, "error": 0.0076,
+///                          "steps": 12800, "particle_steps_per_second": 1.7e5}]}]}
+/// ```
+pub const REFERENCE_SCHEMA: &str = r#"{"curves": [{"name": NAME, "points": [{"label": TEXT, "wall_time_s": SECONDS, "error": FRACTION}, ...]}, ...]}"#;
 
 /// Why the chart cannot be drawn; every variant names the file (or option) at fault.
 #[derive(Debug, thiserror::Error)]
@@ -62,6 +79,22 @@ pub enum SpeedAccuracyError {
         /// Dotted key path (`runs.3.labels`).
         key: String,
         /// What is wrong.
+        message: String,
+    },
+    /// A `--reference` file cannot be read.
+    #[error("{file}: cannot read the reference file (--reference): {source}")]
+    ReferenceRead {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A `--reference` file is not JSON.
+    #[error("{file}: not a reference file (--reference; JSON {schema}): {message}", schema = REFERENCE_SCHEMA)]
+    ReferenceParse {
+        /// The file.
+        file: PathBuf,
+        /// What the parser says.
         message: String,
     },
     /// The command-line options do not fit the sweeps.
@@ -107,6 +140,31 @@ struct SweepView {
     runs: Vec<RunView>,
 }
 
+/// One point of a `--reference` file.
+#[derive(Clone, Debug, serde::Deserialize)]
+struct ReferencePointView {
+    label: String,
+    wall_time_s: f64,
+    error: f64,
+    #[serde(default)]
+    steps: Option<u64>,
+    #[serde(default)]
+    particle_steps_per_second: Option<f64>,
+}
+
+/// One curve of a `--reference` file.
+#[derive(Clone, Debug, serde::Deserialize)]
+struct ReferenceCurveView {
+    name: String,
+    points: Vec<ReferencePointView>,
+}
+
+/// A `--reference` file ([`REFERENCE_SCHEMA`]).
+#[derive(Clone, Debug, serde::Deserialize)]
+struct ReferenceView {
+    curves: Vec<ReferenceCurveView>,
+}
+
 /// A finished sweep, read from `DIR/sweep.json`.
 #[derive(Clone, Debug)]
 struct Sweep {
@@ -127,6 +185,131 @@ fn load(dir: &Path) -> Result<Sweep, SpeedAccuracyError> {
         message: e.to_string(),
     })?;
     Ok(Sweep { file, view })
+}
+
+/// The dotted key (`curves.0.points.1`) of a serde path.
+fn dotted_key(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    path.iter()
+        .map(|segment| match segment {
+            Segment::Seq { index } => index.to_string(),
+            Segment::Map { key } | Segment::Enum { variant: key } => key.clone(),
+            Segment::Unknown => "?".to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
+/// Reads a `--reference` file and checks every point can be drawn on log axes.
+fn load_reference(file: &Path) -> Result<ReferenceView, SpeedAccuracyError> {
+    let text =
+        std::fs::read_to_string(file).map_err(|source| SpeedAccuracyError::ReferenceRead {
+            file: file.to_path_buf(),
+            source,
+        })?;
+    let parse = |message: String| SpeedAccuracyError::ReferenceParse {
+        file: file.to_path_buf(),
+        message,
+    };
+    let mut deserializer = serde_json::Deserializer::from_str(&text);
+    let view: ReferenceView = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+        let inner = e.inner();
+        if !inner.is_data() {
+            return parse(inner.to_string());
+        }
+        let mut key = dotted_key(e.path());
+        let message = inner.to_string();
+        // serde places a missing field at its object and names it only in the message.
+        if let Some(field) = message
+            .strip_prefix("missing field `")
+            .and_then(|rest| rest.split('`').next())
+        {
+            key = if key.is_empty() || key == "?" {
+                field.to_string()
+            } else {
+                format!("{key}.{field}")
+            };
+        }
+        invalid(
+            file,
+            if key.is_empty() {
+                "(top level)".into()
+            } else {
+                key
+            },
+            message,
+        )
+    })?;
+    deserializer.end().map_err(|e| parse(e.to_string()))?;
+    if view.curves.is_empty() {
+        return Err(invalid(file, "curves", "no curves: give at least one"));
+    }
+    for (c, curve) in view.curves.iter().enumerate() {
+        if curve.name.trim().is_empty() {
+            return Err(invalid(file, format!("curves.{c}.name"), "an empty name"));
+        }
+        if curve.points.is_empty() {
+            return Err(invalid(
+                file,
+                format!("curves.{c}.points"),
+                "no points: give at least one",
+            ));
+        }
+        for (p, point) in curve.points.iter().enumerate() {
+            for (name, value, what) in [
+                ("wall_time_s", point.wall_time_s, "wall time in seconds"),
+                ("error", point.error, "error"),
+            ] {
+                if !(value > 0.0 && value.is_finite()) {
+                    return Err(invalid(
+                        file,
+                        format!("curves.{c}.points.{p}.{name}"),
+                        format!("{value:e}: the {what} must be a positive number (log axes)"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(view)
+}
+
+/// The curves of the reference files, after the sweeps' `curves`: colours after the sweeps'
+/// (`sweeps` of them), marker shapes after the largest the sweeps use.
+fn reference_curves(
+    files: &[PathBuf],
+    views: Vec<ReferenceView>,
+    sweeps: usize,
+    curves: &[Curve],
+) -> Vec<Curve> {
+    let first_marker = curves.iter().map(|c| c.option_index + 1).max().unwrap_or(0);
+    let mut out = Vec::new();
+    for (file, view) in files.iter().zip(views) {
+        for curve in view.curves {
+            let k = out.len();
+            out.push(Curve {
+                study: curve.name,
+                resolution_axis: String::new(),
+                option: String::new(),
+                entry: None,
+                sweep_index: sweeps + k,
+                option_index: first_marker + k,
+                points: curve
+                    .points
+                    .into_iter()
+                    .map(|p| Point {
+                        resolution: p.label,
+                        error: p.error,
+                        wall_time_s: p.wall_time_s,
+                        steps: p.steps,
+                        particle_steps_per_second: p.particle_steps_per_second,
+                        run_dir: String::new(),
+                    })
+                    .collect(),
+                reference: Some(file.clone()),
+            });
+        }
+    }
+    out
 }
 
 /// One run of a curve.
@@ -161,8 +344,11 @@ pub struct Curve {
     sweep_index: usize,
     /// Index of its combination of the other axes (sets the marker shape).
     option_index: usize,
-    /// Its completed runs, in the resolution axis' order.
+    /// Its completed runs, in the resolution axis' order (a reference curve: its points in
+    /// the file's order).
     points: Vec<Point>,
+    /// The `--reference` file the curve was read from (None: a sweep's curve).
+    reference: Option<PathBuf>,
 }
 
 /// Curves of all sweeps, with notes on the runs left out.
@@ -184,6 +370,8 @@ pub struct Options {
     pub resolution_axis: Option<String>,
     /// Chart title (default: from the studies' shared name prefix).
     pub title: Option<String>,
+    /// Files of reference points ([`REFERENCE_SCHEMA`]), drawn after the sweeps' curves.
+    pub references: Vec<PathBuf>,
 }
 
 fn invalid(file: &Path, key: impl Into<String>, message: impl Into<String>) -> SpeedAccuracyError {
@@ -323,6 +511,7 @@ fn sweep_curves(
             sweep_index,
             option_index,
             points: Vec::new(),
+            reference: None,
         })
         .collect();
     // (resolution index, point) per curve, sorted by resolution below.
@@ -430,13 +619,21 @@ fn shared_prefix(names: &[&str]) -> String {
     }
 }
 
-/// Legend names of the curves, in order: the study less the shared prefix, then the option.
+/// Legend names of the curves, in order: the study less the prefix the sweeps' studies share,
+/// then the option; a reference curve's name as its file gives it.
 fn curve_names(curves: &[Curve]) -> (String, Vec<String>) {
-    let studies: Vec<&str> = curves.iter().map(|c| c.study.as_str()).collect();
+    let studies: Vec<&str> = curves
+        .iter()
+        .filter(|c| c.reference.is_none())
+        .map(|c| c.study.as_str())
+        .collect();
     let prefix = shared_prefix(&studies);
     let names = curves
         .iter()
         .map(|c| {
+            if c.reference.is_some() {
+                return c.study.clone();
+            }
             let study = &c.study[prefix.len()..];
             if c.option.is_empty() {
                 study.to_string()
@@ -451,7 +648,11 @@ fn curve_names(curves: &[Curve]) -> (String, Vec<String>) {
 /// The error axis names the entry the errors are: the one pattern every curve uses, else a
 /// pointer to the table.
 fn error_axis_label(curves: &[Curve]) -> String {
-    let mut entries: Vec<Option<&str>> = curves.iter().map(|c| c.entry.as_deref()).collect();
+    let mut entries: Vec<Option<&str>> = curves
+        .iter()
+        .filter(|c| c.reference.is_none())
+        .map(|c| c.entry.as_deref())
+        .collect();
     entries.dedup();
     match entries.as_slice() {
         [Some(pattern)] => format!("validation error: {pattern}"),
@@ -465,7 +666,7 @@ fn error_axis_label(curves: &[Curve]) -> String {
 fn chart(curves: &[Curve], title: Option<&str>) -> Chart {
     let (prefix, names) = curve_names(curves);
     let mut axes: Vec<&str> = Vec::new();
-    for c in curves {
+    for c in curves.iter().filter(|c| c.reference.is_none()) {
         if !axes.contains(&c.resolution_axis.as_str()) {
             axes.push(&c.resolution_axis);
         }
@@ -515,7 +716,8 @@ fn chart(curves: &[Curve], title: Option<&str>) -> Chart {
 }
 
 /// A Markdown table of every point: study, resolution, option, entry, error, wall time,
-/// steps and throughput.
+/// steps and throughput. A reference point's study is its curve's name, its resolution its
+/// label and its entry the file it came from.
 pub fn table(curves: &[Curve]) -> String {
     let mut s = String::from(
         "| study | resolution | option | entry | error | wall time (s) | steps | particle-steps/s |\n\
@@ -529,7 +731,19 @@ pub fn table(curves: &[Curve]) -> String {
                 c.study,
                 p.resolution,
                 if c.option.is_empty() { "-" } else { &c.option },
-                c.entry.as_deref().unwrap_or("max_validation_error"),
+                match &c.reference {
+                    Some(file) => format!(
+                        "--reference {}",
+                        file.file_name().map_or_else(
+                            || file.display().to_string(),
+                            |n| n.to_string_lossy().into_owned()
+                        )
+                    ),
+                    None => c
+                        .entry
+                        .clone()
+                        .unwrap_or_else(|| "max_validation_error".into()),
+                },
                 p.error,
                 p.wall_time_s,
                 p.steps.map_or_else(String::new, |n| n.to_string()),
@@ -552,7 +766,8 @@ pub struct Written {
     pub svg: PathBuf,
 }
 
-/// Reads every sweep folder, draws the chart and writes `out_stem.png` and `out_stem.svg`.
+/// Reads every sweep folder and reference file, draws the chart and writes `out_stem.png`
+/// and `out_stem.svg`.
 pub fn speed_accuracy(
     sweep_dirs: &[PathBuf],
     out_stem: &Path,
@@ -562,7 +777,19 @@ pub fn speed_accuracy(
         .iter()
         .map(|d| load(d))
         .collect::<Result<Vec<_>, _>>()?;
-    let curves = curves(&sweeps, options)?;
+    let references = options
+        .references
+        .iter()
+        .map(|f| load_reference(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut curves = curves(&sweeps, options)?;
+    let extra = reference_curves(
+        &options.references,
+        references,
+        sweeps.len(),
+        &curves.curves,
+    );
+    curves.curves.extend(extra);
     let (png, svg) = chart(&curves.curves, options.title.as_deref()).write_png_and_svg(out_stem)?;
     Ok(Written { curves, png, svg })
 }
