@@ -5,6 +5,7 @@ use super::{
     TEXT_PX, TITLE_PX,
 };
 use plotters::chart::SeriesAnno;
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -303,12 +304,51 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
     let ((x0, x1), (y0, y1)) = (panel.range(false), panel.range(true));
     match (panel.x_scale, panel.y_scale) {
         (Scale::Linear, Scale::Linear) => plot(area, panel, x0..x1, y0..y1),
-        (Scale::Linear, Scale::Log10) => plot(area, panel, x0..x1, (y0..y1).log_scale()),
-        (Scale::Log10, Scale::Linear) => plot(area, panel, (x0..x1).log_scale(), y0..y1),
-        (Scale::Log10, Scale::Log10) => {
-            plot(area, panel, (x0..x1).log_scale(), (y0..y1).log_scale())
+        (Scale::Linear, Scale::Log10) => plot(area, panel, x0..x1, log_axis(y0, y1)),
+        (Scale::Log10, Scale::Linear) => plot(area, panel, log_axis(x0, x1), y0..y1),
+        (Scale::Log10, Scale::Log10) => plot(area, panel, log_axis(x0, x1), log_axis(y0, y1)),
+    }
+}
+
+/// Most labelled ticks on a log axis.
+const MAX_LOG_TICKS: usize = 10;
+
+/// A log axis over `lo..hi` labelled at [`log_ticks`], with the light grid at every integer
+/// multiple of the powers of ten (plotters' own choice labels only the ticks of the upper
+/// decade of an axis from 0.0029 to 0.03, for example).
+fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+    (lo..hi)
+        .log_scale()
+        .with_key_points(log_ticks(lo, hi))
+        .with_light_points(multiples_in(lo, hi, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 1))
+}
+
+/// The labelled ticks of a log axis: the densest of every integer multiple, 1-2-5 or the
+/// powers of ten alone (then every n-th power) that puts at most [`MAX_LOG_TICKS`] in the range.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    for mantissas in [&[1, 2, 3, 4, 5, 6, 7, 8, 9][..], &[1, 2, 5], &[1]] {
+        let ticks = multiples_in(lo, hi, mantissas, 1);
+        if ticks.len() <= MAX_LOG_TICKS {
+            return ticks;
         }
     }
+    let decades = multiples_in(lo, hi, &[1], 1).len();
+    multiples_in(lo, hi, &[1], decades.div_ceil(MAX_LOG_TICKS))
+}
+
+/// `m · 10^k` for every mantissa `m` and every `every`-th power `k` with the product in `lo..=hi`.
+fn multiples_in(lo: f64, hi: f64, mantissas: &[u32], every: usize) -> Vec<f64> {
+    if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    // Rounded through the decimal text, so 3 · 10^-3 is the 0.003 a label shows.
+    let value = |m: u32, k: i32| format!("{m}e{k}").parse::<f64>().unwrap_or(f64::NAN);
+    (first..=last)
+        .step_by(every.max(1))
+        .flat_map(|k| mantissas.iter().map(move |&m| value(m, k)))
+        .filter(|v| (lo..=hi).contains(v))
+        .collect()
 }
 
 /// Marker shapes, cycled by index: circle, square, triangle, diamond, inverted triangle, cross.
@@ -665,6 +705,31 @@ mod tests {
         let texts = svg_texts(&std::fs::read_to_string(svg).unwrap());
         let numbers = texts.iter().filter(|t| t.parse::<f64>().is_ok()).count();
         assert!(numbers >= 4, "tick labels on both axes: {texts:?}");
+    }
+
+    #[test]
+    fn log_ticks_label_every_decade_part_of_the_axis() {
+        // 0.0029 to 0.03 (today's Poiseuille chart): labels below 0.01 too.
+        let ticks = log_ticks(0.0029, 0.03);
+        assert_eq!(ticks.first(), Some(&0.003));
+        assert!(ticks.contains(&0.005) && ticks.contains(&0.03), "{ticks:?}");
+        assert!(ticks.len() <= MAX_LOG_TICKS);
+        // Three decades: 1-2-5; twelve decades: every second power.
+        assert_eq!(log_ticks(1.0, 1000.0).len(), 10);
+        assert_eq!(log_ticks(1.0, 1.0e-1), Vec::<f64>::new());
+        let wide = log_ticks(1.0e-6, 1.0e6);
+        assert!(
+            wide.len() <= MAX_LOG_TICKS && wide.contains(&1.0e-6),
+            "{wide:?}"
+        );
+        // The chart shows them.
+        let mut p = panel(Style::LineAndMarkers, vec![(1.0, 0.0029), (2.0, 0.03)]);
+        p.y_scale = Scale::Log10;
+        let (_, svg) = Chart::single(p)
+            .write_png_and_svg(&scratch("log_ticks").join("c"))
+            .unwrap();
+        let texts = svg_texts(&std::fs::read_to_string(svg).unwrap());
+        assert!(texts.iter().any(|t| t == "0.005"), "{texts:?}");
     }
 
     #[test]
