@@ -22,26 +22,6 @@ pub fn lane(values: [f32; LANES]) -> Lane {
     Lane::new(values)
 }
 
-/// `x^n` for `n ≥ 1` as the product `((x·x)·x)·…` taken left to right, as a loop of `n − 1`
-/// multiplications would, but straight-line for `n ≤ 8`: the rate loop calls it once per
-/// chunk of neighbours with a run-time `n`, and a loop there stalls the pass on its branch
-/// and its chain (measured: a fifth of the shifting pass's samples).
-#[inline(always)]
-pub fn power_left_to_right<T: Real>(x: T, n: u32) -> T {
-    let x2 = x * x;
-    match n {
-        0 | 1 => x,
-        2 => x2,
-        3 => x2 * x,
-        4 => x2 * x * x,
-        5 => x2 * x * x * x,
-        6 => x2 * x * x * x * x,
-        7 => x2 * x * x * x * x * x,
-        8 => x2 * x * x * x * x * x * x,
-        _ => (2..n).fold(x2, |acc, _| acc * x),
-    }
-}
-
 /// Arithmetic shared by `f32` (scalar references) and [`Lane`] (vector kernels).
 pub trait Real:
     Copy
@@ -121,32 +101,5 @@ impl Real for Lane {
     #[inline(always)]
     fn power(self, e: f32) -> Self {
         self.powf_simd(Lane::splat(e))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn power_is_the_left_to_right_product_bit_for_bit() {
-        for x in [0.0f32, 0.3, 0.999, 1.7, 3.1e-3] {
-            for n in 1..=10u32 {
-                let mut looped = x;
-                for _ in 1..n {
-                    looped *= x;
-                }
-                assert_eq!(
-                    power_left_to_right(x, n).to_bits(),
-                    looped.to_bits(),
-                    "{x}^{n}"
-                );
-                let lanes = power_left_to_right(Lane::splat(x), n).to_array();
-                assert!(
-                    lanes.iter().all(|v| v.to_bits() == looped.to_bits()),
-                    "{x}^{n}"
-                );
-            }
-        }
     }
 }

@@ -45,12 +45,19 @@ struct Owner<T, const D: usize> {
     /// p_i − p_ref as it enters the pressure gradient (sign flipped by tensile-instability
     /// control).
     p_momentum: T,
-    /// Pressure subtracted from every pressure in the pressure gradient (0 or p_b).
-    p_reference: T,
     vol: T,
     mu: T,
     diffusion: T,
     form: density_diffusion::Form,
+}
+
+/// What every owner of a pass shares, resolved once per pass rather than once per particle
+/// (the per-phase diffusion forms hold divisions), in the pass's number type.
+struct PassConstants<T, const D: usize> {
+    /// The diffusion form of each phase.
+    forms: [density_diffusion::Form; MAX_PHASES],
+    /// The laminar diffusion coefficient 2δhc of each phase.
+    laminar_diffusion: [f32; MAX_PHASES],
     /// Gravity, when a hydrostatic correction uses it.
     gravity: Option<[T; D]>,
     /// The diffusion subtracts each pair's hydrostatic difference.
@@ -60,44 +67,34 @@ struct Owner<T, const D: usize> {
     /// Cross-phase fluid pairs use the distance-weighted viscosity with
     /// [`Neighbour::mu_weight`] (see [`viscosity`]).
     distance_weighted: bool,
-}
-
-/// What every owner of a pass shares, resolved once per pass rather than once per particle
-/// (the per-phase diffusion forms hold divisions).
-struct PassConstants<const D: usize> {
-    /// The diffusion form of each phase.
-    forms: [density_diffusion::Form; MAX_PHASES],
-    /// The laminar diffusion coefficient 2δhc of each phase.
-    laminar_diffusion: [f32; MAX_PHASES],
-    /// Gravity, when a hydrostatic correction uses it.
-    gravity: Option<[f32; D]>,
-    diffusion_hydrostatic: bool,
-    interface_hydrostatic: bool,
-    distance_weighted: bool,
+    /// Pressure subtracted from every pressure in the pressure gradient (0 or p_b).
+    p_reference: T,
     /// ε h², the floor of the viscous term's r² + ε h² [m²].
-    eps_h2: f32,
+    eps_h2: T,
 }
 
-impl<const D: usize> PassConstants<D> {
-    /// The table slot of `phase` (a phase past the last reads the last, as [`Model::eos`]).
-    #[inline(always)]
-    fn slot(phase: u8) -> usize {
-        (phase as usize).min(MAX_PHASES - 1)
-    }
-
+impl<T: Real, const D: usize> PassConstants<T, D> {
     fn new(inputs: &RateInputs<'_, D>) -> Self {
         let model = inputs.model;
         let phase = |k: usize| k.min(model.phases.len() - 1) as u8;
         Self {
             forms: std::array::from_fn(|k| model.diffusion_form(phase(k))),
             laminar_diffusion: std::array::from_fn(|k| model.diffusion_coefficient(phase(k))),
-            gravity: model.hydrostatic_gravity(),
+            gravity: model.hydrostatic_gravity().map(|g| g.map(T::splat)),
             diffusion_hydrostatic: model.diffusion_hydrostatic(),
             interface_hydrostatic: model.interface_hydrostatic(),
             distance_weighted: !inputs.interface_distance_m.is_empty(),
-            eps_h2: viscosity::SINGULARITY_EPS * (model.kernel.h_m as f32).powi(2),
+            p_reference: T::splat(model.momentum_reference_pa),
+            eps_h2: T::splat(viscosity::SINGULARITY_EPS * (model.kernel.h_m as f32).powi(2)),
         }
     }
+}
+
+/// The table slot of `phase` in [`PassConstants`] (a phase past the last reads the last, as
+/// [`Model::eos`]).
+#[inline(always)]
+fn slot(phase: u8) -> usize {
+    (phase as usize).min(MAX_PHASES - 1)
 }
 
 /// Row sums of one particle: ρ_i a_i without body force, and dρ_i/dt.
@@ -138,7 +135,7 @@ fn accumulate<
     const WALL_FUNCTION: bool,
 >(
     model: &Model<D>,
-    eps_h2: T,
+    pass: &PassConstants<T, D>,
     own: &Owner<T, D>,
     nb: &Neighbour<T, D>,
     sums: &mut Sums<T, D>,
@@ -163,14 +160,14 @@ fn accumulate<
         shifting::accumulate::<T, D, ONE_PHASE>(&model.shifting, &pair, shift);
     }
     // Padding lanes have r = 0: the floor keeps s = 0 there when ε = 0.
-    let s = f * r2 / (r2 + eps_h2).maximum(T::splat(f32::MIN_POSITIVE));
+    let s = f * r2 / (r2 + pass.eps_h2).maximum(T::splat(f32::MIN_POSITIVE));
     let mut u_dot_r = (own.vel[0] - nb.vel[0]) * dx[0];
     for a in 1..D {
         u_dot_r += (own.vel[a] - nb.vel[a]) * dx[a];
     }
     sums.drho += continuity::pair(own.rho, nb.vol, f, u_dot_r);
     // Hydrostatic terms (gravity only; walls count as the owner's phase): g·r_ij and ρ_j.
-    let (g_dot_r, rho_j) = match &own.gravity {
+    let (g_dot_r, rho_j) = match &pass.gravity {
         None => (T::splat(0.0), nb.rho),
         Some(g) => {
             let mut g_dot_r = g[0] * dx[0];
@@ -182,7 +179,7 @@ fn accumulate<
     };
     // Diffusion: the neighbour's pressure less the pair's hydrostatic difference
     // ρ̄_ij g·(r_j − r_i).
-    let p_j = if own.diffusion_hydrostatic {
+    let p_j = if pass.diffusion_hydrostatic {
         nb.p + (own.rho + rho_j) * T::splat(0.5) * g_dot_r
     } else {
         nb.p
@@ -191,11 +188,11 @@ fn accumulate<
     sums.drho += density_diffusion::pair(own.diffusion, difference, nb.vol, s);
     // Momentum: a cross-phase neighbour's pressure continued through the owner's phase to
     // the pair midpoint (see `pressure`); zero for a same-phase pair at rest density.
-    let p_j = if own.interface_hydrostatic {
+    let p_j = if pass.interface_hydrostatic {
         nb.p - (own.rho - rho_j) * T::splat(0.5) * g_dot_r
     } else {
         nb.p
-    } - own.p_reference;
+    } - pass.p_reference;
     let pf = pressure::pair(
         model.pressure_gradient,
         own.p_momentum,
@@ -209,7 +206,7 @@ fn accumulate<
     );
     // A wall neighbour takes the owner's viscosity (method.md C.2).
     let mu_j = nb.mu.negative_select(own.mu, nb.mu);
-    let mut vf = if own.distance_weighted {
+    let mut vf = if pass.distance_weighted {
         viscosity::pair_with_mean(
             viscosity::weighted_mean(own.mu, mu_j, nb.mu_weight),
             nb.vol,
@@ -259,15 +256,15 @@ impl<const D: usize> RateInputs<'_, D> {
 
     /// The owner's density-diffusion coefficient (see [`Self::turbulent_diffusivity`]).
     #[inline(always)]
-    fn diffusion_coefficient(&self, pass: &PassConstants<D>, i: usize, phase: u8) -> f32 {
-        let laminar = pass.laminar_diffusion[PassConstants::<D>::slot(phase)];
+    fn diffusion_coefficient<T>(&self, pass: &PassConstants<T, D>, i: usize, phase: u8) -> f32 {
+        let laminar = pass.laminar_diffusion[slot(phase)];
         match self.turbulent_diffusivity.get(i) {
             Some(&nu_delta) if laminar > 0.0 => laminar.max(2.0 * nu_delta),
             _ => laminar,
         }
     }
 
-    fn owner<T: Real>(&self, pass: &PassConstants<D>, i: usize) -> Owner<T, D> {
+    fn owner<T: Real>(&self, pass: &PassConstants<T, D>, i: usize) -> Owner<T, D> {
         let r = &self.records[i];
         let phase = self.particles.phase[i];
         Owner {
@@ -278,15 +275,10 @@ impl<const D: usize> RateInputs<'_, D> {
                 r.head[P] - self.model.momentum_reference_pa,
                 self.model.tensile_instability_control,
             )),
-            p_reference: T::splat(self.model.momentum_reference_pa),
             vol: T::splat(r.head[VOL]),
             mu: T::splat(r.head[MU]),
             diffusion: T::splat(self.diffusion_coefficient(pass, i, phase)),
-            form: pass.forms[PassConstants::<D>::slot(phase)],
-            gravity: pass.gravity.map(|g| g.map(T::splat)),
-            diffusion_hydrostatic: pass.diffusion_hydrostatic,
-            interface_hydrostatic: pass.interface_hydrostatic,
-            distance_weighted: pass.distance_weighted,
+            form: pass.forms[slot(phase)],
         }
     }
 
@@ -304,13 +296,12 @@ impl<const D: usize> RateInputs<'_, D> {
     #[inline]
     fn rate_lanes<const SHIFT: bool, const ONE_PHASE: bool, const WALL_FUNCTION: bool>(
         &self,
-        pass: &PassConstants<D>,
+        pass: &PassConstants<Lane, D>,
         i: usize,
     ) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
         let phase = p.phase[i];
-        let own = self.owner::<Lane>(pass, i);
-        let eps_h2 = Lane::splat(pass.eps_h2);
+        let own = self.owner(pass, i);
         let xi: [f64; D] = std::array::from_fn(|a| p.pos_m[a][i]);
         let mut sums = Sums {
             force: [Lane::ZERO; D],
@@ -336,7 +327,7 @@ impl<const D: usize> RateInputs<'_, D> {
                     real[l] = f32::from(u8::from(js[l] as usize != i));
                 }
                 // One phase: every neighbour is on the owner's side (no per-lane lookups).
-                let own_side = if ONE_PHASE || self.model.phases.len() == 1 {
+                let own_side = if ONE_PHASE {
                     Lane::splat(1.0)
                 } else {
                     lane(std::array::from_fn(|l| {
@@ -347,7 +338,7 @@ impl<const D: usize> RateInputs<'_, D> {
             } else {
                 (Lane::ZERO, Lane::ZERO)
             };
-            let mu_weight = if own.distance_weighted {
+            let mu_weight = if pass.distance_weighted {
                 lane(std::array::from_fn(|l| self.mu_weight(i, js[l] as usize)))
             } else {
                 Lane::splat(viscosity::HARMONIC_WEIGHT)
@@ -365,7 +356,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 mu_weight,
             };
             accumulate::<Lane, D, SHIFT, ONE_PHASE, WALL_FUNCTION>(
-                self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
+                self.model, pass, &own, &nb, &mut sums, &mut shift,
             );
         }
         let rate = self.finish(
@@ -393,12 +384,11 @@ impl<const D: usize> RateInputs<'_, D> {
     /// Scalar reference of [`Self::rate_lanes`] (unpadded row, same pair functions).
     fn rate_scalar<const SHIFT: bool, const WALL_FUNCTION: bool>(
         &self,
-        pass: &PassConstants<D>,
+        pass: &PassConstants<f32, D>,
         i: usize,
     ) -> (Rate<D>, ShiftSums<f32, D>) {
         let p = self.particles;
-        let own = self.owner::<f32>(pass, i);
-        let eps_h2 = pass.eps_h2;
+        let own = self.owner(pass, i);
         let mut sums = Sums {
             force: [0.0f32; D],
             drho: 0.0f32,
@@ -424,7 +414,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 mu_weight: self.mu_weight(i, j),
             };
             accumulate::<f32, D, SHIFT, false, WALL_FUNCTION>(
-                self.model, eps_h2, &own, &nb, &mut sums, &mut shift,
+                self.model, pass, &own, &nb, &mut sums, &mut shift,
             );
         }
         (self.finish(i, sums.force, sums.drho), shift)
@@ -489,7 +479,10 @@ fn rates_with<const D: usize, const SHIFT: bool>(
     simd: bool,
 ) {
     let wall_function = inputs.model.wall_function.as_ref();
-    let pass = &PassConstants::new(inputs);
+    let (pass, scalar_pass) = (
+        &PassConstants::<Lane, D>::new(inputs),
+        &PassConstants::<f32, D>::new(inputs),
+    );
     // The shifting sums of one phase skip the other phase's terms (a plain pass has none).
     let one_phase = SHIFT && inputs.model.phases.len() == 1;
     match (simd, wall_function.is_some(), one_phase) {
@@ -506,10 +499,10 @@ fn rates_with<const D: usize, const SHIFT: bool>(
             inputs.rate_lanes::<SHIFT, true, true>(pass, i)
         }),
         (false, false, _) => for_integrated(inputs, out, shift, |i| {
-            inputs.rate_scalar::<SHIFT, false>(pass, i)
+            inputs.rate_scalar::<SHIFT, false>(scalar_pass, i)
         }),
         (false, true, _) => for_integrated(inputs, out, shift, |i| {
-            inputs.rate_scalar::<SHIFT, true>(pass, i)
+            inputs.rate_scalar::<SHIFT, true>(scalar_pass, i)
         }),
     }
     if let Some(wall_function) = wall_function {

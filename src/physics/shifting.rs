@@ -162,8 +162,11 @@ pub fn accumulate<T: Real, const D: usize, const ONE_PHASE: bool>(
     pair: &ShiftPair<T, D>,
     sums: &mut ShiftSums<T, D>,
 ) {
-    let ratio_n =
-        crate::simd::power_left_to_right(pair.w * T::splat(shifting.inv_w_dx), shifting.n);
+    let ratio = pair.w * T::splat(shifting.inv_w_dx);
+    let mut ratio_n = ratio;
+    for _ in 1..shifting.n {
+        ratio_n = ratio_n * ratio;
+    }
     let weight = (T::splat(1.0) + T::splat(shifting.r) * ratio_n) * pair.vol;
     let other = (T::splat(1.0) - pair.own_side) * pair.vol;
     let wv = pair.w * pair.vol;
