@@ -7,8 +7,9 @@
 //! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
 
 use crate::case::schema::{
-    DiffusionSpec, EosSpec, InitialPressure, InterfaceViscositySpec, MomentumPressureSpec,
-    PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec, WallApproachSpec, WallFunctionSpec,
+    DiffusionSpec, EosSpec, InitialPressure, InterfaceStateSpec, InterfaceViscositySpec,
+    MomentumPressureSpec, PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec, WallApproachSpec,
+    WallFunctionSpec,
 };
 use crate::case::ResolvedCase;
 use crate::kernels::WendlandC2;
@@ -16,6 +17,7 @@ use crate::neighbours::Periodicity;
 use crate::particles::{Kind, ParticleRecord, Particles};
 use crate::physics::body_force::BodyForce;
 use crate::physics::eos::{Eos, EosKind};
+use crate::physics::interface::InterfaceRiemann;
 use crate::physics::pressure::PressureGradient;
 use crate::physics::shifting::{Shifting, ShiftingKind};
 use crate::physics::turbulence::Les;
@@ -44,28 +46,33 @@ pub struct Setup<const D: usize> {
 /// The model constants of a resolved case.
 pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
     let pb = case.file.physics.background_pressure_pa as f32;
+    let phases: Vec<Phase> = case
+        .phases
+        .iter()
+        .map(|p| Phase {
+            name: p.name.clone(),
+            eos: Eos {
+                kind: match p.eos {
+                    EosSpec::Linear => EosKind::Linear,
+                    EosSpec::Tait { gamma } => EosKind::Tait {
+                        gamma: gamma as f32,
+                    },
+                },
+                rest_density_kg_m3: p.rest_density_kg_m3 as f32,
+                sound_speed_m_s: p.sound_speed_m_s as f32,
+                background_pressure_pa: pb,
+            },
+            dynamic_viscosity_pa_s: p.dynamic_viscosity_pa_s as f32,
+        })
+        .collect();
     Model {
         kernel: WendlandC2::new(case.h_m, D),
         dx_m: case.dx_m,
-        phases: case
-            .phases
-            .iter()
-            .map(|p| Phase {
-                name: p.name.clone(),
-                eos: Eos {
-                    kind: match p.eos {
-                        EosSpec::Linear => EosKind::Linear,
-                        EosSpec::Tait { gamma } => EosKind::Tait {
-                            gamma: gamma as f32,
-                        },
-                    },
-                    rest_density_kg_m3: p.rest_density_kg_m3 as f32,
-                    sound_speed_m_s: p.sound_speed_m_s as f32,
-                    background_pressure_pa: pb,
-                },
-                dynamic_viscosity_pa_s: p.dynamic_viscosity_pa_s as f32,
-            })
-            .collect(),
+        interface_riemann: match case.file.physics.interface_state {
+            InterfaceStateSpec::Riemann if phases.len() > 1 => Some(InterfaceRiemann::new(&phases)),
+            _ => None,
+        },
+        phases,
         body_force: BodyForce {
             per_phase_m_s2: case
                 .phases

@@ -247,6 +247,24 @@ fn check_wall_function(
 
 /// Ranges of the shifting constants (method.md D): each must keep the shift a small, bounded
 /// regularisation.
+fn check_interface_state(
+    f: &Path,
+    physics: &crate::case::schema::PhysicsSpec,
+) -> Result<(), CaseError> {
+    use crate::case::schema::{InterfaceStateSpec, PressureGradientSpec};
+    if physics.interface_state == InterfaceStateSpec::Riemann
+        && physics.pressure_gradient != PressureGradientSpec::Sum
+    {
+        return Err(invalid(
+            f,
+            "physics.interface_state",
+            "\"riemann\" replaces the pair pressure of the \"sum\" pressure gradient; \
+             set physics.pressure_gradient = \"sum\" or interface_state = \"plain\"",
+        ));
+    }
+    Ok(())
+}
+
 fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
     let ranges: [(&str, f64, f64, f64); 4] = [
         ("physics.shifting.r", s.r, 0.0, 10.0),
@@ -350,6 +368,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     check_fills(f, &file, &phases, d)?;
     let (wall_layers, faces) = resolve_walls(f, &mut file, &lattice)?;
     check_wall_function(f, &file.physics.wall_function, file.walls.len())?;
+    check_interface_state(f, &file.physics)?;
 
     // Particle count of the lattice box grown by the wall layers (an upper bound).
     let Lattice {

@@ -366,6 +366,14 @@ pub struct PhysicsSpec {
     /// particle of another phase; see [`crate::physics::viscosity`]).
     #[serde(default)]
     pub interface_viscosity: InterfaceViscositySpec,
+    /// The state a cross-phase fluid pair shares: `plain` (u_i − u_j and p_i + p_j, the
+    /// default) or `riemann`, the star state of the acoustic Riemann problem between the two
+    /// phases' impedances ρ0 c (Rezavand, Zhang & Hu 2020; see
+    /// [`crate::physics::interface`]): a light phase then sees the heavy one as a moving wall
+    /// under its own pressure, which lets it run at a lower sound speed. Needs
+    /// `pressure_gradient = "sum"`.
+    #[serde(default)]
+    pub interface_state: InterfaceStateSpec,
     /// Turbulence closure: `{ model = "none" }` (the default: laminar, no closure pass) or
     /// `{ model = "delta_les", smagorinsky_constant, diffusivity_constant,
     /// filter_length_ratio }` (method.md G).
@@ -556,6 +564,17 @@ pub enum InterfaceViscositySpec {
     Harmonic,
     /// (d_i + d_j) / (d_i/μ_i + d_j/μ_j), d the distance to the interface.
     DistanceWeighted,
+}
+
+/// The state a cross-phase fluid pair shares.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum InterfaceStateSpec {
+    /// u_i − u_j in the continuity, p_i + p_j in the pressure gradient.
+    #[default]
+    Plain,
+    /// The impedance-weighted acoustic Riemann star state, with the limited dissipation.
+    Riemann,
 }
 
 /// Pressure-gradient form.

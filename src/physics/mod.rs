@@ -8,6 +8,7 @@ pub mod body_force;
 pub mod continuity;
 pub mod density_diffusion;
 pub mod eos;
+pub mod interface;
 pub mod pairs;
 pub mod pressure;
 pub mod rates;
@@ -108,6 +109,9 @@ pub struct Model<const D: usize> {
     pub interface_extrapolation: bool,
     /// Pair viscosity of cross-phase fluid pairs (see [`viscosity`]).
     pub interface_viscosity: viscosity::InterfaceViscosity,
+    /// The Riemann state of cross-phase fluid pairs (None: the plain pair; see
+    /// [`interface`]).
+    pub interface_riemann: Option<interface::InterfaceRiemann>,
     /// δ-LES closure (None: laminar, no closure pass).
     pub turbulence: Option<turbulence::Les>,
     /// Log-law wall function (None: the paper's no-slip walls, no wall-shear pass).
@@ -161,9 +165,13 @@ impl<const D: usize> Model<D> {
         }
     }
 
-    /// Gravity, if a hydrostatic correction uses it (both require non-zero gravity).
+    /// Gravity, if a hydrostatic correction uses it (each requires non-zero gravity): the
+    /// diffusion's, the pressure gradient's, or the interface Riemann state's continuity.
     pub fn hydrostatic_gravity(&self) -> Option<[f32; D]> {
-        (self.diffusion_hydrostatic() || self.interface_hydrostatic()).then_some(self.gravity_m_s2)
+        let riemann =
+            self.interface_riemann.is_some() && self.gravity_m_s2.iter().any(|&g| g != 0.0);
+        (self.diffusion_hydrostatic() || self.interface_hydrostatic() || riemann)
+            .then_some(self.gravity_m_s2)
     }
 
     /// Whether the Zheng–Chen diffusion subtracts each pair's hydrostatic difference.

@@ -23,10 +23,16 @@
 //! viscosity is the series viscosity split by the particles' interface distances
 //! ([`RateInputs::interface_distance_m`], see [`super::viscosity`]).
 //!
+//! With `physics.interface_state = "riemann"`, a cross-phase fluid pair takes the acoustic
+//! Riemann star state of the two phases' impedances in its continuity and pressure terms
+//! ([`super::interface`]); with two phases the loop picks each lane's factors by the own-side
+//! mask (plain for same-phase and wall lanes), with more by a per-lane table look-up.
+//!
 //! With a wall function ([`super::wall_function`]) the loop is instantiated with the wall
 //! pairs' viscous term left out (a second const generic; the default instantiation is the
 //! plain loop) and the wall shear is added by a small pass over the near-wall particles.
 
+use super::interface::{self, PairFactors};
 use super::pairs::{
     gather_deltas, gather_records, NeighbourRecord, Rate, RateInputs, MU, P, PARTICLE_CHUNK, RHO,
     VOL,
@@ -71,6 +77,8 @@ struct PassConstants<T, const D: usize> {
     p_reference: T,
     /// ε h², the floor of the viscous term's r² + ε h² [m²].
     eps_h2: T,
+    /// Cross-phase fluid pairs share the Riemann state ([`interface`]).
+    riemann: bool,
 }
 
 impl<T: Real, const D: usize> PassConstants<T, D> {
@@ -86,6 +94,7 @@ impl<T: Real, const D: usize> PassConstants<T, D> {
             distance_weighted: !inputs.interface_distance_m.is_empty(),
             p_reference: T::splat(model.momentum_reference_pa),
             eps_h2: T::splat(viscosity::SINGULARITY_EPS * (model.kernel.h_m as f32).powi(2)),
+            riemann: model.interface_riemann.is_some(),
         }
     }
 }
@@ -120,6 +129,8 @@ struct Neighbour<T, const D: usize> {
     /// Distance-weighted viscosity only: the owner's segment fraction w_i of the pair
     /// ([`viscosity::pair_weight`]; ½ for same-phase and wall pairs).
     mu_weight: T,
+    /// Riemann interface state only: the pair's factors (plain for same-phase and wall pairs).
+    interface: PairFactors<T>,
 }
 
 /// One pair's contributions (generic: the scalar and the lane loop share it).
@@ -165,7 +176,6 @@ fn accumulate<
     for a in 1..D {
         u_dot_r += (own.vel[a] - nb.vel[a]) * dx[a];
     }
-    sums.drho += continuity::pair(own.rho, nb.vol, f, u_dot_r);
     // Hydrostatic terms (gravity only; walls count as the owner's phase): g·r_ij and ρ_j.
     let (g_dot_r, rho_j) = match &pass.gravity {
         None => (T::splat(0.0), nb.rho),
@@ -177,6 +187,14 @@ fn accumulate<
             (g_dot_r, nb.mu.negative_select(own.rho, nb.rho))
         }
     };
+    let u_dot_r_continuity = if pass.riemann {
+        // The pair's pressure difference less its hydrostatic part ρ̄_ij g·r_ij.
+        let dp = own.p - nb.p - (own.rho + rho_j) * T::splat(0.5) * g_dot_r;
+        interface::continuity_velocity(&nb.interface, u_dot_r, r, dp)
+    } else {
+        u_dot_r
+    };
+    sums.drho += continuity::pair(own.rho, nb.vol, f, u_dot_r_continuity);
     // Diffusion: the neighbour's pressure less the pair's hydrostatic difference
     // ρ̄_ij g·(r_j − r_i).
     let p_j = if pass.diffusion_hydrostatic {
@@ -193,9 +211,18 @@ fn accumulate<
     } else {
         nb.p
     } - pass.p_reference;
+    // The Riemann pair pressure 2p* replaces p_i + p_j of the `sum` form (case check); under
+    // tensile-instability control the owner's flip applies to 2p* = p_i + p_j* as to p_i + p_j.
+    let (p_i, p_j) = if pass.riemann {
+        let p_hat_i = own.p - pass.p_reference;
+        let pair = interface::pair_pressure(&nb.interface, p_hat_i, p_j, u_dot_r, r);
+        (pair + (own.p_momentum - p_hat_i), T::splat(0.0))
+    } else {
+        (own.p_momentum, p_j)
+    };
     let pf = pressure::pair(
         model.pressure_gradient,
-        own.p_momentum,
+        p_i,
         p_j,
         own.rho,
         nb.rho,
@@ -321,6 +348,11 @@ impl<const D: usize> RateInputs<'_, D> {
                 }
                 (rec.p, rec.rho) = (lane(pj), lane(rhoj));
             }
+            let own_side_lanes = || {
+                lane(std::array::from_fn(|l| {
+                    self.own_side(phase, js[l] as usize)
+                }))
+            };
             let (real, own_side) = if SHIFT {
                 let mut real = [0.0f32; LANES];
                 for l in 0..LANES {
@@ -330,9 +362,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 let own_side = if ONE_PHASE {
                     Lane::splat(1.0)
                 } else {
-                    lane(std::array::from_fn(|l| {
-                        self.own_side(phase, js[l] as usize)
-                    }))
+                    own_side_lanes()
                 };
                 (lane(real), own_side)
             } else {
@@ -342,6 +372,20 @@ impl<const D: usize> RateInputs<'_, D> {
                 lane(std::array::from_fn(|l| self.mu_weight(i, js[l] as usize)))
             } else {
                 Lane::splat(viscosity::HARMONIC_WEIGHT)
+            };
+            let interface = match &self.model.interface_riemann {
+                None => PairFactors::plain(),
+                // Two phases: the other phase's factors where the neighbour is not on the
+                // owner's side (a wall is), plain elsewhere.
+                Some(table) => match table.two_phase_factors(phase) {
+                    Some(cross) => {
+                        let own_side = if SHIFT { own_side } else { own_side_lanes() };
+                        PairFactors::select(own_side, &PairFactors::plain(), &cross)
+                    }
+                    None => PairFactors::from_lanes(|l| {
+                        self.interface_factors(table, phase, js[l] as usize)
+                    }),
+                },
             };
             let nb = Neighbour {
                 dx,
@@ -354,6 +398,7 @@ impl<const D: usize> RateInputs<'_, D> {
                 real,
                 own_side,
                 mu_weight,
+                interface,
             };
             accumulate::<Lane, D, SHIFT, ONE_PHASE, WALL_FUNCTION>(
                 self.model, pass, &own, &nb, &mut sums, &mut shift,
@@ -370,6 +415,22 @@ impl<const D: usize> RateInputs<'_, D> {
             shift.w_own = shift.w_all;
         }
         (rate, shift)
+    }
+
+    /// The Riemann factors of an owner of `phase` with neighbour j (plain for a wall).
+    #[inline(always)]
+    fn interface_factors(
+        &self,
+        table: &interface::InterfaceRiemann,
+        phase: u8,
+        j: usize,
+    ) -> PairFactors<f32> {
+        let p = self.particles;
+        if p.kind[j] == Kind::Wall as u8 {
+            PairFactors::plain()
+        } else {
+            table.factors(phase, p.phase[j])
+        }
     }
 
     /// 1 if neighbour j is of the owner's phase or a wall, else 0.
@@ -412,6 +473,10 @@ impl<const D: usize> RateInputs<'_, D> {
                 real: 1.0,
                 own_side: self.own_side(p.phase[i], j),
                 mu_weight: self.mu_weight(i, j),
+                interface: match &self.model.interface_riemann {
+                    None => PairFactors::plain(),
+                    Some(table) => self.interface_factors(table, p.phase[i], j),
+                },
             };
             accumulate::<f32, D, SHIFT, false, WALL_FUNCTION>(
                 self.model, pass, &own, &nb, &mut sums, &mut shift,

@@ -259,6 +259,80 @@ fn simd_rates_and_walls_match_scalar_reference_2d() {
         CORE_ANNULAR_1000,
         &["physics.interface_viscosity=distance_weighted"],
     );
+    // The interface Riemann state, with gravity, and with the gauge pressure's flips.
+    simd_matches_scalar::<2>(HYDROSTATIC, &["physics.interface_state=riemann"]);
+    simd_matches_scalar::<2>(
+        HYDROSTATIC,
+        &[
+            "physics.interface_state=riemann",
+            "physics.momentum_pressure=gauge",
+            "physics.tensile_instability_control=true",
+        ],
+    );
+    simd_matches_scalar::<2>(CORE_ANNULAR_1000, &["physics.interface_state=riemann"]);
+}
+
+/// The interface Riemann state (`physics.interface_state = "riemann"`, method.md C.6) changes
+/// only the rates of particles with a neighbour of another phase, and those it changes; at
+/// rest under gravity it keeps the layered densities as still as the plain pairs do.
+#[test]
+fn interface_riemann_changes_only_cross_phase_owners() {
+    let rates = |extra: &[&str]| {
+        let mut overrides = vec!["physics.momentum_pressure=gauge"];
+        overrides.extend_from_slice(extra);
+        let case = resolve(HYDROSTATIC, &overrides);
+        let mut s = solver::<2>(&case);
+        perturb(&mut s, 7, case.dx_m, 1e-4);
+        let w = wall_pass(&mut s);
+        let mut out = Vec::new();
+        compute_rates(&rate_inputs(&s, &w), &mut out);
+        let cross: Vec<bool> = (0..s.particles.len())
+            .map(|i| {
+                let p = &s.particles;
+                // A row also holds candidates beyond the support (the Verlet skin).
+                let support = s.model.kernel.support_m();
+                s.neighbours().row(i).iter().any(|&j| {
+                    let j = j as usize;
+                    let r2: f64 = (0..2)
+                        .map(|a| s.periodicity.delta(p.pos_m[a][i], p.pos_m[a][j], a).powi(2))
+                        .sum();
+                    p.kind[j] != 1 && p.phase[j] != p.phase[i] && r2 < support * support
+                })
+            })
+            .collect();
+        (out, cross, s.particles.kind.clone())
+    };
+    let (plain, cross, kind) = rates(&[]);
+    let (riemann, _, _) = rates(&["physics.interface_state=riemann"]);
+    let (mut same, mut changed, mut crossing) = (0, 0, 0);
+    for i in 0..plain.len() {
+        if kind[i] != 0 {
+            continue;
+        }
+        if cross[i] {
+            crossing += 1;
+            changed += usize::from(plain[i] != riemann[i]);
+        } else {
+            assert_eq!(
+                plain[i], riemann[i],
+                "particle {i} has no cross-phase neighbour"
+            );
+            same += 1;
+        }
+    }
+    assert!(same > 0 && crossing > 0);
+    assert_eq!(changed, crossing, "every cross-phase owner's rate changes");
+    // At rest (velocities perturbed by 1e-4 m/s only), the continuity's pressure term sees the
+    // pair's difference less its hydrostatic part: the cross-phase owners' density rates stay of the
+    // plain pairs' order, not of the hydrostatic difference over the light impedance.
+    let drho_cross = |r: &[pipesph::physics::pairs::Rate<2>]| {
+        (0..r.len())
+            .filter(|&i| kind[i] == 0 && cross[i])
+            .map(|i| r[i].drho.abs())
+            .fold(0.0f32, f32::max)
+    };
+    let (a, b) = (drho_cross(&plain), drho_cross(&riemann));
+    assert!(b <= 10.0 * a, "Riemann |dρ/dt| {b} against plain {a}");
 }
 
 /// The wall approach pressure (`physics.wall_approach_pressure = "riemann"`): the SIMD wall pass
