@@ -245,8 +245,7 @@ fn check_wall_function(
     Ok(())
 }
 
-/// Ranges of the shifting constants (method.md D): each must keep the shift a small, bounded
-/// regularisation.
+/// `riemann` replaces the `sum` form's pair pressure (method.md C.6), so it needs that form.
 fn check_interface_state(
     f: &Path,
     physics: &crate::case::schema::PhysicsSpec,
@@ -265,6 +264,8 @@ fn check_interface_state(
     Ok(())
 }
 
+/// Ranges of the shifting constants (method.md D): each must keep the shift a small, bounded
+/// regularisation.
 fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
     let ranges: [(&str, f64, f64, f64); 4] = [
         ("physics.shifting.r", s.r, 0.0, 10.0),

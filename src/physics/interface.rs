@@ -40,7 +40,7 @@
 #[cfg(doc)]
 use super::Model;
 use super::{Phase, MAX_PHASES};
-use crate::simd::Real;
+use crate::simd::{lane, Lane, Real, LANES};
 
 /// The factors of one pair as the rate loop applies them (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,28 +86,6 @@ impl<T: Real> PairFactors<T> {
             limiter: pick(same.limiter, cross.limiter),
         }
     }
-
-    /// Lane by lane from scalar factors (`f(lane)`).
-    pub fn from_lanes(f: impl Fn(usize) -> PairFactors<f32>) -> Self
-    where
-        T: FromLanes,
-    {
-        let all: [PairFactors<f32>; 16] = std::array::from_fn(|l| {
-            if l < T::LANES {
-                f(l)
-            } else {
-                PairFactors::plain()
-            }
-        });
-        Self {
-            velocity: T::from_fn(|l| all[l].velocity),
-            pressure_difference: T::from_fn(|l| all[l].pressure_difference),
-            own_pressure: T::from_fn(|l| all[l].own_pressure),
-            neighbour_pressure: T::from_fn(|l| all[l].neighbour_pressure),
-            dissipation: T::from_fn(|l| all[l].dissipation),
-            limiter: T::from_fn(|l| all[l].limiter),
-        }
-    }
 }
 
 impl PairFactors<f32> {
@@ -126,25 +104,18 @@ impl PairFactors<f32> {
     }
 }
 
-/// A number type built lane by lane (f32: one lane).
-pub trait FromLanes: Real {
-    /// Number of lanes.
-    const LANES: usize;
-    /// The value whose lane l is `f(l)`.
-    fn from_fn(f: impl Fn(usize) -> f32) -> Self;
-}
-
-impl FromLanes for f32 {
-    const LANES: usize = 1;
-    fn from_fn(f: impl Fn(usize) -> f32) -> Self {
-        f(0)
-    }
-}
-
-impl FromLanes for crate::simd::Lane {
-    const LANES: usize = crate::simd::LANES;
-    fn from_fn(f: impl Fn(usize) -> f32) -> Self {
-        crate::simd::lane(std::array::from_fn(f))
+impl PairFactors<Lane> {
+    /// Lane by lane from scalar factors (`f(lane)`).
+    pub fn from_lanes(f: impl Fn(usize) -> PairFactors<f32>) -> Self {
+        let all: [PairFactors<f32>; LANES] = std::array::from_fn(f);
+        Self {
+            velocity: lane(all.map(|x| x.velocity)),
+            pressure_difference: lane(all.map(|x| x.pressure_difference)),
+            own_pressure: lane(all.map(|x| x.own_pressure)),
+            neighbour_pressure: lane(all.map(|x| x.neighbour_pressure)),
+            dissipation: lane(all.map(|x| x.dissipation)),
+            limiter: lane(all.map(|x| x.limiter)),
+        }
     }
 }
 

@@ -165,11 +165,15 @@ impl<const D: usize> Model<D> {
         }
     }
 
+    /// Whether gravity is non-zero.
+    fn has_gravity(&self) -> bool {
+        self.gravity_m_s2.iter().any(|&g| g != 0.0)
+    }
+
     /// Gravity, if a hydrostatic correction uses it (each requires non-zero gravity): the
     /// diffusion's, the pressure gradient's, or the interface Riemann state's continuity.
     pub fn hydrostatic_gravity(&self) -> Option<[f32; D]> {
-        let riemann =
-            self.interface_riemann.is_some() && self.gravity_m_s2.iter().any(|&g| g != 0.0);
+        let riemann = self.interface_riemann.is_some() && self.has_gravity();
         (self.diffusion_hydrostatic() || self.interface_hydrostatic() || riemann)
             .then_some(self.gravity_m_s2)
     }
@@ -182,23 +186,19 @@ impl<const D: usize> Model<D> {
                 hydrostatic_correction: true,
                 ..
             }
-        ) && self.gravity_m_s2.iter().any(|&g| g != 0.0)
+        ) && self.has_gravity()
     }
 
     /// Whether the pressure gradient continues cross-phase pressures hydrostatically (only
     /// with gravity and more than one phase).
     pub fn interface_hydrostatic(&self) -> bool {
-        self.hydrostatic_interface
-            && self.phases.len() > 1
-            && self.gravity_m_s2.iter().any(|&g| g != 0.0)
+        self.hydrostatic_interface && self.phases.len() > 1 && self.has_gravity()
     }
 
     /// Whether cross-phase neighbours are seen through the owner's phase's extrapolation
     /// (only with gravity and more than one phase).
     pub fn interface_extrapolated(&self) -> bool {
-        self.interface_extrapolation
-            && self.phases.len() > 1
-            && self.gravity_m_s2.iter().any(|&g| g != 0.0)
+        self.interface_extrapolation && self.phases.len() > 1 && self.has_gravity()
     }
 
     /// Whether cross-phase fluid pairs use the distance-weighted viscosity (only with more
