@@ -281,13 +281,10 @@ impl<const D: usize> Fixture<D> {
             |i: usize| Kind::from_code(particles.kind[i]).is_some_and(Kind::is_integrated);
         let rate_pairs = (0..particles.len())
             .filter(|&i| integrated(i))
-            .map(|i| neighbours.counts[i] as usize)
+            .map(|i| neighbours.count(i))
             .sum();
-        let wall_pairs = walls
-            .iter()
-            .map(|&w| neighbours.counts[w as usize] as usize)
-            .sum();
-        let padded = neighbours.offsets.last().copied().unwrap_or(0);
+        let wall_pairs = walls.iter().map(|&w| neighbours.count(w as usize)).sum();
+        let padded = neighbours.padded_entries();
         // Rows may reach past the support by a Verlet skin: count the pairs inside it.
         let support2 = model.kernel.support_m().powi(2);
         let inside: usize = (0..particles.len())

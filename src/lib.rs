@@ -45,6 +45,7 @@ pub mod diagnostics;
 pub mod integrate;
 pub mod io;
 pub mod kernels;
+pub mod memory;
 pub mod neighbours;
 pub mod particles;
 pub mod physics;

@@ -180,6 +180,10 @@ macro_rules! particle_store {
         }
 
         impl<const D: usize> Particles<D> {
+            /// Bytes one particle takes in the columns.
+            pub const BYTES_PER_PARTICLE: usize =
+                0 $( + D * size_of::<$vt>() )* $( + size_of::<$st>() )*;
+
             /// Appends one particle.
             pub fn push(&mut self, r: ParticleRecord<D>) {
                 $( for a in 0..D { self.$v[a].push(r.$v[a]); } )*
@@ -323,24 +327,6 @@ impl<const D: usize> Particles<D> {
             .filter(|(_, n)| *n > 0)
             .collect()
     }
-}
-
-/// Memory the solver needs per particle [bytes]: store, neighbour records, rates, integrator
-/// scratch, and a neighbour row of about the lattice neighbour count padded to the lanes.
-pub fn bytes_per_particle(dimension: usize, h_over_dx: f64) -> f64 {
-    let d = dimension as f64;
-    let store = d * 8.0 + d * 4.0 + 3.0 * 4.0 + 2.0 + 8.0;
-    let records = (2.0 * d + 5.0) * 4.0;
-    let rates = (d + 1.0) * 4.0;
-    let scratch = 4.0 + 4.0 * 3.0;
-    let r = 2.0 * h_over_dx;
-    let neighbours = if dimension == 2 {
-        std::f64::consts::PI * r * r
-    } else {
-        4.0 / 3.0 * std::f64::consts::PI * r * r * r
-    };
-    let row = ((neighbours / 8.0).ceil() * 8.0 + 4.0) * 4.0 + 8.0;
-    store + records + rates + scratch + row
 }
 
 /// Reorders a column in place of its allocation (the pool's reserved capacity survives).

@@ -3,7 +3,8 @@
 
 use crate::case::ResolvedCase;
 use crate::io::chart::{Chart, Panel, Scale, Series, Style};
-use crate::particles::{bytes_per_particle, Kind, Particles};
+use crate::memory::bytes_per_particle;
+use crate::particles::{Kind, Particles};
 use crate::setup;
 use crate::validation::co_current::CoCurrent;
 use crate::validation::hydrostatic::{Hydrostatic, HydrostaticErrors};
@@ -92,7 +93,11 @@ pub fn describe(case: &ResolvedCase) -> String {
         ((case.file.time.end_s / case.file.time.output_interval_s).ceil() as u64).saturating_add(1)
     );
     let mem = total as f64
-        * bytes_per_particle(case.dimension, case.file.particles.smoothing_length_ratio);
+        * bytes_per_particle(
+            case.dimension,
+            case.file.particles.smoothing_length_ratio,
+            case.file.numerics.neighbour_skin_ratio,
+        );
     let _ = writeln!(
         s,
         "memory          about {:.1} MiB",

@@ -3,7 +3,7 @@
 //!
 //! The resolver estimates, from the case alone,
 //! * the particles: lattice sites of the domain box grown by the wall layers (an upper bound);
-//! * the memory: particles × [`crate::particles::bytes_per_particle`];
+//! * the memory: particles × [`crate::memory::bytes_per_particle`];
 //! * the time steps: end time over the time step at the start of the run;
 //! * the snapshots: end time over the output interval.
 //!

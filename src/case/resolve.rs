@@ -391,7 +391,8 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
             ((lattice.upper[a] - lattice.lower[a]) / dx).round() + grow as f64
         })
         .product();
-    let memory = particles * crate::particles::bytes_per_particle(d, ratio);
+    let memory =
+        particles * crate::memory::bytes_per_particle(d, ratio, file.numerics.neighbour_skin_ratio);
     super::limits::check_size(f, &limits, particles, memory)?;
     check_fill_regions(f, &file, &lattice.lower, &lattice.upper, dx)?;
 

@@ -199,7 +199,15 @@ pub enum CheckpointError {
 
 /// FNV-1a, 64 bits: detects a truncated or altered file (not an attacker).
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+    fnv1a_continue(FNV1A_OFFSET, bytes)
+}
+
+/// The FNV-1a offset basis (the hash of no bytes).
+const FNV1A_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a of the bytes hashed to `h` followed by `bytes`.
+fn fnv1a_continue(h: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(h, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
     })
 }
@@ -211,6 +219,14 @@ pub fn file_name(step: u64) -> String {
 
 /// The bytes of a checkpoint file.
 pub fn encode(c: &Checkpoint) -> Vec<u8> {
+    let mut out = Vec::new();
+    encode_to(c, &mut out).expect("writing into memory does not fail");
+    out
+}
+
+/// Writes the bytes of [`encode`] to `w` as they are made (the file is never held whole in
+/// memory beside the state).
+pub fn encode_to(c: &Checkpoint, w: &mut impl std::io::Write) -> std::io::Result<()> {
     let header = Header {
         schema: "pipesph.checkpoint".into(),
         version: VERSION,
@@ -233,18 +249,18 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
         run_record: c.run_record.clone(),
     };
     let json = serde_json::to_vec(&header).expect("the header serialises");
-    let mut out = Vec::with_capacity(
-        MAGIC.len() + 16 + json.len() + c.columns.iter().map(|x| x.bytes.len()).sum::<usize>(),
-    );
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&(json.len() as u64).to_le_bytes());
-    out.extend_from_slice(&json);
+    let mut sum = FNV1A_OFFSET;
+    let mut put = |bytes: &[u8]| -> std::io::Result<()> {
+        sum = fnv1a_continue(sum, bytes);
+        w.write_all(bytes)
+    };
+    put(MAGIC)?;
+    put(&(json.len() as u64).to_le_bytes())?;
+    put(&json)?;
     for col in &c.columns {
-        out.extend_from_slice(&col.bytes);
+        put(&col.bytes)?;
     }
-    let sum = fnv1a(&out);
-    out.extend_from_slice(&sum.to_le_bytes());
-    out
+    w.write_all(&sum.to_le_bytes())
 }
 
 /// A checkpoint from the bytes of a file (`path` for messages).
@@ -315,7 +331,12 @@ pub fn write(run_dir: &Path, c: &Checkpoint) -> Result<PathBuf, CheckpointError>
     };
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let path = dir.join(file_name(c.clock.step));
-    crate::io::write_atomic(&path, &encode(c)).map_err(io(&path))?;
+    crate::io::write_atomic_with(&path, |f| {
+        let mut w = std::io::BufWriter::new(f);
+        encode_to(c, &mut w)?;
+        std::io::Write::flush(&mut w)
+    })
+    .map_err(io(&path))?;
     let mut all = list(&dir).map_err(io(&dir))?;
     all.sort();
     let stale = all.len().saturating_sub(KEEP);

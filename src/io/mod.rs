@@ -36,20 +36,31 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
 /// half-written file and gets its space back) and `path` is untouched; the caller names `path`
 /// in its error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, |f| f.write_all(bytes))
+}
+
+/// [`write_atomic`] with the content streamed by `write` into the temporary file, so a large
+/// file (a snapshot) is never held whole in memory. An error of `write` (its own type, which
+/// must take I/O errors) removes the temporary file as an I/O error does.
+pub fn write_atomic_with<E, F>(path: &Path, write: F) -> Result<(), E>
+where
+    E: From<std::io::Error>,
+    F: FnOnce(&mut std::fs::File) -> Result<(), E>,
+{
     let tmp = temp_path(path);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        write(&mut f)?;
         f.sync_all()?;
         drop(f);
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path).map_err(E::from)
     })();
     if let Err(e) = result {
         // Best effort: the original error is the one worth reporting.
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    sync_parent(path)
+    sync_parent(path).map_err(E::from)
 }
 
 /// Makes a rename into `path`'s folder durable (fsync of the folder); a no-op off Unix.

@@ -256,15 +256,22 @@ pub fn write_snapshot_with(
         path: path.clone(),
         message,
     })?;
-    let bytes = encode(meta, view, n, storage).map_err(|message| SnapshotError::Hdf5 {
-        path: path.clone(),
-        message,
-    })?;
+    let file = builder(meta, view, n, storage);
     fs::create_dir_all(dir).map_err(|source| SnapshotError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
-    write_atomically(&path, &bytes)?;
+    // Streamed: the file is never held whole in memory beside the particles.
+    crate::io::write_atomic_with(&path, |f| file.finish_to(f)).map_err(|e| match e {
+        hdf5_pure::Error::Io(source) => SnapshotError::Io {
+            path: path.clone(),
+            source,
+        },
+        other => SnapshotError::Hdf5 {
+            path: path.clone(),
+            message: other.to_string(),
+        },
+    })?;
     Ok(path)
 }
 
@@ -347,12 +354,26 @@ const POS_NAMES: [&str; 3] = ["x", "y", "z"];
 const VEL_NAMES: [&str; 3] = ["vel_0", "vel_1", "vel_2"];
 
 /// Builds the complete HDF5 file image in memory.
+/// The snapshot as an HDF5 file image in memory (the tests' view of what is written).
+#[cfg(test)]
 fn encode(
     meta: &SnapshotMeta,
     view: &SnapshotView,
     n: usize,
     storage: SnapshotStorage,
 ) -> Result<Vec<u8>, String> {
+    builder(meta, view, n, storage)
+        .finish()
+        .map_err(|e| e.to_string())
+}
+
+/// The snapshot's file, staged: every attribute and dataset of the layout.
+fn builder(
+    meta: &SnapshotMeta,
+    view: &SnapshotView,
+    n: usize,
+    storage: SnapshotStorage,
+) -> FileBuilder {
     let mut fb = FileBuilder::new();
     fb.set_attr("dimension", AttrValue::U32(meta.dimension));
     fb.set_attr("dx_m", AttrValue::F64(meta.dx_m));
@@ -387,15 +408,7 @@ fn encode(
     put_u8(&mut g, "kind", view.kind, "1", storage);
     put_i64(&mut g, "id", view.id, "1", storage);
     fb.add_group(g.finish());
-    fb.finish().map_err(|e| e.to_string())
-}
-
-/// [`crate::io::write_atomic`] with the error naming `path`.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SnapshotError> {
-    crate::io::write_atomic(path, bytes).map_err(|source| SnapshotError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    fb
 }
 
 // ---------------------------------------------------------------- reading

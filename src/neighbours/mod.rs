@@ -1,5 +1,5 @@
-//! Neighbour search: a cell-linked list over a uniform grid, CSR neighbour rows padded to the
-//! SIMD lane width, Morton (Z-order) re-sorting of the store, and a naive O(N²) oracle.
+//! Neighbour search: a cell-linked list over a uniform grid, neighbour rows padded to the
+//! SIMD lane width and stored in blocks of owners, Morton (Z-order) re-sorting of the store, and a naive O(N²) oracle.
 //!
 //! * Cells have an edge of at least the kernel support, so every neighbour of a particle lies
 //!   in its own cell or one of the 3^D around it. Particles are binned by a counting sort each
@@ -117,44 +117,95 @@ impl<const D: usize> Periodicity<D> {
     }
 }
 
-/// Compressed rows of neighbour indices, each padded to a multiple of [`LANES`].
+/// Neighbour rows, each padded to a multiple of [`LANES`], stored in blocks of [`ROW_CHUNK`]
+/// consecutive owners. A build fills every block in place (one rayon task per block), so the
+/// rows exist once: no per-task image is copied into a global array, and each block keeps
+/// its allocation from one build to the next.
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourList {
-    /// Start of each padded row in `indices`; `offsets[n]` is the total length.
-    pub offsets: Vec<usize>,
-    /// True number of neighbours in each row (before padding).
-    pub counts: Vec<u32>,
-    /// Neighbour indices, row after row.
-    pub indices: Vec<u32>,
+    blocks: Vec<RowBlock>,
+    rows: usize,
+}
+
+/// The rows of [`ROW_CHUNK`] consecutive owners (the last block may hold fewer).
+#[derive(Clone, Debug, Default)]
+struct RowBlock {
+    /// Start of each padded row in `indices`; `starts[rows]` is the block's length.
+    starts: Vec<u32>,
+    /// Neighbour indices, row after row, each row padded with its owner.
+    indices: Vec<u32>,
+}
+
+impl RowBlock {
+    /// Capacity kept above the length after a build, as a fraction of it: enough that a
+    /// slowly growing row count does not reallocate every build, small against the rows.
+    const SLACK: usize = 16;
+
+    /// Gives back capacity far beyond the rows (the first build's guess, or a build after
+    /// the particles spread out).
+    fn trim(&mut self) {
+        let keep = self.indices.len() + self.indices.len() / Self::SLACK;
+        if self.indices.capacity() > keep + self.indices.len() / Self::SLACK {
+            self.indices.shrink_to(keep);
+        }
+    }
 }
 
 impl NeighbourList {
     /// Number of rows.
     pub fn len(&self) -> usize {
-        self.counts.len()
+        self.rows
     }
 
     /// True when there are no rows.
     pub fn is_empty(&self) -> bool {
-        self.counts.is_empty()
-    }
-
-    /// The true neighbours of `i`.
-    #[inline]
-    pub fn row(&self, i: usize) -> &[u32] {
-        let s = self.offsets[i];
-        &self.indices[s..s + self.counts[i] as usize]
+        self.rows == 0
     }
 
     /// The row of `i` padded with `i` to a multiple of [`LANES`].
     #[inline]
     pub fn padded_row(&self, i: usize) -> &[u32] {
-        &self.indices[self.offsets[i]..self.offsets[i + 1]]
+        let block = &self.blocks[i / ROW_CHUNK];
+        let r = i % ROW_CHUNK;
+        &block.indices[block.starts[r] as usize..block.starts[r + 1] as usize]
+    }
+
+    /// The true neighbours of `i`: the padded row less its padding (a neighbour is never
+    /// `i` itself, so the padding is the run of `i` at the end).
+    #[inline]
+    pub fn row(&self, i: usize) -> &[u32] {
+        let padded = self.padded_row(i);
+        let pad = padded
+            .iter()
+            .rev()
+            .take_while(|&&j| j as usize == i)
+            .count();
+        &padded[..padded.len() - pad]
+    }
+
+    /// Number of true neighbours of `i`.
+    #[inline]
+    pub fn count(&self, i: usize) -> usize {
+        self.row(i).len()
     }
 
     /// Total number of (directed) neighbour pairs.
     pub fn pairs(&self) -> usize {
-        self.counts.iter().map(|&c| c as usize).sum()
+        (0..self.rows).map(|i| self.count(i)).sum()
+    }
+
+    /// Total number of entries, padding included.
+    pub fn padded_entries(&self) -> usize {
+        self.blocks.iter().map(|b| b.indices.len()).sum()
+    }
+
+    /// Bytes the rows hold allocated.
+    pub fn allocated_bytes(&self) -> usize {
+        self.blocks
+            .iter()
+            .map(|b| (b.indices.capacity() + b.starts.capacity()) * size_of::<u32>())
+            .sum::<usize>()
+            + self.blocks.capacity() * size_of::<RowBlock>()
     }
 }
 
@@ -194,19 +245,15 @@ impl<const D: usize> Grid<D> {
     }
 }
 
-/// Reusable neighbour search with its scratch arrays.
+/// Neighbour search over a cell grid. Its scratch (cells, the cell-sorted order and
+/// positions) lives for one build only: between builds, which are rare under a Verlet skin,
+/// it would hold 4 + 4 + 8·D bytes per particle for nothing.
 #[derive(Clone, Debug)]
 pub struct NeighbourSearch<const D: usize> {
     /// Search radius (the kernel support) [m].
     pub radius_m: f64,
     /// Periodic axes.
     pub periodicity: Periodicity<D>,
-    cell_of: Vec<u32>,
-    cell_start: Vec<u32>,
-    sorted: Vec<u32>,
-    /// Positions in cell order (`sorted_pos[a][k]` is particle `sorted[k]`), so candidate
-    /// loads walk memory contiguously.
-    sorted_pos: [Vec<f64>; D],
 }
 
 impl<const D: usize> NeighbourSearch<D> {
@@ -215,10 +262,6 @@ impl<const D: usize> NeighbourSearch<D> {
         Self {
             radius_m,
             periodicity,
-            cell_of: Vec::new(),
-            cell_start: Vec::new(),
-            sorted: Vec::new(),
-            sorted_pos: std::array::from_fn(|_| Vec::new()),
         }
     }
 
@@ -284,7 +327,7 @@ impl<const D: usize> NeighbourSearch<D> {
 
     /// Builds the rows of every particle into `out`. `accept(i, j)` filters candidate pairs
     /// (for example, wall rows keep fluid neighbours only).
-    pub fn build<F>(&mut self, pos: &[Vec<f64>; D], accept: F, out: &mut NeighbourList)
+    pub fn build<F>(&self, pos: &[Vec<f64>; D], accept: F, out: &mut NeighbourList)
     where
         F: Fn(usize, usize) -> bool + Sync,
     {
@@ -293,34 +336,29 @@ impl<const D: usize> NeighbourSearch<D> {
         let n_cells = grid.n_cells();
 
         // Counting sort of particle indices by cell.
-        self.cell_of.clear();
-        self.cell_of.par_extend(
-            (0..n)
-                .into_par_iter()
-                .map(|i| grid.linear(grid.coords(std::array::from_fn(|a| pos[a][i]))) as u32),
-        );
-        self.cell_start.clear();
-        self.cell_start.resize(n_cells + 1, 0);
-        for &c in &self.cell_of {
-            self.cell_start[c as usize + 1] += 1;
+        let cell_of: Vec<u32> = (0..n)
+            .into_par_iter()
+            .map(|i| grid.linear(grid.coords(std::array::from_fn(|a| pos[a][i]))) as u32)
+            .collect();
+        let mut cell_start = vec![0u32; n_cells + 1];
+        for &c in &cell_of {
+            cell_start[c as usize + 1] += 1;
         }
         for c in 0..n_cells {
-            self.cell_start[c + 1] += self.cell_start[c];
+            cell_start[c + 1] += cell_start[c];
         }
-        self.sorted.clear();
-        self.sorted.resize(n, 0);
-        let mut fill: Vec<u32> = self.cell_start[..n_cells].to_vec();
-        for (i, &c) in self.cell_of.iter().enumerate() {
+        let mut sorted = vec![0u32; n];
+        let mut fill: Vec<u32> = cell_start[..n_cells].to_vec();
+        for (i, &c) in cell_of.iter().enumerate() {
             let slot = &mut fill[c as usize];
-            self.sorted[*slot as usize] = i as u32;
+            sorted[*slot as usize] = i as u32;
             *slot += 1;
         }
-
-        for a in 0..D {
-            let column = &pos[a];
-            self.sorted_pos[a].clear();
-            self.sorted_pos[a].extend(self.sorted.iter().map(|&j| column[j as usize]));
-        }
+        drop(fill);
+        // Positions in cell order (`sorted_pos[a][k]` is particle `sorted[k]`), so candidate
+        // loads walk memory contiguously.
+        let sorted_pos: [Vec<f64>; D] =
+            std::array::from_fn(|a| sorted.iter().map(|&j| pos[a][j as usize]).collect());
 
         // Cells are numbered with x fastest, so the three cells of an x-run are consecutive
         // and their particles one contiguous range of `sorted`: visit 3^(D−1) runs, not 3^D cells.
@@ -328,19 +366,32 @@ impl<const D: usize> NeighbourSearch<D> {
         let runs: Vec<[i64; D]> = stencil.into_iter().filter(|o| o[0] == 0).collect();
         let r2 = self.radius_m * self.radius_m;
         let per = &self.periodicity;
-        let cell_of = &self.cell_of;
-        let cell_start = &self.cell_start;
-        let sorted = &self.sorted;
-        let sorted_pos = &self.sorted_pos;
+        let (cell_of, cell_start, sorted, sorted_pos) =
+            (&cell_of, &cell_start, &sorted, &sorted_pos);
         let nx = grid.dims[0];
 
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(ROW_CHUNK))
-            .into_par_iter()
-            .map(|chunk| {
+        out.rows = n;
+        out.blocks
+            .resize_with(n.div_ceil(ROW_CHUNK), RowBlock::default);
+        out.blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(chunk, block)| {
                 let start = chunk * ROW_CHUNK;
                 let end = (start + ROW_CHUNK).min(n);
-                let mut counts = Vec::with_capacity(end - start);
-                let mut idx = Vec::with_capacity((end - start) * 4 * LANES);
+                let RowBlock {
+                    starts,
+                    indices: idx,
+                } = block;
+                starts.clear();
+                starts.reserve_exact(end - start + 1);
+                starts.push(0);
+                idx.clear();
+                if idx.capacity() == 0 {
+                    // First build: a guess of four lane widths per row (the trim below
+                    // gives back what the rows do not use).
+                    idx.reserve_exact((end - start) * 4 * LANES);
+                }
                 for i in start..end {
                     let xi: [f64; D] = std::array::from_fn(|a| pos[a][i]);
                     let ci = unravel::<D>(&grid, cell_of[i] as usize);
@@ -405,28 +456,12 @@ impl<const D: usize> NeighbourSearch<D> {
                         }
                     }
                     let count = idx.len() - row_start;
-                    counts.push(count as u32);
                     let padded = count.div_ceil(LANES) * LANES;
                     idx.resize(row_start + padded, i as u32);
+                    starts.push(idx.len() as u32);
                 }
-                (counts, idx)
-            })
-            .collect();
-
-        out.counts.clear();
-        out.indices.clear();
-        out.offsets.clear();
-        out.offsets.reserve(n + 1);
-        out.offsets.push(0);
-        for (counts, idx) in &chunks {
-            for &c in counts {
-                let padded = (c as usize).div_ceil(LANES) * LANES;
-                let last = *out.offsets.last().unwrap_or(&0);
-                out.offsets.push(last + padded);
-            }
-            out.counts.extend_from_slice(counts);
-            out.indices.extend_from_slice(idx);
-        }
+                block.trim();
+            });
     }
 }
 
@@ -546,9 +581,18 @@ mod tests {
     }
 
     fn check_against_oracle<const D: usize>(pos: &[Vec<f64>; D], radius: f64, per: Periodicity<D>) {
-        let mut search = NeighbourSearch::new(radius, per);
-        let mut list = NeighbourList::default();
-        search.build(pos, |_, _| true, &mut list);
+        check_rebuild_against_oracle(pos, radius, per, &mut NeighbourList::default());
+    }
+
+    /// Builds into `list` (which may hold the rows of an earlier build) and checks every row.
+    fn check_rebuild_against_oracle<const D: usize>(
+        pos: &[Vec<f64>; D],
+        radius: f64,
+        per: Periodicity<D>,
+        list: &mut NeighbourList,
+    ) {
+        let search = NeighbourSearch::new(radius, per);
+        search.build(pos, |_, _| true, list);
         let oracle = naive_neighbours(pos, radius, &per, |_, _| true);
         assert_eq!(list.len(), oracle.len());
         for i in 0..oracle.len() {
@@ -567,6 +611,26 @@ mod tests {
         check_against_oracle(&pos2, 0.26, Periodicity::none());
         let pos3 = jittered([9, 8, 7], 0.1, 0.8, 11);
         check_against_oracle(&pos3, 0.26, Periodicity::none());
+    }
+
+    #[test]
+    fn rows_span_several_blocks_and_survive_rebuilds_of_other_sizes() {
+        // 1,520 particles: three blocks of owners, the last one partial; then fewer particles
+        // (one block, the others dropped), then more again, into the same list.
+        let mut list = NeighbourList::default();
+        for (shape, seed) in [([40, 38], 1), ([20, 13], 2), ([41, 39], 3)] {
+            let pos = jittered(shape, 0.1, 0.8, seed);
+            check_rebuild_against_oracle(&pos, 0.26, Periodicity::none(), &mut list);
+            assert_eq!(list.len(), shape[0] * shape[1]);
+            assert_eq!(list.blocks.len(), list.len().div_ceil(ROW_CHUNK));
+            let entries: usize = (0..list.len()).map(|i| list.padded_row(i).len()).sum();
+            assert_eq!(list.padded_entries(), entries);
+        }
+        // A row whose count is a multiple of the lanes has no padding and keeps every entry.
+        let full = (0..list.len()).find(|&i| list.count(i) % LANES == 0 && list.count(i) > 0);
+        if let Some(i) = full {
+            assert_eq!(list.row(i).len(), list.padded_row(i).len());
+        }
     }
 
     #[test]
@@ -602,7 +666,7 @@ mod tests {
             vec![0.0, r * (1.0 - 1e-4), -r * (1.0 + 1e-4), 0.0, 0.0],
             vec![0.0, 0.0, 0.0, r, -r * 0.5],
         ];
-        let mut search = NeighbourSearch::new(r, Periodicity::none());
+        let search = NeighbourSearch::new(r, Periodicity::none());
         let mut list = NeighbourList::default();
         search.build(&pos, |_, _| true, &mut list);
         let mut row0 = list.row(0).to_vec();
@@ -616,7 +680,7 @@ mod tests {
             lower_m: [0.0, 0.0],
             length_m: [10.0, 0.0],
         };
-        let mut search = NeighbourSearch::new(0.1, per);
+        let search = NeighbourSearch::new(0.1, per);
         search.build(&pos, |_, _| true, &mut list);
         assert_eq!(list.row(0), &[1]);
         assert_eq!(list.row(1), &[0]);
@@ -626,7 +690,7 @@ mod tests {
     #[test]
     fn accept_filter_and_morton_order() {
         let pos = jittered([12, 12], 0.1, 0.5, 1);
-        let mut search = NeighbourSearch::new(0.26, Periodicity::none());
+        let search = NeighbourSearch::new(0.26, Periodicity::none());
         let mut list = NeighbourList::default();
         search.build(&pos, |i, j| (i + j) % 2 == 0, &mut list);
         let oracle = naive_neighbours(&pos, 0.26, &Periodicity::none(), |i, j| (i + j) % 2 == 0);
