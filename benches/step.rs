@@ -14,6 +14,8 @@
 //!   resolution and size, for the cost of a multiphase step against `poiseuille_2d`.
 //! * `poiseuille_2d_no_shifting`: `poiseuille_2d` with `physics.shifting.kind = "none"`, for
 //!   the cost of particle shifting (its sums ride in the first rate pass of each step).
+//! * `poiseuille_2d_shift_interval_4`: `poiseuille_2d` with `physics.shifting.interval_steps =
+//!   4`; a sample is the four steps of one shifting cycle (items: particles × 4).
 //!
 //! * `channel_open_2d`: `cases/channel_inflow_outflow.toml` (inflow, buffer, outflow, uniform
 //!   inflow) refined to Δx = 62.5 µm (160 across, 596 spacings along x, zones kept at 4, 20
@@ -129,6 +131,12 @@ const CHANNEL_WARM_STEPS: usize = 200;
 /// Override that switches particle shifting off.
 const NO_SHIFTING: &str = "physics.shifting.kind=none";
 
+/// Steps from one shift to the next in the `_shift_interval_4` bench.
+const SHIFT_INTERVAL_STEPS: usize = 4;
+
+/// Override that shifts every [`SHIFT_INTERVAL_STEPS`] steps.
+const SHIFT_INTERVAL: &str = "physics.shifting.interval_steps=4";
+
 /// Override that turns the Verlet skin off: neighbour rows are rebuilt every step.
 const NO_SKIN: &str = "numerics.neighbour_skin_ratio=0.0";
 
@@ -175,6 +183,16 @@ fn solver_2d_no_shifting() -> &'static Mutex<Solver<2>> {
     })
 }
 
+/// The 2D Poiseuille solver shifting every [`SHIFT_INTERVAL_STEPS`] steps.
+fn solver_2d_shift_interval() -> &'static Mutex<Solver<2>> {
+    static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let mut o = with(OVERRIDES_2D, false);
+        o.push(SHIFT_INTERVAL);
+        Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
+    })
+}
+
 /// The 3D solver; `rebuild` turns the skin off.
 fn solver_3d(rebuild: bool) -> &'static Mutex<Solver<3>> {
     static SKIN: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
@@ -213,13 +231,28 @@ fn solver_channel(periodic: bool) -> &'static Mutex<Solver<2>> {
 }
 
 fn bench_step<const D: usize>(bencher: Bencher, solver: &Mutex<Solver<D>>, threads: usize) {
+    bench_steps(bencher, solver, threads, 1);
+}
+
+/// `steps` steps per sample (a whole cycle of a step pattern, so the median is one cycle).
+fn bench_steps<const D: usize>(
+    bencher: Bencher,
+    solver: &Mutex<Solver<D>>,
+    threads: usize,
+    steps: usize,
+) {
     let mut guard = solver.lock().expect("fixture solver");
     let solver = &mut *guard;
     let pool = pool(threads);
     let n = solver.particles.len();
-    bencher.counter(ItemsCount::new(n)).bench_local(|| {
-        pool.install(|| solver.step(f64::INFINITY))
-            .expect("the state stays healthy");
+    bencher.counter(ItemsCount::new(n * steps)).bench_local(|| {
+        pool.install(|| {
+            for _ in 0..steps {
+                solver.step(f64::INFINITY)?;
+            }
+            Ok::<(), pipesph::diagnostics::Unphysical>(())
+        })
+        .expect("the state stays healthy");
     });
 }
 
@@ -245,6 +278,17 @@ fn co_current_2d(bencher: Bencher, threads: usize) {
 #[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
 fn poiseuille_2d_no_shifting(bencher: Bencher, threads: usize) {
     bench_step(bencher, solver_2d_no_shifting(), threads);
+}
+
+/// `poiseuille_2d` shifting every fourth step; a sample is four steps (one shifting cycle).
+#[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
+fn poiseuille_2d_shift_interval_4(bencher: Bencher, threads: usize) {
+    bench_steps(
+        bencher,
+        solver_2d_shift_interval(),
+        threads,
+        SHIFT_INTERVAL_STEPS,
+    );
 }
 
 /// One step of the open-boundary channel (inflow, buffer, outflow).

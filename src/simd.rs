@@ -22,6 +22,34 @@ pub fn lane(values: [f32; LANES]) -> Lane {
     Lane::new(values)
 }
 
+/// The instruction-set extensions this binary was compiled to use that the running CPU lacks.
+/// The workspace builds for the CPU it is built on (`-C target-cpu=native`), so a binary
+/// carried to an older machine (a cluster's compute node, built on its login node) would die
+/// on its first such instruction; the command line checks this first and says what to do.
+pub fn missing_cpu_features() -> Vec<&'static str> {
+    #[allow(unused_mut)]
+    let mut missing = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    {
+        macro_rules! check {
+            ($($feature:tt),* $(,)?) => {
+                $(
+                    if cfg!(target_feature = $feature)
+                        && !std::arch::is_x86_feature_detected!($feature)
+                    {
+                        missing.push($feature);
+                    }
+                )*
+            };
+        }
+        check!(
+            "sse3", "ssse3", "sse4.1", "sse4.2", "popcnt", "avx", "avx2", "fma", "bmi1", "bmi2",
+            "lzcnt", "f16c", "avx512f", "avx512vl", "avx512bw", "avx512dq", "avx512cd",
+        );
+    }
+    missing
+}
+
 /// Arithmetic shared by `f32` (scalar references) and [`Lane`] (vector kernels).
 pub trait Real:
     Copy
@@ -101,5 +129,16 @@ impl Real for Lane {
     #[inline(always)]
     fn power(self, e: f32) -> Self {
         self.powf_simd(Lane::splat(e))
+    }
+}
+
+#[cfg(test)]
+mod cpu_tests {
+    use super::*;
+
+    #[test]
+    fn this_machine_has_every_extension_the_tests_were_built_for() {
+        // The tests run here, so nothing they were compiled to use can be missing.
+        assert_eq!(missing_cpu_features(), Vec::<&str>::new());
     }
 }

@@ -4,9 +4,10 @@
 //! [sort (every few steps) → neighbours] when the Verlet skin is used up or the open
 //!   boundaries changed the store
 //!   → [open: inflow state at tⁿ (profile; pressure prescribed or mirrored from the fluid)]
-//!   → evaluate(state n) [+ shifting sums in the same pass] → Δt
-//!   → shift state n (δr, [open: outflow axial damping, eq. 4], Taylor-corrected u and p → ρ;
-//!     rows refreshed if the skin is used up)
+//!   → evaluate(state n) [+ shifting sums in the same pass, every
+//!     `physics.shifting.interval_steps`-th step] → Δt
+//!   → [that step: shift state n] (δr, [open: outflow axial damping, eq. 4], Taylor-corrected
+//!     u and p → ρ; rows refreshed if the skin is used up)
 //!   → predict → evaluate(state n+½) → correct → [damped start]
 //!   → [open: buffer relaxation (velocity, density eq. 3) → kind transitions and the pool
 //!     (method.md F.7) → outflow state] → health check
@@ -15,10 +16,10 @@
 //! ```
 //!
 //! Shifting uses the sums of the step's first rate pass (the state it shifts), so it costs no
-//! neighbour pass of its own; with `physics.shifting.kind = "none"` that pass is the plain
-//! rate loop. Each stage runs under `Solver::timed`, which adds its wall time to the
-//! stage's entry of [`StageTimes`]. The solver owns all scratch, so the time loop allocates
-//! nothing once the buffers have grown.
+//! neighbour pass of its own; with `physics.shifting.kind = "none"`, and on the steps between
+//! two shifts, that pass is the plain rate loop. Each stage runs under `Solver::timed`, which
+//! adds its wall time to the stage's entry of [`StageTimes`]. The solver owns all scratch, so
+//! the time loop allocates nothing once the buffers have grown.
 
 use crate::boundaries::open::OpenState;
 use crate::boundaries::walls::{self, WallInputs, WallState};
@@ -543,10 +544,10 @@ impl<const D: usize> Solver<D> {
     pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
         self.refresh_neighbours();
         self.timed_open(Self::prescribe_open_boundaries);
-        let shifting_on = self.model.shifting.is_on();
-        self.evaluate_with(shifting_on, true);
+        let shifting_now = self.model.shifting.shifts_at(self.step);
+        self.evaluate_with(shifting_now, true);
         let size = self.timed(Stage::Update, |s| s.step_size(t_limit_s));
-        if shifting_on {
+        if shifting_now {
             self.shift(&size);
         }
         self.timed(Stage::Update, |s| s.predict(size.dt_s));
@@ -611,8 +612,9 @@ impl<const D: usize> Solver<D> {
     /// Computes and applies the shifts of state n (damped in the outflow); returns the
     /// largest shift applied [m].
     fn apply_shifts(&mut self, size: &StepSize) -> f64 {
+        // A shift every k steps stands for the k steps' shifting: k Δt.
         let step = StepState {
-            dt_s: size.dt_s as f32,
+            dt_s: (size.dt_s * self.model.shifting.interval_steps as f64) as f32,
             u_max_m_s: size.u_max_m_s as f32,
             h_m: self.model.kernel.h_m as f32,
         };

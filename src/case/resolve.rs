@@ -264,6 +264,10 @@ fn check_interface_state(
     Ok(())
 }
 
+/// The longest shifting interval a case may ask for [steps]: twice the longest measured (8,
+/// docs/performance.md "Shifting every k steps"); beyond it nothing is known.
+const MAX_SHIFT_INTERVAL_STEPS: u32 = 16;
+
 /// Ranges of the shifting constants (method.md D): each must keep the shift a small, bounded
 /// regularisation.
 fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(), CaseError> {
@@ -316,6 +320,16 @@ fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(),
             f,
             "physics.shifting.interface_exponent",
             format!("must be an integer in 0..=4, got {}", s.interface_exponent),
+        ));
+    }
+    if !(1..=MAX_SHIFT_INTERVAL_STEPS).contains(&s.interval_steps) {
+        return Err(invalid(
+            f,
+            "physics.shifting.interval_steps",
+            format!(
+                "must be an integer in 1..={MAX_SHIFT_INTERVAL_STEPS}, got {}",
+                s.interval_steps
+            ),
         ));
     }
     Ok(())

@@ -502,6 +502,11 @@ pub struct ShiftingSpec {
     /// Taylor-correct the pressure, and the density through the EoS (default true).
     #[serde(default = "default_true")]
     pub correct_pressure: bool,
+    /// Shift every this many steps (default 1, every step as the paper): the steps between
+    /// skip the shifting sums. The Δt-proportional coefficients (`delta_plus`, `adaptive`) take
+    /// the steps' time k Δt; the cap `max_displacement_ratio` bounds each shift.
+    #[serde(default = "default_shift_interval")]
+    pub interval_steps: u32,
 }
 
 impl Default for ShiftingSpec {
@@ -517,10 +522,14 @@ impl Default for ShiftingSpec {
             max_displacement_ratio: default_shift_cap(),
             correct_velocity: true,
             correct_pressure: true,
+            interval_steps: default_shift_interval(),
         }
     }
 }
 
+fn default_shift_interval() -> u32 {
+    1
+}
 fn default_shift_r() -> f64 {
     0.2
 }

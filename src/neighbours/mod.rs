@@ -1,5 +1,6 @@
 //! Neighbour search: a cell-linked list over a uniform grid, neighbour rows padded to the
-//! SIMD lane width and stored in blocks of owners, Morton (Z-order) re-sorting of the store, and a naive O(N²) oracle.
+//! SIMD lane width and stored in blocks of owners, Morton (Z-order) re-sorting of the store,
+//! and a naive O(N²) oracle.
 //!
 //! * Cells have an edge of at least the kernel support, so every neighbour of a particle lies
 //!   in its own cell or one of the 3^D around it. Particles are binned by a counting sort each
@@ -117,7 +118,7 @@ impl<const D: usize> Periodicity<D> {
     }
 }
 
-/// Neighbour rows, each padded to a multiple of [`LANES`], stored in blocks of [`ROW_CHUNK`]
+/// Neighbour rows, each padded to a multiple of [`LANES`], stored in blocks of `ROW_CHUNK`
 /// consecutive owners. A build fills every block in place (one rayon task per block), so the
 /// rows exist once: no per-task image is copied into a global array, and each block keeps
 /// its allocation from one build to the next.

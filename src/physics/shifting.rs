@@ -82,12 +82,20 @@ pub struct Shifting {
     pub correct_velocity: bool,
     /// Taylor-correct the pressure (and the density through the EoS).
     pub correct_pressure: bool,
+    /// Steps from one shift to the next (1: every step).
+    pub interval_steps: u64,
 }
 
 impl Shifting {
     /// Whether any shifting happens.
     pub fn is_on(&self) -> bool {
         self.kind != ShiftingKind::None
+    }
+
+    /// Whether step number `step` shifts (the first step does, then every
+    /// `interval_steps`-th; a restart keeps the step count and so the rhythm).
+    pub fn shifts_at(&self, step: u64) -> bool {
+        self.is_on() && step.is_multiple_of(self.interval_steps)
     }
 }
 
@@ -372,7 +380,20 @@ mod tests {
             max_displacement_m: 1.0,
             correct_velocity: true,
             correct_pressure: true,
+            interval_steps: 1,
         }
+    }
+
+    #[test]
+    fn shifts_at_the_first_step_and_then_every_interval() {
+        let every_third = Shifting {
+            interval_steps: 3,
+            ..config(ShiftingKind::Adaptive)
+        };
+        let shifting: Vec<u64> = (0..10).filter(|&s| every_third.shifts_at(s)).collect();
+        assert_eq!(shifting, [0, 3, 6, 9]);
+        assert!((0..10).all(|s| config(ShiftingKind::Adaptive).shifts_at(s)));
+        assert!((0..10).all(|s| !config(ShiftingKind::None).shifts_at(s)));
     }
 
     const STEP: StepState = StepState {

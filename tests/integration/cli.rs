@@ -676,6 +676,10 @@ fn bad_shifting_pressure_and_damping_keys_are_rejected() {
             vec!["physics.shifting.exponent", "1..=8"],
         ),
         (
+            "physics.shifting.interval_steps=0",
+            vec!["physics.shifting.interval_steps", "1..=16"],
+        ),
+        (
             "physics.shifting.velocity_factor=-1",
             vec!["physics.shifting.velocity_factor"],
         ),

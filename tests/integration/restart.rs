@@ -92,6 +92,48 @@ fn a_restarted_run_is_bit_identical_to_the_uninterrupted_one_with_one_and_two_th
     }
 }
 
+#[test]
+fn a_run_shifting_every_third_step_restarts_mid_cycle_bit_identical() {
+    // The shifting rhythm follows the step count, which the checkpoint carries.
+    let every_third = "physics.shifting.interval_steps=3";
+    let whole = unique_dir("restart", "interval_whole");
+    let done = run(&whole, "2", &["--set", every_third]);
+    assert_eq!(
+        done.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let from = checkpoints(&whole)[0].clone();
+    let start = checkpoint::read(&from).unwrap();
+    assert_ne!(
+        start.clock.step % 3,
+        0,
+        "the checkpoint falls between two shifts"
+    );
+    let again = unique_dir("restart", "interval_again");
+    let done = run(
+        &again,
+        "2",
+        &["--set", every_third, "--restart", from.to_str().unwrap()],
+    );
+    assert_eq!(
+        done.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    assert_same_state(&latest(&whole), &latest(&again), "interval 3");
+    // And the rhythm matters: the run differs from the one shifting every step.
+    let every = unique_dir("restart", "interval_every");
+    assert_eq!(run(&every, "2", &[]).status.code(), Some(0));
+    let (a, b) = (latest(&whole), latest(&every));
+    assert!(
+        a.columns.iter().zip(&b.columns).any(|(x, y)| x != y),
+        "shifting every third step changed nothing"
+    );
+}
+
 fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }

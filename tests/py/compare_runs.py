@@ -5,6 +5,7 @@ and every number of `summary.json` except the wall-clock ones. For refactors tha
 change a result (issue 29): build the old and the new binary, then
 
     python3 tests/py/compare_runs.py OLD_BIN NEW_BIN [--old-root DIR] [--steps N] [--out DIR]
+        [--new-key NAME]...
 
 The old binary runs the case files of `--old-root` (a checkout of the old commit; default this
 one), the new binary this checkout's, by the same relative path; the resolved `case.toml`
@@ -105,6 +106,9 @@ def main():
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--out", default="/tmp/pipesph-compare")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--new-key", action="append", default=[], metavar="NAME",
+                    help="a key the new binary adds at its default value: its `NAME = ...` lines "
+                         "of the new resolved case.toml are left out of the comparison (repeatable)")
     args = ap.parse_args()
     out = Path(args.out)
     differ, compared, skipped = [], 0, []
@@ -131,8 +135,11 @@ def main():
         if ca != cb:
             problem = f"exit {ca} vs {cb}"
         if problem is None:
-            body = lambda d: [l for l in (d / "case.toml").read_text().splitlines() if not l.startswith("#")]
-            if body(da) != body(db):
+            def body(d, skip=()):
+                lines = (d / "case.toml").read_text().splitlines()
+                return [l for l in lines if not l.startswith("#")
+                        and l.split("=")[0].strip() not in skip]
+            if body(da) != body(db, args.new_key):
                 problem = "the resolved case.toml differs"
         if problem is None:
             problem = compare_summaries(da / "summary.json", db / "summary.json")

@@ -5,7 +5,7 @@
 //! partner, partner lost under `on_partner_loss = "abort"`, or the partner aborted; final
 //! snapshot and summary written), 130 / 143 a SIGINT / SIGTERM ended the run (final
 //! snapshot, checkpoint and summary written; `--restart` continues it), 1 any other failure
-//! (I/O).
+//! (I/O, or a CPU without the instruction-set extensions the binary was built for).
 //!
 //! `sweep` exits 0 when every grid point was attempted, whatever its outcome (completed,
 //! diverged, failed or invalid: all recorded in `sweep.csv`), 2 for a bad study file or
@@ -392,6 +392,17 @@ fn replay_record(
 }
 
 fn main() -> ExitCode {
+    let missing = pipesph::simd::missing_cpu_features();
+    if !missing.is_empty() {
+        eprintln!(
+            "error: this binary was built for a CPU with {} and this one has not; rebuild it here \
+             (`cargo build --release`) or, for a binary that runs on every x86-64 machine of a \
+             cluster, build with `RUSTFLAGS=\"-C target-cpu=x86-64-v3\"` (AVX2 and FMA) or \
+             `x86-64` (any)",
+            missing.join(", ")
+        );
+        return ExitCode::from(EXIT_FAILED);
+    }
     let cli = Cli::parse();
     logger::install();
     match cli.command {
