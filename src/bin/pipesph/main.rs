@@ -395,7 +395,7 @@ fn main() -> ExitCode {
     let missing = pipesph::simd::missing_cpu_features();
     if !missing.is_empty() {
         eprintln!(
-            "error: this binary was built for a CPU with {} and this one has not; rebuild it here \
+            "error: this CPU lacks {}, which this binary was built to use; rebuild it here \
              (`cargo build --release`) or, for a binary that runs on every x86-64 machine of a \
              cluster, build with `RUSTFLAGS=\"-C target-cpu=x86-64-v3\"` (AVX2 and FMA) or \
              `x86-64` (any)",
