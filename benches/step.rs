@@ -173,24 +173,28 @@ fn solver_co_current() -> &'static Mutex<Solver<2>> {
     })
 }
 
+/// The 2D Poiseuille solver with one more override.
+fn solver_2d_with(
+    cell: &'static OnceLock<Mutex<Solver<2>>>,
+    extra: &'static str,
+) -> &'static Mutex<Solver<2>> {
+    cell.get_or_init(|| {
+        let mut o = with(OVERRIDES_2D, false);
+        o.push(extra);
+        Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
+    })
+}
+
 /// The 2D Poiseuille solver without particle shifting.
 fn solver_2d_no_shifting() -> &'static Mutex<Solver<2>> {
     static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    CELL.get_or_init(|| {
-        let mut o = with(OVERRIDES_2D, false);
-        o.push(NO_SHIFTING);
-        Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
-    })
+    solver_2d_with(&CELL, NO_SHIFTING)
 }
 
 /// The 2D Poiseuille solver shifting every [`SHIFT_INTERVAL_STEPS`] steps.
 fn solver_2d_shift_interval() -> &'static Mutex<Solver<2>> {
     static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    CELL.get_or_init(|| {
-        let mut o = with(OVERRIDES_2D, false);
-        o.push(SHIFT_INTERVAL);
-        Mutex::new(solver("cases/poiseuille_2d.toml", POISEUILLE_2D, &o))
-    })
+    solver_2d_with(&CELL, SHIFT_INTERVAL)
 }
 
 /// The 3D solver; `rebuild` turns the skin off.

@@ -199,15 +199,6 @@ impl NeighbourList {
     pub fn padded_entries(&self) -> usize {
         self.blocks.iter().map(|b| b.indices.len()).sum()
     }
-
-    /// Bytes the rows hold allocated.
-    pub fn allocated_bytes(&self) -> usize {
-        self.blocks
-            .iter()
-            .map(|b| (b.indices.capacity() + b.starts.capacity()) * size_of::<u32>())
-            .sum::<usize>()
-            + self.blocks.capacity() * size_of::<RowBlock>()
-    }
 }
 
 /// The uniform cell grid of one build.
