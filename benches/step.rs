@@ -16,8 +16,6 @@
 //!   the cost of particle shifting (its sums ride in the first rate pass of each step).
 //! * `poiseuille_2d_shift_interval_4`: `poiseuille_2d` with `physics.shifting.interval_steps =
 //!   4`; a sample is the four steps of one shifting cycle (items: particles × 4).
-//! * `poiseuille_2d_leapfrog`, `co_current_2d_leapfrog`, `poiseuille_3d_leapfrog`: the same
-//!   cases with `time.integrator = "leapfrog"` (one rate evaluation per step instead of two).
 //!
 //! * `channel_open_2d`: `cases/channel_inflow_outflow.toml` (inflow, buffer, outflow, uniform
 //!   inflow) refined to Δx = 62.5 µm (160 across, 596 spacings along x, zones kept at 4, 20
@@ -139,9 +137,6 @@ const SHIFT_INTERVAL_STEPS: usize = 4;
 /// Override that shifts every [`SHIFT_INTERVAL_STEPS`] steps.
 const SHIFT_INTERVAL: &str = "physics.shifting.interval_steps=4";
 
-/// Override that selects the one-evaluation leapfrog.
-const LEAPFROG: &str = "time.integrator=\"leapfrog\"";
-
 /// Override that turns the Verlet skin off: neighbour rows are rebuilt every step.
 const NO_SKIN: &str = "numerics.neighbour_skin_ratio=0.0";
 
@@ -164,22 +159,12 @@ fn solver_2d(rebuild: bool) -> &'static Mutex<Solver<2>> {
     })
 }
 
-/// The 2D two-phase solver at the 2D Poiseuille bench's resolution and size (`leapfrog`: with
-/// the leapfrog).
-fn solver_co_current(leapfrog: bool) -> &'static Mutex<Solver<2>> {
-    static SYMPLECTIC: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    static LEAPFROG_CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    let cell = if leapfrog {
-        &LEAPFROG_CELL
-    } else {
-        &SYMPLECTIC
-    };
-    cell.get_or_init(|| {
+/// The 2D two-phase solver at the 2D Poiseuille bench's resolution and size.
+fn solver_co_current() -> &'static Mutex<Solver<2>> {
+    static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
+    CELL.get_or_init(|| {
         let mut o = with(OVERRIDES_2D, false);
         o.extend(CO_CURRENT_FILLS);
-        if leapfrog {
-            o.push(LEAPFROG);
-        }
         Mutex::new(solver(
             "cases/co_current/stacked_force1_ratio1000.toml",
             CO_CURRENT_2D,
@@ -212,12 +197,6 @@ fn solver_2d_shift_interval() -> &'static Mutex<Solver<2>> {
     solver_2d_with(&CELL, SHIFT_INTERVAL)
 }
 
-/// The 2D Poiseuille solver with the leapfrog.
-fn solver_2d_leapfrog() -> &'static Mutex<Solver<2>> {
-    static CELL: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
-    solver_2d_with(&CELL, LEAPFROG)
-}
-
 /// The 3D solver; `rebuild` turns the skin off.
 fn solver_3d(rebuild: bool) -> &'static Mutex<Solver<3>> {
     static SKIN: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
@@ -225,16 +204,6 @@ fn solver_3d(rebuild: bool) -> &'static Mutex<Solver<3>> {
     let cell = if rebuild { &REBUILD } else { &SKIN };
     cell.get_or_init(|| {
         let o = with(OVERRIDES_3D, rebuild);
-        Mutex::new(solver("cases/poiseuille_3d.toml", POISEUILLE_3D, &o))
-    })
-}
-
-/// The 3D solver with the leapfrog.
-fn solver_3d_leapfrog() -> &'static Mutex<Solver<3>> {
-    static CELL: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
-    CELL.get_or_init(|| {
-        let mut o = with(OVERRIDES_3D, false);
-        o.push(LEAPFROG);
         Mutex::new(solver("cases/poiseuille_3d.toml", POISEUILLE_3D, &o))
     })
 }
@@ -306,19 +275,7 @@ fn poiseuille_2d_rebuild(bencher: Bencher, threads: usize) {
 /// One step of the two-phase 1:1000 case at the same resolution as `poiseuille_2d`.
 #[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
 fn co_current_2d(bencher: Bencher, threads: usize) {
-    bench_step(bencher, solver_co_current(false), threads);
-}
-
-/// `co_current_2d` with the leapfrog.
-#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
-fn co_current_2d_leapfrog(bencher: Bencher, threads: usize) {
-    bench_step(bencher, solver_co_current(true), threads);
-}
-
-/// `poiseuille_2d` with the leapfrog.
-#[divan::bench(args = THREADS, sample_count = 40, sample_size = 1)]
-fn poiseuille_2d_leapfrog(bencher: Bencher, threads: usize) {
-    bench_step(bencher, solver_2d_leapfrog(), threads);
+    bench_step(bencher, solver_co_current(), threads);
 }
 
 /// `poiseuille_2d` without particle shifting.
@@ -354,12 +311,6 @@ fn channel_periodic_2d(bencher: Bencher, threads: usize) {
 #[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
 fn poiseuille_3d(bencher: Bencher, threads: usize) {
     bench_step(bencher, solver_3d(false), threads);
-}
-
-/// `poiseuille_3d` with the leapfrog.
-#[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
-fn poiseuille_3d_leapfrog(bencher: Bencher, threads: usize) {
-    bench_step(bencher, solver_3d_leapfrog(), threads);
 }
 
 /// The same with the skin off.
@@ -402,7 +353,7 @@ fn stage_breakdown(steps: usize) {
         }
     }
     for threads in THREADS {
-        let mut s = solver_co_current(false).lock().expect("fixture solver");
+        let mut s = solver_co_current().lock().expect("fixture solver");
         row("co_current_2d", &mut s, threads, steps);
         let mut s = solver_2d_no_shifting().lock().expect("fixture solver");
         row("poiseuille_2d_no_shift", &mut s, threads, steps);

@@ -278,18 +278,10 @@ particle_store! {
         pos_m: StateFloat,
         /// Velocity [m/s]. For walls: the prescribed wall velocity.
         vel_m_s: StateFloat,
-        /// The leapfrog's predicted closing half kick ½Δt Fⁿ [m/s], taken back when the next
-        /// step's rates complete it (method.md H.1; zero under the symplectic scheme).
-        pending_kick_m_s: f32,
     }
     scalars {
         /// Density [kg/m^3].
         rho_kg_m3: StateFloat,
-        /// The leapfrog's predicted closing half density step ½Δt Dⁿ [kg/m^3].
-        pending_drho_kg_m3: f32,
-        /// 1 when the last step predicted this particle's closing half kick (an integrated
-        /// particle under the leapfrog), else 0.
-        kick_pending: u8,
         /// Pressure [Pa], from the equation of state (walls: Adami extrapolation).
         p_pa: f32,
         /// Mass [kg], fixed at creation.
@@ -352,10 +344,7 @@ mod tests {
         ParticleRecord {
             pos_m: [x, -x],
             vel_m_s: [x, 0.5],
-            pending_kick_m_s: [0.0; 2],
             rho_kg_m3: 1000.0 + x,
-            pending_drho_kg_m3: 0.0,
-            kick_pending: 0,
             p_pa: 0.0,
             mass_kg: 1.0,
             phase: 0,

@@ -248,10 +248,7 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
                 particles.push(ParticleRecord {
                     pos_m: x,
                     vel_m_s: vel,
-                    pending_kick_m_s: [0.0; D],
                     rho_kg_m3: rho,
-                    pending_drho_kg_m3: 0.0,
-                    kick_pending: 0,
                     p_pa: eos.pressure(rho) as f32,
                     mass_kg: (rho as f64 * dx.powi(D as i32)) as f32,
                     phase,
@@ -265,10 +262,7 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
             particles.push(ParticleRecord {
                 pos_m: x,
                 vel_m_s: vel,
-                pending_kick_m_s: [0.0; D],
                 rho_kg_m3: eos.rest_density_kg_m3 as f64,
-                pending_drho_kg_m3: 0.0,
-                kick_pending: 0,
                 p_pa: eos.background_pressure_pa,
                 mass_kg: (eos.rest_density_kg_m3 as f64 * dx.powi(D as i32)) as f32,
                 phase: 0,

@@ -25,8 +25,7 @@ use crate::boundaries::open::OpenState;
 use crate::boundaries::walls::{self, WallInputs, WallState};
 use crate::diagnostics::{health_check, HealthLimits, Unphysical};
 use crate::integrate::{
-    max_speed_and_acceleration, refresh_pressure, time_step, Leapfrog, Scheme, Symplectic,
-    TimeStepFactors,
+    max_speed_and_acceleration, refresh_pressure, time_step, Symplectic, TimeStepFactors,
 };
 use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
 use crate::particles::{Kind, Particles};
@@ -108,8 +107,6 @@ struct StepSize {
 pub struct SolverOptions<const D: usize> {
     /// Time-step factors.
     pub time_step: TimeStepFactors,
-    /// Time integration scheme.
-    pub scheme: Scheme,
     /// Damped start, if any.
     pub damping: Option<Damping>,
     /// Re-sort at the first rebuild after this many steps.
@@ -545,42 +542,6 @@ impl<const D: usize> Solver<D> {
     /// Advances one step, never past `t_limit_s`. Returns the diagnosis if the state went
     /// unphysical (the state is kept for a final snapshot).
     pub fn step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
-        match self.options.scheme {
-            Scheme::Symplectic => self.symplectic_step(t_limit_s),
-            Scheme::Leapfrog => self.leapfrog_step(t_limit_s),
-        }
-    }
-
-    /// A leapfrog step: one rate evaluation, which completes the previous step's closing
-    /// half kick and opens this one (method.md H.1).
-    fn leapfrog_step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
-        self.refresh_neighbours();
-        self.timed_open(Self::prescribe_open_boundaries);
-        let shifting_now = self.model.shifting.shifts_at(self.step);
-        self.evaluate_with(shifting_now, true);
-        self.timed(Stage::Update, |s| {
-            Leapfrog::complete(&mut s.particles, &s.rates, s.dt_s, &s.model);
-        });
-        let size = self.timed(Stage::Update, |s| s.step_size(t_limit_s));
-        if shifting_now {
-            self.shift(&size);
-        }
-        self.timed(Stage::Update, |s| {
-            Leapfrog::advance(
-                &mut s.particles,
-                &s.rates,
-                size.dt_s,
-                &s.periodicity,
-                &s.model,
-            );
-            s.damp(size.dt_s);
-        });
-        self.timed_open(|s| s.close_open_boundaries(&size));
-        self.timed(Stage::Update, |s| s.advance_clock(&size))
-    }
-
-    /// A symplectic step: predictor and corrector, two rate evaluations.
-    fn symplectic_step(&mut self, t_limit_s: f64) -> Result<(), Unphysical> {
         self.refresh_neighbours();
         self.timed_open(Self::prescribe_open_boundaries);
         let shifting_now = self.model.shifting.shifts_at(self.step);
@@ -700,11 +661,6 @@ impl<const D: usize> Solver<D> {
             &self.periodicity,
             &self.model,
         );
-        self.damp(dt);
-    }
-
-    /// The damped start: fluid velocities decay as exp(−Δt/τ) until its end.
-    fn damp(&mut self, dt: f64) {
         if let Some(d) = self.options.damping.filter(|d| self.time_s < d.until_s) {
             let factor = (-dt / d.time_constant_s).exp();
             let kind = &self.particles.kind;

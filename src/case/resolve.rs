@@ -1123,7 +1123,7 @@ fn time_step_limits(
     TimeStepLimits {
         acoustic_s: t.cfl_acoustic * h / (c_max + u_max),
         viscous_s: if nu_max > 0.0 {
-            t.cfl_viscous * t.integrator.scheme().viscous_share() * h * h / nu_max
+            t.cfl_viscous * h * h / nu_max
         } else {
             f64::INFINITY
         },

@@ -682,11 +682,6 @@ pub struct TimeSpec {
     /// Body-force factor: Δt ≤ factor · sqrt(h / |a|max) (default 0.25).
     #[serde(default = "default_cfl_force")]
     pub cfl_force: f64,
-    /// Time integration scheme: `symplectic` (the default, two rate evaluations per step) or
-    /// `leapfrog` (one; it takes a quarter of `cfl_viscous`, so it pays where the acoustic
-    /// limit sets Δt; method.md H.1).
-    #[serde(default)]
-    pub integrator: IntegratorSpec,
     /// Damped start (dynamic relaxation): until this time [s] every fluid velocity decays as
     /// exp(−Δt/τ) each step, so the particles settle into the discrete equilibrium without
     /// the acoustic transient of a continuum initial state (default: none).
@@ -695,27 +690,6 @@ pub struct TimeSpec {
     /// τ of the damped start [s] (required with `damping_until_s`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_time_constant_s: Option<f64>,
-}
-
-/// Time integration scheme (method.md H.1).
-#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum IntegratorSpec {
-    /// Symplectic predictor–corrector: two rate evaluations per step.
-    #[default]
-    Symplectic,
-    /// Kick–drift–kick leapfrog (velocity Verlet): one rate evaluation per step.
-    Leapfrog,
-}
-
-impl IntegratorSpec {
-    /// The solver's scheme.
-    pub fn scheme(self) -> crate::integrate::Scheme {
-        match self {
-            IntegratorSpec::Symplectic => crate::integrate::Scheme::Symplectic,
-            IntegratorSpec::Leapfrog => crate::integrate::Scheme::Leapfrog,
-        }
-    }
 }
 
 fn default_cfl_acoustic() -> f64 {

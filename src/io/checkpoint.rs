@@ -419,10 +419,7 @@ mod tests {
             p.push(ParticleRecord {
                 pos_m: [i as f64 * 0.1, 1.0 / 3.0],
                 vel_m_s: [f64::MIN_POSITIVE, -0.0],
-                pending_kick_m_s: [0.0; 2],
                 rho_kg_m3: 1000.0 + i as f64,
-                pending_drho_kg_m3: 0.0,
-                kick_pending: 0,
                 p_pa: 1.0e5,
                 mass_kg: 0.01,
                 phase: (i % 2) as u8,

@@ -308,10 +308,9 @@ pub fn solver_options<const D: usize>(
     SolverOptions {
         time_step: TimeStepFactors {
             acoustic: t.cfl_acoustic,
-            viscous: t.cfl_viscous * t.integrator.scheme().viscous_share(),
+            viscous: t.cfl_viscous,
             force: t.cfl_force,
         },
-        scheme: t.integrator.scheme(),
         damping: t.damping_until_s.zip(t.damping_time_constant_s).map(
             |(until_s, time_constant_s)| Damping {
                 until_s,

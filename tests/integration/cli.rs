@@ -691,7 +691,6 @@ fn bad_shifting_pressure_and_damping_keys_are_rejected() {
             "time.damping_until_s=0.5",
             vec!["time.damping_time_constant_s", "required"],
         ),
-        ("time.integrator=rk4", vec!["time.integrator", "rk4"]),
     ] {
         let mut want = vec![shown.as_str()];
         want.extend(needles);

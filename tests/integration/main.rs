@@ -12,7 +12,6 @@ mod disk_full;
 mod fuzz_case;
 mod health;
 mod hostile_input;
-mod integrate;
 mod open_boundary;
 mod physics;
 mod plot;

@@ -92,12 +92,12 @@ fn a_restarted_run_is_bit_identical_to_the_uninterrupted_one_with_one_and_two_th
     }
 }
 
-/// Runs the case with `set` whole on 2 threads and again from its older checkpoint on
-/// `restart_threads`; asserts both end bit-identical. Returns the whole run's directory and
-/// the checkpoint restarted from.
-fn restarts_bit_identical(label: &str, set: &str, restart_threads: &str) -> (PathBuf, Checkpoint) {
-    let whole = unique_dir("restart", &format!("{label}_whole"));
-    let done = run(&whole, "2", &["--set", set]);
+#[test]
+fn a_run_shifting_every_third_step_restarts_mid_cycle_bit_identical() {
+    // The shifting rhythm follows the step count, which the checkpoint carries.
+    let every_third = "physics.shifting.interval_steps=3";
+    let whole = unique_dir("restart", "interval_whole");
+    let done = run(&whole, "2", &["--set", every_third]);
     assert_eq!(
         done.status.code(),
         Some(0),
@@ -106,11 +106,16 @@ fn restarts_bit_identical(label: &str, set: &str, restart_threads: &str) -> (Pat
     );
     let from = checkpoints(&whole)[0].clone();
     let start = checkpoint::read(&from).unwrap();
-    let again = unique_dir("restart", &format!("{label}_again"));
+    assert_ne!(
+        start.clock.step % 3,
+        0,
+        "the checkpoint falls between two shifts"
+    );
+    let again = unique_dir("restart", "interval_again");
     let done = run(
         &again,
-        restart_threads,
-        &["--set", set, "--restart", from.to_str().unwrap()],
+        "2",
+        &["--set", every_third, "--restart", from.to_str().unwrap()],
     );
     assert_eq!(
         done.status.code(),
@@ -118,54 +123,14 @@ fn restarts_bit_identical(label: &str, set: &str, restart_threads: &str) -> (Pat
         "{}",
         String::from_utf8_lossy(&done.stderr)
     );
-    assert_same_state(&latest(&whole), &latest(&again), label);
-    (whole, start)
-}
-
-/// True when the two runs' end states differ in some column.
-fn end_states_differ(a: &Path, b: &Path) -> bool {
-    let (a, b) = (latest(a), latest(b));
-    a.columns.iter().zip(&b.columns).any(|(x, y)| x != y)
-}
-
-#[test]
-fn a_run_shifting_every_third_step_restarts_mid_cycle_bit_identical() {
-    // The shifting rhythm follows the step count, which the checkpoint carries.
-    let (whole, start) =
-        restarts_bit_identical("interval", "physics.shifting.interval_steps=3", "2");
-    assert_ne!(
-        start.clock.step % 3,
-        0,
-        "the checkpoint falls between two shifts"
-    );
+    assert_same_state(&latest(&whole), &latest(&again), "interval 3");
     // And the rhythm matters: the run differs from the one shifting every step.
     let every = unique_dir("restart", "interval_every");
     assert_eq!(run(&every, "2", &[]).status.code(), Some(0));
+    let (a, b) = (latest(&whole), latest(&every));
     assert!(
-        end_states_differ(&whole, &every),
+        a.columns.iter().zip(&b.columns).any(|(x, y)| x != y),
         "shifting every third step changed nothing"
-    );
-}
-
-#[test]
-fn a_leapfrog_run_restarts_with_its_pending_half_kicks_bit_identical_on_one_thread() {
-    // The checkpoint holds the predicted state and the pending half kicks (store columns,
-    // carried through sorts, spawns and deletions); the restart completes them.
-    let (whole, start) = restarts_bit_identical("leapfrog", "time.integrator=\"leapfrog\"", "1");
-    let pending = start
-        .columns
-        .iter()
-        .find(|c| c.name == "kick_pending")
-        .expect("the checkpoint carries kick_pending");
-    assert!(
-        pending.bytes.contains(&1),
-        "no particle has a pending half kick at the checkpoint"
-    );
-    let symplectic = unique_dir("restart", "leapfrog_symplectic");
-    assert_eq!(run(&symplectic, "2", &[]).status.code(), Some(0));
-    assert!(
-        end_states_differ(&whole, &symplectic),
-        "the leapfrog changed nothing"
     );
 }
 
