@@ -206,7 +206,7 @@ fn shifting(case: &ResolvedCase) -> Shifting {
         max_displacement_m: (spec.max_displacement_ratio * case.dx_m) as f32,
         correct_velocity: spec.correct_velocity,
         correct_pressure: spec.correct_pressure,
-        interval_steps: u64::from(spec.interval_steps.max(1)),
+        interval_steps: u64::from(spec.interval_steps),
     }
 }
 
