@@ -9,6 +9,10 @@
 //!   and z axes (33 × 40 × 33 at Δx = 25 µm): 43 560 fluid + 6 534 wall particles, on 1 and
 //!   2 threads.
 //!
+//! * `pipe_3d`: `cases/pipe/hagen_poiseuille.toml` at Δx = 25 µm (R = 20 Δx), 30 spacings
+//!   along the periodic x axis: 37 920 fluid + 12 000 wall particles (49 920; the plates have
+//!   50 094), for the cost of a pipe step per particle.
+//!
 //! * `co_current_2d`: the two-phase 1:1000 stacked case
 //!   (`cases/co_current/stacked_force1_ratio1000.toml`) at the 2D Poiseuille bench's
 //!   resolution and size, for the cost of a multiphase step against `poiseuille_2d`.
@@ -208,6 +212,28 @@ fn solver_3d(rebuild: bool) -> &'static Mutex<Solver<3>> {
     })
 }
 
+/// The round pipe.
+const HAGEN_POISEUILLE: &str = include_str!("../cases/pipe/hagen_poiseuille.toml");
+
+/// Overrides for the pipe step: Δx = 25 µm as the 3D plates (R = 20 Δx), 30 spacings along
+/// the periodic x axis, so the particle count (walls included) is the plates' within 1 %.
+const OVERRIDES_PIPE: &[&str] = &[
+    "particles.spacing_m=2.5e-5",
+    "domain.upper_m=[7.5e-4, 5.0e-4, 5.0e-4]",
+];
+
+/// The 3D pipe solver (default Verlet skin).
+fn solver_pipe() -> &'static Mutex<Solver<3>> {
+    static CELL: OnceLock<Mutex<Solver<3>>> = OnceLock::new();
+    CELL.get_or_init(|| {
+        Mutex::new(solver(
+            "cases/pipe/hagen_poiseuille.toml",
+            HAGEN_POISEUILLE,
+            OVERRIDES_PIPE,
+        ))
+    })
+}
+
 /// The open channel (`periodic = false`) or its periodic twin.
 fn solver_channel(periodic: bool) -> &'static Mutex<Solver<2>> {
     static OPEN: OnceLock<Mutex<Solver<2>>> = OnceLock::new();
@@ -319,6 +345,14 @@ fn poiseuille_3d_rebuild(bencher: Bencher, threads: usize) {
     bench_step(bencher, solver_3d(true), threads);
 }
 
+/// One step of the round pipe (`cases/pipe/hagen_poiseuille.toml` at Δx = 25 µm) at the 3D
+/// plates' particle count: a pipe step per particle against `poiseuille_3d` (issue 31: at
+/// most 1.3 times).
+#[divan::bench(args = THREADS, sample_count = 20, sample_size = 1)]
+fn pipe_3d(bencher: Bencher, threads: usize) {
+    bench_step(bencher, solver_pipe(), threads);
+}
+
 /// Runs `steps` steps per case and thread count and prints each stage's share of the wall
 /// time (`other` is what no stage timer covers, e.g. the Verlet skin check).
 fn stage_breakdown(steps: usize) {
@@ -372,6 +406,10 @@ fn stage_breakdown(steps: usize) {
             let mut s = solver_3d(rebuild).lock().expect("fixture solver");
             row(name, &mut s, threads, steps);
         }
+    }
+    for threads in THREADS {
+        let mut s = solver_pipe().lock().expect("fixture solver");
+        row("pipe_3d", &mut s, threads, steps);
     }
 }
 

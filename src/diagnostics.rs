@@ -8,6 +8,7 @@
 //! so the report does not depend on the thread count) by its stable id; a count failure has
 //! particle id −1 and the count as its value.
 
+use crate::geometry::{Surface, Wall};
 use crate::particles::{Kind, Particles};
 use crate::physics::Model;
 use rayon::prelude::*;
@@ -40,7 +41,7 @@ impl std::fmt::Display for Unphysical {
 }
 
 /// Limits checked by [`health_check`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct HealthLimits<const D: usize> {
     /// Largest |ρ/ρ0 − 1|.
     pub max_density_deviation: f64,
@@ -48,9 +49,8 @@ pub struct HealthLimits<const D: usize> {
     pub lower_m: [f64; D],
     /// Upper corner [m].
     pub upper_m: [f64; D],
-    /// Wall surfaces: `walls[a][0]` the lower face of axis a at `wall_lower_m[a]`, `[a][1]` the
-    /// upper at `wall_upper_m[a]`; `None` where there is no wall or its check is off.
-    pub walls: [[Option<f64>; 2]; D],
+    /// The walls whose surface a particle must not cross (empty when the check is off).
+    pub walls: Vec<Wall<D>>,
     /// Allowed count drift of the fluid-like particles against N0, for open boundaries.
     pub count: Option<CountLimit>,
 }
@@ -63,9 +63,6 @@ pub struct CountLimit {
     /// Largest allowed |N/N0 − 1|.
     pub max_drift: f64,
 }
-
-/// Names of the faces, `[axis][upper]`, for the report.
-const FACE_NAMES: [[&str; 2]; 3] = [["x-", "x+"], ["y-", "y+"], ["z-", "z+"]];
 
 type Finding = (usize, &'static str, f64, String);
 
@@ -142,10 +139,22 @@ fn check_particle<const D: usize>(
         if x < limits.lower_m[a] || x > limits.upper_m[a] {
             return Some((i, "pos_m", x, "left the domain".into()));
         }
-        let [lower_wall, upper_wall] = limits.walls[a];
-        if lower_wall.is_some_and(|w| x < w) || upper_wall.is_some_and(|w| x > w) {
-            let face = FACE_NAMES[a][usize::from(upper_wall.is_some_and(|w| x > w))];
-            return Some((i, "pos_m", x, format!("inside the wall on face {face}")));
+    }
+    let x: [f64; D] = std::array::from_fn(|a| p.pos_m[a][i]);
+    for wall in &limits.walls {
+        if wall.distance_m(&x) < 0.0 {
+            let (value, reason) = match wall.surface {
+                Surface::Plane { axis, .. } => {
+                    (x[axis], format!("inside the wall on face {}", wall.name))
+                }
+                Surface::Pipe { centre_m, radius_m } => (
+                    (x[1] - centre_m[0]).hypot(x[D - 1] - centre_m[1]),
+                    format!(
+                        "inside the pipe wall: its distance from the axis exceeds R = {radius_m} m"
+                    ),
+                ),
+            };
+            return Some((i, "pos_m", value, reason));
         }
     }
     let rho0 = model.eos(p.phase[i]).rest_density_kg_m3;

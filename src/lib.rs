@@ -42,6 +42,7 @@ pub mod boundaries;
 pub mod case;
 pub mod coupling;
 pub mod diagnostics;
+pub mod geometry;
 pub mod integrate;
 pub mod io;
 pub mod kernels;

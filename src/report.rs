@@ -8,7 +8,7 @@ use crate::particles::{Kind, Particles};
 use crate::setup;
 use crate::validation::co_current::CoCurrent;
 use crate::validation::hydrostatic::{Hydrostatic, HydrostaticErrors};
-use crate::validation::poiseuille::Poiseuille;
+use crate::validation::poiseuille::{Poiseuille, Section};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -124,7 +124,8 @@ pub fn resolved_case_toml(case: &ResolvedCase) -> String {
 }
 
 /// Chart of SPH velocity profiles against the analytic solution at up to six output times:
-/// `DIR/charts/poiseuille_profiles.{png,svg}`.
+/// `DIR/charts/poiseuille_profiles.{png,svg}` (`hagen_poiseuille_profiles` for a pipe, over
+/// r/R).
 pub fn poiseuille_chart(
     dir: &Path,
     case: &ResolvedCase,
@@ -142,6 +143,7 @@ pub fn poiseuille_chart(
         [213, 94, 0],
     ];
     let umax = reference.max_velocity();
+    let (start, width) = (reference.section.start_m(), reference.section.width_m());
     for (c, &k) in picks.iter().enumerate() {
         let (t, profile) = &profiles[k];
         let color = Some(palette[c % palette.len()]);
@@ -155,11 +157,8 @@ pub fn poiseuille_chart(
             },
             points: (0..samples)
                 .map(|m| {
-                    let y = reference.y0_m + reference.gap_m * m as f64 / (samples - 1) as f64;
-                    (
-                        (y - reference.y0_m) / reference.gap_m,
-                        reference.velocity(y, *t) / umax,
-                    )
+                    let y = start + width * m as f64 / (samples - 1) as f64;
+                    ((y - start) / width, reference.velocity(y, *t) / umax)
                 })
                 .collect(),
             style: Style::Line,
@@ -170,7 +169,7 @@ pub fn poiseuille_chart(
             label: format!("SPH, t = {t:.3} s"),
             points: profile
                 .iter()
-                .map(|&(y, u)| ((y - reference.y0_m) / reference.gap_m, u / umax))
+                .map(|&(y, u)| ((y - start) / width, u / umax))
                 .collect(),
             style: Style::Markers,
             color,
@@ -178,13 +177,20 @@ pub fn poiseuille_chart(
         });
     }
     let panel = Panel {
-        title: format!(
-            "{}: {}D, {} particles across the gap",
-            case.file.name,
-            case.dimension,
-            (reference.gap_m / case.dx_m).round()
-        ),
-        x_label: "y / L".into(),
+        title: match reference.section {
+            Section::Plates { .. } => format!(
+                "{}: {}D, {} particles across the gap",
+                case.file.name,
+                case.dimension,
+                (width / case.dx_m).round()
+            ),
+            Section::Pipe { .. } => format!(
+                "{}: D/dx = {}",
+                case.file.name,
+                (2.0 * width / case.dx_m).round()
+            ),
+        },
+        x_label: reference.section.coordinate_label().into(),
         y_label: "u / u_max".into(),
         x_scale: Scale::Linear,
         y_scale: Scale::Linear,
@@ -193,7 +199,7 @@ pub fn poiseuille_chart(
         series,
         annotations: Vec::new(),
     };
-    write_chart(dir, "poiseuille_profiles", panel)
+    write_chart(dir, &format!("{}_profiles", reference.name()), panel)
 }
 
 /// Chart of each phase's final SPH profile against the steady analytic solution:

@@ -2,9 +2,13 @@
 //!
 //! Fluid particles sit at lattice cell centres `lower + (i + ½)Δx` inside the domain (the
 //! first fill region containing a point decides its phase and velocity; without fills the
-//! first phase fills the domain). Walls are the lattice points of the domain box grown by
-//! each wall's layer count on its face that lie outside the domain, so corners between two
-//! walled faces are filled. The wall surface is half a spacing beyond the outermost fluid row.
+//! first phase fills the domain) and inside every wall surface. Face walls are the lattice
+//! points of the domain box grown by each wall's layer count on its face that lie outside the
+//! domain, so corners between two walled faces are filled; the wall surface is half a spacing
+//! beyond the outermost fluid row. A pipe's wall is the lattice points within its layer count
+//! of spacings beyond r = R, over the domain's x range: the section is staircased on the
+//! Cartesian lattice, so the surface lies between the last fluid and the first wall particle
+//! only on average (docs/method.md E.1).
 
 use crate::case::schema::{
     DiffusionSpec, EosSpec, InitialPressure, InterfaceStateSpec, InterfaceViscositySpec,
@@ -12,6 +16,7 @@ use crate::case::schema::{
     WallFunctionSpec,
 };
 use crate::case::ResolvedCase;
+use crate::geometry::{Surface, Wall};
 use crate::kernels::WendlandC2;
 use crate::neighbours::Periodicity;
 use crate::particles::{Kind, ParticleRecord, Particles};
@@ -22,7 +27,6 @@ use crate::physics::pressure::PressureGradient;
 use crate::physics::shifting::{Shifting, ShiftingKind};
 use crate::physics::turbulence::Les;
 use crate::physics::viscosity::InterfaceViscosity;
-use crate::physics::wall_faces::{WallApproach, WallFace};
 use crate::physics::wall_function::{Spalding, WallFunction, MIN_WALL_DISTANCE_OVER_DX};
 use crate::physics::{DensityDiffusion, Model, Phase};
 
@@ -123,12 +127,8 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
             }),
         },
         wall_function: wall_function(case),
-        wall_approach: match case.file.physics.wall_approach_pressure {
-            WallApproachSpec::None => None,
-            WallApproachSpec::Riemann => Some(WallApproach {
-                faces: wall_faces(case),
-            }),
-        },
+        wall_approach: case.file.physics.wall_approach_pressure == WallApproachSpec::Riemann,
+        walls: walls(case),
         gravity_m_s2: std::array::from_fn(|a| {
             case.file
                 .physics
@@ -141,8 +141,7 @@ pub fn model<const D: usize>(case: &ResolvedCase) -> Model<D> {
     }
 }
 
-/// The wall function of a resolved case: the law and the walled faces (the wall surface is
-/// the domain face).
+/// The wall function of a resolved case.
 fn wall_function<const D: usize>(case: &ResolvedCase) -> Option<WallFunction<D>> {
     let WallFunctionSpec::LogLaw {
         von_karman_constant,
@@ -156,31 +155,47 @@ fn wall_function<const D: usize>(case: &ResolvedCase) -> Option<WallFunction<D>>
             von_karman_constant,
             log_law_intercept,
         },
-        faces: wall_faces(case),
         min_wall_distance_m: MIN_WALL_DISTANCE_OVER_DX * case.dx_m,
     })
 }
 
-/// The walled faces of a resolved case (the wall surface is the domain face).
-fn wall_faces<const D: usize>(case: &ResolvedCase) -> Vec<WallFace<D>> {
-    case.file
+/// The walls of a resolved case: the walled faces of the domain box (the wall surface is the
+/// domain face), in `walls` order, then the pipe (its axis through the centre of the domain's
+/// y–z section).
+pub fn walls<const D: usize>(case: &ResolvedCase) -> Vec<Wall<D>> {
+    let faces = case
+        .file
         .walls
         .iter()
-        .map(|w| {
+        .zip(&case.wall_layers)
+        .map(|(w, &layers)| {
             let axis = w.face.axis();
             let v = w.velocity_m_s.clone().unwrap_or_default();
-            WallFace {
-                axis,
-                inward_sign: if w.face.is_upper() { -1.0 } else { 1.0 },
-                plane_m: if w.face.is_upper() {
-                    case.upper_m[axis]
-                } else {
-                    case.lower_m[axis]
+            Wall {
+                surface: Surface::Plane {
+                    axis,
+                    inward_sign: if w.face.is_upper() { -1.0 } else { 1.0 },
+                    plane_m: if w.face.is_upper() {
+                        case.upper_m[axis]
+                    } else {
+                        case.lower_m[axis]
+                    },
                 },
                 velocity_m_s: std::array::from_fn(|a| v.get(a).copied().unwrap_or(0.0)),
+                name: w.face.name(),
+                layers,
             }
-        })
-        .collect()
+        });
+    let pipe = case.file.pipe.iter().map(|pipe| Wall {
+        surface: Surface::Pipe {
+            centre_m: [1, 2].map(|a| 0.5 * (case.lower_m[a] + case.upper_m[a])),
+            radius_m: pipe.radius_m,
+        },
+        velocity_m_s: std::array::from_fn(|a| if a == 0 { pipe.axial_velocity_m_s } else { 0.0 }),
+        name: "pipe",
+        layers: pipe.layers.map_or(0, |l| l as usize),
+    });
+    faces.chain(pipe).collect()
 }
 
 /// Shifting constants of a resolved case.
@@ -219,15 +234,21 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
     let dx = case.dx_m;
     let lower: [f64; D] = std::array::from_fn(|a| case.lower_m[a]);
     let upper: [f64; D] = std::array::from_fn(|a| case.upper_m[a]);
-    // Grown box: walls add layers on their faces.
+    let walls = &model.walls;
+    // Grown box: walls add layers on their faces, a pipe on the y and z faces.
     let mut grow_lo = [0usize; D];
     let mut grow_hi = [0usize; D];
-    for (w, layers) in case.file.walls.iter().zip(&case.wall_layers) {
-        let a = w.face.axis();
-        if w.face.is_upper() {
-            grow_hi[a] = *layers;
-        } else {
-            grow_lo[a] = *layers;
+    for wall in walls {
+        match wall.surface {
+            Surface::Plane {
+                axis, inward_sign, ..
+            } if inward_sign < 0.0 => grow_hi[axis] = wall.layers,
+            Surface::Plane { axis, .. } => grow_lo[axis] = wall.layers,
+            Surface::Pipe { .. } => {
+                for a in 1..D {
+                    (grow_lo[a], grow_hi[a]) = (wall.layers, wall.layers);
+                }
+            }
         }
     }
     let n_in: [usize; D] = std::array::from_fn(|a| ((upper[a] - lower[a]) / dx).round() as usize);
@@ -239,8 +260,8 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
     let mut idx = lo_idx;
     'lattice: loop {
         let x: [f64; D] = std::array::from_fn(|a| lower[a] + (idx[a] as f64 + 0.5) * dx);
-        let inside = (0..D).all(|a| idx[a] >= 0 && (idx[a] as usize) < n_in[a]);
-        if inside {
+        let in_box = (0..D).all(|a| idx[a] >= 0 && (idx[a] as usize) < n_in[a]);
+        if in_box && walls.iter().all(|w| w.distance_m(&x) > 0.0) {
             if let Some((phase, vel)) = fill_at(case, &x) {
                 let eos = &model.phases[phase as usize].eos;
                 let p = eos.background_pressure_pa as f64 + initial_overpressure(case, &x);
@@ -257,7 +278,7 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
                 });
                 next_id += 1;
             }
-        } else if let Some(vel) = wall_velocity::<D>(case, &idx, &n_in) {
+        } else if let Some(vel) = wall_velocity(case, walls, &idx, &n_in, &x) {
             let eos = model.phases[0].eos;
             particles.push(ParticleRecord {
                 pos_m: x,
@@ -395,13 +416,27 @@ fn fill_at<const D: usize>(case: &ResolvedCase, x: &[f64; D]) -> Option<(u8, [f6
     None
 }
 
-/// Velocity of the wall owning lattice index `idx` outside the domain, if any wall does.
+/// Velocity of the wall owning the lattice point `x` (index `idx`) outside the fluid region, if
+/// any wall does.
 fn wall_velocity<const D: usize>(
     case: &ResolvedCase,
+    walls: &[Wall<D>],
     idx: &[i64; D],
     n_in: &[usize; D],
+    x: &[f64; D],
 ) -> Option<[f64; D]> {
-    // The point must be outside the domain only across walled faces, within their layers.
+    // A pipe (no walled face then): within its layers beyond r = R, along the domain's x.
+    if let Some(pipe) = walls
+        .iter()
+        .find(|w| matches!(w.surface, Surface::Pipe { .. }))
+    {
+        let depth = -pipe.distance_m(x);
+        let along = idx[0] >= 0 && (idx[0] as usize) < n_in[0];
+        let within = depth >= 0.0 && depth < pipe.layers as f64 * case.dx_m;
+        return (along && within).then_some(pipe.velocity_m_s);
+    }
+    // Otherwise the point must be outside the domain only across walled faces, within their
+    // layers.
     let mut owner = None;
     for a in 0..D {
         let below = idx[a] < 0;

@@ -103,7 +103,7 @@ struct StepSize {
 }
 
 /// Solver options that are not physics.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SolverOptions<const D: usize> {
     /// Time-step factors.
     pub time_step: TimeStepFactors,
@@ -180,6 +180,7 @@ impl<const D: usize> Solver<D> {
         let open = setup
             .open
             .map(|b| OpenState::new(b, next_id, support, setup.model.phases.len()));
+        let search = NeighbourSearch::new(support + options.skin_m, setup.periodicity);
         let mut solver = Self {
             particles: setup.particles,
             model: setup.model,
@@ -189,7 +190,7 @@ impl<const D: usize> Solver<D> {
             step: 0,
             dt_s: 0.0,
             stage_times: StageTimes::default(),
-            search: NeighbourSearch::new(support + options.skin_m, setup.periodicity),
+            search,
             neighbours: NeighbourList::default(),
             records: Vec::new(),
             rates: Vec::new(),
@@ -444,6 +445,7 @@ impl<const D: usize> Solver<D> {
     fn wall_viscosity_bound(&self, u_max: f64) -> f64 {
         self.model.wall_function.as_ref().map_or(0.0, |wf| {
             wf.extra_viscosity_bound_m2_s(
+                &self.model.walls,
                 self.model.max_kinematic_viscosity(),
                 self.model.kernel.support_m(),
                 u_max,

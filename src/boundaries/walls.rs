@@ -187,9 +187,14 @@ pub use crate::physics::NeighbourPass as WallInputs;
 impl<const D: usize> WallInputs<'_, D> {
     /// The wall's side of the approach pressure at wall particle `w`, if the model has it.
     fn wall_side<T: Real>(&self, w: usize) -> Option<WallSide<T, D>> {
-        let approach = self.model.wall_approach.as_ref()?;
+        if !self.model.wall_approach {
+            return None;
+        }
         let p = self.particles;
-        let normal = approach.outward_normal(&std::array::from_fn(|a| p.pos_m[a][w]));
+        let normal = crate::geometry::outward_normal_beyond(
+            &self.model.walls,
+            &std::array::from_fn(|a| p.pos_m[a][w]),
+        );
         Some(WallSide {
             normal: normal.map(T::splat),
             vel: std::array::from_fn(|a| T::splat(p.vel_m_s[a][w] as f32)),

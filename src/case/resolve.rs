@@ -11,8 +11,8 @@
 //!   period without a seam).
 
 use super::schema::{
-    CaseFile, CoCurrentLayout, DiffusionSpec, EosSpec, Face, OpenReferenceSpec, RegionSpec,
-    ValidationSpec,
+    AxisSpec, CaseFile, CoCurrentLayout, DiffusionSpec, EosSpec, Face, OpenReferenceSpec,
+    RegionSpec, ValidationSpec,
 };
 use super::CaseError;
 use crate::kernels::WendlandC2;
@@ -219,7 +219,7 @@ fn check_wall_function(
         return Err(invalid(
             f,
             "physics.wall_function",
-            "a wall function needs at least one [[wall]]; the case has none (use kind = \"none\")",
+            "a wall function needs at least one [[wall]] or a [pipe]; the case has none (use kind = \"none\")",
         ));
     }
     for (key, v, (lo, hi)) in [
@@ -382,7 +382,12 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     let phases = resolve_phases(f, &mut file, &lattice, u_ref, gravity)?;
     check_fills(f, &file, &phases, d)?;
     let (wall_layers, faces) = resolve_walls(f, &mut file, &lattice)?;
-    check_wall_function(f, &file.physics.wall_function, file.walls.len())?;
+    let pipe_layers = resolve_pipe(f, &mut file, &lattice)?;
+    check_wall_function(
+        f,
+        &file.physics.wall_function,
+        file.walls.len() + usize::from(pipe_layers > 0),
+    )?;
     check_interface_state(f, &file.physics)?;
 
     // Particle count of the lattice box grown by the wall layers (an upper bound).
@@ -401,7 +406,8 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
                 .zip(&wall_layers)
                 .filter(|(w, _)| w.face.axis() == a)
                 .map(|(_, l)| *l)
-                .sum();
+                .sum::<usize>()
+                + if a > 0 { 2 * pipe_layers } else { 0 };
             ((lattice.upper[a] - lattice.lower[a]) / dx).round() + grow as f64
         })
         .product();
@@ -409,6 +415,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         particles * crate::memory::bytes_per_particle(d, ratio, file.numerics.neighbour_skin_ratio);
     super::limits::check_size(f, &limits, particles, memory)?;
     check_fill_regions(f, &file, &lattice.lower, &lattice.upper, dx)?;
+    check_fills_reach_the_pipe(f, &file, &lattice.lower, &lattice.upper)?;
 
     let open = resolve_open_boundary(f, &mut file, &lattice, &phases)?;
     check_time_numerics_health(f, &file)?;
@@ -852,6 +859,144 @@ fn resolve_walls(
     Ok((wall_layers, faces))
 }
 
+/// With a pipe, every fill region must reach inside it: the fluid fills only r < R, so a region
+/// in the corners of the domain's section between the pipe and its bounding square would fill
+/// nothing. Boxes and cylinders along x are tested exactly (the distance from the axis to the
+/// box's y–z rectangle or the cylinder's section, against R); a cylinder along y or z crosses
+/// the pipe's axis plane whenever it lies in the domain.
+fn check_fills_reach_the_pipe(
+    f: &Path,
+    file: &CaseFile,
+    lower: &[f64],
+    upper: &[f64],
+) -> Result<(), CaseError> {
+    let Some(pipe) = &file.pipe else {
+        return Ok(());
+    };
+    let centre = [1, 2].map(|a| 0.5 * (lower[a] + upper[a]));
+    for (k, fill) in file.fills.iter().enumerate() {
+        let gap_m = match &fill.region {
+            Some(RegionSpec::Box { lower_m, upper_m }) => {
+                // The rectangle's point nearest the axis (max/min: no panic on a box the fill
+                // checks reported already).
+                let near = [1, 2].map(|a| {
+                    let c = centre[a - 1];
+                    c.max(lower_m[a]).min(upper_m[a]) - c
+                });
+                near[0].hypot(near[1])
+            }
+            Some(RegionSpec::Cylinder {
+                axis: AxisSpec::X,
+                centre_m,
+                radius_m,
+                ..
+            }) => ((centre_m[0] - centre[0]).hypot(centre_m[1] - centre[1]) - radius_m).max(0.0),
+            _ => 0.0,
+        };
+        if gap_m >= pipe.radius_m {
+            return Err(invalid(
+                f,
+                format!("fill[{k}].region"),
+                format!("lies outside the pipe (its nearest point is {gap_m} m from the axis, R = {} m): it would fill nothing", pipe.radius_m),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Smallest pipe radius in lattice spacings: below it the staircased section has too few
+/// particles across for a profile (issue 31).
+pub const MIN_PIPE_RADIUS_SPACINGS: f64 = 4.0;
+
+/// The pipe, if any: 3D, a radius of at least [`MIN_PIPE_RADIUS_SPACINGS`] spacings, the
+/// domain's y–z section its bounding square, not periodic there, no wall on a y or z face
+/// (nor, for now, on an x face), no open boundary yet, enough layers. Returns its layers (0
+/// without a pipe).
+fn resolve_pipe(f: &Path, file: &mut CaseFile, lattice: &Lattice) -> Result<usize, CaseError> {
+    let Lattice {
+        d,
+        dx,
+        support,
+        ref lower,
+        ref upper,
+        ref periodic,
+        ..
+    } = *lattice;
+    let Some(pipe) = file.pipe.as_mut() else {
+        return Ok(0);
+    };
+    if d != 3 {
+        return Err(invalid(
+            f,
+            "pipe",
+            format!("a pipe exists only in 3D; this case has dimension = {d}"),
+        ));
+    }
+    let r = pipe.radius_m;
+    if !(r.is_finite() && r > 0.0) {
+        return Err(invalid(
+            f,
+            "pipe.radius_m",
+            format!("must be a positive length, got {r}"),
+        ));
+    }
+    let spacings = r / dx;
+    if spacings < MIN_PIPE_RADIUS_SPACINGS - 1e-9 {
+        return Err(invalid(
+            f,
+            "pipe.radius_m",
+            format!(
+                "R = {r} m is {spacings:.3} spacings of particles.spacing_m = {dx}; at least {MIN_PIPE_RADIUS_SPACINGS} are needed"
+            ),
+        ));
+    }
+    for (a, axis) in [(1, "y"), (2, "z")] {
+        let extent = upper[a] - lower[a];
+        if ((extent - 2.0 * r) / (2.0 * r)).abs() > 1e-9 {
+            return Err(invalid(
+                f,
+                "pipe.radius_m",
+                format!("the domain's {axis} extent ({extent} m) must be the pipe's diameter 2R = {} m: the domain's y–z section is the pipe's bounding square", 2.0 * r),
+            ));
+        }
+        if periodic[a] {
+            return Err(invalid(
+                f,
+                "domain.periodic",
+                format!("the {axis} axis crosses the pipe's wall and cannot be periodic"),
+            ));
+        }
+    }
+    if !pipe.axial_velocity_m_s.is_finite() {
+        return Err(invalid(f, "pipe.axial_velocity_m_s", "must be finite"));
+    }
+    if let Some(k) = file.walls.iter().position(|_| true) {
+        return Err(invalid(
+            f,
+            format!("wall[{k}].face"),
+            "a case with a [pipe] has no [[wall]]: the pipe bounds y and z, and x is periodic",
+        ));
+    }
+    if !periodic[0] {
+        return Err(invalid(
+            f,
+            "domain.periodic",
+            "a pipe needs a periodic x axis (open boundaries across a circular section are not built yet)",
+        ));
+    }
+    let default_layers = (support / dx - 1e-9).ceil() as usize;
+    let layers = pipe.layers.map_or(default_layers, |l| l as usize);
+    if layers < default_layers || layers > MAX_WALL_LAYERS {
+        return Err(invalid(
+            f,
+            "pipe.layers",
+            format!("{layers} layers: between {default_layers} (the kernel support) and {MAX_WALL_LAYERS}"),
+        ));
+    }
+    pipe.layers = Some(layers as u32);
+    Ok(layers)
+}
+
 /// The open boundaries ([`super::open`]) and the inflow-outflow reference's keys.
 fn resolve_open_boundary(
     f: &Path,
@@ -1030,6 +1175,18 @@ fn check_references(
                 ));
             }
             check_walls_move_together(f, file)?;
+        }
+        Some(ValidationSpec::HagenPoiseuille { steady_from_s }) => {
+            if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
+                return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+            }
+            if file.pipe.is_none() {
+                return Err(invalid(
+                    f,
+                    "validation.kind",
+                    "the Hagen-Poiseuille reference needs a [pipe] (with its periodic x axis)",
+                ));
+            }
         }
         Some(ValidationSpec::CoCurrent {
             steady_from_s,

@@ -31,6 +31,9 @@ pub struct CaseFile {
     /// Walls on faces of the domain box.
     #[serde(rename = "wall", default)]
     pub walls: Vec<WallSpec>,
+    /// A circular pipe along x (3D only; default none): its wall bounds the y–z section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pipe: Option<PipeSpec>,
     /// Inflow, buffer and outflow along x (method.md F; default: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub open_boundary: Option<OpenBoundarySpec>,
@@ -298,6 +301,24 @@ pub struct WallSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub velocity_m_s: Option<Vec<f64>>,
     /// Number of particle layers (default ceil(2h/Δx), the kernel support).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layers: Option<u32>,
+}
+
+/// A circular pipe along x, centred in the domain's y–z section, whose wall particles fill the
+/// layers outside r = R (3D only). The domain's y and z extents are both the diameter 2R, x is
+/// periodic (open boundaries across the section are not built yet), and the case has no
+/// `[[wall]]`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PipeSpec {
+    /// R, the radius of the wall surface [m]: at least 4 spacings.
+    pub radius_m: f64,
+    /// Axial velocity of the wall [m/s] (default 0; the frame of the Hagen–Poiseuille
+    /// reference).
+    #[serde(default)]
+    pub axial_velocity_m_s: f64,
+    /// Number of particle layers beyond r = R (default ceil(2h/Δx), the kernel support).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub layers: Option<u32>,
 }
@@ -779,6 +800,12 @@ pub enum ValidationSpec {
     /// Body-force-driven flow between walls on the y faces, flow along x, started from rest
     /// (transient series solution, method.md I.2).
     Poiseuille {
+        /// Output times at or after this are judged against the steady-state tolerance [s].
+        steady_from_s: f64,
+    },
+    /// Body-force-driven flow in a `[pipe]` along x, started from rest (the Bessel-series
+    /// solution, method.md I.2), compared on the radially binned profile.
+    HagenPoiseuille {
         /// Output times at or after this are judged against the steady-state tolerance [s].
         steady_from_s: f64,
     },

@@ -15,7 +15,6 @@ pub mod rates;
 pub mod shifting;
 pub mod turbulence;
 pub mod viscosity;
-pub mod wall_faces;
 pub mod wall_function;
 
 use crate::kernels::WendlandC2;
@@ -116,9 +115,12 @@ pub struct Model<const D: usize> {
     pub turbulence: Option<turbulence::Les>,
     /// Log-law wall function (None: the paper's no-slip walls, no wall-shear pass).
     pub wall_function: Option<wall_function::WallFunction<D>>,
-    /// Wall approach pressure (None: Adami's extrapolation alone; see
+    /// Wall approach pressure (false: Adami's extrapolation alone; see
     /// [`crate::boundaries::walls`]).
-    pub wall_approach: Option<wall_faces::WallApproach<D>>,
+    pub wall_approach: bool,
+    /// The walls: box faces and pipe surfaces (what the wall function, the approach pressure
+    /// and the health check ask of the geometry).
+    pub walls: Vec<crate::geometry::Wall<D>>,
 }
 
 impl<const D: usize> Model<D> {

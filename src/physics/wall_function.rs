@@ -49,11 +49,13 @@
 //! 1.5Δx, `tests/integration/wall_function.rs`): the fluid carries 0.997 of the wall stress, and the first
 //! layer's acceleration is 0.84 τ_w/(ρ Δx).
 //!
-//! Geometry: walls are planar domain faces, so y_p and n_f are analytic (the wall surface is the
-//! domain face, half a spacing beyond the outermost fluid row). A wall particle counts for face
-//! f when it lies beyond f's plane, so a corner particle counts for both of its faces (the sum
-//! is then the half-space integral of each face). u_t is taken relative to the face's
-//! prescribed velocity (a moving lid). y_p is floored at [`MIN_WALL_DISTANCE_OVER_DX`] Δx.
+//! Geometry: y_p and n_f are analytic, the signed distance and outward normal of each wall
+//! surface ([`crate::geometry`]: a domain face, half a spacing beyond the outermost fluid row,
+//! or a pipe's r = R), n_f taken at the point of the surface nearest the particle. A wall
+//! particle counts for wall f when it lies beyond f's surface, so a corner particle counts for
+//! both of its faces (the sum is then the half-space integral of each face). u_t is the
+//! velocity relative to the wall's prescribed one (a moving lid) less its normal part. y_p is
+//! floored at [`MIN_WALL_DISTANCE_OVER_DX`] Δx.
 //!
 //! Choices:
 //! * **What is replaced**: the whole viscous term of every fluid–wall pair (in
@@ -76,7 +78,7 @@
 //! [`LOG_LAW_INTERCEPT_RANGE`].
 
 use super::pairs::{Rate, RateInputs, PARTICLE_CHUNK, VOL};
-use super::wall_faces::WallFace;
+use crate::geometry::Wall;
 use crate::particles::Kind;
 use rayon::prelude::*;
 
@@ -245,8 +247,6 @@ impl Spalding {
 pub struct WallFunction<const D: usize> {
     /// The law of the wall.
     pub law: Spalding,
-    /// Walled faces.
-    pub faces: Vec<WallFace<D>>,
     /// Floor of the wall distance, [`MIN_WALL_DISTANCE_OVER_DX`] Δx [m].
     pub min_wall_distance_m: f64,
 }
@@ -254,9 +254,11 @@ pub struct WallFunction<const D: usize> {
 impl<const D: usize> WallFunction<D> {
     /// The extra kinematic viscosity the wall term can act with beyond the laminar `nu_m2_s`,
     /// ν (y⁺/u⁺ − 1) at the largest Re_y (the kernel support `support_m` and the speed
-    /// `max_speed_m_s` plus the fastest wall) [m²/s]: the viscous time-step limit covers it.
+    /// `max_speed_m_s` plus the fastest of `walls`) [m²/s]: the viscous time-step limit covers
+    /// it.
     pub fn extra_viscosity_bound_m2_s(
         &self,
+        walls: &[Wall<D>],
         nu_m2_s: f64,
         support_m: f64,
         max_speed_m_s: f64,
@@ -264,8 +266,7 @@ impl<const D: usize> WallFunction<D> {
         if nu_m2_s.is_nan() || nu_m2_s <= 0.0 {
             return 0.0;
         }
-        let wall_speed = self
-            .faces
+        let wall_speed = walls
             .iter()
             .map(|f| f.velocity_m_s.iter().map(|v| v * v).sum::<f64>().sqrt())
             .fold(0.0, f64::max);
@@ -291,10 +292,11 @@ pub fn add_wall_shear<const D: usize>(
                 if !Kind::from_code(inputs.particles.kind[i]).is_some_and(Kind::is_integrated) {
                     continue;
                 }
-                for face in &wall_function.faces {
-                    let y = face.distance_m(inputs.particles.pos_m[face.axis][i]);
+                let x: [f64; D] = std::array::from_fn(|a| inputs.particles.pos_m[a][i]);
+                for wall in &inputs.model.walls {
+                    let y = wall.distance_m(&x);
                     if y < support {
-                        let shear = wall_shear(inputs, wall_function, face, i, y);
+                        let shear = wall_shear(inputs, wall_function, wall, i, &x, y);
                         for a in 0..D {
                             rate.acc[a] += shear[a] as f32;
                         }
@@ -304,39 +306,38 @@ pub fn add_wall_shear<const D: usize>(
         });
 }
 
-/// The wall-shear acceleration of particle i from `face`, at signed wall distance `y_m`.
+/// The wall-shear acceleration of particle i at `x_i` from `wall`, at signed wall distance
+/// `y_m`.
 fn wall_shear<const D: usize>(
     inputs: &RateInputs<'_, D>,
     wall_function: &WallFunction<D>,
-    face: &WallFace<D>,
+    wall: &Wall<D>,
     i: usize,
+    x_i: &[f64; D],
     y_m: f64,
 ) -> [f64; D] {
     let p = inputs.particles;
-    let axis = face.axis;
-    // Σ_{w beyond the face} V_w |∇_iW_iw · n|, with ∇_iW_iw = F(r) r_iw.
+    let n = wall.outward_normal(x_i);
+    // Σ_{w beyond the wall} V_w |∇_iW_iw · n|, with ∇_iW_iw = F(r) r_iw.
     let mut normal_gradient_sum = 0.0f64;
     for &j in inputs.neighbours.row(i) {
         let j = j as usize;
-        if p.kind[j] != Kind::Wall as u8 || face.distance_m(p.pos_m[axis][j]) >= 0.0 {
+        let x_j: [f64; D] = std::array::from_fn(|a| p.pos_m[a][j]);
+        if p.kind[j] != Kind::Wall as u8 || wall.distance_m(&x_j) >= 0.0 {
             continue;
         }
-        let dx: [f64; D] =
-            std::array::from_fn(|a| inputs.periodicity.delta(p.pos_m[a][i], p.pos_m[a][j], a));
+        let dx: [f64; D] = std::array::from_fn(|a| inputs.periodicity.delta(x_i[a], x_j[a], a));
         let r = dx.iter().map(|d| d * d).sum::<f64>().sqrt() as f32;
         let f = inputs.model.kernel.grad_factor(r) as f64;
-        normal_gradient_sum += inputs.records[j].head[VOL] as f64 * (f * dx[axis]).abs();
+        normal_gradient_sum += inputs.records[j].head[VOL] as f64 * (f * along(&dx, &n)).abs();
     }
     if normal_gradient_sum == 0.0 {
         return [0.0; D];
     }
-    let tangential: [f64; D] = std::array::from_fn(|a| {
-        if a == axis {
-            0.0
-        } else {
-            p.vel_m_s[a][i] - face.velocity_m_s[a]
-        }
-    });
+    // The slip velocity less its normal part (for a face: the other axes' components, exactly).
+    let slip: [f64; D] = std::array::from_fn(|a| p.vel_m_s[a][i] - wall.velocity_m_s[a]);
+    let normal_slip = along(&slip, &n);
+    let tangential: [f64; D] = std::array::from_fn(|a| slip[a] - normal_slip * n[a]);
     let speed = tangential.iter().map(|v| v * v).sum::<f64>().sqrt();
     let nu = inputs.model.viscosity(p.phase[i]) as f64 / p.rho_kg_m3[i];
     let y = y_m.max(wall_function.min_wall_distance_m);
@@ -344,6 +345,12 @@ fn wall_shear<const D: usize>(
     // −2 (τ_w/ρ_i) ê_t S = −2 ν (y⁺/u⁺) (u_t/y) S.
     let factor = -2.0 * nu * ratio * normal_gradient_sum / y;
     tangential.map(|v| factor * v)
+}
+
+/// `v · n`.
+#[inline]
+fn along<const D: usize>(v: &[f64; D], n: &[f64; D]) -> f64 {
+    (0..D).map(|a| v[a] * n[a]).sum()
 }
 
 #[cfg(test)]

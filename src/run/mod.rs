@@ -326,17 +326,11 @@ pub fn solver_options<const D: usize>(
 /// The health checks of a resolved case (see [`crate::diagnostics`]).
 fn health_limits<const D: usize>(case: &ResolvedCase, s: &setup::Setup<D>) -> HealthLimits<D> {
     let health = &case.file.health;
-    let mut walls = [[None; 2]; D];
-    if health.stop_on_wall_penetration {
-        for wall in &case.file.walls {
-            let a = wall.face.axis();
-            walls[a][usize::from(wall.face.is_upper())] = Some(if wall.face.is_upper() {
-                case.upper_m[a]
-            } else {
-                case.lower_m[a]
-            });
-        }
-    }
+    let walls = if health.stop_on_wall_penetration {
+        s.model.walls.clone()
+    } else {
+        Vec::new()
+    };
     let count = s.open.as_ref().map(|_| CountLimit {
         reference: s
             .particles

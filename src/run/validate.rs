@@ -11,27 +11,45 @@ use crate::solver::Solver;
 use crate::validation::co_current::{self, CoCurrent, Layout};
 use crate::validation::hydrostatic::Hydrostatic;
 use crate::validation::open_channel::{self, OpenMonitor};
-use crate::validation::poiseuille::{Poiseuille, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
+use crate::validation::poiseuille::{Poiseuille, Section, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
 use crate::validation::steady::{self, Steadiness, WindowScales};
 use crate::validation::turbulent_channel::TurbulenceReference;
 use crate::validation::ValidationEntry;
 use std::path::Path;
 
-/// The Poiseuille reference of a case, if it has one.
+/// The Poiseuille reference of a case (plates or pipe), if it has one.
 pub fn poiseuille_reference(case: &ResolvedCase) -> Option<(Poiseuille, f64)> {
-    let Some(ValidationSpec::Poiseuille { steady_from_s }) = &case.file.validation else {
-        return None;
+    let (section, frame_velocity_m_s, steady_from_s) = match &case.file.validation {
+        Some(ValidationSpec::Poiseuille { steady_from_s }) => (
+            Section::Plates {
+                gap_m: case.upper_m[1] - case.lower_m[1],
+                y0_m: case.lower_m[1],
+            },
+            case.channel_wall_velocity_m_s(),
+            *steady_from_s,
+        ),
+        Some(ValidationSpec::HagenPoiseuille { steady_from_s }) => {
+            let pipe = case.file.pipe.as_ref()?;
+            (
+                Section::pipe(
+                    pipe.radius_m,
+                    [1, 2].map(|a| 0.5 * (case.lower_m[a] + case.upper_m[a])),
+                ),
+                pipe.axial_velocity_m_s,
+                *steady_from_s,
+            )
+        }
+        _ => return None,
     };
     let phase = &case.phases[0];
     Some((
         Poiseuille {
             force_m_s2: phase.body_acceleration_m_s2[0],
             nu_m2_s: phase.dynamic_viscosity_pa_s / phase.rest_density_kg_m3,
-            gap_m: case.upper_m[1] - case.lower_m[1],
-            y0_m: case.lower_m[1],
-            frame_velocity_m_s: case.channel_wall_velocity_m_s(),
+            section,
+            frame_velocity_m_s,
         },
-        *steady_from_s,
+        steady_from_s,
     ))
 }
 
@@ -241,7 +259,7 @@ impl Validators {
         if let Some((reference, _)) = &reference {
             let profile = reference.profile(&solver.particles, case.dx_m);
             let e = reference.relative_l2(&profile, t);
-            observed.samples.push(sample("poiseuille".into(), e));
+            observed.samples.push(sample(reference.name().into(), e));
             observed.profiles.push((t, profile));
             observed.mean_velocities.push((
                 t,
@@ -358,7 +376,7 @@ impl Validators {
         if let Some((reference, steady_from)) = &reference {
             let profile = reference.profile(&solver.particles, case.dx_m);
             judge_window(
-                "poiseuille".into(),
+                reference.name().into(),
                 0,
                 *steady_from,
                 WindowScales {
@@ -408,11 +426,16 @@ impl Validators {
         let samples = &observed.samples;
         let profiles = &observed.profiles;
         if let Some((reference, steady_from)) = &reference {
-            let transient = max_error(samples, "poiseuille", *steady_from, false);
-            let steady = max_error(samples, "poiseuille", *steady_from, true);
+            let key = reference.name();
+            let transient = max_error(samples, key, *steady_from, false);
+            let steady = max_error(samples, key, *steady_from, true);
             for (name, value, tolerance) in [
-                ("poiseuille_transient_max", transient, TRANSIENT_TOLERANCE),
-                ("poiseuille_steady_max", steady, STEADY_TOLERANCE),
+                (
+                    format!("{key}_transient_max"),
+                    transient,
+                    TRANSIENT_TOLERANCE,
+                ),
+                (format!("{key}_steady_max"), steady, STEADY_TOLERANCE),
             ] {
                 if let Some(value) = value {
                     validation.push(ValidationEntry::within(

@@ -49,14 +49,32 @@ pub fn binned_profile<const D: usize>(
     frame_m_s: f64,
     select: impl Fn(u8) -> bool,
 ) -> Vec<(f64, f64)> {
-    let bins = (gap_m / dx_m).round().max(1.0) as usize;
+    binned_profile_by(
+        particles,
+        |i| particles.pos_m[1][i],
+        (y0_m, gap_m, dx_m),
+        frame_m_s,
+        select,
+    )
+}
+
+/// [`binned_profile`] over any coordinate of particle i (height, distance from a pipe's
+/// axis, ...): bins of width `dx_m` from `start_m` over `width_m`, `(start_m, width_m, dx_m)`.
+pub fn binned_profile_by<const D: usize>(
+    particles: &Particles<D>,
+    coordinate: impl Fn(usize) -> f64,
+    (start_m, width_m, dx_m): (f64, f64, f64),
+    frame_m_s: f64,
+    select: impl Fn(u8) -> bool,
+) -> Vec<(f64, f64)> {
+    let bins = (width_m / dx_m).round().max(1.0) as usize;
     let mut acc = vec![(0.0f64, 0.0f64, 0usize); bins];
     for i in 0..particles.len() {
         if particles.kind[i] != Kind::Fluid as u8 || !select(particles.phase[i]) {
             continue;
         }
-        let y = particles.pos_m[1][i];
-        let b = ((y - y0_m) / dx_m).floor();
+        let y = coordinate(i);
+        let b = ((y - start_m) / dx_m).floor();
         if b < 0.0 || b >= bins as f64 {
             continue;
         }

@@ -701,6 +701,73 @@ fn bad_shifting_pressure_and_damping_keys_are_rejected() {
 }
 
 #[test]
+fn bad_pipes_are_rejected_with_the_key() {
+    let case = repo().join("cases/pipe/hagen_poiseuille.toml");
+    let shown = case.display().to_string();
+    check(&case, &[]).expect_code(EXIT_OK);
+    for (sets, needles) in [
+        // 3.85 spacings across the radius.
+        (
+            vec![
+                "particles.spacing_m=1.3e-4",
+                "domain.upper_m=[1.04e-3,5e-4,5e-4]",
+            ],
+            vec!["pipe.radius_m", "at least 4"],
+        ),
+        // The section is not the pipe's bounding square.
+        (
+            vec!["pipe.radius_m=4e-4"],
+            vec!["pipe.radius_m", "diameter"],
+        ),
+        (vec!["pipe.radius_m=-1"], vec!["pipe.radius_m", "positive"]),
+        (
+            vec!["domain.periodic=[true,true,false]"],
+            vec!["domain.periodic", "y axis"],
+        ),
+        (
+            vec!["domain.periodic=[false,false,false]"],
+            vec!["domain.periodic", "periodic x"],
+        ),
+        (vec!["pipe.layers=1"], vec!["pipe.layers", "kernel support"]),
+        (vec!["wall=[{face=\"y-\"}]"], vec!["wall[0].face", "[pipe]"]),
+        (vec!["pipe.bore_m=1"], vec!["pipe", "bore_m"]),
+    ] {
+        let mut want = vec![shown.as_str()];
+        want.extend(needles);
+        check(&case, &sets)
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(&want);
+    }
+    // A fill region in a corner of the section, between the pipe and its bounding square.
+    let two_phases = "phase=[{name=\"water\",rest_density_kg_m3=1000.0,dynamic_viscosity_pa_s=1e-3},{name=\"air\",rest_density_kg_m3=1.0,dynamic_viscosity_pa_s=1e-5}]";
+    let corner = concat!(
+        "fill=[{phase=\"water\",region={shape=\"box\",lower_m=[0.0,-5e-4,-5e-4],upper_m=[4e-4,4.6e-4,5e-4]}},",
+        "{phase=\"water\",region={shape=\"box\",lower_m=[0.0,4.6e-4,-5e-4],upper_m=[4e-4,5e-4,4.6e-4]}},",
+        "{phase=\"air\",region={shape=\"box\",lower_m=[0.0,4.6e-4,4.6e-4],upper_m=[4e-4,5e-4,5e-4]}}]"
+    );
+    check(&case, &[two_phases, corner])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&[&shown, "fill[2].region", "outside the pipe"]);
+    // A pipe in a 2D case.
+    check(&poiseuille(), &["pipe={radius_m=5e-4}"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["pipe", "only in 3D"]);
+    // The plates' reference in a pipe, and the pipe's reference between plates.
+    check(
+        &case,
+        &["validation={kind=\"poiseuille\",steady_from_s=0.4}"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["validation.kind", "y- and y+"]);
+    check(
+        &repo().join("cases/poiseuille_3d.toml"),
+        &["validation={kind=\"hagen_poiseuille\",steady_from_s=0.4}"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["validation.kind", "[pipe]"]);
+}
+
+#[test]
 fn bad_open_boundaries_are_rejected_with_the_key() {
     let case = repo().join("cases/channel_inflow_outflow.toml");
     let shown = case.display().to_string();

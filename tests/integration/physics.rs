@@ -19,6 +19,7 @@ use pipesph::solver::Solver;
 
 const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
 const POISEUILLE_3D: &str = include_str!("../../cases/poiseuille_3d.toml");
+const HAGEN_POISEUILLE: &str = include_str!("../../cases/pipe/hagen_poiseuille.toml");
 const HYDROSTATIC: &str = include_str!("../../cases/hydrostatic_two_layer.toml");
 
 struct Lcg(u64);
@@ -344,7 +345,7 @@ fn wall_approach_pressure_matches_scalar_and_only_raises_the_wall_pressure() {
     let mut s = solver::<2>(&case);
     // Approach speeds of 0.5 m/s: the term is ~10³ Pa in the water, far above round-off.
     perturb(&mut s, 7, case.dx_m, 0.5);
-    assert!(s.model.wall_approach.is_some());
+    assert!(s.model.wall_approach);
     let with = wall_pass(&mut s);
     let mut scalar = Vec::new();
     walls::wall_states_scalar(&wall_inputs(&s, &with.records), &with.wall_ids, &mut scalar);
@@ -355,7 +356,7 @@ fn wall_approach_pressure_matches_scalar_and_only_raises_the_wall_pressure() {
             assert!((pa - pb).abs() <= 1e-4 * p_scale, "phase {k}: {pa} vs {pb}");
         }
     }
-    s.model.wall_approach = None;
+    s.model.wall_approach = false;
     let without = wall_pass(&mut s);
     let mut raised = 0;
     for (a, b) in with.states.iter().zip(&without.states) {
@@ -605,7 +606,10 @@ fn run_scratch(case: &ResolvedCase, name: &str) -> Result<run::Summary, run::Run
 /// Runs a Poiseuille case and returns (transient max, steady max) relative L2 errors.
 fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
     let case = resolve(text, overrides);
-    assert!(poiseuille_reference(&case).is_some());
+    let key = poiseuille_reference(&case)
+        .expect("a Poiseuille case")
+        .0
+        .name();
     let summary = run_scratch(&case, name).unwrap_or_else(|e| panic!("{e}"));
     let get = |n: &str| {
         summary
@@ -616,8 +620,8 @@ fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
             .unwrap_or_else(|| panic!("no {n} in summary"))
     };
     (
-        get("poiseuille_transient_max"),
-        get("poiseuille_steady_max"),
+        get(&format!("{key}_transient_max")),
+        get(&format!("{key}_steady_max")),
     )
 }
 
@@ -668,6 +672,29 @@ fn poiseuille_3d_coarse_converges() {
     assert!(
         s20 <= 0.01 && t20 <= 0.03,
         "3D at 20 across: steady {s20}, transient {t20} (10 across: {t10})"
+    );
+}
+
+/// The round pipe at D/dx = 20 (the case file) meets issue 31's targets, and the error falls
+/// from D/dx = 10.
+#[test]
+fn hagen_poiseuille_pipe_meets_targets_and_converges() {
+    let (t20, s20) = poiseuille_errors(HAGEN_POISEUILLE, &[], "hp20");
+    assert!(
+        s20 <= 0.01 && t20 <= 0.03,
+        "pipe at D/dx = 20: steady {s20}, transient {t20}"
+    );
+    let (t10, s10) = poiseuille_errors(
+        HAGEN_POISEUILLE,
+        &[
+            "particles.spacing_m=1e-4",
+            "domain.upper_m=[8e-4, 5e-4, 5e-4]",
+        ],
+        "hp10",
+    );
+    assert!(
+        s20 < s10 && t20 < t10,
+        "the pipe's error must fall with resolution: steady {s10} -> {s20}, transient {t10} -> {t20}"
     );
 }
 
