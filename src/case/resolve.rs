@@ -1188,6 +1188,32 @@ fn check_references(
                 ));
             }
         }
+        Some(ValidationSpec::StratifiedPipe {
+            steady_from_s,
+            interface_height_m,
+        }) => {
+            if !(steady_from_s.is_finite() && *steady_from_s >= 0.0) {
+                return Err(invalid(f, "validation.steady_from_s", "must be ≥ 0"));
+            }
+            let (Some(pipe), 2..) = (&file.pipe, phases.len()) else {
+                return Err(invalid(
+                    f,
+                    "validation.kind",
+                    "the stratified-pipe reference needs a [pipe] and two phases (the first below the interface)",
+                ));
+            };
+            let h = *interface_height_m;
+            if !(h > 0.0 && h < 2.0 * pipe.radius_m) {
+                return Err(invalid(
+                    f,
+                    "validation.interface_height_m",
+                    format!(
+                        "must lie inside the pipe, in (0, 2R) = (0, {}) m, got {h}",
+                        2.0 * pipe.radius_m
+                    ),
+                ));
+            }
+        }
         Some(ValidationSpec::CoCurrent {
             steady_from_s,
             layout,

@@ -809,6 +809,15 @@ pub enum ValidationSpec {
         /// Output times at or after this are judged against the steady-state tolerance [s].
         steady_from_s: f64,
     },
+    /// Two phases layered in a `[pipe]` along x, the first below a flat interface normal to y,
+    /// each driven by its own body force, compared per phase with the section's Stokes
+    /// solution on a fine grid (method.md I.2): profiles over the section and flow rates.
+    StratifiedPipe {
+        /// Output times at or after this are judged against the steady tolerance [s].
+        steady_from_s: f64,
+        /// Height h of the interface above the pipe's bottom [m] (0 < h < 2R).
+        interface_height_m: f64,
+    },
     /// Two-phase co-current flow between walls on the y faces, flow along x (the first two
     /// phases; method.md I.1), compared with the steady solution.
     CoCurrent {

@@ -11,8 +11,10 @@ use crate::solver::Solver;
 use crate::validation::co_current::{self, CoCurrent, Layout};
 use crate::validation::hydrostatic::Hydrostatic;
 use crate::validation::open_channel::{self, OpenMonitor};
+use crate::validation::pipe_stokes::LayeredPipe;
 use crate::validation::poiseuille::{Poiseuille, Section, STEADY_TOLERANCE, TRANSIENT_TOLERANCE};
 use crate::validation::steady::{self, Steadiness, WindowScales};
+use crate::validation::stratified_pipe::{self, StratifiedPipe};
 use crate::validation::turbulent_channel::TurbulenceReference;
 use crate::validation::ValidationEntry;
 use std::path::Path;
@@ -50,6 +52,33 @@ pub fn poiseuille_reference(case: &ResolvedCase) -> Option<(Poiseuille, f64)> {
             frame_velocity_m_s,
         },
         steady_from_s,
+    ))
+}
+
+/// The stratified-pipe reference of a case, if it has one, with its steady time and phase
+/// names.
+pub fn stratified_pipe_reference(
+    case: &ResolvedCase,
+) -> Option<(StratifiedPipe, f64, [String; 2])> {
+    let Some(ValidationSpec::StratifiedPipe {
+        steady_from_s,
+        interface_height_m,
+    }) = &case.file.validation
+    else {
+        return None;
+    };
+    let (pipe, p) = (case.file.pipe.as_ref()?, &case.phases);
+    let layered = LayeredPipe {
+        radius_m: pipe.radius_m,
+        interface_height_m: *interface_height_m,
+        mu_pa_s: [p[0].dynamic_viscosity_pa_s, p[1].dynamic_viscosity_pa_s],
+        force_n_m3: [0, 1].map(|k| p[k].rest_density_kg_m3 * p[k].body_acceleration_m_s2[0]),
+    };
+    let centre_m = [1, 2].map(|a| 0.5 * (case.lower_m[a] + case.upper_m[a]));
+    Some((
+        StratifiedPipe::new(layered, centre_m, pipe.axial_velocity_m_s),
+        *steady_from_s,
+        [p[0].name.clone(), p[1].name.clone()],
     ))
 }
 
@@ -182,6 +211,7 @@ fn max_error(
 pub(super) struct Validators {
     poiseuille: Option<(Poiseuille, f64)>,
     co_current: Option<(CoCurrent, f64, [String; 2])>,
+    stratified_pipe: Option<(StratifiedPipe, f64, [String; 2])>,
     hydrostatic: Option<Hydrostatic>,
     /// The open-boundary monitor (cases with open boundaries).
     pub(super) open_monitor: Option<OpenMonitor>,
@@ -221,6 +251,7 @@ impl Validators {
         Self {
             poiseuille: poiseuille_reference(case),
             co_current: co_current_reference(case),
+            stratified_pipe: stratified_pipe_reference(case),
             hydrostatic,
             open_monitor,
             observed,
@@ -245,6 +276,7 @@ impl Validators {
         let Self {
             poiseuille: reference,
             co_current,
+            stratified_pipe,
             hydrostatic,
             open_monitor,
             observed,
@@ -303,6 +335,25 @@ impl Validators {
                 steady::phase_mean_velocities(&solver.particles, 2, reference.frame_velocity_m_s),
             ));
         }
+        if let Some((reference, _, names)) = &stratified_pipe {
+            let errors = reference.relative_l2(&reference.profiles(&solver.particles, case.dx_m));
+            let length_m = case.upper_m[0] - case.lower_m[0];
+            let rates = reference.sph_flow_rates(&solver.particles, length_m);
+            let exact = reference.flow_rates();
+            for (k, name) in names.iter().enumerate() {
+                observed
+                    .samples
+                    .push(sample(format!("stratified_pipe_{name}"), errors[k]));
+                observed.samples.push(sample(
+                    format!("stratified_pipe_{name}_flow_rate"),
+                    (rates[k] / exact[k] - 1.0).abs(),
+                ));
+            }
+            observed.mean_velocities.push((
+                t,
+                steady::phase_mean_velocities(&solver.particles, 2, reference.frame_velocity_m_s),
+            ));
+        }
         if let (Some(m), Some(open)) = (open_monitor.as_mut(), solver.open.as_ref()) {
             for (name, e) in m.interval_errors(solver.time_s, &open.totals) {
                 observed.samples.push(sample(name, e));
@@ -353,6 +404,7 @@ impl Validators {
         let Self {
             poiseuille: reference,
             co_current,
+            stratified_pipe,
             observed,
             ..
         } = self;
@@ -405,6 +457,25 @@ impl Validators {
                 );
             }
         }
+        if let Some((reference, steady_from, names)) = &stratified_pipe {
+            let scales =
+                reference.velocity_scales(&reference.profiles(&solver.particles, case.dx_m));
+            let densities = [0, 1].map(|k| case.phases[k].rest_density_kg_m3);
+            let relaxation_time_s = reference.relaxation_time_s(densities);
+            for (k, name) in names.iter().enumerate() {
+                judge_window(
+                    format!("stratified_pipe_{name}"),
+                    k,
+                    *steady_from,
+                    WindowScales {
+                        tolerance: stratified_pipe::STEADY_TOLERANCE,
+                        velocity_scale_m_s: scales[k],
+                        relaxation_time_s,
+                        dt_s: mean_dt_s,
+                    },
+                );
+            }
+        }
         steady_state
     }
 
@@ -420,6 +491,7 @@ impl Validators {
         let Self {
             poiseuille: reference,
             co_current,
+            stratified_pipe,
             observed,
             ..
         } = self;
@@ -473,6 +545,29 @@ impl Validators {
                         value,
                         co_current::STEADY_TOLERANCE,
                     ));
+                }
+            }
+        }
+        if let Some((_, steady_from, names)) = &stratified_pipe {
+            for name in names {
+                for (key, metric) in [
+                    (
+                        format!("stratified_pipe_{name}"),
+                        "relative_l2_section_profile",
+                    ),
+                    (
+                        format!("stratified_pipe_{name}_flow_rate"),
+                        "relative_error_flow_rate",
+                    ),
+                ] {
+                    if let Some(value) = max_error(samples, &key, *steady_from, true) {
+                        validation.push(ValidationEntry::within(
+                            format!("{key}_steady_max"),
+                            metric,
+                            value,
+                            stratified_pipe::STEADY_TOLERANCE,
+                        ));
+                    }
                 }
             }
         }

@@ -3,8 +3,10 @@
 pub mod co_current;
 pub mod hydrostatic;
 pub mod open_channel;
+pub mod pipe_stokes;
 pub mod poiseuille;
 pub mod steady;
+pub mod stratified_pipe;
 pub mod turbulent_channel;
 
 use crate::particles::{Kind, Particles};
@@ -91,9 +93,14 @@ pub fn binned_profile_by<const D: usize>(
 
 /// Relative L2 error `sqrt(Σ (u − exact(y))² / Σ exact(y)²)` of a binned profile.
 pub fn relative_l2(profile: &[(f64, f64)], exact: impl Fn(f64) -> f64) -> f64 {
+    relative_l2_of(profile.iter().map(|&(y, u)| (u, exact(y))))
+}
+
+/// Relative L2 error `sqrt(Σ (u − e)² / Σ e²)` over (measured u, exact e) pairs (infinite
+/// when every exact value is zero).
+pub fn relative_l2_of(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
-    for &(y, u) in profile {
-        let e = exact(y);
+    for (u, e) in pairs {
         num += (u - e).powi(2);
         den += e * e;
     }

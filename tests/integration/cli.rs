@@ -765,6 +765,17 @@ fn bad_pipes_are_rejected_with_the_key() {
     )
     .expect_code(EXIT_BAD_INPUT)
     .expect_error(&["validation.kind", "[pipe]"]);
+    // The stratified pipe's interface above the pipe; its reference with one phase.
+    let stratified = repo().join("cases/pipe/stratified_ratio1000_h03.toml");
+    check(&stratified, &["validation.interface_height_m=1.2e-3"])
+        .expect_code(EXIT_BAD_INPUT)
+        .expect_error(&["validation.interface_height_m", "(0, 2R)"]);
+    check(
+        &case,
+        &["validation={kind=\"stratified_pipe\",steady_from_s=0.4,interface_height_m=3e-4}"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["validation.kind", "two phases"]);
 }
 
 #[test]

@@ -698,6 +698,33 @@ fn hagen_poiseuille_pipe_meets_targets_and_converges() {
     );
 }
 
+/// The stratified pipe's reference at D/dx = 20 for 0.2 s: each phase gets its section-profile
+/// and flow-rate entries, finite and below 1 (the targets hold at the file's D/dx = 40, in the
+/// slow tier).
+#[test]
+fn stratified_pipe_reports_each_phase_against_the_section_reference() {
+    let case = resolve(
+        "cases/pipe/stratified_ratio1000_h03.toml",
+        &[
+            "particles.spacing_m=5e-5",
+            "time.end_s=0.2",
+            "validation.steady_from_s=0.1",
+        ],
+    );
+    let summary = run_scratch(&case, "stratified20").unwrap_or_else(|e| panic!("{e}"));
+    for phase in ["water", "light"] {
+        for key in ["", "_flow_rate"] {
+            let name = format!("stratified_pipe_{phase}{key}_steady_max");
+            let v = summary
+                .validation
+                .iter()
+                .find(|v| v.name == name)
+                .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation));
+            assert!(v.value.is_finite() && v.value < 1.0, "{name}: {}", v.value);
+        }
+    }
+}
+
 /// The 1000:1 stacked case (a file: it names a base case).
 const CO_CURRENT_1000: &str = "cases/co_current/stacked_force1_ratio1000.toml";
 
@@ -1258,6 +1285,28 @@ mod slow_tier {
                 100.0 * rest.relative_l2[k],
                 100.0 * moving.relative_l2[k]
             );
+        }
+    }
+
+    /// The stratified pipes at their files' D/dx = 40: every entry passes (each phase's section
+    /// profile and flow rate within 3 % of the Stokes reference, every window steady).
+    #[test]
+    #[ignore = "slow tier: cargo test --test integration -- --ignored slow_tier::"]
+    fn stratified_pipes_at_1000_to_1_match_the_section_reference() {
+        for file in [
+            "cases/pipe/stratified_ratio1000_h03.toml",
+            "cases/pipe/stratified_ratio1000_h05.toml",
+        ] {
+            let case = resolve(file, &[]);
+            let summary = run_scratch(&case, "stratified_pipe").unwrap_or_else(|e| panic!("{e}"));
+            assert!(summary.validation.len() >= 8, "{:?}", summary.validation);
+            for v in &summary.validation {
+                assert!(
+                    v.passed,
+                    "{file}: {} = {} (tolerance {})",
+                    v.name, v.value, v.tolerance
+                );
+            }
         }
     }
 }
