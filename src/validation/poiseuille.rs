@@ -46,7 +46,7 @@ pub enum Section {
         radius_m: f64,
         /// The axis' (y, z) [m].
         centre_m: [f64; 2],
-        /// λ_n, the first [`SERIES_TERMS`] zeros of J0, with 8/(λ_n³ J1(λ_n)).
+        /// λ_n, the first `SERIES_TERMS` zeros of J0, with 8/(λ_n³ J1(λ_n)).
         modes: Vec<(f64, f64)>,
     },
 }
