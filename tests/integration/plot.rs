@@ -188,8 +188,12 @@ fn images(r: &Run) -> (Image, String) {
         assert!(text.contains(needle), "{svg} lacks {needle}");
     }
     let texts = svg_texts(&text);
-    for label in ["x (m)", "y (m)"] {
-        assert!(texts.iter().any(|t| t == label), "{svg} lacks {label}");
+    // The horizontal axis is x, or z for a cross-section normal to x.
+    for labels in [&["x (m)", "z (m)"][..], &["y (m)"]] {
+        assert!(
+            texts.iter().any(|t| labels.contains(&t.as_str())),
+            "{svg} lacks {labels:?}"
+        );
     }
     (image, text)
 }
@@ -356,6 +360,24 @@ fn three_d_draws_the_mid_plane_layer() {
 }
 
 #[test]
+fn section_x_draws_the_cross_section_of_a_pipe() {
+    let run = short_run(
+        "pipe/hagen_poiseuille.toml",
+        "pipe-section",
+        &["time.end_s=0.002", "time.output_interval_s=0.002"],
+    );
+    let r = plot(&run, &["--field", "vel", "--section", "x"]);
+    let (_, svg) = images(&r);
+    // One layer normal to x: the whole lattice section of the pipe, 316 fluid inside r < R
+    // and 224 wall particles in its three layers (2,528 and 1,792 over the 8 layers).
+    let particles = stdout_value(&r, "particles");
+    assert!(particles.starts_with("540 "), "{particles}");
+    assert!(svg.contains("slice x = "), "no slice in the title");
+    let texts = svg_texts(&svg);
+    assert!(texts.iter().any(|t| t == "z (m)"), "{texts:?}");
+}
+
+#[test]
 fn phase_of_a_single_phase_run_is_drawn_with_a_note() {
     let r = plot(single_phase(), &["--field", "phase"]);
     let (image, svg) = images(&r);
@@ -409,7 +431,7 @@ fn unreadable_snapshot_is_bad_input_naming_the_file() {
 #[test]
 fn bad_options_are_bad_input() {
     let run = two_phase();
-    let cases: [(&[&str], &[&str]); 5] = [
+    let cases: [(&[&str], &[&str]); 6] = [
         (
             &["--field", "temperature"],
             &["--field", "\"temperature\"", "p, vel, phase, rho"],
@@ -421,6 +443,7 @@ fn bad_options_are_bad_input() {
         (&["--time", "-0.01"], &["--time -0.01 s is outside"]),
         (&["--range", "2", "1"], &["--range 2 1", "LO < HI"]),
         (&["--range", "1", "inf"], &["--range 1 inf"]),
+        (&["--section", "x"], &["--section x", "2D run"]),
     ];
     for (args, needles) in cases {
         let r = plot(run, args);

@@ -167,6 +167,10 @@ struct PlotArgs {
     /// Hide the wall particles (drawn grey by default).
     #[arg(long)]
     no_walls: bool,
+    /// 3D: the axis normal to the drawn section: z (the x–y mid-plane) or x (the cross-section,
+    /// z across and y up).
+    #[arg(long, value_name = "AXIS", default_value = "z", value_parser = ["z", "x"])]
+    section: String,
 }
 
 fn plot_command(args: PlotArgs) -> ExitCode {
@@ -181,6 +185,7 @@ fn plot_command(args: PlotArgs) -> ExitCode {
                 _ => None,
             }),
             walls: !args.no_walls,
+            section_normal: if args.section == "x" { 0 } else { 2 },
         })
     });
     match result {

@@ -36,7 +36,9 @@
 //!   z of the particle nearest to the mid-plane z = (z_min + z_max)/2 of all particles. On a
 //!   lattice that is exactly one layer of particles, through the middle of the domain (through
 //!   the axis of a pipe along x). A projection of every layer would hide the inside behind
-//!   the outer layers and draw walls over the fluid. The title gives z₀.
+//!   the outer layers and draw walls over the fluid. The title gives z₀. `--section x` draws
+//!   the cross-section instead: the slab normal to x through the middle of the x range, with
+//!   z across and y up (a pipe's circular section).
 //!
 //! # Output
 //!
@@ -182,6 +184,9 @@ pub struct PlotOptions {
     pub range: Option<(f64, f64)>,
     /// Draw the wall particles (grey).
     pub walls: bool,
+    /// 3D: the axis normal to the drawn section, 2 (z: the x–y mid-plane, the default) or 0
+    /// (x: the y–z cross-section of a pipe along x, drawn with z across and y up).
+    pub section_normal: usize,
 }
 
 /// One snapshot file of a run and its time.
@@ -266,6 +271,12 @@ pub enum PlotError {
         name: String,
     },
     /// `--range` is not an increasing pair of finite numbers.
+    /// `--section x` on a 2D run.
+    #[error("--section x: {} is a 2D run, drawn whole; a cross-section exists only in 3D", .dir.display())]
+    SectionIn2d {
+        /// The run directory.
+        dir: PathBuf,
+    },
     #[error("--range {lo} {hi}: LO and HI must be finite numbers with LO < HI")]
     BadRange {
         /// LO given.
@@ -437,7 +448,15 @@ pub fn plot(options: &PlotOptions) -> Result<PlotOutcome, PlotError> {
     };
 
     let is_wall = |i: usize| snap.kind[i] == Kind::Wall as u8;
-    let (selected, slice_z_m) = drawn_particles(&snap, options.walls).map_err(nothing)?;
+    let normal = options.section_normal;
+    if snap.dimension == 2 && normal != 2 {
+        return Err(PlotError::SectionIn2d {
+            dir: dir.to_path_buf(),
+        });
+    }
+    // The drawn axes: (x, y) for the x–y section, (z, y) for the cross-section normal to x.
+    let (across, up) = if normal == 0 { (2, 1) } else { (0, 1) };
+    let (selected, slice_m) = drawn_particles(&snap, options.walls, normal).map_err(nothing)?;
 
     let values = field.values(&snap);
     let fluid_values = || {
@@ -486,8 +505,8 @@ pub fn plot(options: &PlotOptions) -> Result<PlotOutcome, PlotError> {
     let discs: Vec<Disc> = selected
         .iter()
         .map(|&i| Disc {
-            x_m: snap.pos_m[0][i],
-            y_m: snap.pos_m[1][i],
+            x_m: snap.pos_m[across][i],
+            y_m: snap.pos_m[up][i],
             color: if is_wall(i) {
                 WALL_GREY
             } else if values[i].is_finite() {
@@ -513,13 +532,18 @@ pub fn plot(options: &PlotOptions) -> Result<PlotOutcome, PlotError> {
         Field::Phase => format!("phase at t = {time} s"),
         _ => format!("{} {} at t = {time} s", field.quantity(), field.label()),
     };
-    if let Some(z) = slice_z_m {
-        title.push_str(&format!(", slice z = {} m", compact_number(z)));
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    if let Some(c) = slice_m {
+        title.push_str(&format!(
+            ", slice {} = {} m",
+            AXES[normal],
+            compact_number(c)
+        ));
     }
     let image = ParticleImage {
         title,
-        x_label: "x (m)".into(),
-        y_label: "y (m)".into(),
+        x_label: format!("{} (m)", AXES[across]),
+        y_label: format!("{} (m)", AXES[up]),
         discs,
         diameter_m: snap.dx_m,
         key,
@@ -544,17 +568,21 @@ pub fn plot(options: &PlotOptions) -> Result<PlotOutcome, PlotError> {
     })
 }
 
-/// The particles drawn: all in 2D, the mid-plane slab in 3D (with its z), walls first and
-/// only when `walls`; `Err` says why nothing is left to draw.
-fn drawn_particles(snap: &Snapshot, walls: bool) -> Result<(Vec<usize>, Option<f64>), String> {
+/// The particles drawn: all in 2D, in 3D the mid-plane slab normal to axis `normal` (with
+/// its coordinate), walls first and only when `walls`; `Err` says why nothing is left to draw.
+fn drawn_particles(
+    snap: &Snapshot,
+    walls: bool,
+    normal: usize,
+) -> Result<(Vec<usize>, Option<f64>), String> {
     let n = snap.id.len();
     let is_wall = |i: usize| snap.kind[i] == Kind::Wall as u8;
-    let mut slice_z_m = None;
+    let mut slice_m = None;
     let mut selected: Vec<usize> = (0..n).collect();
     if snap.dimension == 3 {
-        let z0 = mid_plane_layer_z(snap, &is_wall);
-        selected.retain(|&i| (snap.pos_m[2][i] - z0).abs() < snap.dx_m / 2.0);
-        slice_z_m = Some(z0);
+        let c0 = mid_plane_layer(snap, &is_wall, normal);
+        selected.retain(|&i| (snap.pos_m[normal][i] - c0).abs() < snap.dx_m / 2.0);
+        slice_m = Some(c0);
     }
     if !walls {
         selected.retain(|&i| !is_wall(i));
@@ -567,13 +595,13 @@ fn drawn_particles(snap: &Snapshot, walls: bool) -> Result<(Vec<usize>, Option<f
             "it holds wall particles only, and --no-walls hides them".into()
         });
     }
-    Ok((selected, slice_z_m))
+    Ok((selected, slice_m))
 }
 
-/// The z of the particle nearest to the mid-plane of all particles' z range (non-wall
-/// particles preferred, so the section shows the fluid).
-fn mid_plane_layer_z(snap: &Snapshot, is_wall: &dyn Fn(usize) -> bool) -> f64 {
-    let z = &snap.pos_m[2];
+/// The coordinate along `axis` of the particle nearest to the mid-plane of all particles'
+/// range (non-wall particles preferred, so the section shows the fluid).
+fn mid_plane_layer(snap: &Snapshot, is_wall: &dyn Fn(usize) -> bool, axis: usize) -> f64 {
+    let z = &snap.pos_m[axis];
     let (lo, hi) = z
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
