@@ -188,7 +188,7 @@ pub fn walls<const D: usize>(case: &ResolvedCase) -> Vec<Wall<D>> {
         });
     let pipe = case.file.pipe.iter().map(|pipe| Wall {
         surface: Surface::Pipe {
-            centre_m: [1, 2].map(|a| 0.5 * (case.lower_m[a] + case.upper_m[a])),
+            centre_m: case.pipe_axis_m(),
             radius_m: pipe.radius_m,
         },
         velocity_m_s: std::array::from_fn(|a| if a == 0 { pipe.axial_velocity_m_s } else { 0.0 }),

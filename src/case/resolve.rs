@@ -118,6 +118,11 @@ pub struct ResolvedCase {
 }
 
 impl ResolvedCase {
+    /// The (y, z) of a `[pipe]`'s axis: the centre of the domain's y–z section [m].
+    pub fn pipe_axis_m(&self) -> [f64; 2] {
+        pipe_axis_m(&self.lower_m, &self.upper_m)
+    }
+
     /// The x velocity of the wall on the y− face [m/s] (0 without one): the frame of a channel
     /// reference, whose walls [`resolve`] has checked move together.
     pub fn channel_wall_velocity_m_s(&self) -> f64 {
@@ -873,7 +878,7 @@ fn check_fills_reach_the_pipe(
     let Some(pipe) = &file.pipe else {
         return Ok(());
     };
-    let centre = [1, 2].map(|a| 0.5 * (lower[a] + upper[a]));
+    let centre = pipe_axis_m(lower, upper);
     for (k, fill) in file.fills.iter().enumerate() {
         let gap_m = match &fill.region {
             Some(RegionSpec::Box { lower_m, upper_m }) => {
@@ -902,6 +907,11 @@ fn check_fills_reach_the_pipe(
         }
     }
     Ok(())
+}
+
+/// The centre of the y–z section of the box `lower`–`upper`, where a pipe's axis runs [m].
+fn pipe_axis_m(lower: &[f64], upper: &[f64]) -> [f64; 2] {
+    [1, 2].map(|a| 0.5 * (lower[a] + upper[a]))
 }
 
 /// Smallest pipe radius in lattice spacings: below it the staircased section has too few
@@ -970,10 +980,10 @@ fn resolve_pipe(f: &Path, file: &mut CaseFile, lattice: &Lattice) -> Result<usiz
     if !pipe.axial_velocity_m_s.is_finite() {
         return Err(invalid(f, "pipe.axial_velocity_m_s", "must be finite"));
     }
-    if let Some(k) = file.walls.iter().position(|_| true) {
+    if !file.walls.is_empty() {
         return Err(invalid(
             f,
-            format!("wall[{k}].face"),
+            "wall[0].face",
             "a case with a [pipe] has no [[wall]]: the pipe bounds y and z, and x is periodic",
         ));
     }

@@ -33,10 +33,7 @@ pub fn poiseuille_reference(case: &ResolvedCase) -> Option<(Poiseuille, f64)> {
         Some(ValidationSpec::HagenPoiseuille { steady_from_s }) => {
             let pipe = case.file.pipe.as_ref()?;
             (
-                Section::pipe(
-                    pipe.radius_m,
-                    [1, 2].map(|a| 0.5 * (case.lower_m[a] + case.upper_m[a])),
-                ),
+                Section::pipe(pipe.radius_m, case.pipe_axis_m()),
                 pipe.axial_velocity_m_s,
                 *steady_from_s,
             )
@@ -74,7 +71,7 @@ pub fn stratified_pipe_reference(
         mu_pa_s: [p[0].dynamic_viscosity_pa_s, p[1].dynamic_viscosity_pa_s],
         force_n_m3: [0, 1].map(|k| p[k].rest_density_kg_m3 * p[k].body_acceleration_m_s2[0]),
     };
-    let centre_m = [1, 2].map(|a| 0.5 * (case.lower_m[a] + case.upper_m[a]));
+    let centre_m = case.pipe_axis_m();
     Some((
         StratifiedPipe::new(layered, centre_m, pipe.axial_velocity_m_s),
         *steady_from_s,
