@@ -142,7 +142,7 @@ fn check_particle<const D: usize>(
     }
     let x: [f64; D] = std::array::from_fn(|a| p.pos_m[a][i]);
     for wall in &limits.walls {
-        if wall.distance_m(&x) < 0.0 {
+        if wall.distance_m(&x) < -wall.surface.crossing_slack_m(model.dx_m) {
             let (value, reason) = match wall.surface {
                 Surface::Plane { axis, .. } => {
                     (x[axis], format!("inside the wall on face {}", wall.name))
@@ -150,7 +150,8 @@ fn check_particle<const D: usize>(
                 Surface::Pipe { centre_m, radius_m } => (
                     (x[1] - centre_m[0]).hypot(x[D - 1] - centre_m[1]),
                     format!(
-                        "inside the pipe wall: its distance from the axis exceeds R = {radius_m} m"
+                        "inside the pipe wall: its distance from the axis exceeds R = {radius_m} m by more than {} spacings",
+                        crate::geometry::CURVED_SURFACE_SLACK_SPACINGS
                     ),
                 ),
             };

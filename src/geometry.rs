@@ -36,7 +36,25 @@ pub enum Surface {
     },
 }
 
+/// How far beyond a curved surface, in spacings, a particle may lie before it counts as
+/// inside the wall. The lattice resolves a curved surface only to about half a spacing: the
+/// fluid's outermost lattice points lie anywhere from 0 to Δx/√2 inside r = R and the wall's
+/// innermost as far outside, so a particle that starts a hundredth of a spacing inside the
+/// surface is beyond it after moving a hundredth of a spacing, still short of the wall
+/// particles. Beyond half a spacing it is among the wall's first layer. (A face on the lattice
+/// has its fluid and wall rows Δx/2 either side and no slack.)
+pub const CURVED_SURFACE_SLACK_SPACINGS: f64 = 0.5;
+
 impl Surface {
+    /// The distance [m] a particle may lie beyond the surface before it is inside the wall
+    /// ([`CURVED_SURFACE_SLACK_SPACINGS`] for a curved one, 0 for a plane), at spacing `dx_m`.
+    pub fn crossing_slack_m(&self, dx_m: f64) -> f64 {
+        match self {
+            Surface::Plane { .. } => 0.0,
+            Surface::Pipe { .. } => CURVED_SURFACE_SLACK_SPACINGS * dx_m,
+        }
+    }
+
     /// Signed distance of the point `x` from the surface, positive on the fluid side [m].
     #[inline]
     pub fn distance_m<const D: usize>(&self, x: &[f64; D]) -> f64 {

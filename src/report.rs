@@ -8,6 +8,7 @@ use crate::particles::{Kind, Particles};
 use crate::setup;
 use crate::validation::co_current::CoCurrent;
 use crate::validation::hydrostatic::{Hydrostatic, HydrostaticErrors};
+use crate::validation::open_channel::DevelopingPipeReport;
 use crate::validation::poiseuille::{Poiseuille, Section};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -323,6 +324,56 @@ pub fn hydrostatic_chart<const D: usize>(
         annotations: Vec::new(),
     };
     write_chart(dir, "hydrostatic_pressure", panel)
+}
+
+/// Chart of a developing pipe's centreline velocity along x against its reference:
+/// `DIR/charts/developing_pipe_centreline.{png,svg}`, u/U_b over x/D from the buffer threshold.
+pub fn developing_pipe_chart(
+    dir: &Path,
+    case: &ResolvedCase,
+    report: &DevelopingPipeReport,
+    diameter_m: f64,
+) -> Result<(), String> {
+    let scaled = |points: &[(f64, f64)]| {
+        points
+            .iter()
+            .map(|&(x, u)| (x / diameter_m, u / report.bulk_velocity_m_s))
+            .collect()
+    };
+    let series = vec![
+        Series {
+            label: "boundary-layer reference (disc r < dx)".into(),
+            points: scaled(&report.reference_centreline_m_s),
+            style: Style::Line,
+            color: Some([0, 0, 0]),
+            marker: None,
+        },
+        Series {
+            label: "SPH, steady window".into(),
+            points: scaled(&report.centreline_m_s),
+            style: Style::Markers,
+            color: Some([0, 114, 178]),
+            marker: None,
+        },
+    ];
+    let panel = Panel {
+        title: format!(
+            "{}: Re = {:.0}, centreline error {:.2} %, profile at the threshold {:.2} %",
+            case.file.name,
+            report.reynolds,
+            100.0 * report.centreline_error,
+            100.0 * report.profile_error
+        ),
+        x_label: "x / D from the buffer threshold".into(),
+        y_label: "u_centreline / U_b".into(),
+        x_scale: Scale::Linear,
+        y_scale: Scale::Linear,
+        x_range: None,
+        y_range: None,
+        series,
+        annotations: Vec::new(),
+    };
+    write_chart(dir, "developing_pipe_centreline", panel)
 }
 
 fn write_chart(dir: &Path, stem: &str, panel: Panel) -> Result<(), String> {

@@ -10,6 +10,7 @@
 //! Cartesian lattice, so the surface lies between the last fluid and the first wall particle
 //! only on average (docs/method.md E.1).
 
+use crate::boundaries::open::section_point;
 use crate::case::schema::{
     DiffusionSpec, EosSpec, InitialPressure, InterfaceStateSpec, InterfaceViscositySpec,
     MomentumPressureSpec, PressureGradientSpec, ShiftingKindSpec, TurbulenceSpec, WallApproachSpec,
@@ -350,7 +351,7 @@ fn open_zones<const D: usize>(
         particles.kind[i] = kind as u8;
         inflow += usize::from(kind == Kind::Inflow);
         if from_profile {
-            particles.vel_m_s[0][i] = open.inflow_velocity(particles.pos_m[1][i], 0.0);
+            particles.vel_m_s[0][i] = open.inflow_velocity(section_point(&particles.pos_m, i), 0.0);
             for a in 1..D {
                 particles.vel_m_s[a][i] = 0.0;
             }

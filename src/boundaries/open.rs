@@ -69,7 +69,7 @@
 //!   particle in, so the store stays compact (and is Morton-sorted at the next sort). Ids come
 //!   from a counter and are never reused.
 
-use super::profile::{TimeFunction, VelocityProfile};
+use super::profile::{CrossSection, TimeFunction, VelocityProfile};
 use crate::neighbours::{NeighbourList, NeighbourSearch, Periodicity};
 use crate::particles::{Kind, ParticleRecord, Particles};
 use crate::physics::eos::Eos;
@@ -80,6 +80,10 @@ use rayon::prelude::*;
 /// Below this |det| of the first-order system the extrapolation falls back to Shepard
 /// (DualSPHysics `determlimit`, method.md F.2).
 pub const FIRST_ORDER_DETERMINANT: f64 = 1e-3;
+
+/// Bisections of the fraction of a transverse shift an outflow particle in a pipe may take
+/// (2⁻⁴⁰ of the shift: far below a float's resolution of a position).
+const SHIFT_BISECTIONS: usize = 40;
 
 /// Positions of the zone boundaries along x [m].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -275,10 +279,8 @@ pub struct PhaseBand {
 pub struct OpenBoundary {
     /// Zone boundaries.
     pub layout: Layout,
-    /// Lower wall y [m].
-    pub y0_m: f64,
-    /// Channel height H [m].
-    pub height_m: f64,
+    /// The section the zones span.
+    pub section: CrossSection,
     /// Δx [m].
     pub dx_m: f64,
     /// Axial inflow velocity profile.
@@ -312,13 +314,37 @@ pub struct OpenBoundary {
     pub coupled: Option<super::profile::CoupledInflow>,
 }
 
+/// The section coordinates (y, z) of particle `i` (z = 0 in 2D).
+pub fn section_point<const D: usize>(field: &[Vec<f64>; D], i: usize) -> [f64; 2] {
+    [field[1][i], if D > 2 { field[2][i] } else { 0.0 }]
+}
+
 impl OpenBoundary {
-    /// Target axial velocity u_in(y) f(t) [m/s].
-    pub fn inflow_velocity(&self, y_m: f64, t_s: f64) -> f64 {
-        if let Some(c) = &self.coupled {
-            return c.velocity(y_m, t_s);
+    /// The section's lowest y [m].
+    pub fn y0_m(&self) -> f64 {
+        self.section.y_extent_m().0
+    }
+
+    /// The section's extent along y [m]: the channel height H or the pipe's diameter.
+    pub fn height_m(&self) -> f64 {
+        self.section.y_extent_m().1
+    }
+
+    /// The transverse axes a wall bounds: y in a channel (a 3D channel's z is periodic), y
+    /// and z in a pipe.
+    pub fn walled_axes(&self) -> std::ops::Range<usize> {
+        match self.section {
+            CrossSection::Channel { .. } => 1..2,
+            CrossSection::Circle { .. } => 1..3,
         }
-        self.velocity.at(y_m, self.y0_m, self.height_m) * self.time_function.at(t_s)
+    }
+
+    /// Target axial velocity u_in(y, z) f(t) at the section point `point` [m/s].
+    pub fn inflow_velocity(&self, point: [f64; 2], t_s: f64) -> f64 {
+        if let Some(c) = &self.coupled {
+            return c.velocity(point[0], t_s);
+        }
+        self.velocity.at(point, &self.section) * self.time_function.at(t_s)
     }
 
     /// Phase of the inflow at height `y_m` and time `t_s`, among the case's `phases`.
@@ -341,66 +367,136 @@ impl OpenBoundary {
         s * s
     }
 
-    /// Whether a particle freezing at (x, y) with velocity (u, v) would drift to within Δx/2
-    /// of a wall before the outlet. A frozen particle no longer feels the wall's pressure, so
-    /// a transverse velocity frozen in at the threshold (the start-up transient gives the rows
-    /// next to the walls v ≈ ±0.25 u) would carry it through the wall: such a particle keeps
-    /// its axial velocity and loses the transverse one.
-    pub fn drifts_into_a_wall(&self, x_m: f64, y_m: f64, u_m_s: f64, v_m_s: f64) -> bool {
-        let (lo, hi) = self.clear_of_walls_m();
-        let end = self.drift_end_y_m(x_m, y_m, u_m_s, v_m_s);
-        (v_m_s < 0.0 && end <= lo) || (v_m_s > 0.0 && end >= hi)
+    /// Whether a particle freezing at (x, `point`) with axial velocity u and transverse
+    /// velocity `transverse` (v, w) would drift to within Δx/2 of a wall before the outlet.
+    /// A frozen particle no longer feels the wall's pressure, so a transverse velocity frozen
+    /// in at the threshold (the start-up transient gives the rows next to the walls v ≈ ±0.25
+    /// u) would carry it through the wall: such a particle keeps its axial velocity and loses
+    /// the transverse one.
+    pub fn drifts_into_a_wall(
+        &self,
+        x_m: f64,
+        point: [f64; 2],
+        u_m_s: f64,
+        transverse_m_s: [f64; 2],
+    ) -> bool {
+        let margin = self.wall_margin_m();
+        match self.section {
+            CrossSection::Channel { .. } => {
+                let (lo, hi) = self.clear_of_walls_m();
+                let v = transverse_m_s[0];
+                let end = self.drift_end(x_m, point, u_m_s, transverse_m_s)[0];
+                (v < 0.0 && end <= lo) || (v > 0.0 && end >= hi)
+            }
+            CrossSection::Circle { .. } => {
+                transverse_m_s != [0.0; 2]
+                    && self.section.wall_distance_m(self.drift_end(
+                        x_m,
+                        point,
+                        u_m_s,
+                        transverse_m_s,
+                    )) <= margin
+            }
+        }
     }
 
-    /// The heights [m] between which a particle is no nearer than Δx/2 to a wall.
+    /// The nearest a frozen particle may come to a wall before the outlet, Δx/2 [m].
+    fn wall_margin_m(&self) -> f64 {
+        0.5 * self.dx_m
+    }
+
+    /// The heights [m] between which a particle is no nearer than Δx/2 to a channel's wall.
     fn clear_of_walls_m(&self) -> (f64, f64) {
-        let margin = 0.5 * self.dx_m;
-        (self.y0_m + margin, self.y0_m + self.height_m - margin)
+        let margin = self.wall_margin_m();
+        (self.y0_m() + margin, self.y0_m() + self.height_m() - margin)
     }
 
-    /// Height [m] at which a particle at (x, y), frozen at (u, v), reaches the outlet: y
-    /// when v = 0, ±∞ when it moves upstream with v ≠ 0.
-    fn drift_end_y_m(&self, x_m: f64, y_m: f64, u_m_s: f64, v_m_s: f64) -> f64 {
-        if v_m_s == 0.0 {
-            return y_m;
+    /// The section point at which a particle at (x, `point`), frozen at (u, v, w), reaches the
+    /// outlet: `point` without transverse velocity, ±∞ when it moves upstream with one.
+    fn drift_end(
+        &self,
+        x_m: f64,
+        point: [f64; 2],
+        u_m_s: f64,
+        transverse_m_s: [f64; 2],
+    ) -> [f64; 2] {
+        if transverse_m_s == [0.0; 2] {
+            return point;
         }
         let to_outlet_s = (self.layout.x_max_m - x_m).max(0.0) / u_m_s.max(f64::MIN_POSITIVE);
-        y_m + v_m_s * to_outlet_s
+        [0, 1].map(|a| point[a] + transverse_m_s[a] * to_outlet_s)
     }
 
-    /// The transverse shift `dy_m` of an outflow particle at (x, y), frozen at (u, v), cut so
-    /// that its straight drift to the outlet stays no nearer than Δx/2 to a wall (never moving
-    /// it towards a wall that drift already comes nearer to). A frozen particle feels no wall
-    /// pressure, so nothing else would stop it: the check at the threshold
-    /// ([`Self::drifts_into_a_wall`]) clears the drift alone, and the shifts of the steps to
-    /// the outlet must not use up that clearance (they did: a light particle at 1:1000 that
-    /// froze with its drift ending 0.8 mm short of the band went through the upper wall).
+    /// The transverse shift `shift` (dy, dz) of an outflow particle at (x, `point`), frozen at
+    /// (u, v, w), cut so that its straight drift to the outlet stays no nearer than Δx/2 to a
+    /// wall (never moving it towards a wall that drift already comes nearer to). A frozen
+    /// particle feels no wall pressure, so nothing else would stop it: the check at the
+    /// threshold ([`Self::drifts_into_a_wall`]) clears the drift alone, and the shifts of the
+    /// steps to the outlet must not use up that clearance (they did: a light particle at
+    /// 1:1000 that froze with its drift ending 0.8 mm short of the band went through the upper
+    /// wall).
     pub fn transverse_shift_clear_of_walls(
         &self,
         x_m: f64,
-        y_m: f64,
+        point: [f64; 2],
         u_m_s: f64,
-        v_m_s: f64,
-        dy_m: f64,
-    ) -> f64 {
-        let (lo, hi) = self.clear_of_walls_m();
-        let end = self.drift_end_y_m(x_m, y_m, u_m_s, v_m_s);
-        // The path runs straight from y to its end: its extremes are the two.
-        if dy_m < 0.0 {
-            dy_m.max((lo - y_m.min(end)).min(0.0))
-        } else {
-            dy_m.min((hi - y_m.max(end)).max(0.0))
+        transverse_m_s: [f64; 2],
+        shift: [f64; 2],
+    ) -> [f64; 2] {
+        let end = self.drift_end(x_m, point, u_m_s, transverse_m_s);
+        match self.section {
+            CrossSection::Channel { .. } => {
+                let (lo, hi) = self.clear_of_walls_m();
+                let (y, dy) = (point[0], shift[0]);
+                // The path runs straight from y to its end: its extremes are the two.
+                let cut = if dy < 0.0 {
+                    dy.max((lo - y.min(end[0])).min(0.0))
+                } else {
+                    dy.min((hi - y.max(end[0])).max(0.0))
+                };
+                [cut, shift[1]]
+            }
+            CrossSection::Circle { .. } => {
+                // The circle is convex: the path's nearest approach to the wall is at one of
+                // its ends, and the clearance min over both ends is concave in the shift's
+                // fraction s, so it crosses the margin at most once on the way.
+                let margin = self.wall_margin_m();
+                let clearance = |s: f64| {
+                    let at = |p: [f64; 2]| {
+                        self.section
+                            .wall_distance_m([p[0] + s * shift[0], p[1] + s * shift[1]])
+                    };
+                    at(point).min(at(end))
+                };
+                let (c0, c1) = (clearance(0.0), clearance(1.0));
+                if c1 >= margin || c1 >= c0 {
+                    return shift;
+                }
+                if c0 <= margin {
+                    return [0.0; 2];
+                }
+                let (mut lo, mut hi) = (0.0, 1.0);
+                for _ in 0..SHIFT_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if clearance(mid) >= margin {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                shift.map(|d| lo * d)
+            }
         }
     }
 
     /// Lattice rows across the channel (the inflow plane's and the outflow profile's bins).
     pub fn rows(&self) -> usize {
-        ((self.height_m / self.dx_m).round() as usize).max(1)
+        ((self.height_m() / self.dx_m).round() as usize).max(1)
     }
 
     /// Lattice row (of `rows` across the channel) holding height `y_m`.
     pub fn row_of(&self, y_m: f64, rows: usize) -> usize {
-        (((y_m - self.y0_m) / self.dx_m).floor().max(0.0) as usize).min(rows - 1)
+        (((y_m - self.y0_m()) / self.dx_m).floor().max(0.0) as usize).min(rows - 1)
     }
 
     /// α of the buffer's velocity relaxation at `x_m`.
@@ -704,9 +800,9 @@ impl<const D: usize> OpenState<D> {
         let b = &self.boundary;
         for (k, &i) in self.inflow.iter().enumerate() {
             let i = i as usize;
-            let y = particles.pos_m[1][i];
-            let p_row = self.row_pressure_at(y).unwrap_or(self.pressures[k]);
-            let u = b.inflow_velocity(y, t_s) + self.inlet_correction_m_s(p_row, impedance);
+            let point = section_point(&particles.pos_m, i);
+            let p_row = self.row_pressure_at(point[0]).unwrap_or(self.pressures[k]);
+            let u = b.inflow_velocity(point, t_s) + self.inlet_correction_m_s(p_row, impedance);
             particles.vel_m_s[0][i] = u;
             for a in 1..D {
                 particles.vel_m_s[a][i] = 0.0;
@@ -780,9 +876,17 @@ impl<const D: usize> OpenState<D> {
             let b = &self.boundary;
             for &i in &self.outflow_ids {
                 let i = i as usize;
-                let (u, v) = (particles.vel_m_s[0][i], particles.vel_m_s[1][i]);
-                if b.drifts_into_a_wall(particles.pos_m[0][i], particles.pos_m[1][i], u, v) {
-                    particles.vel_m_s[1][i] = 0.0;
+                let v = &particles.vel_m_s;
+                let drifts = b.drifts_into_a_wall(
+                    particles.pos_m[0][i],
+                    section_point(&particles.pos_m, i),
+                    v[0][i],
+                    section_point(v, i),
+                );
+                if drifts {
+                    for a in b.walled_axes() {
+                        particles.vel_m_s[a][i] = 0.0;
+                    }
                 }
             }
         }
@@ -894,7 +998,7 @@ impl<const D: usize> OpenState<D> {
                     } else {
                         0.0
                     };
-                    b.inflow_velocity(pos_m[1][i], t_s) + correction
+                    b.inflow_velocity(section_point(pos_m, i), t_s) + correction
                 } else {
                     0.0
                 };
@@ -949,13 +1053,18 @@ impl<const D: usize> OpenState<D> {
                     s.dr[0] *= self.boundary.outflow_shift_factor(particles.pos_m[0][i]) as f32;
                     if D > 1 {
                         let v = &particles.vel_m_s;
-                        s.dr[1] = self.boundary.transverse_shift_clear_of_walls(
+                        let shift = [s.dr[1] as f64, if D > 2 { s.dr[2] as f64 } else { 0.0 }];
+                        let cut = self.boundary.transverse_shift_clear_of_walls(
                             particles.pos_m[0][i] + s.dr[0] as f64,
-                            particles.pos_m[1][i],
+                            section_point(&particles.pos_m, i),
                             v[0][i],
-                            v[1][i],
-                            s.dr[1] as f64,
-                        ) as f32;
+                            section_point(v, i),
+                            shift,
+                        );
+                        s.dr[1] = cut[0] as f32;
+                        if D > 2 {
+                            s.dr[2] = cut[1] as f32;
+                        }
                     }
                     s.du = [0.0; D];
                     s.dp = 0.0;
@@ -1047,7 +1156,8 @@ impl<const D: usize> OpenState<D> {
                     // drift, +0.06 Pa/s against +0.07, and gave volumes 5 % off the spacing
                     // once the level had drifted.)
                     particles.mass_kg[i] = (rho * volume) as f32;
-                    particles.vel_m_s[0][i] = self.boundary.inflow_velocity(y, t_s);
+                    let point = section_point(&particles.pos_m, i);
+                    particles.vel_m_s[0][i] = self.boundary.inflow_velocity(point, t_s);
                 }
                 Some(Kind::Buffer | Kind::Fluid) if x < l.x_in1_m => {
                     totals.deleted_backflow += 1;
@@ -1104,15 +1214,18 @@ impl<const D: usize> OpenState<D> {
                     particles.rho_kg_m3[i] = eos.density(p);
                     particles.p_pa[i] = eos.pressure(particles.rho_kg_m3[i]) as f32;
                 }
-                let v = particles.vel_m_s[1][i];
-                if self.boundary.drifts_into_a_wall(
+                let b = &self.boundary;
+                let v = &particles.vel_m_s;
+                if b.drifts_into_a_wall(
                     x,
-                    particles.pos_m[1][i],
-                    particles.vel_m_s[0][i],
-                    v,
+                    section_point(&particles.pos_m, i),
+                    v[0][i],
+                    section_point(v, i),
                 ) {
                     totals.outflow_wall_stops += 1;
-                    particles.vel_m_s[1][i] = 0.0;
+                    for a in b.walled_axes() {
+                        particles.vel_m_s[a][i] = 0.0;
+                    }
                 }
             }
             Some(Kind::Outflow) if x < l.x_o0_m => {
@@ -1128,7 +1241,8 @@ impl<const D: usize> OpenState<D> {
     pub fn update_outflow_profile(&mut self, particles: &Particles<D>, phases: usize) {
         let b = &self.boundary;
         let bins = b.rows();
-        let dy = b.height_m / bins as f64;
+        let (y0, height) = b.section.y_extent_m();
+        let dy = height / bins as f64;
         let x0 = b.layout.x_o0_m;
         let dx = b.dx_m;
         let sums = (0..particles.len())
@@ -1141,7 +1255,7 @@ impl<const D: usize> OpenState<D> {
                     let x = particles.pos_m[0][i];
                     if matches!(k, Some(Kind::Fluid | Kind::Outflow)) && (x - x0).abs() < dx {
                         let y = particles.pos_m[1][i];
-                        let bin = (((y - b.y0_m) / dy).floor().max(0.0) as usize).min(bins - 1);
+                        let bin = (((y - y0) / dy).floor().max(0.0) as usize).min(bins - 1);
                         let s = &mut acc[bin];
                         s.y += y;
                         s.u += particles.vel_m_s[0][i];
@@ -1170,7 +1284,7 @@ impl<const D: usize> OpenState<D> {
                 },
             );
         let o = &mut self.outflow;
-        o.y_m = (0..bins).map(|k| b.y0_m + (k as f64 + 0.5) * dy).collect();
+        o.y_m = (0..bins).map(|k| y0 + (k as f64 + 0.5) * dy).collect();
         let mean = |s: f64, n: u32| if n > 0 { s / n as f64 } else { f64::NAN };
         o.y_mean_m = sums.iter().map(|s| mean(s.y, s.count)).collect();
         o.u_m_s = sums.iter().map(|s| mean(s.u, s.count)).collect();

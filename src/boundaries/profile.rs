@@ -1,15 +1,21 @@
-//! Prescribed inflow profiles u(y) and their time factors f(t) (method.md F.2, J.3).
+//! Prescribed inflow profiles u(y, z) over the open boundary's cross-section and their time
+//! factors f(t) (method.md F.2, J.3).
 //!
-//! The profile coordinate is the wall-normal axis y; the walls sit at `y0` and `y0 + H`
-//! (η = (y − y0)/H). Every profile is a function of η and a bulk velocity U:
+//! The section is a plane channel (walls at `y0` and `y0 + H`, η = (y − y0)/H; in 3D the
+//! plates' z is periodic and the profile does not depend on it) or a circle of radius R
+//! (ρ = r/R, r the distance from the pipe's axis in the y–z plane). Every analytic profile is
+//! a function of the section position and a bulk velocity U (the mean over the section):
 //!
 //! ```text
-//! uniform     u = U
-//! parabolic   u = 6 U η (1 − η)                         (plane Poiseuille, bulk U)
-//! power law   u = U (n + 1)/n · (1 − |2η − 1|)^(1/n)    (bulk U in a plane channel)
+//!             channel                                    circle
+//! uniform     u = U                                      u = U
+//! parabolic   u = 6 U η (1 − η)  (plane Poiseuille)      u = 2 U (1 − ρ²)  (Hagen–Poiseuille)
+//! power law   u = U (n + 1)/n · (1 − |2η − 1|)^(1/n)     u = U (n + 1)(2n + 1)/(2n²) · (1 − ρ)^(1/n)
 //! log law     u⁺ = y⁺ (y⁺ < 11.06), (1/κ) ln y⁺ + B (κ = 0.41, B = 5.2), y⁺ = y_w u_τ/ν,
-//!             y_w the distance to the nearer wall, u_τ by bisection so that the bulk is U
+//!             y_w the distance to the nearest wall, u_τ by bisection so that the bulk is U
+//! layers      u = U_k in the k-th band lower_k ≤ y < upper_k (a stratified inflow)
 //! table       piecewise linear through (y, u) points, held constant beyond the ends
+//! grid        bilinear over a (y, z) grid, held constant beyond its edges
 //! ```
 //!
 //! The time factor multiplies the whole profile: constant, a smooth ramp ½(1 − cos πt/T) to 1,
@@ -22,7 +28,97 @@ pub const LOG_LAW_B: f64 = 5.2;
 /// y⁺ where the viscous sublayer u⁺ = y⁺ meets the log law (continuous there).
 pub const SUBLAYER_Y_PLUS: f64 = 11.06;
 
-/// An axial velocity profile over the channel height.
+/// The cross-section an open boundary spans, normal to its x axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CrossSection {
+    /// Between plane walls at y0 and y0 + H (in 3D the plates' z is periodic).
+    Channel {
+        /// Lower wall y [m].
+        y0_m: f64,
+        /// Height H [m].
+        height_m: f64,
+    },
+    /// A circle of radius R about the pipe's axis.
+    Circle {
+        /// The axis' (y, z) [m].
+        centre_m: [f64; 2],
+        /// R [m].
+        radius_m: f64,
+    },
+}
+
+impl CrossSection {
+    /// The section's lowest y and its extent along y [m] (H, or the diameter 2R).
+    pub fn y_extent_m(&self) -> (f64, f64) {
+        match *self {
+            CrossSection::Channel { y0_m, height_m } => (y0_m, height_m),
+            CrossSection::Circle { centre_m, radius_m } => (centre_m[0] - radius_m, 2.0 * radius_m),
+        }
+    }
+
+    /// Distance from the point (y, z) [m] to the nearest wall, negative beyond one [m].
+    pub fn wall_distance_m(&self, [y, z]: [f64; 2]) -> f64 {
+        match *self {
+            CrossSection::Channel { y0_m, height_m } => (y - y0_m).min(y0_m + height_m - y),
+            CrossSection::Circle { centre_m, radius_m } => {
+                radius_m - (y - centre_m[0]).hypot(z - centre_m[1])
+            }
+        }
+    }
+
+    /// r/R of the point (y, z) (circle), or |2η − 1| (channel): 0 on the axis, 1 at a wall.
+    fn wall_coordinate(&self, [y, z]: [f64; 2]) -> f64 {
+        match *self {
+            CrossSection::Channel { y0_m, height_m } => {
+                (2.0 * ((y - y0_m) / height_m).clamp(0.0, 1.0) - 1.0).abs()
+            }
+            CrossSection::Circle { centre_m, radius_m } => {
+                ((y - centre_m[0]).hypot(z - centre_m[1]) / radius_m).min(1.0)
+            }
+        }
+    }
+
+    /// Points and area weights (relative) of a midpoint quadrature over the section: `n` rows
+    /// across a channel (its z is periodic; weight 1), `n` × `n` polar cells of equal Δr and
+    /// Δθ over a circle (weight r/R, the cell's area relative to Δr R Δθ).
+    pub fn quadrature(&self, n: usize) -> Vec<([f64; 2], f64)> {
+        match *self {
+            CrossSection::Channel { y0_m, height_m } => (0..n)
+                .map(|k| {
+                    let y = y0_m + (k as f64 + 0.5) * height_m / n as f64;
+                    ([y, 0.0], 1.0)
+                })
+                .collect(),
+            CrossSection::Circle { centre_m, radius_m } => {
+                let m = n.max(1);
+                let mut points = Vec::with_capacity(m * m);
+                for i in 0..m {
+                    let rho = (i as f64 + 0.5) / m as f64;
+                    for j in 0..m {
+                        let theta = std::f64::consts::TAU * (j as f64 + 0.5) / m as f64;
+                        let r = rho * radius_m;
+                        points.push((
+                            [centre_m[0] + r * theta.sin(), centre_m[1] + r * theta.cos()],
+                            rho,
+                        ));
+                    }
+                }
+                points
+            }
+        }
+    }
+
+    /// Mean of `f` over the section by [`Self::quadrature`].
+    pub fn mean(&self, n: usize, f: impl Fn([f64; 2]) -> f64) -> f64 {
+        let (sum, weight) = self
+            .quadrature(n)
+            .into_iter()
+            .fold((0.0, 0.0), |(s, w), (p, wp)| (s + wp * f(p), w + wp));
+        sum / weight
+    }
+}
+
+/// An axial velocity profile over the section.
 #[derive(Clone, Debug, PartialEq)]
 pub enum VelocityProfile {
     /// u = U.
@@ -49,11 +145,59 @@ pub enum VelocityProfile {
         /// Kinematic viscosity ν [m²/s].
         kinematic_viscosity_m2_s: f64,
     },
+    /// A uniform velocity per band of y (a stratified inflow).
+    Layers {
+        /// (lower y [m], upper y [m], u [m/s]); the first band holding y wins, the last one
+        /// extends above and the first below.
+        layers: Vec<[f64; 3]>,
+    },
     /// Piecewise linear through (y [m], u [m/s]).
     Table {
         /// Points with increasing y.
         points: Vec<[f64; 2]>,
     },
+    /// Bilinear over a grid of (y, z) nodes.
+    Grid(GridTable),
+}
+
+/// u [m/s] on the nodes of a (y, z) grid, interpolated bilinearly and held constant beyond
+/// its edges.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridTable {
+    /// Node heights, strictly increasing [m].
+    pub y_m: Vec<f64>,
+    /// Node z, strictly increasing [m].
+    pub z_m: Vec<f64>,
+    /// u at node (y_m[i], z_m[j]) in row i, column j [m/s].
+    pub u_m_s: Vec<Vec<f64>>,
+}
+
+impl GridTable {
+    /// Bilinear interpolation at (y, z), held at the edges.
+    pub fn at(&self, [y, z]: [f64; 2]) -> f64 {
+        let (i, sy) = bracket(&self.y_m, y);
+        let (j, sz) = bracket(&self.z_m, z);
+        let u = |a: usize, b: usize| self.u_m_s[a][b];
+        let (i1, j1) = (
+            (i + 1).min(self.y_m.len() - 1),
+            (j + 1).min(self.z_m.len() - 1),
+        );
+        (1.0 - sy) * ((1.0 - sz) * u(i, j) + sz * u(i, j1))
+            + sy * ((1.0 - sz) * u(i1, j) + sz * u(i1, j1))
+    }
+}
+
+/// The node below `x` in increasing `nodes` and the weight of the one above, held at the ends.
+fn bracket(nodes: &[f64], x: f64) -> (usize, f64) {
+    let n = nodes.len();
+    if n < 2 || x <= nodes[0] {
+        return (0, 0.0);
+    }
+    if x >= nodes[n - 1] {
+        return (n - 1, 0.0);
+    }
+    let k = nodes.partition_point(|&v| v <= x).clamp(1, n - 1);
+    (k - 1, (x - nodes[k - 1]) / (nodes[k] - nodes[k - 1]))
 }
 
 /// A time factor f(t).
@@ -114,28 +258,42 @@ fn log_law(y_wall_m: f64, u_tau: f64, nu: f64) -> f64 {
 /// Points of the midpoint rule used for the log law's bulk velocity.
 const BULK_SAMPLES: usize = 4000;
 
-/// Bulk velocity of the log law over a channel of height `height_m` [m/s].
-fn log_law_bulk(height_m: f64, u_tau: f64, nu: f64) -> f64 {
-    let dy = height_m / BULK_SAMPLES as f64;
-    (0..BULK_SAMPLES)
-        .map(|k| {
-            let y = (k as f64 + 0.5) * dy;
-            log_law(y.min(height_m - y), u_tau, nu)
-        })
-        .sum::<f64>()
-        / BULK_SAMPLES as f64
+/// Bulk velocity of the log law over `section` [m/s]: the midpoint rule over the wall
+/// distance (across a channel, or along the radius of a circle weighted by 2r/R²).
+fn log_law_bulk(section: &CrossSection, u_tau: f64, nu: f64) -> f64 {
+    match *section {
+        CrossSection::Channel { height_m, .. } => {
+            let dy = height_m / BULK_SAMPLES as f64;
+            (0..BULK_SAMPLES)
+                .map(|k| {
+                    let y = (k as f64 + 0.5) * dy;
+                    log_law(y.min(height_m - y), u_tau, nu)
+                })
+                .sum::<f64>()
+                / BULK_SAMPLES as f64
+        }
+        CrossSection::Circle { radius_m, .. } => {
+            (0..BULK_SAMPLES)
+                .map(|k| {
+                    let rho = (k as f64 + 0.5) / BULK_SAMPLES as f64;
+                    2.0 * rho * log_law((1.0 - rho) * radius_m, u_tau, nu)
+                })
+                .sum::<f64>()
+                / BULK_SAMPLES as f64
+        }
+    }
 }
 
-/// u_τ [m/s] whose log law has bulk velocity `mean_m_s` in a channel of height `height_m`
-/// (bisection; the bulk is monotone in u_τ).
-pub fn log_law_friction_velocity(mean_m_s: f64, height_m: f64, nu: f64) -> f64 {
+/// u_τ [m/s] whose log law has bulk velocity `mean_m_s` over `section` (bisection; the bulk
+/// is monotone in u_τ).
+pub fn log_law_friction_velocity(mean_m_s: f64, section: &CrossSection, nu: f64) -> f64 {
     let (mut lo, mut hi) = (0.0, mean_m_s.max(f64::MIN_POSITIVE));
-    while log_law_bulk(height_m, hi, nu) < mean_m_s {
+    while log_law_bulk(section, hi, nu) < mean_m_s {
         hi *= 2.0;
     }
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if log_law_bulk(height_m, mid, nu) < mean_m_s {
+        if log_law_bulk(section, mid, nu) < mean_m_s {
             lo = mid;
         } else {
             hi = mid;
@@ -145,42 +303,95 @@ pub fn log_law_friction_velocity(mean_m_s: f64, height_m: f64, nu: f64) -> f64 {
 }
 
 impl VelocityProfile {
-    /// u [m/s] at height `y_m` in a channel with walls at `y0_m` and `y0_m + height_m`.
-    pub fn at(&self, y_m: f64, y0_m: f64, height_m: f64) -> f64 {
-        let eta = ((y_m - y0_m) / height_m).clamp(0.0, 1.0);
+    /// u [m/s] at the section point (y, z) [m].
+    pub fn at(&self, point: [f64; 2], section: &CrossSection) -> f64 {
+        let circle = matches!(section, CrossSection::Circle { .. });
+        // 0 on the axis (the channel's mid-plane), 1 at the wall.
+        let s = section.wall_coordinate(point);
         match self {
             VelocityProfile::Uniform { velocity_m_s } => *velocity_m_s,
             VelocityProfile::Parabolic { mean_velocity_m_s } => {
-                6.0 * mean_velocity_m_s * eta * (1.0 - eta)
+                if circle {
+                    2.0 * mean_velocity_m_s * (1.0 - s * s)
+                } else {
+                    // 6 η (1 − η) = 1.5 (1 − (2η − 1)²).
+                    let (y0, h) = section.y_extent_m();
+                    let eta = ((point[0] - y0) / h).clamp(0.0, 1.0);
+                    6.0 * mean_velocity_m_s * eta * (1.0 - eta)
+                }
             }
             VelocityProfile::PowerLaw {
                 mean_velocity_m_s,
-                exponent,
+                exponent: n,
             } => {
-                mean_velocity_m_s * (exponent + 1.0) / exponent
-                    * (1.0 - (2.0 * eta - 1.0).abs()).powf(1.0 / exponent)
+                let shape = (1.0 - s).powf(1.0 / n);
+                if circle {
+                    mean_velocity_m_s * (n + 1.0) * (2.0 * n + 1.0) / (2.0 * n * n) * shape
+                } else {
+                    mean_velocity_m_s * (n + 1.0) / n * shape
+                }
             }
             VelocityProfile::LogLaw {
                 friction_velocity_m_s,
                 kinematic_viscosity_m2_s,
             } => {
-                let y_wall = eta.min(1.0 - eta) * height_m;
+                let y_wall = match *section {
+                    CrossSection::Channel { y0_m, height_m } => {
+                        let eta = ((point[0] - y0_m) / height_m).clamp(0.0, 1.0);
+                        eta.min(1.0 - eta) * height_m
+                    }
+                    CrossSection::Circle { .. } => section.wall_distance_m(point).max(0.0),
+                };
                 log_law(y_wall, *friction_velocity_m_s, *kinematic_viscosity_m2_s)
             }
-            VelocityProfile::Table { points } => interpolate(points, y_m),
+            VelocityProfile::Layers { layers } => layers
+                .iter()
+                .find(|l| point[0] >= l[0] && point[0] < l[1])
+                .or(layers.last().filter(|l| point[0] >= l[1]))
+                .or(layers.first())
+                .map_or(0.0, |l| l[2]),
+            VelocityProfile::Table { points } => interpolate(points, point[0]),
+            VelocityProfile::Grid(grid) => grid.at(point),
         }
     }
 
-    /// Smallest and largest u over the channel [m/s] (sampled on 1000 points and the table's).
-    pub fn range(&self, y0_m: f64, height_m: f64) -> (f64, f64) {
-        let mut ys: Vec<f64> = (0..=1000)
-            .map(|k| y0_m + height_m * k as f64 / 1000.0)
-            .collect();
-        if let VelocityProfile::Table { points } = self {
-            ys.extend(points.iter().map(|p| p[0]));
+    /// Smallest and largest u over the section [m/s]: sampled on 1000 rows of a channel or
+    /// a 200 × 200 polar grid of a circle, and on the table's points inside the section.
+    pub fn range(&self, section: &CrossSection) -> (f64, f64) {
+        let mut points: Vec<[f64; 2]> = match *section {
+            CrossSection::Channel { y0_m, height_m } => (0..=1000)
+                .map(|k| [y0_m + height_m * k as f64 / 1000.0, 0.0])
+                .collect(),
+            CrossSection::Circle { .. } => section
+                .quadrature(200)
+                .into_iter()
+                .map(|(p, _)| p)
+                .collect(),
+        };
+        let (y0, h) = section.y_extent_m();
+        match self {
+            VelocityProfile::Table { points: table } => {
+                points.extend(table.iter().map(|p| [p[0], 0.0]));
+            }
+            VelocityProfile::Layers { layers } => {
+                points.extend(layers.iter().flat_map(|l| [[l[0], 0.0], [l[1], 0.0]]));
+            }
+            VelocityProfile::Grid(g) => {
+                for &y in &g.y_m {
+                    for &z in &g.z_m {
+                        points.push([y, z]);
+                    }
+                }
+            }
+            _ => {}
         }
-        ys.iter()
-            .map(|&y| self.at(y, y0_m, height_m))
+        points
+            .iter()
+            .filter(|p| match section {
+                CrossSection::Channel { .. } => p[0] >= y0 && p[0] <= y0 + h,
+                CrossSection::Circle { .. } => section.wall_distance_m(**p) >= 0.0,
+            })
+            .map(|&p| self.at(p, section))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
                 (lo.min(u), hi.max(u))
             })
@@ -331,37 +542,96 @@ impl CoupledInflow {
 mod tests {
     use super::*;
 
-    fn bulk(profile: &VelocityProfile, height: f64) -> f64 {
-        let n = 20_000;
-        (0..n)
-            .map(|k| profile.at((k as f64 + 0.5) * height / n as f64, 0.0, height))
-            .sum::<f64>()
-            / n as f64
+    fn channel(height: f64) -> CrossSection {
+        CrossSection::Channel {
+            y0_m: 0.0,
+            height_m: height,
+        }
+    }
+
+    fn circle(radius: f64) -> CrossSection {
+        CrossSection::Circle {
+            centre_m: [0.3, -0.2],
+            radius_m: radius,
+        }
+    }
+
+    fn bulk(profile: &VelocityProfile, section: &CrossSection) -> f64 {
+        section.mean(2000, |p| profile.at(p, section))
     }
 
     #[test]
-    fn every_analytic_profile_has_its_bulk_velocity() {
+    fn every_analytic_profile_has_its_bulk_velocity_over_both_sections() {
         let h = 0.2;
-        let u_tau = log_law_friction_velocity(2.0, h, 1e-6);
-        for p in [
-            VelocityProfile::Uniform { velocity_m_s: 2.0 },
-            VelocityProfile::Parabolic {
-                mean_velocity_m_s: 2.0,
-            },
-            VelocityProfile::PowerLaw {
-                mean_velocity_m_s: 2.0,
-                exponent: 7.0,
-            },
-            VelocityProfile::LogLaw {
-                friction_velocity_m_s: u_tau,
-                kinematic_viscosity_m2_s: 1e-6,
-            },
-        ] {
-            let b = bulk(&p, h);
-            assert!((b - 2.0).abs() < 2e-3, "{p:?}: bulk {b}");
+        for section in [channel(h), circle(0.5 * h)] {
+            let u_tau = log_law_friction_velocity(2.0, &section, 1e-6);
+            for p in [
+                VelocityProfile::Uniform { velocity_m_s: 2.0 },
+                VelocityProfile::Parabolic {
+                    mean_velocity_m_s: 2.0,
+                },
+                VelocityProfile::PowerLaw {
+                    mean_velocity_m_s: 2.0,
+                    exponent: 7.0,
+                },
+                VelocityProfile::LogLaw {
+                    friction_velocity_m_s: u_tau,
+                    kinematic_viscosity_m2_s: 1e-6,
+                },
+            ] {
+                let b = bulk(&p, &section);
+                assert!((b - 2.0).abs() < 2e-3, "{section:?} {p:?}: bulk {b}");
+            }
+            // Re = 4e5 on the height or diameter: u_τ/U about 0.04 (Dean's c_f ≈ 0.0033,
+            // Blasius' 0.0032 in a pipe).
+            assert!((0.03..0.05).contains(&(u_tau / 2.0)), "u_tau {u_tau}");
         }
-        // Re = 4e5 on the full height: u_τ/U about 0.04 (Dean: c_f ≈ 0.0033).
-        assert!((0.03..0.05).contains(&(u_tau / 2.0)), "u_tau {u_tau}");
+    }
+
+    #[test]
+    fn the_circle_has_its_distance_and_its_developed_profile() {
+        let s = circle(0.1);
+        assert!((s.wall_distance_m([0.3, -0.2]) - 0.1).abs() < 1e-15);
+        assert!((s.wall_distance_m([0.3 + 0.06, -0.2 + 0.08])).abs() < 1e-15);
+        assert!(s.wall_distance_m([0.3, -0.31]) < 0.0);
+        assert_eq!(s.y_extent_m(), (0.3 - 0.1, 0.2));
+        let hp = VelocityProfile::Parabolic {
+            mean_velocity_m_s: 1.5,
+        };
+        // 2U on the axis, 2U (1 − ρ²) at ρ = 0.6 in any direction, 0 at the wall.
+        assert!((hp.at([0.3, -0.2], &s) - 3.0).abs() < 1e-12);
+        assert!((hp.at([0.3 - 0.036, -0.2 - 0.048], &s) - 3.0 * 0.64).abs() < 1e-12);
+        assert!(hp.at([0.3, -0.1], &s).abs() < 1e-12);
+        assert_eq!(hp.range(&s).1, 3.0 * (1.0 - (0.5f64 / 200.0).powi(2)));
+    }
+
+    #[test]
+    fn layers_and_grids_give_the_section_their_values() {
+        let s = circle(1.0);
+        let layers = VelocityProfile::Layers {
+            layers: vec![[-0.7, 0.0, 2.0], [0.0, 1.3, 0.5]],
+        };
+        assert_eq!(layers.at([-0.5, 0.0], &s), 2.0);
+        assert_eq!(layers.at([0.5, 0.0], &s), 0.5);
+        // Below the first band, the first; above the last, the last.
+        assert_eq!(layers.at([-0.9, 0.0], &s), 2.0);
+        assert_eq!(layers.at([1.29, 0.0], &s), 0.5);
+        let grid = VelocityProfile::Grid(GridTable {
+            y_m: vec![0.0, 1.0],
+            z_m: vec![0.0, 2.0],
+            u_m_s: vec![vec![1.0, 3.0], vec![2.0, 4.0]],
+        });
+        // Bilinear: u = 1 + y + z; held beyond the edges.
+        assert!((grid.at([0.25, 0.5], &s) - 1.75).abs() < 1e-12);
+        assert_eq!(grid.at([-1.0, 5.0], &s), 3.0);
+    }
+
+    #[test]
+    fn the_quadrature_weighs_the_circle_by_area() {
+        // The mean of r² over a disc of radius R is R²/2.
+        let s = circle(2.0);
+        let m = s.mean(300, |[y, z]| (y - 0.3).powi(2) + (z + 0.2).powi(2));
+        assert!((m - 2.0).abs() < 1e-4, "mean r² {m}");
     }
 
     #[test]

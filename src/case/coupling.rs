@@ -122,8 +122,8 @@ pub fn resolve(
         max_points: c.max_points,
         t_start_s: 0.0,
         t_end_s: end,
-        height_m: open.height_m,
-        y0_m: open.y0_m,
+        height_m: open.height_m(),
+        y0_m: open.y0_m(),
         p_ref_pa: file.physics.background_pressure_pa,
         phases: phases
             .iter()

@@ -12,7 +12,9 @@ use crate::boundaries::open::{
     DensityRelaxation, InflowAcoustics, InflowPressure, Layout, OpenBoundary, OutflowPressure,
     OutflowVelocity, PhaseBand, ShiftingDamping,
 };
-use crate::boundaries::profile::{log_law_friction_velocity, TimeFunction, VelocityProfile};
+use crate::boundaries::profile::{
+    log_law_friction_velocity, CrossSection, GridTable, TimeFunction, VelocityProfile,
+};
 use std::path::Path;
 
 fn invalid(file: &Path, key: &str, message: impl Into<String>) -> CaseError {
@@ -37,6 +39,25 @@ pub struct Geometry<'a> {
     pub h_m: f64,
     /// Sound speed of the stiffest phase [m/s] (the relaxation time constant).
     pub max_sound_speed_m_s: f64,
+    /// The pipe's radius [m], if the section is a pipe's (its axis the centre of the domain's
+    /// y–z section).
+    pub pipe_radius_m: Option<f64>,
+}
+
+impl Geometry<'_> {
+    /// The section the boundary spans: the pipe's circle, or the channel between the y faces.
+    fn section(&self) -> CrossSection {
+        match self.pipe_radius_m {
+            Some(radius_m) => CrossSection::Circle {
+                centre_m: [1, 2].map(|a| 0.5 * (self.lower_m[a] + self.upper_m[a])),
+                radius_m,
+            },
+            None => CrossSection::Channel {
+                y0_m: self.lower_m[1],
+                height_m: self.upper_m[1] - self.lower_m[1],
+            },
+        }
+    }
 }
 
 /// Default buffer length in particle spacings (method.md K.11).
@@ -57,16 +78,15 @@ pub fn resolve(
     };
     check_channel(f, &file.walls, g)?;
     let layout = resolve_layout(f, spec, g)?;
-    let y0 = g.lower_m[1];
-    let height = g.upper_m[1] - g.lower_m[1];
-    let bands = resolve_phase_bands(f, &spec.inflow.phases, &file.phases)?;
+    let section = g.section();
+    let bands = resolve_phase_bands(f, &spec.inflow.phases, &file.phases, &section)?;
     let (velocity, time_function) = resolve_inflow_velocity(
         f,
         &spec.inflow,
         &file.phases,
         &bands,
         file.physics.reference_velocity_m_s,
-        (y0, height),
+        g,
     )?;
     let (pressure, acoustics) = resolve_inflow_pressure(f, &spec.inflow)?;
     let outflow_pressure = resolve_outflow_pressure(f, &spec.outflow.pressure)?;
@@ -74,8 +94,7 @@ pub fn resolve(
     let density_relaxation = resolve_buffer_relaxation(f, b, g)?;
     Ok(Some(OpenBoundary {
         layout,
-        y0_m: y0,
-        height_m: height,
+        section,
         dx_m: g.dx_m,
         velocity,
         time_function,
@@ -102,7 +121,7 @@ pub fn resolve(
 }
 
 /// The channel an open boundary needs: x not periodic, no wall on the x faces (the inflow and
-/// the outlet), walls on both y faces (the profiles are over y).
+/// the outlet), and a section: walls on both y faces (the profiles are over y) or a pipe.
 fn check_channel(f: &Path, walls: &[WallSpec], g: &Geometry<'_>) -> Result<(), CaseError> {
     if g.periodic[0] {
         return Err(invalid(
@@ -121,13 +140,14 @@ fn check_channel(f: &Path, walls: &[WallSpec], g: &Geometry<'_>) -> Result<(), C
             "the x faces are the inflow and the outlet of the open boundary: they carry no wall",
         ));
     }
-    if !(walls.iter().any(|w| w.face == Face::YMinus)
-        && walls.iter().any(|w| w.face == Face::YPlus))
+    if g.pipe_radius_m.is_none()
+        && !(walls.iter().any(|w| w.face == Face::YMinus)
+            && walls.iter().any(|w| w.face == Face::YPlus))
     {
         return Err(invalid(
             f,
             "wall",
-            "an open-boundary channel needs walls on the y- and y+ faces (the profiles are over y)",
+            "an open-boundary channel needs walls on the y- and y+ faces (the profiles are over y), or a [pipe]",
         ));
     }
     Ok(())
@@ -197,12 +217,15 @@ fn resolve_layout(
     Ok(layout)
 }
 
-/// The inflow's phase map: each band names a phase and spans finite lower_m < upper_m.
+/// The inflow's phase map: each band names a phase and spans finite lower_m < upper_m that
+/// overlap the section's heights.
 fn resolve_phase_bands(
     f: &Path,
     specs: &[PhaseBandSpec],
     phases: &[PhaseSpec],
+    section: &CrossSection,
 ) -> Result<Vec<PhaseBand>, CaseError> {
+    let (y0, height) = section.y_extent_m();
     let phase_index = |name: &str| phases.iter().position(|p| p.name == name);
     let mut bands = Vec::new();
     for (k, b) in specs.iter().enumerate() {
@@ -224,6 +247,18 @@ fn resolve_phase_bands(
                 ),
             ));
         }
+        if b.upper_m <= y0 || b.lower_m >= y0 + height {
+            return Err(invalid(
+                f,
+                &format!("{key}.lower_m"),
+                format!(
+                    "the band [{}, {}) m lies outside the section, whose heights span [{y0}, {}] m",
+                    b.lower_m,
+                    b.upper_m,
+                    y0 + height
+                ),
+            ));
+        }
         bands.push(PhaseBand {
             lower_m: b.lower_m,
             upper_m: b.upper_m,
@@ -233,22 +268,23 @@ fn resolve_phase_bands(
     Ok(bands)
 }
 
-/// The inflow velocity u(y) f(t) over the channel `(y0, height)` [m]: it must enter
-/// everywhere, and its peak must not exceed the reference velocity `u_ref` [m/s] (which sets
-/// the sound speeds). A log-law profile takes ν of the first band's phase.
+/// The inflow velocity u(y, z) f(t) over the section: it must enter everywhere, and its peak
+/// must not exceed the reference velocity `u_ref` [m/s] (which sets the sound speeds). A
+/// log-law profile takes ν of the first band's phase.
 fn resolve_inflow_velocity(
     f: &Path,
     inflow: &InflowSpec,
     phases: &[PhaseSpec],
     bands: &[PhaseBand],
     u_ref: f64,
-    (y0, height): (f64, f64),
+    g: &Geometry<'_>,
 ) -> Result<(VelocityProfile, TimeFunction), CaseError> {
+    let section = g.section();
     let first_phase = bands.first().map_or(0, |b| b.phase as usize);
     let nu = phases[first_phase].dynamic_viscosity_pa_s / phases[first_phase].rest_density_kg_m3;
-    let velocity = velocity_profile(f, &inflow.velocity, height, nu)?;
+    let velocity = velocity_profile(f, inflow, g, nu)?;
     let time_function = time_function(f, &inflow.time_function)?;
-    let (u_lo, u_hi) = velocity.range(y0, height);
+    let (u_lo, u_hi) = velocity.range(&section);
     let (f_lo, f_hi) = time_function.range();
     if u_lo < 0.0 || f_lo < 0.0 || u_hi.is_nan() || u_hi <= 0.0 {
         return Err(invalid(
@@ -527,11 +563,12 @@ fn read_table(f: &Path, key: &str, name: &str) -> Result<Vec<[f64; 2]>, CaseErro
 
 fn velocity_profile(
     f: &Path,
-    spec: &VelocityProfileSpec,
-    height_m: f64,
+    inflow: &InflowSpec,
+    g: &Geometry<'_>,
     nu_m2_s: f64,
 ) -> Result<VelocityProfile, CaseError> {
     let key = "open_boundary.inflow.velocity";
+    let section = g.section();
     let finite = |name: &str, v: f64| {
         if v.is_finite() {
             Ok(v)
@@ -543,6 +580,16 @@ fn velocity_profile(
             ))
         }
     };
+    let spec = &inflow.velocity;
+    if !matches!(spec, VelocityProfileSpec::Layers) {
+        if let Some(k) = inflow.phases.iter().position(|b| b.velocity_m_s.is_some()) {
+            return Err(invalid(
+                f,
+                &format!("open_boundary.inflow.phase[{k}].velocity_m_s"),
+                "a band's velocity is read only with open_boundary.inflow.velocity = { profile = \"layers\" }",
+            ));
+        }
+    }
     Ok(match spec {
         VelocityProfileSpec::Uniform { velocity_m_s } => VelocityProfile::Uniform {
             velocity_m_s: finite("velocity_m_s", *velocity_m_s)?,
@@ -576,9 +623,30 @@ fn velocity_profile(
                 ));
             }
             VelocityProfile::LogLaw {
-                friction_velocity_m_s: log_law_friction_velocity(u, height_m, nu_m2_s),
+                friction_velocity_m_s: log_law_friction_velocity(u, &section, nu_m2_s),
                 kinematic_viscosity_m2_s: nu_m2_s,
             }
+        }
+        VelocityProfileSpec::Layers => {
+            if inflow.phases.is_empty() {
+                return Err(invalid(
+                    f,
+                    "open_boundary.inflow.phase",
+                    "a layered inflow needs [[open_boundary.inflow.phase]] bands, each with its velocity_m_s",
+                ));
+            }
+            let mut layers = Vec::new();
+            for (k, b) in inflow.phases.iter().enumerate() {
+                let name = format!("open_boundary.inflow.phase[{k}].velocity_m_s");
+                let u = b.velocity_m_s.ok_or_else(|| {
+                    invalid(f, &name, "a layered inflow needs every band's velocity")
+                })?;
+                if !u.is_finite() {
+                    return Err(invalid(f, &name, format!("must be finite, got {u}")));
+                }
+                layers.push([b.lower_m, b.upper_m, u]);
+            }
+            VelocityProfile::Layers { layers }
         }
         VelocityProfileSpec::Table { points, file } => {
             let points = match (points, file) {
@@ -595,8 +663,112 @@ fn velocity_profile(
                     ))
                 }
             };
+            let (y0, height) = section.y_extent_m();
+            let slack = ROUNDING_SLACK * height;
+            if let Some(k) = points
+                .iter()
+                .position(|p| p[0] < y0 - slack || p[0] > y0 + height + slack)
+            {
+                let which = if file.is_some() { "file" } else { "points" };
+                return Err(invalid(
+                    f,
+                    &format!("{key}.{which}"),
+                    format!(
+                        "point {k} at y = {} m lies outside the section, whose heights span [{y0}, {}] m",
+                        points[k][0],
+                        y0 + height
+                    ),
+                ));
+            }
             VelocityProfile::Table { points }
         }
+        VelocityProfileSpec::Grid { y_m, z_m, u_m_s } => {
+            VelocityProfile::Grid(grid_table(f, g, y_m, z_m, u_m_s)?)
+        }
+    })
+}
+
+/// A (y, z) grid profile: 3D, nodes strictly increasing and within the section's bounding
+/// box (the domain's z range for a channel), one finite value per node.
+fn grid_table(
+    f: &Path,
+    g: &Geometry<'_>,
+    y_m: &[f64],
+    z_m: &[f64],
+    u_m_s: &[Vec<f64>],
+) -> Result<GridTable, CaseError> {
+    let key = "open_boundary.inflow.velocity";
+    if g.lower_m.len() != 3 {
+        return Err(invalid(
+            f,
+            &format!("{key}.profile"),
+            "a grid over (y, z) needs a 3D case; a 2D section is a table over y",
+        ));
+    }
+    // The section's bounding box is the domain's y–z section (a pipe's is its square).
+    let extent = |a: usize| (g.lower_m[a], g.upper_m[a] - g.lower_m[a]);
+    let ((y0, height), (z0, depth)) = (extent(1), extent(2));
+    for (name, nodes, lo, extent) in [("y_m", y_m, y0, height), ("z_m", z_m, z0, depth)] {
+        let key = format!("{key}.{name}");
+        if nodes.is_empty() {
+            return Err(invalid(f, &key, "needs at least one node"));
+        }
+        for (k, &v) in nodes.iter().enumerate() {
+            let slack = ROUNDING_SLACK * extent;
+            if !(v.is_finite() && v >= lo - slack && v <= lo + extent + slack) {
+                return Err(invalid(
+                    f,
+                    &key,
+                    format!(
+                        "node {k} at {v} m lies outside the section, which spans [{lo}, {}] m along this axis",
+                        lo + extent
+                    ),
+                ));
+            }
+            if k > 0 && v <= nodes[k - 1] {
+                return Err(invalid(
+                    f,
+                    &key,
+                    format!(
+                        "the nodes must increase strictly: node {k} is {v} after {}",
+                        nodes[k - 1]
+                    ),
+                ));
+            }
+        }
+    }
+    let key = format!("{key}.u_m_s");
+    if u_m_s.len() != y_m.len() {
+        return Err(invalid(
+            f,
+            &key,
+            format!(
+                "{} rows for {} y nodes: one row per y node",
+                u_m_s.len(),
+                y_m.len()
+            ),
+        ));
+    }
+    for (i, row) in u_m_s.iter().enumerate() {
+        if row.len() != z_m.len() {
+            return Err(invalid(
+                f,
+                &key,
+                format!("row {i} has {} values for {} z nodes", row.len(), z_m.len()),
+            ));
+        }
+        if let Some(j) = row.iter().position(|u| !u.is_finite()) {
+            return Err(invalid(
+                f,
+                &key,
+                format!("the value at row {i}, column {j} is not finite"),
+            ));
+        }
+    }
+    Ok(GridTable {
+        y_m: y_m.to_vec(),
+        z_m: z_m.to_vec(),
+        u_m_s: u_m_s.to_vec(),
     })
 }
 

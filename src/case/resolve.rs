@@ -920,7 +920,7 @@ pub const MIN_PIPE_RADIUS_SPACINGS: f64 = 4.0;
 
 /// The pipe, if any: 3D, a radius of at least [`MIN_PIPE_RADIUS_SPACINGS`] spacings, the
 /// domain's y–z section its bounding square, not periodic there, no wall on a y or z face
-/// (nor, for now, on an x face), no open boundary yet, enough layers. Returns its layers (0
+/// (nor on an x face), x periodic unless an open boundary runs along it, enough layers. Returns its layers (0
 /// without a pipe).
 fn resolve_pipe(f: &Path, file: &mut CaseFile, lattice: &Lattice) -> Result<usize, CaseError> {
     let Lattice {
@@ -987,11 +987,15 @@ fn resolve_pipe(f: &Path, file: &mut CaseFile, lattice: &Lattice) -> Result<usiz
             "a case with a [pipe] has no [[wall]]: the pipe bounds y and z, and x is periodic",
         ));
     }
-    if !periodic[0] {
+    if periodic[0] == file.open_boundary.is_some() {
         return Err(invalid(
             f,
             "domain.periodic",
-            "a pipe needs a periodic x axis (open boundaries across a circular section are not built yet)",
+            if periodic[0] {
+                "a pipe with an [open_boundary] runs along x: the x axis must not be periodic"
+            } else {
+                "a pipe's x axis is periodic, or carries an [open_boundary] (inflow at x−, outlet at x+)"
+            },
         ));
     }
     let default_layers = (support / dx - 1e-9).ceil() as usize;
@@ -1033,6 +1037,7 @@ fn resolve_open_boundary(
             dx_m: dx,
             h_m: h,
             max_sound_speed_m_s: c_max_open,
+            pipe_radius_m: file.pipe.as_ref().map(|p| p.radius_m),
         },
     )?;
     if let Some(ValidationSpec::InflowOutflow {
@@ -1048,6 +1053,13 @@ fn resolve_open_boundary(
                 f,
                 "validation.kind",
                 "the inflow_outflow reference needs an [open_boundary]",
+            ));
+        }
+        if file.pipe.is_some() && *reference != OpenReferenceSpec::Poiseuille {
+            return Err(invalid(
+                f,
+                "validation.reference",
+                "in a pipe the inflow_outflow reference is `poiseuille` (the developing pipe against Hagen–Poiseuille); the stacked and turbulent-channel references are for channels",
             ));
         }
         if let OpenReferenceSpec::TurbulentChannel { exponent: Some(n) } = reference {

@@ -960,7 +960,7 @@ pub enum InitialVelocitySpec {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct InflowSpec {
-    /// Axial velocity profile over y.
+    /// Axial velocity profile over the section.
     pub velocity: VelocityProfileSpec,
     /// Time factor multiplying the velocity profile (default constant 1).
     #[serde(default)]
@@ -978,7 +978,8 @@ pub struct InflowSpec {
     pub phases: Vec<PhaseBandSpec>,
 }
 
-/// An axial velocity profile u(y) over the channel height H (walls at y = y0 and y0 + H).
+/// An axial velocity profile over the open boundary's section: a channel of height H (walls
+/// at y = y0 and y0 + H, η = (y − y0)/H) or a pipe of radius R (ρ = r/R from its axis).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "profile", rename_all = "snake_case", deny_unknown_fields)]
 pub enum VelocityProfileSpec {
@@ -987,12 +988,14 @@ pub enum VelocityProfileSpec {
         /// U [m/s].
         velocity_m_s: f64,
     },
-    /// Plane Poiseuille, u = 6 U η (1 − η), η = (y − y0)/H.
+    /// The developed laminar profile with bulk velocity U: plane Poiseuille u = 6 U η (1 − η)
+    /// in a channel, Hagen–Poiseuille u = 2 U (1 − ρ²) in a pipe.
     Parabolic {
         /// Bulk (mean) velocity U [m/s].
         mean_velocity_m_s: f64,
     },
-    /// u = U_c (1 − |2η − 1|)^(1/n), U_c from the bulk velocity (U_c = U (n + 1)/n).
+    /// u = U_c (1 − |2η − 1|)^(1/n) in a channel (U_c = U (n + 1)/n), U_c (1 − ρ)^(1/n) in a
+    /// pipe (U_c = U (n + 1)(2n + 1)/(2n²)), U_c from the bulk velocity U.
     PowerLaw {
         /// Bulk velocity U [m/s].
         mean_velocity_m_s: f64,
@@ -1000,13 +1003,16 @@ pub enum VelocityProfileSpec {
         #[serde(default = "default_power_law_exponent")]
         exponent: f64,
     },
-    /// Law of the wall from both walls: u⁺ = y⁺ for y⁺ < 11.06, (1/κ) ln y⁺ + B above
-    /// (κ = 0.41, B = 5.2), with u_τ chosen so the bulk velocity is U (ν of the first inflow
-    /// phase).
+    /// Law of the wall from the nearest wall: u⁺ = y⁺ for y⁺ < 11.06, (1/κ) ln y⁺ + B above
+    /// (κ = 0.41, B = 5.2), with u_τ chosen so the bulk velocity over the section is U (ν of
+    /// the first inflow phase).
     LogLaw {
         /// Bulk velocity U [m/s].
         mean_velocity_m_s: f64,
     },
+    /// A uniform velocity per phase band: each `[[open_boundary.inflow.phase]]` band gives its
+    /// `velocity_m_s` (a stratified inflow, phase and velocity per layer).
+    Layers,
     /// Piecewise linear through points (y [m], u [m/s]) with increasing y, held constant
     /// beyond the ends: inline `points`, or a CSV `file` (two columns y_m,u_m_s; a header line
     /// is allowed; the path is relative to the case file).
@@ -1017,6 +1023,17 @@ pub enum VelocityProfileSpec {
         /// CSV file.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         file: Option<String>,
+    },
+    /// Bilinear over a grid of (y, z) nodes, held constant beyond its edges (3D only). The
+    /// nodes lie within the section's bounding box (a pipe's nodes outside its circle only
+    /// serve the interpolation next to the wall).
+    Grid {
+        /// Node heights, strictly increasing [m].
+        y_m: Vec<f64>,
+        /// Node z, strictly increasing [m].
+        z_m: Vec<f64>,
+        /// u at the nodes, one row per y node holding one value per z node [m/s].
+        u_m_s: Vec<Vec<f64>>,
     },
 }
 
@@ -1093,6 +1110,10 @@ pub struct PhaseBandSpec {
     pub lower_m: f64,
     /// Upper y of the band [m].
     pub upper_m: f64,
+    /// The band's uniform axial velocity [m/s] (only with `velocity = { profile = "layers" }`,
+    /// which needs it on every band).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_m_s: Option<f64>,
 }
 
 /// Buffer relaxation (method.md F.3).

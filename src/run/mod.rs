@@ -237,13 +237,20 @@ pub struct OpenSummary {
     pub particle_count_drift_max: f64,
     /// Largest relative drift of the count over the steady window.
     pub particle_count_steady_drift_max: f64,
-    /// Largest number of particles beyond a wall surface at one step.
+    /// Largest number of particles inside a wall at one step (beyond its surface; a pipe's
+    /// by more than half a spacing, `geometry::CURVED_SURFACE_SLACK_SPACINGS`).
     pub wall_crossings_max: usize,
+    /// The farthest any non-wall particle came beyond a wall surface, in spacings (negative:
+    /// the nearest any came to one).
+    pub beyond_wall_max_dx: Option<f64>,
     /// The first particle seen beyond a wall (null when none was).
     pub first_wall_crossing: Option<crate::validation::open_channel::WallCrossing>,
     /// The steady profile's relative L2 errors with each bin's mean compared at the bin
     /// centre (the check compares it at the particles' mean height).
     pub profile_error_at_bin_centres: std::collections::BTreeMap<String, f64>,
+    /// The developing pipe against its reference (a pipe with the Poiseuille reference).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub developing_pipe: Option<crate::validation::open_channel::DevelopingPipeReport>,
 }
 
 /// Error against the reference at one output time.

@@ -4,6 +4,7 @@
 
 use super::record::{phase_masses, Observed, RunRecord};
 use super::{chart_error, OpenSummary, RunError, ValidationSample};
+use crate::boundaries::profile::CrossSection;
 use crate::case::schema::{CoCurrentLayout, OpenReferenceSpec, ValidationSpec};
 use crate::case::ResolvedCase;
 use crate::report;
@@ -156,11 +157,18 @@ pub fn open_monitor<const D: usize>(
         )),
         _ => None,
     };
-    let section: f64 = (1..D).map(|a| case.upper_m[a] - case.lower_m[a]).product();
+    let section = match open.section {
+        CrossSection::Circle { radius_m, .. } => std::f64::consts::PI * radius_m * radius_m,
+        CrossSection::Channel { .. } => (1..D).map(|a| case.upper_m[a] - case.lower_m[a]).product(),
+    };
+    let first = &case.phases[0];
     Some(OpenMonitor::new(
         open,
         reference,
-        section,
+        (
+            section,
+            first.dynamic_viscosity_pa_s / first.rest_density_kg_m3,
+        ),
         &solver.particles,
         case.phases.len(),
     ))
@@ -381,6 +389,16 @@ impl Validators {
         self.profile_entries(solver, case, dir, error, &mut validation);
         self.hydrostatic_entries(solver, case, dir, error, &mut validation);
         let (open_summary, turbulence_reference) = self.open_entries(solver, case, &mut validation);
+        let pipe = open_summary
+            .as_ref()
+            .and_then(|o| o.developing_pipe.as_ref());
+        if let (Some(report), Some(radius)) = (pipe, case.file.pipe.as_ref().map(|p| p.radius_m)) {
+            if case.file.output.charts && error.is_none() {
+                *error = report::developing_pipe_chart(dir, case, report, 2.0 * radius)
+                    .map_err(chart_error(dir))
+                    .err();
+            }
+        }
         Judged {
             validation,
             steady_state,
@@ -687,11 +705,13 @@ impl Validators {
                 particle_count_drift_max: m.acc.count_drift_max,
                 particle_count_steady_drift_max: m.acc.count_steady_drift_max,
                 wall_crossings_max: m.acc.wall_crossings_max,
+                beyond_wall_max_dx: m.acc.beyond_wall_max_dx,
                 first_wall_crossing: m.acc.first_wall_crossing.clone(),
                 profile_error_at_bin_centres: m
                     .steady_profile_errors_at_bin_centres(solver.time_s, &open.totals)
                     .into_iter()
                     .collect(),
+                developing_pipe: m.developing_pipe_report(solver.time_s, &open.totals),
             });
         }
         (open_summary, turbulence_reference)

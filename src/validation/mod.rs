@@ -1,6 +1,7 @@
 //! Reference solutions and the metrics that compare a run against them.
 
 pub mod co_current;
+pub mod developing_pipe;
 pub mod hydrostatic;
 pub mod open_channel;
 pub mod pipe_stokes;

@@ -34,7 +34,9 @@
 use super::co_current::CoCurrent;
 use super::turbulent_channel::{self, TurbulenceReference};
 use super::ValidationEntry;
-use crate::boundaries::open::{BoundaryTotals, Layout, OpenBoundary, OpenState};
+use crate::boundaries::open::{section_point, BoundaryTotals, Layout, OpenBoundary, OpenState};
+use crate::boundaries::profile::CrossSection;
+use crate::geometry::CURVED_SURFACE_SLACK_SPACINGS;
 use crate::particles::{Kind, Particles, KIND_COUNT};
 
 /// Tolerance on the relative L2 error of the developed profile (issue #4).
@@ -51,6 +53,26 @@ pub const COUNT_TOLERANCE: f64 = 0.01;
 pub const INTERFACE_TOLERANCE_DX: f64 = 0.5;
 /// Flow-through times a run must cover for the particle-count check to count as done.
 pub const MIN_FLOW_THROUGHS: f64 = 10.0;
+/// Flow-through times the developing pipe must cover (issue 31: the count over five).
+pub const MIN_FLOW_THROUGHS_PIPE: f64 = 5.0;
+/// Tolerance on the relative L2 error of a pipe's centreline velocity along x against the
+/// developing-flow reference.
+pub const CENTRELINE_TOLERANCE: f64 = 0.03;
+/// Tolerance on the relative difference of the length to 95 % of the developed centreline
+/// velocity against the reference's.
+pub const ENTRANCE_LENGTH_TOLERANCE: f64 = 0.1;
+/// Fraction of the developed centreline velocity 2U whose entrance length is checked.
+const ENTRANCE_FRACTION: f64 = 0.95;
+/// Radius of the disc about a pipe's axis whose mean velocity is the centreline's, in
+/// spacings (the reference is averaged over the same disc).
+const CENTRELINE_DISC_DX: f64 = 1.0;
+/// Width of the x bins of a pipe's centreline velocity, in spacings.
+const CENTRELINE_BIN_DX: f64 = 2.0;
+/// Radial intervals of the developing-flow reference's march.
+const DEVELOPING_REFERENCE_NODES: usize = 200;
+/// Points of the section quadrature of the inflow's bulk velocity (rows across a channel,
+/// radii and angles over a circle).
+const BULK_SAMPLES: usize = 400;
 /// Samples of the cumulative mass record per flow-through time.
 const RECORD_PER_FLOW_THROUGH: f64 = 500.0;
 /// Edge of the Eulerian cells of the pressure-fluctuation metric, in spacings.
@@ -72,6 +94,65 @@ pub enum Reference {
         /// ν of the correlations [m²/s].
         kinematic_viscosity_m2_s: f64,
     },
+}
+
+/// The developing pipe against its reference (method.md I.5), x from the buffer threshold.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DevelopingPipeReport {
+    /// U_b D/ν.
+    pub reynolds: f64,
+    /// U_b of the steady mass flux [m/s].
+    pub bulk_velocity_m_s: f64,
+    /// Relative L2 of the radially binned profile at the outflow threshold against 2 U_b
+    /// (1 − r²/R²).
+    pub profile_error: f64,
+    /// Relative L2 of the centreline velocity along x against the reference.
+    pub centreline_error: f64,
+    /// Length to 95 % of the developed centreline (disc) velocity, measured [m].
+    pub entrance_length_measured_m: Option<f64>,
+    /// The same from the reference [m].
+    pub entrance_length_reference_m: Option<f64>,
+    /// The reference's length to 99 % of 2 U_b on the axis [m].
+    pub entrance_length_99_reference_m: Option<f64>,
+    /// Durst et al.'s 99 % entrance length [m].
+    pub entrance_length_99_durst_m: f64,
+    /// (x − x_b1, centreline disc mean) measured [m, m/s].
+    pub centreline_m_s: Vec<(f64, f64)>,
+    /// The reference's, on a fine grid [m, m/s].
+    pub reference_centreline_m_s: Vec<(f64, f64)>,
+}
+
+impl DevelopingPipeReport {
+    /// Its checks.
+    pub fn entries(&self) -> Vec<ValidationEntry> {
+        let length = match (
+            self.entrance_length_measured_m,
+            self.entrance_length_reference_m,
+        ) {
+            (Some(m), Some(r)) => (m / r - 1.0).abs(),
+            _ => f64::INFINITY,
+        };
+        vec![
+            ValidationEntry::within(
+                "open_pipe_profile".to_string(),
+                "relative_l2_radial_profile_at_outflow_threshold",
+                self.profile_error,
+                PROFILE_TOLERANCE,
+            ),
+            ValidationEntry::within(
+                "open_pipe_centreline".to_string(),
+                "relative_l2_centreline_velocity_along_x",
+                self.centreline_error,
+                CENTRELINE_TOLERANCE,
+            ),
+            ValidationEntry::within(
+                "open_pipe_entrance_length".to_string(),
+                "relative_difference_of_length_to_95_percent_of_developed_centreline",
+                length,
+                ENTRANCE_LENGTH_TOLERANCE,
+            ),
+        ]
+    }
 }
 
 /// Cumulative crossings at one time.
@@ -128,6 +209,81 @@ impl ProfileSums {
             }
         }
     }
+}
+
+/// Sums over the steady window of a pipe's velocity: in radial bins of Δx at the outflow
+/// threshold (the particles within Δx of it, as the outflow profile), and in x bins of
+/// [`CENTRELINE_BIN_DX`] spacings from the inflow threshold to the outflow threshold near
+/// the axis (r < [`CENTRELINE_DISC_DX`] Δx).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct PipeSums {
+    radial_r: Vec<f64>,
+    radial_u: Vec<f64>,
+    radial_n: Vec<f64>,
+    axial_x: Vec<f64>,
+    axial_u: Vec<f64>,
+    axial_n: Vec<f64>,
+}
+
+impl PipeSums {
+    /// Adds particle `i` at (x, r) with axial velocity u, in the pipe of `boundary`.
+    fn add(&mut self, b: &OpenBoundary, kind: Kind, x: f64, r: f64, u: f64) {
+        let CrossSection::Circle { radius_m, .. } = b.section else {
+            return;
+        };
+        let l = &b.layout;
+        let dx = b.dx_m;
+        let bin = |v: f64, width: f64, n: usize| {
+            let k = (v / width).floor();
+            (k >= 0.0 && k < n as f64).then_some(k as usize)
+        };
+        let grow = |v: &mut Vec<f64>, n: usize| {
+            if v.len() != n {
+                *v = vec![0.0; n];
+            }
+        };
+        let radial = (radius_m / dx).round().max(1.0) as usize;
+        if matches!(kind, Kind::Fluid | Kind::Outflow) && (x - l.x_o0_m).abs() < dx {
+            if let Some(k) = bin(r, dx, radial) {
+                for v in [&mut self.radial_r, &mut self.radial_u, &mut self.radial_n] {
+                    grow(v, radial);
+                }
+                self.radial_r[k] += r;
+                self.radial_u[k] += u;
+                self.radial_n[k] += 1.0;
+            }
+        }
+        let width = CENTRELINE_BIN_DX * dx;
+        let axial = ((l.x_o0_m - l.x_in1_m) / width).ceil().max(1.0) as usize;
+        if matches!(kind, Kind::Buffer | Kind::Fluid) && r < CENTRELINE_DISC_DX * dx {
+            if let Some(k) = bin(x - l.x_in1_m, width, axial) {
+                for v in [&mut self.axial_x, &mut self.axial_u, &mut self.axial_n] {
+                    grow(v, axial);
+                }
+                self.axial_x[k] += x;
+                self.axial_u[k] += u;
+                self.axial_n[k] += 1.0;
+            }
+        }
+    }
+
+    /// (mean r, mean u) of the sampled radial bins.
+    fn radial(&self) -> Vec<(f64, f64)> {
+        means(&self.radial_r, &self.radial_u, &self.radial_n)
+    }
+
+    /// (mean x, mean u) of the sampled centreline bins.
+    fn centreline(&self) -> Vec<(f64, f64)> {
+        means(&self.axial_x, &self.axial_u, &self.axial_n)
+    }
+}
+
+/// (Σa/n, Σb/n) of the bins with samples.
+fn means(a: &[f64], b: &[f64], n: &[f64]) -> Vec<(f64, f64)> {
+    (0..n.len())
+        .filter(|&k| n[k] > 0.0)
+        .map(|k| (a[k] / n[k], b[k] / n[k]))
+        .collect()
 }
 
 /// The Fig. 5 metric split by zone [Pa].
@@ -194,6 +350,7 @@ pub struct OpenMonitor {
     boundary: OpenBoundary,
     reference: Option<(Reference, f64)>,
     section_m2: f64,
+    kinematic_viscosity_m2_s: f64,
     bulk_inflow_m_s: f64,
     flow_through_s: f64,
     phases: usize,
@@ -211,8 +368,12 @@ pub struct OpenMonitorState {
     pub count_drift_max: f64,
     /// Largest |N/N_s − 1| over the steady window (N_s the count at its start).
     pub count_steady_drift_max: f64,
-    /// Largest number of particles beyond a wall surface at one step.
+    /// Largest number of particles inside a wall at one step.
     pub wall_crossings_max: usize,
+    /// The farthest any non-wall particle came beyond a wall surface, in spacings (negative:
+    /// the nearest any came to one; None before a step was observed).
+    #[serde(default)]
+    pub beyond_wall_max_dx: Option<f64>,
     /// The first particle found beyond a wall, for the diagnosis.
     pub first_wall_crossing: Option<WallCrossing>,
     /// Largest |u|/U_in of an outflow particle.
@@ -223,6 +384,9 @@ pub struct OpenMonitorState {
     interval_mass: Option<MassRecord>,
     pressure: PressureCells,
     gradient: GradientSums,
+    /// A pipe's radial profile at the threshold and centreline along x (steady window).
+    #[serde(default)]
+    pipe: PipeSums,
     /// Last row of the time series (see [`OpenMonitor::columns`]).
     row: Vec<f64>,
 }
@@ -268,8 +432,12 @@ impl ZoneSums {
 /// What one pass over the particles found (see [`OpenMonitor::observe`]).
 #[derive(Debug, Default)]
 struct StepScan {
-    /// Non-wall particles beyond a wall surface.
+    /// Non-wall particles inside a wall: beyond its surface (a pipe's by more than
+    /// [`CURVED_SURFACE_SLACK_SPACINGS`] spacings).
     crossings: usize,
+    /// The farthest a non-wall particle lies beyond a wall surface (negative: the nearest any
+    /// comes to one) [m].
+    beyond_wall_max_m: f64,
     /// Largest speed of an outflow particle [m/s].
     outflow_speed_max_m_s: f64,
     /// Pressure sums per zone of [`ZONES`].
@@ -297,15 +465,15 @@ impl StepGrids {
     fn new(b: &OpenBoundary) -> Self {
         let l = b.layout;
         let cell = PRESSURE_CELL_DX * b.dx_m;
-        let region_end = l.x_b1_m + b.height_m;
+        let region_end = l.x_b1_m + b.height_m();
         let bin = GRADIENT_BIN_DX * b.dx_m;
         Self {
             layout: l,
-            y0_m: b.y0_m,
+            y0_m: b.y0_m(),
             region_end_m: region_end,
             cell_m: cell,
             cols: ((region_end - l.x_in0_m) / cell).ceil().max(1.0) as usize,
-            rows: (b.height_m / cell).ceil().max(1.0) as usize,
+            rows: (b.height_m() / cell).ceil().max(1.0) as usize,
             bin_m: bin,
             bins: ((l.x_o0_m - l.x_b1_m) / bin).ceil().max(1.0) as usize,
         }
@@ -444,28 +612,24 @@ impl OpenMonitor {
     }
 
     /// A monitor for `boundary` with `reference` judged from `steady_from_s`; `section_m2` is
-    /// the channel's cross-section (H in 2D, H × depth in 3D).
+    /// the channel's cross-section (H in 2D, H × depth in 3D, π R² in a pipe) and ν that of
+    /// the first phase (the developing pipe's reference).
     pub fn new<const D: usize>(
         boundary: &OpenBoundary,
         reference: Option<(Reference, f64)>,
-        section_m2: f64,
+        (section_m2, kinematic_viscosity_m2_s): (f64, f64),
         particles: &Particles<D>,
         phases: usize,
     ) -> Self {
-        let n = 400;
-        let bulk = (0..n)
-            .map(|k| {
-                let y = boundary.y0_m + (k as f64 + 0.5) * boundary.height_m / n as f64;
-                boundary.velocity.at(y, boundary.y0_m, boundary.height_m)
-            })
-            .sum::<f64>()
-            / n as f64;
+        let section = boundary.section;
+        let bulk = section.mean(BULK_SAMPLES, |p| boundary.velocity.at(p, &section));
         let length = boundary.layout.x_max_m - boundary.layout.x_in0_m;
         let count = fluid_like(particles) as f64;
         Self {
             boundary: boundary.clone(),
             reference,
             section_m2,
+            kinematic_viscosity_m2_s,
             bulk_inflow_m_s: bulk,
             flow_through_s: if bulk > 0.0 {
                 length / bulk
@@ -479,6 +643,7 @@ impl OpenMonitor {
                 count_drift_max: 0.0,
                 count_steady_drift_max: 0.0,
                 wall_crossings_max: 0,
+                beyond_wall_max_dx: None,
                 first_wall_crossing: None,
                 outflow_speed_ratio_max: 0.0,
                 record: Vec::new(),
@@ -487,6 +652,7 @@ impl OpenMonitor {
                 interval_mass: None,
                 pressure: PressureCells::default(),
                 gradient: GradientSums::default(),
+                pipe: PipeSums::default(),
                 row: Vec::new(),
             },
         }
@@ -596,8 +762,15 @@ impl OpenMonitor {
         gradient: bool,
     ) -> StepScan {
         let l = grids.layout;
-        let (y_lo, y_hi) = (grids.y0_m, grids.y0_m + self.boundary.height_m);
-        let mut scan = StepScan::default();
+        let section = self.boundary.section;
+        let slack = match section {
+            CrossSection::Channel { .. } => 0.0,
+            CrossSection::Circle { .. } => CURVED_SURFACE_SLACK_SPACINGS * self.boundary.dx_m,
+        };
+        let mut scan = StepScan {
+            beyond_wall_max_m: f64::NEG_INFINITY,
+            ..StepScan::default()
+        };
         for i in 0..particles.len() {
             let Some(kind) = Kind::from_code(particles.kind[i]) else {
                 continue;
@@ -607,7 +780,9 @@ impl OpenMonitor {
             }
             let x = particles.pos_m[0][i];
             let y = particles.pos_m[1][i];
-            if y < y_lo || y > y_hi {
+            let beyond = -section.wall_distance_m(section_point(&particles.pos_m, i));
+            scan.beyond_wall_max_m = scan.beyond_wall_max_m.max(beyond);
+            if beyond > slack {
                 scan.crossings += 1;
                 if self.acc.first_wall_crossing.is_none() {
                     self.acc.first_wall_crossing =
@@ -628,6 +803,11 @@ impl OpenMonitor {
             if steady && x < grids.region_end_m && x >= l.x_in0_m {
                 self.acc.pressure.add(grids.cell(x, y), p);
             }
+            if let (true, CrossSection::Circle { radius_m, .. }) = (steady, section) {
+                let r = radius_m - section.wall_distance_m(section_point(&particles.pos_m, i));
+                let u = particles.vel_m_s[0][i];
+                self.acc.pipe.add(&self.boundary, kind, x, r, u);
+            }
         }
         scan
     }
@@ -636,6 +816,14 @@ impl OpenMonitor {
     /// step's ratio.
     fn track_extremes(&mut self, scan: &StepScan) -> f64 {
         self.acc.wall_crossings_max = self.acc.wall_crossings_max.max(scan.crossings);
+        let beyond = scan.beyond_wall_max_m / self.boundary.dx_m;
+        if beyond.is_finite() {
+            let max = self
+                .acc
+                .beyond_wall_max_dx
+                .map_or(beyond, |m| m.max(beyond));
+            self.acc.beyond_wall_max_dx = Some(max);
+        }
         let ratio = if self.bulk_inflow_m_s > 0.0 {
             scan.outflow_speed_max_m_s / self.bulk_inflow_m_s
         } else {
@@ -740,8 +928,8 @@ impl OpenMonitor {
         };
         let b = &self.boundary;
         let bins = sums.u.len();
-        let dy = b.height_m / bins.max(1) as f64;
-        let centre = |k: usize| b.y0_m + (k as f64 + 0.5) * dy;
+        let dy = b.height_m() / bins.max(1) as f64;
+        let centre = |k: usize| b.y0_m() + (k as f64 + 0.5) * dy;
         let mean = |v: &[f64], k: usize| v[k] / sums.samples[k];
         let y = |k: usize| {
             if at_bin_centres {
@@ -756,9 +944,16 @@ impl OpenMonitor {
                 let u_b = mass_flux_in_kg_s / (sums.mean_density_kg_m3() * self.section_m2);
                 let profile: Vec<(f64, f64)> =
                     filled.iter().map(|&k| (y(k), mean(&sums.u, k))).collect();
-                let e = super::relative_l2(&profile, |yy| {
-                    let eta = (yy - b.y0_m) / b.height_m;
-                    6.0 * u_b * eta * (1.0 - eta)
+                let e = super::relative_l2(&profile, |yy| match b.section {
+                    CrossSection::Channel { y0_m, height_m } => {
+                        let eta = (yy - y0_m) / height_m;
+                        6.0 * u_b * eta * (1.0 - eta)
+                    }
+                    // The row's chord mean of 2 U (1 − r²/R²): (4/3) U (1 − y²/R²).
+                    CrossSection::Circle { centre_m, radius_m } => {
+                        let s = (yy - centre_m[0]) / radius_m;
+                        4.0 / 3.0 * u_b * (1.0 - s * s)
+                    }
                 });
                 vec![("open_profile".into(), e)]
             }
@@ -892,7 +1087,7 @@ impl OpenMonitor {
             if let crate::validation::co_current::Layout::Stacked { interface_height_m } = c.layout
             {
                 let s = &self.acc.steady;
-                let dy = self.boundary.height_m / s.u.len().max(1) as f64;
+                let dy = self.boundary.height_m() / s.u.len().max(1) as f64;
                 let thickness: f64 = (0..s.u.len())
                     .filter(|&k| s.samples[k] > 0.0)
                     .map(|k| s.alpha0[k] / s.samples[k] * dy)
@@ -917,16 +1112,24 @@ impl OpenMonitor {
             self.acc.wall_crossings_max as f64,
             0.0,
         );
-        // The developed channel's count check covers at least ten flow-through times.
+        // The developed channel's count check covers at least ten flow-through times (the
+        // developing pipe's five).
         let flow_throughs = time_s / self.flow_through_s;
         if !two_phase && !turbulent {
+            let least = match self.boundary.section {
+                CrossSection::Channel { .. } => MIN_FLOW_THROUGHS,
+                CrossSection::Circle { .. } => MIN_FLOW_THROUGHS_PIPE,
+            };
             out.push(ValidationEntry {
                 name: "open_flow_throughs".into(),
                 metric: "flow_through_times_simulated_at_least".into(),
                 value: flow_throughs,
-                tolerance: MIN_FLOW_THROUGHS,
-                passed: flow_throughs >= MIN_FLOW_THROUGHS,
+                tolerance: least,
+                passed: flow_throughs >= least,
             });
+        }
+        if let Some(pipe) = self.developing_pipe(steady_flux) {
+            out.extend(pipe.entries());
         }
         out
     }
@@ -952,8 +1155,8 @@ impl OpenMonitor {
         let rho = self.acc.steady.mean_density_kg_m3();
         let g = &self.acc.gradient;
         let channel = turbulent_channel::Channel {
-            y0_m: self.boundary.y0_m,
-            height_m: self.boundary.height_m,
+            y0_m: self.boundary.y0_m(),
+            height_m: self.boundary.height_m(),
             bulk_velocity_m_s: flux / (rho * self.section_m2),
             density_kg_m3: rho,
             kinematic_viscosity_m2_s,
@@ -964,6 +1167,89 @@ impl OpenMonitor {
             (g.steps > 0).then(|| g.slope_sum_pa_m / g.steps as f64),
             g.steps,
         ))
+    }
+
+    /// The developing pipe's comparison at the end of a run at `time_s` (None in a channel,
+    /// for another reference, or before the steady window has samples).
+    pub fn developing_pipe_report(
+        &self,
+        time_s: f64,
+        totals: &BoundaryTotals,
+    ) -> Option<DevelopingPipeReport> {
+        self.developing_pipe(self.steady_mass_flux_kg_s(time_s, totals)?)
+    }
+
+    /// The developing pipe's comparison (a pipe with the Poiseuille reference) for the steady
+    /// mass flux `flux_kg_s`.
+    fn developing_pipe(&self, flux_kg_s: f64) -> Option<DevelopingPipeReport> {
+        let CrossSection::Circle { radius_m, .. } = self.boundary.section else {
+            return None;
+        };
+        let Some((Reference::Poiseuille, _)) = self.reference else {
+            return None;
+        };
+        let pipe = &self.acc.pipe;
+        let (radial, centreline) = (pipe.radial(), pipe.centreline());
+        if radial.is_empty() || centreline.is_empty() {
+            return None;
+        }
+        let b = &self.boundary;
+        let bulk = flux_kg_s / (self.acc.steady.mean_density_kg_m3() * self.section_m2);
+        let nu = self.kinematic_viscosity_m2_s;
+        let reference = super::developing_pipe::DevelopingPipe {
+            radius_m,
+            bulk_velocity_m_s: bulk,
+            kinematic_viscosity_m2_s: nu,
+        };
+        let origin = b.layout.x_b1_m;
+        // Marched past the threshold far enough to hold the 99 % length too.
+        let diameter = 2.0 * radius_m;
+        let durst = super::developing_pipe::durst_entrance_length_m(diameter, reference.reynolds());
+        let flow = reference.solve(
+            (b.layout.x_o0_m - origin).max(2.0 * durst),
+            DEVELOPING_REFERENCE_NODES,
+        );
+        let disc = CENTRELINE_DISC_DX * b.dx_m;
+        let developed_disc = 2.0 * bulk * (1.0 - 0.5 * (disc / radius_m).powi(2));
+        // From the buffer threshold on: the buffer holds the inflow's uniform profile until
+        // its ramp has nearly vanished there.
+        let downstream: Vec<(f64, f64)> = centreline
+            .iter()
+            .filter(|(x, _)| *x >= origin)
+            .map(|&(x, u)| (x - origin, u))
+            .collect();
+        let centreline_error = super::relative_l2(&downstream, |x| flow.disc_mean(x, disc));
+        let reaches = |curve: &dyn Fn(f64) -> f64, xs: &[f64]| {
+            let target = ENTRANCE_FRACTION * developed_disc;
+            xs.windows(2).find_map(|w| {
+                let (u0, u1) = (curve(w[0]), curve(w[1]));
+                (u0 < target && u1 >= target)
+                    .then(|| w[0] + (w[1] - w[0]) * (target - u0) / (u1 - u0))
+            })
+        };
+        let xs: Vec<f64> = downstream.iter().map(|p| p.0).collect();
+        let table: Vec<[f64; 2]> = downstream.iter().map(|&(x, u)| [x, u]).collect();
+        let measured_at = |x: f64| crate::boundaries::profile::interpolate(&table, x);
+        let measured = reaches(&measured_at, &xs);
+        let fine: Vec<f64> = (0..=2000)
+            .map(|k| (b.layout.x_o0_m - origin) * k as f64 / 2000.0)
+            .collect();
+        let expected = reaches(&|x| flow.disc_mean(x, disc), &fine);
+        let profile_error =
+            super::relative_l2(&radial, |r| 2.0 * bulk * (1.0 - (r / radius_m).powi(2)));
+        let reynolds = reference.reynolds();
+        Some(DevelopingPipeReport {
+            reynolds,
+            bulk_velocity_m_s: bulk,
+            profile_error,
+            centreline_error,
+            entrance_length_measured_m: measured,
+            entrance_length_reference_m: expected,
+            entrance_length_99_reference_m: flow.centreline_reaches_m(0.99, bulk),
+            entrance_length_99_durst_m: durst,
+            centreline_m_s: downstream,
+            reference_centreline_m_s: fine.iter().map(|&x| (x, flow.disc_mean(x, disc))).collect(),
+        })
     }
 
     /// The ablation metrics: RMS pressure fluctuation over the inflow, buffer and first

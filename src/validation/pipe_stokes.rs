@@ -1,5 +1,5 @@
 //! Steady laminar flow of two stratified fluids in a round pipe: the independent reference of
-//! the stratified pipe (issue 31; method.md I.5). On the pipe's cross-section, with the axial
+//! the stratified pipe (issue 31; method.md I.2). On the pipe's cross-section, with the axial
 //! velocity u(y, z) and each phase k driven by the axial force density G_k [N/m³],
 //!
 //! ```text

@@ -701,6 +701,94 @@ fn bad_shifting_pressure_and_damping_keys_are_rejected() {
 }
 
 #[test]
+fn bad_open_boundaries_in_a_pipe_are_rejected_with_the_key() {
+    let case = repo().join("cases/pipe/developing_laminar.toml");
+    let shown = case.display().to_string();
+    check(&case, &[]).expect_code(EXIT_OK);
+    let velocity = "open_boundary.inflow.velocity";
+    let two_phases = "phase=[{name=\"water\",rest_density_kg_m3=1000.0,dynamic_viscosity_pa_s=1e-3},{name=\"air\",rest_density_kg_m3=1.0,dynamic_viscosity_pa_s=1e-5}]";
+    let layers_ok = "open_boundary.inflow.phase=[{phase=\"water\",lower_m=-5e-4,upper_m=-2e-4,velocity_m_s=0.1},{phase=\"air\",lower_m=-2e-4,upper_m=5e-4,velocity_m_s=0.15}]";
+    // A layered inflow (phase and velocity per band) and a grid over (y, z) resolve.
+    check(
+        &case,
+        &[
+            two_phases,
+            layers_ok,
+            "open_boundary.inflow.velocity={profile=\"layers\"}",
+        ],
+    )
+    .expect_code(EXIT_OK);
+    let grid = "open_boundary.inflow.velocity={profile=\"grid\",y_m=[-5e-4,5e-4],z_m=[-5e-4,0.0,5e-4],u_m_s=[[0.0,0.1,0.0],[0.0,0.15,0.0]]}";
+    check(&case, &[grid]).expect_code(EXIT_OK);
+    for (sets, needles) in [
+        // x periodic with an open boundary along it.
+        (
+            vec!["domain.periodic=[true,false,false]"],
+            vec!["domain.periodic", "must not be periodic"],
+        ),
+        // Profile points outside the section.
+        (
+            vec!["open_boundary.inflow.velocity={profile=\"table\",points=[[-5e-4,0.0],[6e-4,0.1]]}"],
+            vec!["open_boundary.inflow.velocity.points", "point 1", "outside the section"],
+        ),
+        (
+            vec!["open_boundary.inflow.velocity={profile=\"grid\",y_m=[-5e-4,5e-4],z_m=[-5e-4,7e-4],u_m_s=[[0.1,0.1],[0.1,0.1]]}"],
+            vec!["open_boundary.inflow.velocity.z_m", "node 1", "outside the section"],
+        ),
+        (
+            vec!["open_boundary.inflow.velocity={profile=\"grid\",y_m=[-5e-4,5e-4],z_m=[0.0],u_m_s=[[0.1]]}"],
+            vec!["open_boundary.inflow.velocity.u_m_s", "one row per y node"],
+        ),
+        (
+            vec!["open_boundary.inflow.velocity={profile=\"grid\",y_m=[5e-4,-5e-4],z_m=[0.0],u_m_s=[[0.1],[0.1]]}"],
+            vec!["open_boundary.inflow.velocity.y_m", "increase strictly"],
+        ),
+        // A phase band outside the section.
+        (
+            vec!["open_boundary.inflow.phase=[{phase=\"water\",lower_m=6e-4,upper_m=9e-4}]"],
+            vec!["open_boundary.inflow.phase[0].lower_m", "outside the section"],
+        ),
+        // A band's velocity without the layered profile, a layered profile without it.
+        (
+            vec!["open_boundary.inflow.phase=[{phase=\"water\",lower_m=-5e-4,upper_m=5e-4,velocity_m_s=0.1}]"],
+            vec!["open_boundary.inflow.phase[0].velocity_m_s", "layers"],
+        ),
+        (
+            vec![
+                "open_boundary.inflow.velocity={profile=\"layers\"}",
+                "open_boundary.inflow.phase=[{phase=\"water\",lower_m=-5e-4,upper_m=5e-4}]",
+            ],
+            vec!["open_boundary.inflow.phase[0].velocity_m_s", "every band"],
+        ),
+        (
+            vec!["open_boundary.inflow.velocity={profile=\"layers\"}"],
+            vec!["open_boundary.inflow.phase", "bands"],
+        ),
+        // The channels' references in a pipe.
+        (
+            vec!["validation.reference={profile=\"turbulent_channel\"}"],
+            vec!["validation.reference", "for channels"],
+        ),
+    ] {
+        let mut want = vec![shown.as_str()];
+        want.extend(needles);
+        check(&case, &sets)
+            .expect_code(EXIT_BAD_INPUT)
+            .expect_error(&want);
+    }
+    // A grid in a 2D channel.
+    let channel = repo().join("cases/channel_inflow_outflow.toml");
+    check(
+        &channel,
+        &[&format!(
+            "{velocity}={{profile=\"grid\",y_m=[0.0],z_m=[0.0],u_m_s=[[0.01]]}}"
+        )],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["open_boundary.inflow.velocity.profile", "3D"]);
+}
+
+#[test]
 fn bad_pipes_are_rejected_with_the_key() {
     let case = repo().join("cases/pipe/hagen_poiseuille.toml");
     let shown = case.display().to_string();
@@ -726,7 +814,10 @@ fn bad_pipes_are_rejected_with_the_key() {
         ),
         (
             vec!["domain.periodic=[false,false,false]"],
-            vec!["domain.periodic", "periodic x"],
+            vec![
+                "domain.periodic",
+                "x axis is periodic, or carries an [open_boundary]",
+            ],
         ),
         (vec!["pipe.layers=1"], vec!["pipe.layers", "kernel support"]),
         (vec!["wall=[{face=\"y-\"}]"], vec!["wall[0].face", "[pipe]"]),

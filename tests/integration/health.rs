@@ -7,6 +7,7 @@ use pipesph::particles::Kind;
 
 const POISEUILLE_2D: &str = include_str!("../../cases/poiseuille_2d.toml");
 const CHANNEL: &str = include_str!("../../cases/channel_inflow_outflow.toml");
+const PIPE: &str = include_str!("../../cases/pipe/hagen_poiseuille.toml");
 
 /// Moves the fluid particle nearest the lower wall to `depth_m` below the wall's surface
 /// (y = 0); returns its stable id.
@@ -94,4 +95,45 @@ fn a_count_drift_band_outside_0_1_is_refused_with_the_key() {
             "{over}: {err}"
         );
     }
+}
+
+/// Moves the fluid particle farthest from the pipe's axis radially to `beyond_m` outside its
+/// wall surface r = R, at rest; returns its stable id.
+fn push_into_the_pipe_wall(
+    s: &mut pipesph::solver::Solver<3>,
+    radius_m: f64,
+    beyond_m: f64,
+) -> i64 {
+    let p = &mut s.particles;
+    let r = |p: &pipesph::particles::Particles<3>, i: usize| p.pos_m[1][i].hypot(p.pos_m[2][i]);
+    let i = (0..p.len())
+        .filter(|&i| p.kind[i] == Kind::Fluid as u8)
+        .max_by(|&a, &b| r(p, a).total_cmp(&r(p, b)))
+        .expect("a fluid particle");
+    let scale = (radius_m + beyond_m) / r(p, i);
+    for a in 1..3 {
+        p.pos_m[a][i] *= scale;
+        p.vel_m_s[a][i] = 0.0;
+    }
+    p.id[i]
+}
+
+#[test]
+fn a_particle_half_a_spacing_beyond_a_pipe_wall_stops_the_step() {
+    // The pipe's axis is y = z = 0 in this case. A lattice resolves the round surface to about
+    // half a spacing (method.md E.1): a tenth of a spacing beyond r = R passes, more than half
+    // a spacing stops the step with the particle and the reason.
+    let case = resolve(PIPE, &[]);
+    let (dx, radius) = (case.file.particles.spacing_m, 5.0e-4);
+    let mut s = solver::<3>(&case);
+    s.step(f64::INFINITY).expect("a healthy first step");
+    push_into_the_pipe_wall(&mut s, radius, 0.1 * dx);
+    s.step(f64::INFINITY)
+        .expect("a tenth of a spacing is within the staircase");
+    let id = push_into_the_pipe_wall(&mut s, radius, 0.6 * dx);
+    let u = s.step(f64::INFINITY).expect_err("the wall check must trip");
+    assert_eq!(u.particle_id, id, "{u}");
+    assert_eq!(u.field, "pos_m", "{u}");
+    assert!(u.value > radius + 0.5 * dx, "{u}");
+    assert!(u.reason.starts_with("inside the pipe wall"), "{u}");
 }

@@ -697,11 +697,17 @@ fn open_boundary_runs_are_bit_identical_for_one_and_two_threads() {
 fn an_outflow_shift_never_carries_a_particle_through_a_wall() {
     let s = coarse();
     let b = &s.open.as_ref().unwrap().boundary;
-    let (lo, hi) = (b.y0_m + 0.5 * b.dx_m, b.y0_m + b.height_m - 0.5 * b.dx_m);
-    let mid = b.y0_m + 0.5 * b.height_m;
+    let (y0, height) = (b.y0_m(), b.height_m());
+    let (lo, hi) = (y0 + 0.5 * b.dx_m, y0 + height - 0.5 * b.dx_m);
+    let mid = y0 + 0.5 * height;
+    // The channel's section: y only.
+    let shift = |x: f64, y: f64, u: f64, v: f64, dy: f64| {
+        b.transverse_shift_clear_of_walls(x, [y, 0.0], u, [v, 0.0], [dy, 0.0])[0]
+    };
+    let drifts = |x: f64, y: f64, u: f64, v: f64| b.drifts_into_a_wall(x, [y, 0.0], u, [v, 0.0]);
     let (x0, u) = (b.layout.x_o0_m, 2.0);
     // Without a transverse velocity: in the bulk a shift passes untouched, either way.
-    let cut = |y: f64, dy: f64| b.transverse_shift_clear_of_walls(x0, y, u, 0.0, dy);
+    let cut = |y: f64, dy: f64| shift(x0, y, u, 0.0, dy);
     for dy in [-0.1 * b.dx_m, 0.1 * b.dx_m] {
         assert_eq!(cut(mid, dy), dy);
     }
@@ -723,18 +729,18 @@ fn an_outflow_shift_never_carries_a_particle_through_a_wall() {
     let (u, v) = (1.34, 1.61);
     let t_out = (b.layout.x_max_m - x0) / u;
     let y_start = hi - 0.08 * b.dx_m - v * t_out;
-    assert!(!b.drifts_into_a_wall(x0, y_start, u, v));
+    assert!(!drifts(x0, y_start, u, v));
     let steps = 200;
     let dt = t_out / steps as f64;
     let push = 0.02 * b.dx_m;
     let (mut x, mut y, mut y_uncut) = (x0, y_start, y_start);
     for _ in 0..steps {
-        y += b.transverse_shift_clear_of_walls(x, y, u, v, push) + v * dt;
+        y += shift(x, y, u, v, push) + v * dt;
         y_uncut += push + v * dt;
         x += u * dt;
     }
     assert!(
-        y_uncut > b.y0_m + b.height_m,
+        y_uncut > y0 + height,
         "the uncut shifts would cross the wall"
     );
     assert!(y <= hi + 1e-9, "ended at {y} m, the band ends at {hi} m");
@@ -744,12 +750,109 @@ fn an_outflow_shift_never_carries_a_particle_through_a_wall() {
     // that a shift took through the upper wall).
     let v_away = -1.42;
     let y_near = hi - 0.05 * b.dx_m;
-    let c = b.transverse_shift_clear_of_walls(x0, y_near, u, v_away, 0.2 * b.dx_m);
+    let c = shift(x0, y_near, u, v_away, 0.2 * b.dx_m);
     assert!((y_near + c - hi).abs() < 1e-12, "{c}");
+    assert_eq!(shift(x0, hi + 0.1 * b.dx_m, u, v_away, 0.1 * b.dx_m), 0.0);
+}
+
+const DEVELOPING_PIPE: &str = include_str!("../../cases/pipe/developing_laminar.toml");
+
+/// The developing pipe at 10 particles across (Δx = 0.1 mm), short enough for a test.
+const COARSE_PIPE: &[&str] = &[
+    "particles.spacing_m=1.0e-4",
+    "domain.upper_m=[6.4e-3, 5.0e-4, 5.0e-4]",
+    "open_boundary.outflow_length_m=5.0e-4",
+];
+
+#[test]
+fn in_a_pipe_an_outflow_particle_keeps_clear_of_the_round_wall() {
+    let s = common::solver::<3>(&resolve(DEVELOPING_PIPE, COARSE_PIPE));
+    let b = &s.open.as_ref().unwrap().boundary;
+    let dx = b.dx_m;
+    let (r, x0, u) = (5.0e-4, b.layout.x_o0_m, 0.1);
+    let clear = r - 0.5 * dx;
+    // A point at 30° from +y, and the outward radial direction there.
+    let (sin, cos) = (0.5, 0.75f64.sqrt());
+    let at = |rho: f64| [rho * cos, rho * sin];
+    let radius = |p: [f64; 2]| p[0].hypot(p[1]);
+    // No transverse velocity: a shift along the wall passes, one into it stops Δx/2 short.
+    let near = at(clear - 0.1 * dx);
+    let tangent = [-0.05 * dx * sin, 0.05 * dx * cos];
     assert_eq!(
-        b.transverse_shift_clear_of_walls(x0, hi + 0.1 * b.dx_m, u, v_away, 0.1 * b.dx_m),
-        0.0
+        b.transverse_shift_clear_of_walls(x0, near, u, [0.0; 2], tangent),
+        tangent
     );
+    let outward = [0.3 * dx * cos, 0.3 * dx * sin];
+    let cut = b.transverse_shift_clear_of_walls(x0, near, u, [0.0; 2], outward);
+    let end = [near[0] + cut[0], near[1] + cut[1]];
+    assert!((radius(end) - clear).abs() < 1e-12 * r, "{end:?}");
+    // From beyond the margin a shift may only bring it back in.
+    let beyond = at(clear + 0.1 * dx);
+    assert_eq!(
+        b.transverse_shift_clear_of_walls(x0, beyond, u, [0.0; 2], outward),
+        [0.0; 2]
+    );
+    let inward = outward.map(|d| -d);
+    assert_eq!(
+        b.transverse_shift_clear_of_walls(x0, beyond, u, [0.0; 2], inward),
+        inward
+    );
+    // A frozen radial drift that ends beyond the margin is a drift into the wall; one that
+    // ends inside is kept, and shifts towards the wall at every step to the outlet use only
+    // the clearance the drift leaves.
+    let t_out = (b.layout.x_max_m - x0) / u;
+    let v_out = [0.4 * dx / t_out * cos, 0.4 * dx / t_out * sin];
+    assert!(b.drifts_into_a_wall(x0, at(clear - 0.3 * dx), u, v_out));
+    let start = at(clear - 0.5 * dx);
+    assert!(!b.drifts_into_a_wall(x0, start, u, v_out));
+    let steps = 100;
+    let dt = t_out / steps as f64;
+    let push = [0.02 * dx * cos, 0.02 * dx * sin];
+    let (mut x, mut p) = (x0, start);
+    for _ in 0..steps {
+        let d = b.transverse_shift_clear_of_walls(x, p, u, v_out, push);
+        p = [0, 1].map(|a| p[a] + d[a] + v_out[a] * dt);
+        x += u * dt;
+    }
+    assert!(
+        radius(p) <= clear * (1.0 + 1e-9),
+        "ended at r = {}",
+        radius(p)
+    );
+}
+
+#[test]
+fn a_pipe_inflow_gives_each_particle_the_profile_at_its_section_point() {
+    // Hagen–Poiseuille inflow at bulk 0.1 m/s: u = 0.2 (1 − r²/R²) on every inflow particle.
+    let mut s = common::solver::<3>(&resolve(
+        DEVELOPING_PIPE,
+        &[
+            COARSE_PIPE,
+            &["open_boundary.inflow.velocity={ profile = \"parabolic\", mean_velocity_m_s = 0.1 }"],
+        ]
+        .concat(),
+    ));
+    let model = s.model.clone();
+    let open = s.open.as_mut().unwrap();
+    open.prescribe_inflow(&mut s.particles, &model, 0.0);
+    let p = &s.particles;
+    let mut checked = 0;
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Inflow as u8 {
+            continue;
+        }
+        let r2 = p.pos_m[1][i].powi(2) + p.pos_m[2][i].powi(2);
+        let expected = 0.2 * (1.0 - r2 / 0.25e-6);
+        assert!(
+            (p.vel_m_s[0][i] - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            p.vel_m_s[0][i]
+        );
+        assert_eq!((p.vel_m_s[1][i], p.vel_m_s[2][i]), (0.0, 0.0));
+        checked += 1;
+    }
+    // 4 layers of the section's lattice points: about π 5² each.
+    assert!(checked > 4 * 70, "{checked} inflow particles");
 }
 
 /// The absorbing inlet (`open_boundary.inflow.acoustics = absorbing`): the inflow particles'
