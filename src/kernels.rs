@@ -77,6 +77,31 @@ impl WendlandC2 {
         T::splat(self.alpha) * t2 * t2 * (T::splat(2.0) * q + T::splat(1.0))
     }
 
+    /// Σ_j W(|r_j|) Δx^D over a square (2D) or cubic (3D) lattice of spacing `dx_m`, the
+    /// point itself included: the kernel-sum C of a particle in an undisturbed fluid
+    /// (slightly above 1, method.md D.7).
+    pub fn lattice_sum(&self, dx_m: f64) -> f64 {
+        let reach = (self.support_m() / dx_m).ceil() as i64;
+        let range = || -reach..=reach;
+        let offsets: Vec<[i64; 3]> = if self.dimension == 2 {
+            range()
+                .flat_map(|i| range().map(move |j| [i, j, 0]))
+                .collect()
+        } else {
+            range()
+                .flat_map(|i| range().flat_map(move |j| range().map(move |k| [i, j, k])))
+                .collect()
+        };
+        let volume = dx_m.powi(self.dimension as i32);
+        offsets
+            .iter()
+            .map(|o| {
+                let r = dx_m * o.iter().map(|&c| (c * c) as f64).sum::<f64>().sqrt();
+                f64::from(self.w(r as f32)) * volume
+            })
+            .sum()
+    }
+
     /// dW/dr [m^-(d+1)].
     #[inline(always)]
     pub fn dw_dr<T: Real>(&self, r: T) -> T {
@@ -130,6 +155,17 @@ mod tests {
             min = min.min(0.5 * tr - (0.25 * tr * tr - det).max(0.0).sqrt());
         }
         min
+    }
+
+    #[test]
+    fn lattice_sum_tends_to_one_as_the_kernel_widens() {
+        // The kernel integrates to 1; a lattice sum is a quadrature of that integral, whose
+        // error falls as h/Δx grows.
+        for dim in [2, 3] {
+            let err = |ratio: f64| (WendlandC2::new(ratio, dim).lattice_sum(1.0) - 1.0).abs();
+            assert!(err(1.5) < 0.02, "{dim}D at 1.5: {}", err(1.5));
+            assert!(err(3.0) < err(1.3), "{dim}D: {} vs {}", err(3.0), err(1.3));
+        }
     }
 
     #[test]

@@ -223,6 +223,9 @@ fn shifting(case: &ResolvedCase) -> Shifting {
         correct_velocity: spec.correct_velocity,
         correct_pressure: spec.correct_pressure,
         interval_steps: u64::from(spec.interval_steps),
+        inv_volume_relaxation_time_1_s: spec.volume_relaxation_time_s.map_or(0.0, |t| 1.0 / t)
+            as f32,
+        lattice_sum: kernel.lattice_sum(case.dx_m) as f32,
     }
 }
 

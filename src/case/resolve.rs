@@ -337,6 +337,16 @@ fn check_shifting(f: &Path, s: &crate::case::schema::ShiftingSpec) -> Result<(),
             ),
         ));
     }
+    if let Some(t) = s.volume_relaxation_time_s {
+        check_positive(f, "physics.shifting.volume_relaxation_time_s", t)?;
+        if s.kind == crate::case::schema::ShiftingKindSpec::None {
+            return Err(invalid(
+                f,
+                "physics.shifting.volume_relaxation_time_s",
+                "acts on the shifting steps and needs shifting on (kind is \"none\")",
+            ));
+        }
+    }
     Ok(())
 }
 

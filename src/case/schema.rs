@@ -528,6 +528,12 @@ pub struct ShiftingSpec {
     /// the steps' time k Δt; the cap `max_displacement_ratio` bounds each shift.
     #[serde(default = "default_shift_interval")]
     pub interval_steps: u32,
+    /// Relax each fluid particle's density towards the one its neighbours' volumes imply, over
+    /// this time [s] (default none: off; method.md D.7). Continuity and shifting do not keep
+    /// Σ V_j W_ij at its lattice value; where a flow deforms the lattice (an entrance flow)
+    /// the particles' volumes then stop filling the space they hold.
+    #[serde(default)]
+    pub volume_relaxation_time_s: Option<f64>,
 }
 
 impl Default for ShiftingSpec {
@@ -544,6 +550,7 @@ impl Default for ShiftingSpec {
             correct_velocity: true,
             correct_pressure: true,
             interval_steps: default_shift_interval(),
+            volume_relaxation_time_s: None,
         }
     }
 }

@@ -32,6 +32,10 @@
 //! ```
 //!
 //! Pressure, not density, is corrected: it is continuous across the interface, ρ is not.
+//!
+//! Volume relaxation (D.7, `volume_relaxation_time_s`, off by default): on a fluid particle,
+//! after the correction, `ρ_i ← ρ_i (C_i/C_0)^(Δt/τ)` with `C_i = Σ_j V_j W_ij` (self
+//! included) and C_0 its lattice value, so the particles' volumes keep filling their space.
 //! The sums run inside the rate pass of the step's first evaluation (no extra neighbour pass);
 //! the shift is applied before the predictor, and only to fluid particles.
 
@@ -84,6 +88,10 @@ pub struct Shifting {
     pub correct_pressure: bool,
     /// Steps from one shift to the next (1: every step).
     pub interval_steps: u64,
+    /// 1/τ of the volume relaxation (D.7) [1/s]; 0: off.
+    pub inv_volume_relaxation_time_1_s: f32,
+    /// C_0 = Σ_j W_ij V_j of the undisturbed lattice, self included (D.7).
+    pub lattice_sum: f32,
 }
 
 impl Shifting {
@@ -96,6 +104,17 @@ impl Shifting {
     /// `interval_steps`-th; a restart keeps the step count and so the rhythm).
     pub fn shifts_at(&self, step: u64) -> bool {
         self.is_on() && step.is_multiple_of(self.interval_steps)
+    }
+
+    /// The volume relaxation's density factor (C_i/C_0)^(Δt/τ) of a particle whose kernel sum
+    /// is `kernel_sum` = Σ_j V_j W_ij (self included), over the shift's time `dt_s` (D.7);
+    /// 1 when off.
+    pub fn volume_factor(&self, kernel_sum: f32, dt_s: f32) -> f32 {
+        if self.inv_volume_relaxation_time_1_s == 0.0 || kernel_sum <= 0.0 {
+            return 1.0;
+        }
+        let rate = (dt_s * self.inv_volume_relaxation_time_1_s).min(1.0);
+        (kernel_sum / self.lattice_sum).powf(rate)
     }
 }
 
@@ -205,6 +224,8 @@ pub struct Shift<const D: usize> {
     pub du: [f32; D],
     /// Pressure correction (∇p)_i · δr_i [Pa].
     pub dp: f32,
+    /// Factor on the density after the pressure correction (the volume relaxation, D.7).
+    pub rho_factor: f32,
     /// Whether the particle was treated as an interface particle.
     pub interface: bool,
 }
@@ -215,6 +236,7 @@ impl<const D: usize> Default for Shift<D> {
             dr: [0.0; D],
             du: [0.0; D],
             dp: 0.0,
+            rho_factor: 1.0,
             interface: false,
         }
     }
@@ -280,6 +302,7 @@ pub fn shift<const D: usize>(
         dr,
         du,
         dp,
+        rho_factor: 1.0,
         interface,
     }
 }
@@ -303,7 +326,8 @@ pub fn compute<const D: usize>(
     let self_w = model.kernel.w(0.0f32);
     let p = particles;
     out.par_extend((0..n).into_par_iter().map(|i| {
-        if !Kind::from_code(p.kind[i]).is_some_and(Kind::is_shifted) {
+        let kind = Kind::from_code(p.kind[i]);
+        if !kind.is_some_and(Kind::is_shifted) {
             return Shift::default();
         }
         let speed = (0..D)
@@ -311,7 +335,14 @@ pub fn compute<const D: usize>(
             .sum::<f64>()
             .sqrt() as f32;
         let vol = p.mass_kg[i] / p.rho_kg_m3[i] as f32;
-        shift(&model.shifting, &sums[i], speed, self_w * vol, step)
+        let mut s = shift(&model.shifting, &sums[i], speed, self_w * vol, step);
+        // Buffer and outflow densities belong to their zones' relaxation and outlet.
+        if kind == Some(Kind::Fluid) {
+            s.rho_factor = model
+                .shifting
+                .volume_factor(sums[i].w_all + self_w * vol, step.dt_s);
+        }
+        s
     }));
     out.par_iter()
         .map(|s| norm(&s.dr) as f64)
@@ -340,9 +371,12 @@ pub fn apply<const D: usize>(
         .zip(shifts.par_iter())
         .enumerate()
         .for_each(|(i, ((rho, p), s))| {
-            if s.dp != 0.0 {
+            if s.dp != 0.0 || s.rho_factor != 1.0 {
                 let eos = model.eos(phase[i]);
-                *rho = eos.density(eos.pressure(*rho) + s.dp as f64);
+                if s.dp != 0.0 {
+                    *rho = eos.density(eos.pressure(*rho) + s.dp as f64);
+                }
+                *rho *= f64::from(s.rho_factor);
                 *p = eos.pressure(*rho) as f32;
             }
         });
@@ -381,7 +415,27 @@ mod tests {
             correct_velocity: true,
             correct_pressure: true,
             interval_steps: 1,
+            inv_volume_relaxation_time_1_s: 0.0,
+            lattice_sum: 1.0,
         }
+    }
+
+    #[test]
+    fn volume_factor_pulls_the_density_towards_the_kernel_sum() {
+        let off = config(ShiftingKind::Adaptive);
+        assert_eq!(off.volume_factor(0.9, 0.1), 1.0);
+        let on = Shifting {
+            inv_volume_relaxation_time_1_s: 1.0,
+            lattice_sum: 1.01,
+            ..off
+        };
+        // A particle whose neighbours fill 2 % less than the lattice: its density falls,
+        // by (C/C_0)^(Δt/τ); at the lattice sum nothing changes; Δt ≥ τ is capped at the full
+        // factor.
+        let f = on.volume_factor(0.98 * 1.01, 0.1);
+        assert!((f - 0.98f32.powf(0.1)).abs() < 1e-6, "{f}");
+        assert_eq!(on.volume_factor(1.01, 0.1), 1.0);
+        assert!((on.volume_factor(0.98 * 1.01, 5.0) - 0.98).abs() < 1e-6);
     }
 
     #[test]

@@ -684,6 +684,17 @@ fn bad_shifting_pressure_and_damping_keys_are_rejected() {
             vec!["physics.shifting.velocity_factor"],
         ),
         (
+            "physics.shifting.volume_relaxation_time_s=-1",
+            vec!["physics.shifting.volume_relaxation_time_s"],
+        ),
+        (
+            "physics.shifting={kind=\"none\",volume_relaxation_time_s=1e-3}",
+            vec![
+                "physics.shifting.volume_relaxation_time_s",
+                "needs shifting",
+            ],
+        ),
+        (
             "physics.pressure_gradient=nonsense",
             vec!["physics.pressure_gradient", "nonsense"],
         ),

@@ -603,6 +603,15 @@ fn run_scratch(case: &ResolvedCase, name: &str) -> Result<run::Summary, run::Run
     result
 }
 
+/// The validation entry `name` of a run's summary; panics with the entries there are.
+fn entry<'a>(summary: &'a run::Summary, name: &str) -> &'a pipesph::validation::ValidationEntry {
+    summary
+        .validation
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation))
+}
+
 /// Runs a Poiseuille case and returns (transient max, steady max) relative L2 errors.
 fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
     let case = resolve(text, overrides);
@@ -611,17 +620,9 @@ fn poiseuille_errors(text: &str, overrides: &[&str], name: &str) -> (f64, f64) {
         .0
         .name();
     let summary = run_scratch(&case, name).unwrap_or_else(|e| panic!("{e}"));
-    let get = |n: &str| {
-        summary
-            .validation
-            .iter()
-            .find(|v| v.name == n)
-            .map(|v| v.value)
-            .unwrap_or_else(|| panic!("no {n} in summary"))
-    };
     (
-        get(&format!("{key}_transient_max")),
-        get(&format!("{key}_steady_max")),
+        entry(&summary, &format!("{key}_transient_max")).value,
+        entry(&summary, &format!("{key}_steady_max")).value,
     )
 }
 
@@ -715,11 +716,7 @@ fn stratified_pipe_reports_each_phase_against_the_section_reference() {
     for phase in ["water", "light"] {
         for key in ["", "_flow_rate"] {
             let name = format!("stratified_pipe_{phase}{key}_steady_max");
-            let v = summary
-                .validation
-                .iter()
-                .find(|v| v.name == name)
-                .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation));
+            let v = entry(&summary, &name);
             assert!(v.value.is_finite() && v.value < 1.0, "{name}: {}", v.value);
         }
     }
@@ -1206,24 +1203,17 @@ mod slow_tier {
             &["time.end_s=0.1", "time.output_interval_s=0.1"],
         );
         let summary = run_scratch(&case, "hydrostatic_short").unwrap_or_else(|e| panic!("{e}"));
-        let entry = |name: &str| {
-            summary
-                .validation
-                .iter()
-                .find(|v| v.name == name)
-                .unwrap_or_else(|| panic!("no {name} in {:?}", summary.validation))
-        };
         for name in [
             "hydrostatic_mixed_particles",
             "hydrostatic_interface_flatness",
             "mass_water",
             "mass_light",
         ] {
-            let v = entry(name);
+            let v = entry(&summary, name);
             assert!(v.passed, "{name}: {} (tolerance {})", v.value, v.tolerance);
         }
         // Not judged at 0.1 s (the acoustic start-up has not died out), but bounded.
-        let p = entry("hydrostatic_pressure_profile").value;
+        let p = entry(&summary, "hydrostatic_pressure_profile").value;
         assert!(
             p < 0.05,
             "binned pressure error {p} of rho_1 g H_1 at 0.1 s"
@@ -1286,6 +1276,44 @@ mod slow_tier {
                 100.0 * moving.relative_l2[k]
             );
         }
+    }
+
+    /// Issue 31: the developing plane channel at Re_H = 80 (cases/developing_channel_re80.toml,
+    /// at its coarse H/dx = 10; validation.md): with the volume relaxation (method.md D.7) the
+    /// profile at the outflow threshold is within the 2 % target; without it the particles'
+    /// volumes drift from the space they fill and the profile is measurably worse.
+    #[test]
+    #[ignore = "slow tier: cargo test --test integration -- --ignored slow_tier::"]
+    fn a_developing_channel_profile_needs_the_volume_relaxation() {
+        let profile = |extra: Option<&str>, tag: &str| {
+            let mut overrides = vec![
+                "particles.spacing_m=1e-4",
+                "domain.upper_m=[6.9e-3, 5e-4]",
+                "open_boundary.outflow_length_m=5e-4",
+                "time.output_interval_s=0.46",
+            ];
+            overrides.extend(extra);
+            let case = resolve("cases/developing_channel_re80.toml", &overrides);
+            let summary = run_scratch(&case, tag).unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                entry(&summary, "open_mass_balance").passed,
+                "{tag}: mass balance"
+            );
+            entry(&summary, "open_profile").value
+        };
+        let relaxed = profile(None, "developing_relaxed");
+        let drifting = profile(Some("physics.shifting={}"), "developing_drifting");
+        println!(
+            "developing channel profile: relaxed {relaxed:.4}, without relaxation {drifting:.4}"
+        );
+        assert!(
+            relaxed < 0.02,
+            "profile {relaxed} with the volume relaxation"
+        );
+        assert!(
+            drifting > 1.25 * relaxed,
+            "without the relaxation {drifting}, with it {relaxed}"
+        );
     }
 
     /// The stratified pipes at their files' D/dx = 40: every entry passes (each phase's section
