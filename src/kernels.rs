@@ -166,6 +166,11 @@ mod tests {
             assert!(err(1.5) < 0.02, "{dim}D at 1.5: {}", err(1.5));
             assert!(err(3.0) < err(1.3), "{dim}D: {} vs {}", err(3.0), err(1.3));
         }
+        // At h/Δx = 1.5, against the same sum evaluated independently in f64.
+        for (dim, want) in [(2, 1.005_142_3), (3, 1.003_141_1)] {
+            let got = WendlandC2::new(1.5, dim).lattice_sum(1.0);
+            assert!((got - want).abs() < 1e-5, "{dim}D: {got} against {want}");
+        }
     }
 
     #[test]
