@@ -15,9 +15,11 @@
 use divan::Bencher;
 use pipesph::boundaries::open::OutflowProfile;
 use pipesph::coupling::iox2::Iox2Link;
-use pipesph::coupling::{Coupler, CouplingConfig, PartnerLoss};
+use pipesph::coupling::{Coupler, CouplingConfig, Outflow, PartnerLoss};
 use pipesph_interfaces::partner::Partner;
-use pipesph_interfaces::{flag, kind, role, sync_mode, HelloV1, MsgHeaderV1, ProfilePointV1};
+use pipesph_interfaces::{
+    coord_kind, flag, kind, role, sync_mode, HelloV1, MsgHeaderV1, ProfilePointV1,
+};
 use std::time::Duration;
 
 fn main() {
@@ -45,12 +47,14 @@ fn config(service: &str, points: u32) -> CouplingConfig {
         t_end_s: END_S,
         height_m: HEIGHT_M,
         y0_m: 0.0,
+        pipe_centre_m: None,
         p_ref_pa: 1.0e5,
         phases: PHASES
             .iter()
             .map(|(n, rho)| (n.to_string(), *rho))
             .collect(),
         outlet_points: points,
+        outflow_coord: coord_kind::Y_OVER_D,
     }
 }
 
@@ -127,21 +131,24 @@ fn lock_step_window(bencher: Bencher, points: u32) {
     let partner_service = service.clone();
     std::thread::spawn(move || partner(partner_service, points as usize));
     let config = config(&service, points);
-    let link = Iox2Link::create(&service, config.sync, points, true).expect("solver services");
+    let link = Iox2Link::create(&service, config.sync, config.outflow_coord, points, true)
+        .expect("solver services");
     let mut coupler = Coupler::start(config, Box::new(link), 0).expect("handshake");
     let profile = outflow(points as usize);
+    let rings = OutflowProfile::default();
     let mass = [0.0, 0.0];
-    coupler
-        .initial_outflow(&profile, &mass)
-        .expect("initial outflow");
+    let outflow = Outflow {
+        rows: &profile,
+        rings: &rings,
+        outlet_mass_kg: &mass,
+    };
+    coupler.initial_outflow(outflow).expect("initial outflow");
     coupler.inflow_for_window(0.0).expect("first inflow");
     let mut steps = 0;
     bencher.bench_local(|| {
         steps += 10;
         let t = coupler.window_end_s();
-        coupler
-            .end_window(t, steps, &profile, &mass)
-            .expect("outflow");
+        coupler.end_window(t, steps, outflow).expect("outflow");
         let inflow = coupler.inflow_for_window(t).expect("inflow");
         divan::black_box((inflow, coupler.take_record()));
     });

@@ -342,16 +342,18 @@ impl OpenBoundary {
     /// Target axial velocity u_in(y, z) f(t) at the section point `point` [m/s].
     pub fn inflow_velocity(&self, point: [f64; 2], t_s: f64) -> f64 {
         if let Some(c) = &self.coupled {
-            return c.velocity(point[0], t_s);
+            return c.velocity(point, t_s);
         }
         self.velocity.at(point, &self.section) * self.time_function.at(t_s)
     }
 
-    /// Phase of the inflow at height `y_m` and time `t_s`, among the case's `phases`.
-    pub fn phase_at(&self, y_m: f64, t_s: f64, phases: usize) -> u8 {
+    /// Phase of the inflow at the section point `point` (y, z) and time `t_s`, among the
+    /// case's `phases` (the bands of the phase map are over y).
+    pub fn phase_at(&self, point: [f64; 2], t_s: f64, phases: usize) -> u8 {
         if let Some(c) = &self.coupled {
-            return c.phase(y_m, t_s, phases);
+            return c.phase(point, t_s, phases);
         }
+        let y_m = point[0];
         self.phase_bands
             .iter()
             .find(|b| y_m >= b.lower_m && y_m < b.upper_m)
@@ -632,8 +634,12 @@ pub struct OpenState<const D: usize> {
     pub next_id: i64,
     /// Cumulative crossings.
     pub totals: BoundaryTotals,
-    /// Outflow state of the last step.
+    /// Outflow state of the last step, over lattice rows across y.
     pub outflow: OutflowProfile,
+    /// The same over rings of Δx about a pipe's axis (`y_m` the rings' mid radii, `y_mean_m`
+    /// the particles' mean radius; empty in a channel): a coupled partner's axisymmetric
+    /// outflow.
+    pub outflow_radial: OutflowProfile,
     mirror: MirrorSearch<D>,
     inflow: Vec<u32>,
     pressures: Vec<f64>,
@@ -751,6 +757,7 @@ impl<const D: usize> OpenState<D> {
                 ..BoundaryTotals::default()
             },
             outflow: OutflowProfile::default(),
+            outflow_radial: OutflowProfile::default(),
             mirror: MirrorSearch {
                 search: NeighbourSearch::new(support_m, Periodicity::none()),
                 rows: NeighbourList::default(),
@@ -1144,8 +1151,8 @@ impl<const D: usize> OpenState<D> {
                     spawns.push(copy);
                     // Recycle: back by one zone length, phase from the map, prescribed state.
                     particles.pos_m[0][i] = x - l.inflow_length_m();
-                    let y = particles.pos_m[1][i];
-                    let new_phase = self.boundary.phase_at(y, t_s, model.phases.len());
+                    let point = section_point(&particles.pos_m, i);
+                    let new_phase = self.boundary.phase_at(point, t_s, model.phases.len());
                     let eos = model.eos(new_phase);
                     let rho = eos.density(particles.p_pa[i] as f64);
                     particles.phase[i] = new_phase;
@@ -1237,7 +1244,8 @@ impl<const D: usize> OpenState<D> {
         }
     }
 
-    /// Recomputes the outflow state (profiles over y at the outflow threshold).
+    /// Recomputes the outflow state (profiles over y at the outflow threshold, and in a pipe
+    /// over rings about its axis), in one pass over the particles.
     pub fn update_outflow_profile(&mut self, particles: &Particles<D>, phases: usize) {
         let b = &self.boundary;
         let bins = b.rows();
@@ -1245,60 +1253,89 @@ impl<const D: usize> OpenState<D> {
         let dy = height / bins as f64;
         let x0 = b.layout.x_o0_m;
         let dx = b.dx_m;
-        let sums = (0..particles.len())
+        // Rings of Δx out to R (none in a channel).
+        let (centre, rings) = match b.section {
+            CrossSection::Circle { centre_m, radius_m } => {
+                (centre_m, ((radius_m / dx).round() as usize).max(1))
+            }
+            CrossSection::Channel { .. } => ([0.0; 2], 0),
+        };
+        let empty = || {
+            (
+                vec![BinSums::default(); bins],
+                vec![BinSums::default(); rings],
+            )
+        };
+        let (rows, radial) = (0..particles.len())
             .into_par_iter()
             .with_min_len(4096)
-            .fold(
-                || vec![BinSums::default(); bins],
-                |mut acc, i| {
-                    let k = Kind::from_code(particles.kind[i]);
-                    let x = particles.pos_m[0][i];
-                    if matches!(k, Some(Kind::Fluid | Kind::Outflow)) && (x - x0).abs() < dx {
-                        let y = particles.pos_m[1][i];
-                        let bin = (((y - y0) / dy).floor().max(0.0) as usize).min(bins - 1);
-                        let s = &mut acc[bin];
-                        s.y += y;
-                        s.u += particles.vel_m_s[0][i];
-                        s.p += particles.p_pa[i] as f64;
-                        s.rho += particles.rho_kg_m3[i];
-                        s.count += 1;
-                        s.phase_count[particles.phase[i] as usize] += 1;
+            .fold(empty, |mut acc, i| {
+                let k = Kind::from_code(particles.kind[i]);
+                let x = particles.pos_m[0][i];
+                if matches!(k, Some(Kind::Fluid | Kind::Outflow)) && (x - x0).abs() < dx {
+                    let [y, z] = section_point(&particles.pos_m, i);
+                    let row = (((y - y0) / dy).floor().max(0.0) as usize).min(bins - 1);
+                    acc.0[row].add(particles, i, y);
+                    if rings > 0 {
+                        let r = (y - centre[0]).hypot(z - centre[1]);
+                        let ring = ((r / dx).floor() as usize).min(rings - 1);
+                        acc.1[ring].add(particles, i, r);
                     }
-                    acc
-                },
-            )
-            .reduce(
-                || vec![BinSums::default(); bins],
-                |mut a, b| {
-                    for (x, y) in a.iter_mut().zip(b) {
-                        x.y += y.y;
-                        x.u += y.u;
-                        x.p += y.p;
-                        x.rho += y.rho;
-                        x.count += y.count;
-                        for k in 0..x.phase_count.len() {
-                            x.phase_count[k] += y.phase_count[k];
-                        }
-                    }
-                    a
-                },
-            );
-        let o = &mut self.outflow;
-        o.y_m = (0..bins).map(|k| y0 + (k as f64 + 0.5) * dy).collect();
-        let mean = |s: f64, n: u32| if n > 0 { s / n as f64 } else { f64::NAN };
-        o.y_mean_m = sums.iter().map(|s| mean(s.y, s.count)).collect();
-        o.u_m_s = sums.iter().map(|s| mean(s.u, s.count)).collect();
-        o.p_pa = sums.iter().map(|s| mean(s.p, s.count)).collect();
-        o.rho_kg_m3 = sums.iter().map(|s| mean(s.rho, s.count)).collect();
-        o.alpha = sums
-            .iter()
-            .map(|s| {
-                (0..phases)
-                    .map(|k| mean(s.phase_count[k] as f64, s.count))
-                    .collect()
+                }
+                acc
             })
-            .collect();
-        o.samples = sums.iter().map(|s| s.count).collect();
+            .reduce(empty, |mut a, b| {
+                for (x, y) in a.0.iter_mut().zip(&b.0).chain(a.1.iter_mut().zip(&b.1)) {
+                    x.merge(y);
+                }
+                a
+            });
+        self.outflow = BinSums::profile(&rows, |k| y0 + (k as f64 + 0.5) * dy, phases);
+        self.outflow_radial = BinSums::profile(&radial, |k| (k as f64 + 0.5) * dx, phases);
+    }
+}
+
+impl BinSums {
+    /// Adds particle `i` at the bin coordinate `coord_m`.
+    fn add<const D: usize>(&mut self, particles: &Particles<D>, i: usize, coord_m: f64) {
+        self.y += coord_m;
+        self.u += particles.vel_m_s[0][i];
+        self.p += particles.p_pa[i] as f64;
+        self.rho += particles.rho_kg_m3[i];
+        self.count += 1;
+        self.phase_count[particles.phase[i] as usize] += 1;
+    }
+
+    fn merge(&mut self, other: &Self) {
+        self.y += other.y;
+        self.u += other.u;
+        self.p += other.p;
+        self.rho += other.rho;
+        self.count += other.count;
+        for k in 0..self.phase_count.len() {
+            self.phase_count[k] += other.phase_count[k];
+        }
+    }
+
+    /// The profile of `sums`, bin k centred at `centre(k)`.
+    fn profile(sums: &[Self], centre: impl Fn(usize) -> f64, phases: usize) -> OutflowProfile {
+        let mean = |s: f64, n: u32| if n > 0 { s / n as f64 } else { f64::NAN };
+        OutflowProfile {
+            y_m: (0..sums.len()).map(centre).collect(),
+            y_mean_m: sums.iter().map(|s| mean(s.y, s.count)).collect(),
+            u_m_s: sums.iter().map(|s| mean(s.u, s.count)).collect(),
+            p_pa: sums.iter().map(|s| mean(s.p, s.count)).collect(),
+            rho_kg_m3: sums.iter().map(|s| mean(s.rho, s.count)).collect(),
+            alpha: sums
+                .iter()
+                .map(|s| {
+                    (0..phases)
+                        .map(|k| mean(s.phase_count[k] as f64, s.count))
+                        .collect()
+                })
+                .collect(),
+            samples: sums.iter().map(|s| s.count).collect(),
+        }
     }
 }
 

@@ -436,15 +436,42 @@ impl TimeFunction {
     }
 }
 
-/// One inflow frame from a coupled partner, valid at `t_s`: points across the channel with
-/// increasing y (from the domain's lower corner) [m], axial velocity [m/s], gauge pressure
-/// [Pa] and the volume fraction of each phase.
+/// What the coordinate of a coupled inflow frame measures across the section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FrameAxis {
+    /// The height y [m] (from the domain's lower corner): across a channel, or over a pipe's
+    /// section constant along z (a stratified profile).
+    Height,
+    /// The distance from a pipe's axis at `centre_m` (y, z) [m]: an axisymmetric profile.
+    Radius {
+        /// The axis (y, z) [m].
+        centre_m: [f64; 2],
+    },
+}
+
+impl FrameAxis {
+    /// The frame coordinate of the section point `point` (y, z) [m].
+    pub fn coordinate(&self, point: [f64; 2]) -> f64 {
+        match self {
+            FrameAxis::Height => point[0],
+            FrameAxis::Radius { centre_m } => {
+                (point[0] - centre_m[0]).hypot(point[1] - centre_m[1])
+            }
+        }
+    }
+}
+
+/// One inflow frame from a coupled partner, valid at `t_s`: points across the section with
+/// increasing coordinate ([`FrameAxis`]: the height, or the distance from a pipe's axis) [m],
+/// axial velocity [m/s], gauge pressure [Pa] and the volume fraction of each phase.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InflowFrame {
     /// Time the frame is valid at [s].
     pub t_s: f64,
-    /// Point heights [m], strictly increasing.
-    pub y_m: Vec<f64>,
+    /// What `coord_m` measures.
+    pub axis: FrameAxis,
+    /// Point coordinates [m], strictly increasing.
+    pub coord_m: Vec<f64>,
     /// Axial velocity [m/s].
     pub u_m_s: Vec<f64>,
     /// Gauge pressure [Pa] (recorded, not imposed).
@@ -454,34 +481,36 @@ pub struct InflowFrame {
 }
 
 impl InflowFrame {
-    /// Piecewise-linear interpolation of `values` at `y_m`, held constant beyond the ends.
-    fn at(&self, values: impl Fn(usize) -> f64, y_m: f64) -> f64 {
-        let y = &self.y_m;
-        match y.len() {
+    /// Piecewise-linear interpolation of `values` at the section point `point`, held
+    /// constant beyond the ends.
+    fn at(&self, values: impl Fn(usize) -> f64, point: [f64; 2]) -> f64 {
+        let s = self.axis.coordinate(point);
+        let c = &self.coord_m;
+        match c.len() {
             0 => 0.0,
             1 => values(0),
             n => {
-                if y_m <= y[0] {
+                if s <= c[0] {
                     return values(0);
                 }
-                if y_m >= y[n - 1] {
+                if s >= c[n - 1] {
                     return values(n - 1);
                 }
-                let j = y.partition_point(|&v| v <= y_m).clamp(1, n - 1);
-                let s = (y_m - y[j - 1]) / (y[j] - y[j - 1]);
-                values(j - 1) * (1.0 - s) + values(j) * s
+                let j = c.partition_point(|&v| v <= s).clamp(1, n - 1);
+                let w = (s - c[j - 1]) / (c[j] - c[j - 1]);
+                values(j - 1) * (1.0 - w) + values(j) * w
             }
         }
     }
 
-    /// Axial velocity at `y_m` [m/s].
-    pub fn velocity(&self, y_m: f64) -> f64 {
-        self.at(|k| self.u_m_s[k], y_m)
+    /// Axial velocity at the section point `point` (y, z) [m/s].
+    pub fn velocity(&self, point: [f64; 2]) -> f64 {
+        self.at(|k| self.u_m_s[k], point)
     }
 
-    /// Volume fraction of `phase` at `y_m`.
-    pub fn fraction(&self, phase: usize, y_m: f64) -> f64 {
-        self.at(|k| self.alpha[k][phase], y_m)
+    /// Volume fraction of `phase` at the section point `point` (y, z).
+    pub fn fraction(&self, phase: usize, point: [f64; 2]) -> f64 {
+        self.at(|k| self.alpha[k][phase], point)
     }
 }
 
@@ -519,18 +548,20 @@ impl CoupledInflow {
         }
     }
 
-    /// Axial velocity at (y, t) [m/s].
-    pub fn velocity(&self, y_m: f64, t_s: f64) -> f64 {
+    /// Axial velocity at the section point `point` (y, z) and time `t_s` [m/s].
+    pub fn velocity(&self, point: [f64; 2], t_s: f64) -> f64 {
         let w = self.weight(t_s);
-        (1.0 - w) * self.before.velocity(y_m) + w * self.after.velocity(y_m)
+        (1.0 - w) * self.before.velocity(point) + w * self.after.velocity(point)
     }
 
-    /// The phase with the largest volume fraction at (y, t), among the first `phases`.
-    pub fn phase(&self, y_m: f64, t_s: f64, phases: usize) -> u8 {
+    /// The phase with the largest volume fraction at the section point `point` and time
+    /// `t_s`, among the first `phases`.
+    pub fn phase(&self, point: [f64; 2], t_s: f64, phases: usize) -> u8 {
         let w = self.weight(t_s);
         (0..phases.min(crate::physics::MAX_PHASES))
             .map(|k| {
-                let a = (1.0 - w) * self.before.fraction(k, y_m) + w * self.after.fraction(k, y_m);
+                let a =
+                    (1.0 - w) * self.before.fraction(k, point) + w * self.after.fraction(k, point);
                 (k, a)
             })
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))

@@ -1,10 +1,12 @@
 //! Resolution of the `[coupling]` section (`interfaces/README.md`, [`crate::coupling`]).
 
-use super::schema::{CaseFile, CouplingRoleSpec, CouplingSyncSpec, PartnerLossSpec};
+use super::schema::{
+    CaseFile, CouplingRoleSpec, CouplingSyncSpec, OutflowCoordinateSpec, PartnerLossSpec,
+};
 use super::{CaseError, ResolvedPhase};
 use crate::boundaries::open::OpenBoundary;
 use crate::coupling::{CouplingConfig, PartnerLoss, MIN_WINDOW_STEPS};
-use pipesph_interfaces::{role, service_name, sync_mode, Channel, MAX_PROFILE_POINTS};
+use pipesph_interfaces::{coord_kind, role, service_name, sync_mode, Channel, MAX_PROFILE_POINTS};
 use std::path::Path;
 
 fn invalid(f: &Path, key: &str, message: impl Into<String>) -> CaseError {
@@ -26,6 +28,13 @@ pub fn resolve(
     let Some(c) = &file.coupling else {
         return Ok(None);
     };
+    if file.dimension != 2 && file.pipe.is_none() {
+        return Err(invalid(
+            f,
+            "coupling",
+            "coupling maps profiles across a 2-D channel or a 3-D [pipe]; a 3-D channel is not supported yet",
+        ));
+    }
     let Some(open) = open else {
         return Err(invalid(
             f,
@@ -33,13 +42,6 @@ pub fn resolve(
             "coupling exchanges the inflow and the outflow: the case needs an [open_boundary]",
         ));
     };
-    if file.dimension != 2 {
-        return Err(invalid(
-            f,
-            "coupling",
-            "coupling maps profiles across a 2-D channel; 3-D cases are not supported yet",
-        ));
-    }
     let service = c.service.clone().unwrap_or_else(|| file.name.clone());
     if let Err(e) = service_name(&service, Channel::Control) {
         let key = if c.service.is_some() {
@@ -99,6 +101,15 @@ pub fn resolve(
             ),
         ));
     }
+    let outflow_coord = match c.outflow_coordinate {
+        OutflowCoordinateSpec::YOverD => coord_kind::Y_OVER_D,
+        OutflowCoordinateSpec::ROverR if file.pipe.is_some() => coord_kind::R_OVER_R,
+        OutflowCoordinateSpec::ROverR => return Err(invalid(
+            f,
+            "coupling.outflow_coordinate",
+            "`r_over_r` (rings about the axis) needs a [pipe]; a channel's outflow is `y_over_d`",
+        )),
+    };
     Ok(Some(CouplingConfig {
         service,
         role: match c.role {
@@ -124,11 +135,16 @@ pub fn resolve(
         t_end_s: end,
         height_m: open.height_m(),
         y0_m: open.y0_m(),
+        pipe_centre_m: match open.section {
+            crate::boundaries::profile::CrossSection::Circle { centre_m, .. } => Some(centre_m),
+            crate::boundaries::profile::CrossSection::Channel { .. } => None,
+        },
         p_ref_pa: file.physics.background_pressure_pa,
         phases: phases
             .iter()
             .map(|p| (p.name.clone(), p.rest_density_kg_m3))
             .collect(),
         outlet_points: open.rows() as u32,
+        outflow_coord,
     }))
 }

@@ -1065,14 +1065,27 @@ fn resolve_open_boundary(
                 "the inflow_outflow reference needs an [open_boundary]",
             ));
         }
-        if file.pipe.is_some() && *reference != OpenReferenceSpec::Poiseuille {
+        let pipe_reference = matches!(
+            reference,
+            OpenReferenceSpec::Poiseuille | OpenReferenceSpec::TurbulentPipe { .. }
+        );
+        if file.pipe.is_some() && !pipe_reference {
             return Err(invalid(
                 f,
                 "validation.reference",
-                "in a pipe the inflow_outflow reference is `poiseuille` (the developing pipe against Hagen–Poiseuille); the stacked and turbulent-channel references are for channels",
+                "in a pipe the inflow_outflow reference is `poiseuille` (the developing pipe against Hagen–Poiseuille) or `turbulent_pipe`; the stacked and turbulent-channel references are for channels",
             ));
         }
-        if let OpenReferenceSpec::TurbulentChannel { exponent: Some(n) } = reference {
+        if file.pipe.is_none() && matches!(reference, OpenReferenceSpec::TurbulentPipe { .. }) {
+            return Err(invalid(
+                f,
+                "validation.reference",
+                "the `turbulent_pipe` reference needs a [pipe]; a channel's is `turbulent_channel`",
+            ));
+        }
+        if let OpenReferenceSpec::TurbulentChannel { exponent: Some(n) }
+        | OpenReferenceSpec::TurbulentPipe { exponent: Some(n) } = reference
+        {
             let (lo, hi) = super::schema::TURBULENT_EXPONENT_RANGE;
             if !(n.is_finite() && (lo..=hi).contains(n)) {
                 return Err(invalid(

@@ -874,6 +874,19 @@ pub enum OpenReferenceSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         exponent: Option<f64>,
     },
+    /// Developed turbulent flow in a smooth round pipe (method.md J.5; a `[pipe]` only): the
+    /// time-averaged radial profile at the outflow threshold against the power law and the
+    /// log law, the mean pressure gradient and the centre velocity against Prandtl's friction
+    /// law, reported as ratios in `summary.json`'s `open_boundary.turbulent_pipe_reference`
+    /// block rather than checked (no profile check, no flow-through requirement; the mass
+    /// balance, count and wall checks stay). U_b from the measured mass flux, ν of the first
+    /// phase.
+    TurbulentPipe {
+        /// Power-law exponent n, u = U_c ((R − r)/R)^(1/n) (default 1/√f with Prandtl's f;
+        /// must lie in [`TURBULENT_EXPONENT_RANGE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        exponent: Option<f64>,
+    },
 }
 
 /// Accepted power-law exponents n of a turbulent channel reference (n = 7 near Re = 1e5,
@@ -1374,6 +1387,22 @@ pub struct CouplingSpec {
     /// Most points an inflow profile may have (default 1024).
     #[serde(default = "default_coupling_max_points")]
     pub max_points: u32,
+    /// Coordinate of the outflow profile the solver publishes: `y_over_d` (the lattice rows
+    /// across y, the default) or, in a `[pipe]`, `r_over_r` (rings of Δx about its axis). The
+    /// services' `pipesph.coord` attribute names it.
+    #[serde(default)]
+    pub outflow_coordinate: OutflowCoordinateSpec,
+}
+
+/// Coordinate of a coupled run's outflow profile.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OutflowCoordinateSpec {
+    /// y/D over the lattice rows across y (a pipe's rows are chords of its section).
+    #[default]
+    YOverD,
+    /// r/R over rings about a pipe's axis (axisymmetric).
+    ROverR,
 }
 
 /// What the coupled partner does.

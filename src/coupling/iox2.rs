@@ -19,7 +19,8 @@
 //!   its last outflow and `ABORT` after an abort message.
 //!
 //! Every service carries the attributes `pipesph.schema` = "1", `pipesph.units` = "SI",
-//! `pipesph.case`, `pipesph.sync_mode` and `pipesph.coord` = "y_over_d"; partners require the
+//! `pipesph.case`, `pipesph.sync_mode` and `pipesph.coord` (the outflow profile's coordinate,
+//! `coupling.outflow_coordinate`: "y_over_d" or "r_over_r"); partners require the
 //! first two when they open.
 //!
 //! A dead partner is found by the dead-node scan ([`Node::list`]) that
@@ -37,8 +38,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use iceoryx2::service::port_factory::PortFactory as _;
 use pipesph_interfaces::{
-    attribute, event_id, flag, kind, qos, service_name, sync_mode, BulkStateV1, Channel, HelloV1,
-    MsgHeaderV1, ProfilePointV1, StatusV1, WelcomeV1, UNITS,
+    attribute, coord_kind, event_id, flag, kind, qos, service_name, sync_mode, BulkStateV1,
+    Channel, HelloV1, MsgHeaderV1, ProfilePointV1, StatusV1, WelcomeV1, UNITS,
 };
 use std::time::{Duration, Instant};
 
@@ -88,11 +89,19 @@ fn name(case: &str, channel: Channel) -> Result<ServiceName, CouplingError> {
 }
 
 /// The attributes of every service of `case`.
-fn attributes(case: &str, sync: u16) -> Result<AttributeSpecifier, CouplingError> {
+fn attributes(
+    case: &str,
+    sync: u16,
+    outflow_coord: u16,
+) -> Result<AttributeSpecifier, CouplingError> {
     let sync_name = match sync {
         sync_mode::LOCK_STEP => "lock_step",
         sync_mode::PARALLEL => "parallel",
         _ => "free_running",
+    };
+    let coord_name = match outflow_coord {
+        coord_kind::R_OVER_R => "r_over_r",
+        _ => "y_over_d",
     };
     let mut spec = AttributeSpecifier::new();
     for (key, value) in [
@@ -100,7 +109,7 @@ fn attributes(case: &str, sync: u16) -> Result<AttributeSpecifier, CouplingError
         (attribute::UNITS, UNITS),
         (attribute::CASE, case),
         (attribute::SYNC_MODE, sync_name),
-        (attribute::COORD, "y_over_d"),
+        (attribute::COORD, coord_name),
     ] {
         let k = key.try_into().map_err(err("attribute key"))?;
         let v = value.try_into().map_err(err("attribute value"))?;
@@ -167,11 +176,12 @@ impl Iox2Link {
     pub fn create(
         case: &str,
         sync: u16,
+        outflow_coord: u16,
         outlet_points: u32,
         partner_provides_inflow: bool,
     ) -> Result<Self, CouplingError> {
         let node = solver_node()?;
-        let spec = attributes(case, sync)?;
+        let spec = attributes(case, sync, outflow_coord)?;
         let free_running = sync == sync_mode::FREE_RUNNING;
         let (buffer, safe_overflow) = if free_running {
             (qos::FREE_RUNNING_BUFFER, true)

@@ -41,7 +41,8 @@
 pub mod iox2;
 pub mod record;
 
-use crate::boundaries::profile::{CoupledInflow, InflowFrame};
+use crate::boundaries::open::OutflowProfile;
+use crate::boundaries::profile::{CoupledInflow, FrameAxis, InflowFrame};
 use crate::physics::MAX_PHASES;
 use pipesph_interfaces::validate::{self, Expected, Rejection, WindowGrid, WindowRule};
 use pipesph_interfaces::{
@@ -51,8 +52,14 @@ use pipesph_interfaces::{
 };
 use std::time::{Duration, Instant};
 
-/// Coordinate kinds the solver maps onto its inflow (a 2-D channel: a line across it).
-pub const SUPPORTED_COORD_KINDS: [u16; 2] = [coord_kind::Y_OVER_D, coord_kind::Y_M];
+/// Coordinate kinds the solver maps onto its inflow and outflow across a 2-D channel: a line
+/// across it.
+pub const CHANNEL_COORD_KINDS: [u16; 2] = [coord_kind::Y_OVER_D, coord_kind::Y_M];
+
+/// Coordinate kinds across a pipe's section: the height (a profile constant along z, as a
+/// stratified one) and the radius (axisymmetric). The (y, z) kinds are not supported yet.
+pub const PIPE_COORD_KINDS: [u16; 3] =
+    [coord_kind::R_OVER_R, coord_kind::Y_OVER_D, coord_kind::Y_M];
 
 /// How often the solver checks, while waiting, whether the partner's node died [s].
 pub const LIVENESS_CHECK_S: f64 = 1.0;
@@ -105,19 +112,73 @@ pub struct CouplingConfig {
     pub t_start_s: f64,
     /// End of the coupled run [s] (the case's end time).
     pub t_end_s: f64,
-    /// Channel height [m] (the pipe diameter of the handshake).
+    /// Channel height or pipe diameter [m] (the pipe diameter of the handshake).
     pub height_m: f64,
-    /// Lower wall [m].
+    /// Lower wall, the pipe's bottom [m].
     pub y0_m: f64,
+    /// A pipe's axis (y, z) [m] (its radius `height_m / 2`), None across a 2-D channel.
+    pub pipe_centre_m: Option<[f64; 2]>,
     /// Absolute pressure every gauge pressure refers to: the background pressure [Pa].
     pub p_ref_pa: f64,
     /// Phase names and rest densities, in case order.
     pub phases: Vec<(String, f64)>,
-    /// Outflow profile points (one per lattice row across the channel).
+    /// Most outflow profile points (one per lattice row across y; a pipe has fewer rings).
     pub outlet_points: u32,
+    /// [`coord_kind`] of the published outflow profile: `Y_OVER_D` (rows) or, in a pipe,
+    /// `R_OVER_R` (rings).
+    pub outflow_coord: u16,
+}
+
+/// The outflow threshold's state a window's end publishes.
+#[derive(Clone, Copy, Debug)]
+pub struct Outflow<'a> {
+    /// Over the lattice rows across y.
+    pub rows: &'a OutflowProfile,
+    /// Over rings about a pipe's axis (empty in a channel).
+    pub rings: &'a OutflowProfile,
+    /// Mass each phase has lost through the outlet so far [kg].
+    pub outlet_mass_kg: &'a [f64],
 }
 
 impl CouplingConfig {
+    /// The coordinate kinds this case accepts.
+    pub fn coord_kinds(&self) -> &'static [u16] {
+        match self.pipe_centre_m {
+            Some(_) => &PIPE_COORD_KINDS,
+            None => &CHANNEL_COORD_KINDS,
+        }
+    }
+
+    /// The solver's section coordinate [m] of a profile coordinate `coord` of kind `kind`
+    /// (a height, or for `R_OVER_R` a distance from the pipe's axis), and the axis it is
+    /// measured along.
+    fn section_coordinate(&self, kind: u16, coord: f64) -> (FrameAxis, f64) {
+        match (kind, self.pipe_centre_m) {
+            (coord_kind::R_OVER_R, Some(centre_m)) => {
+                (FrameAxis::Radius { centre_m }, coord * 0.5 * self.height_m)
+            }
+            (coord_kind::Y_OVER_D, _) => {
+                (FrameAxis::Height, self.axis_y_m() + coord * self.height_m)
+            }
+            _ => (FrameAxis::Height, self.axis_y_m() + coord),
+        }
+    }
+
+    /// The profile coordinate of kind `kind` of a section coordinate `section_m` (the inverse
+    /// of [`section_coordinate`](Self::section_coordinate)).
+    fn profile_coordinate(&self, kind: u16, section_m: f64) -> f64 {
+        match kind {
+            coord_kind::R_OVER_R => section_m / (0.5 * self.height_m),
+            coord_kind::Y_OVER_D => (section_m - self.axis_y_m()) / self.height_m,
+            _ => section_m - self.axis_y_m(),
+        }
+    }
+
+    /// Height of the channel's centre line or the pipe's axis [m].
+    fn axis_y_m(&self) -> f64 {
+        self.y0_m + 0.5 * self.height_m
+    }
+
     /// Whether the partner provides the inflow.
     pub fn partner_provides_inflow(&self) -> bool {
         self.role & role::INLET_PROVIDER != 0
@@ -348,7 +409,7 @@ impl Coupler {
             .collect();
         let expectations = validate::SolverExpectations {
             phases: &phase_specs,
-            coord_kinds: &SUPPORTED_COORD_KINDS,
+            coord_kinds: config.coord_kinds(),
             sync_mode: config.sync,
             t_start_s: config.t_start_s,
             t_end_s: config.t_end_s,
@@ -682,29 +743,27 @@ impl Coupler {
         }
     }
 
-    /// A validated message in the solver's frame: y from the lower wall [m].
+    /// A validated message in the solver's frame: heights from the domain's lower corner, or
+    /// radii from the pipe's axis [m].
     fn frame(&self, msg: &InflowMessage) -> InflowFrame {
         let c = &self.config;
         let coord = self.hello.coord_kind;
-        let axis = c.y0_m + 0.5 * c.height_m;
-        let scale = if coord == coord_kind::Y_OVER_D {
-            c.height_m
-        } else {
-            1.0
-        };
         let t_s = msg.header.t_end_s;
         match &msg.bulk {
             Some(b) => spread_bulk(b, c, t_s),
             None => {
+                let (axis, _) = c.section_coordinate(coord, 0.0);
                 let mut f = InflowFrame {
                     t_s,
-                    y_m: Vec::with_capacity(msg.points.len()),
+                    axis,
+                    coord_m: Vec::with_capacity(msg.points.len()),
                     u_m_s: Vec::with_capacity(msg.points.len()),
                     p_gauge_pa: Vec::with_capacity(msg.points.len()),
                     alpha: Vec::with_capacity(msg.points.len()),
                 };
                 for p in &msg.points {
-                    f.y_m.push(axis + p.coord[0] as f64 * scale);
+                    f.coord_m
+                        .push(c.section_coordinate(coord, p.coord[0] as f64).1);
                     f.u_m_s.push(p.vel_m_s[0] as f64);
                     f.p_gauge_pa.push(p.p_gauge_pa as f64);
                     let mut a = [0.0; MAX_PHASES];
@@ -720,26 +779,18 @@ impl Coupler {
 
     /// Publishes the outflow at the start of the run, flagged `INITIAL` (call once, after
     /// [`start`](Self::start), with the outflow threshold's state at the first window's start).
-    pub fn initial_outflow(
-        &mut self,
-        profile: &crate::boundaries::open::OutflowProfile,
-        outlet_mass_kg: &[f64],
-    ) -> Result<(), CouplingError> {
+    pub fn initial_outflow(&mut self, outflow: Outflow<'_>) -> Result<(), CouplingError> {
         let t0 = self.config.window_start_s(self.window);
-        self.outlet_mass_start_kg = outlet_mass_kg.to_vec();
-        self.publish(flag::INITIAL, t0, t0, profile, outlet_mass_kg)
+        self.outlet_mass_start_kg = outflow.outlet_mass_kg.to_vec();
+        self.publish(flag::INITIAL, t0, t0, outflow)
     }
 
     /// Publishes the outflow of the window just ended and moves to the next window.
-    ///
-    /// `profile` is the outflow threshold's profile (y [m], u [m/s], p [Pa], α per phase,
-    /// samples), `outlet_mass_kg` the mass each phase has lost through the outlet so far.
     pub fn end_window(
         &mut self,
         time_s: f64,
         steps: u64,
-        profile: &crate::boundaries::open::OutflowProfile,
-        outlet_mass_kg: &[f64],
+        outflow: Outflow<'_>,
     ) -> Result<(), CouplingError> {
         let k = self.window;
         let t0 = self.config.window_start_s(k);
@@ -753,8 +804,8 @@ impl Coupler {
             flags |= flag::REPEAT;
             self.stats.held_windows += 1;
         }
-        self.publish(flags, t0, time_s, profile, outlet_mass_kg)?;
-        self.outlet_mass_start_kg = outlet_mass_kg.to_vec();
+        self.publish(flags, t0, time_s, outflow)?;
+        self.outlet_mass_start_kg = outflow.outlet_mass_kg.to_vec();
         self.stats.windows += 1;
         self.window += 1;
         self.steps = steps;
@@ -783,8 +834,7 @@ impl Coupler {
         flags: u16,
         t0: f64,
         t1: f64,
-        profile: &crate::boundaries::open::OutflowProfile,
-        outlet_mass_kg: &[f64],
+        outflow: Outflow<'_>,
     ) -> Result<(), CouplingError> {
         let exchange = Instant::now();
         let c = &self.config;
@@ -792,7 +842,11 @@ impl Coupler {
         header.flags = flags;
         header.sender_time_s = t1;
         header.wall_clock_ns = now_ns();
-        let axis = c.y0_m + 0.5 * c.height_m;
+        let profile = if c.outflow_coord == coord_kind::R_OVER_R {
+            outflow.rings
+        } else {
+            outflow.rows
+        };
         let points: Vec<ProfilePointV1> = (0..profile.y_m.len())
             .filter(|&b| profile.samples.get(b).is_some_and(|&n| n > 0))
             .map(|b| {
@@ -801,7 +855,10 @@ impl Coupler {
                     *f = *a as f32;
                 }
                 ProfilePointV1 {
-                    coord: [((profile.y_m[b] - axis) / c.height_m) as f32, 0.0],
+                    coord: [
+                        c.profile_coordinate(c.outflow_coord, profile.y_m[b]) as f32,
+                        0.0,
+                    ],
                     vel_m_s: [profile.u_m_s[b] as f32, 0.0, 0.0],
                     p_gauge_pa: (profile.p_pa[b] - c.p_ref_pa) as f32,
                     phase_fraction: fraction,
@@ -813,8 +870,8 @@ impl Coupler {
         let window_s = if t1 > t0 { t1 - t0 } else { c.window_s };
         let bulk = outflow_bulk(
             c,
-            profile,
-            outlet_mass_kg,
+            outflow.rows,
+            outflow.outlet_mass_kg,
             &self.outlet_mass_start_kg,
             window_s,
         );
@@ -900,13 +957,20 @@ fn welcome(c: &CouplingConfig, hello: &HelloV1, first_window: u64) -> WelcomeV1 
 }
 
 /// A bulk inflow spread into a profile: the phases as layers by holdup, heaviest at the
-/// bottom, each at its area-averaged velocity (`STRATIFIED`, the model the Welcome names).
+/// bottom, each at its area-averaged velocity (`STRATIFIED`, the model the Welcome names). In
+/// a pipe a layer's holdup is its share of the circle: its top is where the segment below
+/// holds the cumulative holdup ([`segment_height_m`]).
 pub fn spread_bulk(b: &BulkStateV1, c: &CouplingConfig, t_s: f64) -> InflowFrame {
     let n = c.phases.len();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| c.phases[b].1.total_cmp(&c.phases[a].1));
+    let radius_m = 0.5 * c.height_m;
+    let section_m2 = match c.pipe_centre_m {
+        Some(_) => std::f64::consts::PI * radius_m * radius_m,
+        None => c.height_m,
+    };
     let velocity = |k: usize| -> f64 {
-        let area_m2 = c.height_m * b.holdup[k];
+        let area_m2 = section_m2 * b.holdup[k];
         match b.flow_basis {
             flow_basis::MASS_FLOW if area_m2 > 0.0 => {
                 b.mass_flow_kg_s[k] / (c.phases[k].1 * area_m2)
@@ -915,38 +979,76 @@ pub fn spread_bulk(b: &BulkStateV1, c: &CouplingConfig, t_s: f64) -> InflowFrame
             _ => b.phase_vel_m_s[k],
         }
     };
+    let height_below = |holdup: f64| match c.pipe_centre_m {
+        Some(_) => segment_height_m(holdup, radius_m),
+        None => holdup * c.height_m,
+    };
     // Two points per layer, at its bottom and top (a step profile between layers).
     let mut f = InflowFrame {
         t_s,
-        y_m: Vec::new(),
+        axis: FrameAxis::Height,
+        coord_m: Vec::new(),
         u_m_s: Vec::new(),
         p_gauge_pa: Vec::new(),
         alpha: Vec::new(),
     };
-    let mut y = c.y0_m;
+    let mut below = 0.0;
     for &k in &order {
-        let h = b.holdup[k] * c.height_m;
-        if h <= 0.0 {
+        if b.holdup[k] <= 0.0 {
             continue;
         }
+        let (bottom, top) = (height_below(below), height_below(below + b.holdup[k]));
+        below += b.holdup[k];
         let mut a = [0.0; MAX_PHASES];
         a[k] = 1.0;
-        for y_point in [y, y + h] {
-            f.y_m.push(y_point);
+        for y in [bottom, top] {
+            f.coord_m.push(c.y0_m + y);
             f.u_m_s.push(velocity(k));
             f.p_gauge_pa.push(b.p_mean_gauge_pa);
             f.alpha.push(a);
         }
-        y += h;
     }
     f
 }
 
+/// Bisection steps of [`segment_height_m`] (2^-60 of the diameter).
+const SEGMENT_BISECTION_STEPS: usize = 60;
+
+/// Height above a circle's bottom below which the circular segment holds the fraction
+/// `holdup` of the circle's area (0 and 2R at the ends, and beyond them) [m]: with
+/// θ = 2 acos(1 − h/R) the segment's share is (θ − sin θ)/(2π), increasing in h.
+pub fn segment_height_m(holdup: f64, radius_m: f64) -> f64 {
+    let share = |h: f64| {
+        let theta = 2.0 * (1.0 - h / radius_m).clamp(-1.0, 1.0).acos();
+        (theta - theta.sin()) / std::f64::consts::TAU
+    };
+    // The ends exactly: near them the share is flat in h (to third order at the top).
+    if holdup <= 0.0 {
+        return 0.0;
+    }
+    if holdup >= 1.0 {
+        return 2.0 * radius_m;
+    }
+    let target = holdup;
+    let (mut lo, mut hi) = (0.0, 2.0 * radius_m);
+    for _ in 0..SEGMENT_BISECTION_STEPS {
+        let mid = 0.5 * (lo + hi);
+        if share(mid) < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// The outflow bulk state of a window: mean pressure and holdup over the threshold's rows,
 /// each phase's mean velocity there, and its mass flow through the outlet over the window.
+/// Across a channel every row weighs the same; across a pipe a row weighs its particles, which
+/// fill its chord of the section.
 fn outflow_bulk(
     c: &CouplingConfig,
-    profile: &crate::boundaries::open::OutflowProfile,
+    profile: &OutflowProfile,
     outlet_mass_kg: &[f64],
     start_kg: &[f64],
     window_s: f64,
@@ -962,18 +1064,26 @@ fn outflow_bulk(
     if rows.is_empty() {
         return bulk;
     }
-    let m = rows.len() as f64;
-    bulk.p_mean_gauge_pa = rows.iter().map(|&b| profile.p_pa[b]).sum::<f64>() / m - c.p_ref_pa;
+    let weight = |b: usize| match c.pipe_centre_m {
+        Some(_) => profile.samples[b] as f64,
+        None => 1.0,
+    };
+    let m: f64 = rows.iter().map(|&b| weight(b)).sum();
+    bulk.p_mean_gauge_pa = rows
+        .iter()
+        .map(|&b| weight(b) * profile.p_pa[b])
+        .sum::<f64>()
+        / m
+        - c.p_ref_pa;
     for k in 0..n.min(MAX_PHASES) {
-        let holdup = rows.iter().map(|&b| profile.alpha[b][k]).sum::<f64>() / m;
-        bulk.holdup[k] = holdup;
-        let weight: f64 = rows.iter().map(|&b| profile.alpha[b][k]).sum();
-        if weight > 0.0 {
+        let phase_weight: f64 = rows.iter().map(|&b| weight(b) * profile.alpha[b][k]).sum();
+        bulk.holdup[k] = phase_weight / m;
+        if phase_weight > 0.0 {
             bulk.phase_vel_m_s[k] = rows
                 .iter()
-                .map(|&b| profile.alpha[b][k] * profile.u_m_s[b])
+                .map(|&b| weight(b) * profile.alpha[b][k] * profile.u_m_s[b])
                 .sum::<f64>()
-                / weight;
+                / phase_weight;
         }
         let mass =
             outlet_mass_kg.get(k).copied().unwrap_or(0.0) - start_kg.get(k).copied().unwrap_or(0.0);

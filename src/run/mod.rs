@@ -251,6 +251,10 @@ pub struct OpenSummary {
     /// The developing pipe against its reference (a pipe with the Poiseuille reference).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub developing_pipe: Option<crate::validation::open_channel::DevelopingPipeReport>,
+    /// The turbulent pipe's mean flow against the smooth-pipe correlations, reported as
+    /// ratios (`reference = { profile = "turbulent_pipe" }`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turbulent_pipe_reference: Option<crate::validation::turbulent_pipe::TurbulentPipeReference>,
 }
 
 /// Error against the reference at one output time.

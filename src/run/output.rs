@@ -277,6 +277,7 @@ pub(super) fn start_coupling<const D: usize>(
             Box::new(crate::coupling::iox2::Iox2Link::create(
                 &config.service,
                 config.sync,
+                config.outflow_coord,
                 config.outlet_points,
                 config.partner_provides_inflow(),
             )?)
@@ -286,7 +287,7 @@ pub(super) fn start_coupling<const D: usize>(
     log::info!("coupling: partner {:?} accepted", coupler.stats.partner);
     if let Some(open) = solver.open.as_mut() {
         open.update_outflow_profile(&solver.particles, solver.model.phases.len());
-        coupler.initial_outflow(&open.outflow, &open.totals.mass_outlet_kg)?;
+        coupler.initial_outflow(outflow(open))?;
     }
     let inflow = coupler.inflow_for_window(solver.time_s)?;
     if let (Some(open), Some(inflow)) = (solver.open.as_mut(), inflow) {
@@ -303,12 +304,18 @@ pub(super) fn end_window<const D: usize>(
     let Some(open) = solver.open.as_mut() else {
         return Ok(());
     };
-    coupler.end_window(
-        solver.time_s,
-        solver.step,
-        &open.outflow,
-        &open.totals.mass_outlet_kg,
-    )
+    coupler.end_window(solver.time_s, solver.step, outflow(open))
+}
+
+/// The outflow threshold's state a coupled window end publishes.
+fn outflow<const D: usize>(
+    open: &crate::boundaries::open::OpenState<D>,
+) -> crate::coupling::Outflow<'_> {
+    crate::coupling::Outflow {
+        rows: &open.outflow,
+        rings: &open.outflow_radial,
+        outlet_mass_kg: &open.totals.mass_outlet_kg,
+    }
 }
 
 /// After a window end: takes the next window's inflow.

@@ -144,9 +144,10 @@ pub fn open_monitor<const D: usize>(
                     ))
                 }
                 // ν of the first phase (the turbulent cases give every phase the water's).
-                OpenReferenceSpec::TurbulentChannel { exponent } => {
+                OpenReferenceSpec::TurbulentChannel { exponent }
+                | OpenReferenceSpec::TurbulentPipe { exponent } => {
                     let first = &case.phases[0];
-                    open_channel::Reference::TurbulentChannel {
+                    open_channel::Reference::Turbulent {
                         exponent: *exponent,
                         kinematic_viscosity_m2_s: first.dynamic_viscosity_pa_s
                             / first.rest_density_kg_m3,
@@ -712,6 +713,7 @@ impl Validators {
                     .into_iter()
                     .collect(),
                 developing_pipe: m.developing_pipe_report(solver.time_s, &open.totals),
+                turbulent_pipe_reference: m.turbulent_pipe_reference(solver.time_s, &open.totals),
             });
         }
         (open_summary, turbulence_reference)

@@ -9,6 +9,7 @@ pub mod poiseuille;
 pub mod steady;
 pub mod stratified_pipe;
 pub mod turbulent_channel;
+pub mod turbulent_pipe;
 
 use crate::particles::{Kind, Particles};
 

@@ -33,6 +33,7 @@
 
 use super::co_current::CoCurrent;
 use super::turbulent_channel::{self, TurbulenceReference};
+use super::turbulent_pipe::{self, TurbulentPipeReference};
 use super::ValidationEntry;
 use crate::boundaries::open::{section_point, BoundaryTotals, Layout, OpenBoundary, OpenState};
 use crate::boundaries::profile::CrossSection;
@@ -87,13 +88,26 @@ pub enum Reference {
     Poiseuille,
     /// Stacked layers (method.md I.1).
     Stacked(CoCurrent),
-    /// A turbulent channel, reported against its correlations (method.md J.2, J.3).
-    TurbulentChannel {
+    /// A turbulent channel or pipe (by the boundary's section), reported against its
+    /// correlations (method.md J.2, J.3, J.5).
+    Turbulent {
         /// Power-law exponent n (None: from Dean's C_f).
         exponent: Option<f64>,
         /// ν of the correlations [m²/s].
         kinematic_viscosity_m2_s: f64,
     },
+}
+
+/// The steady window's mean flow that the turbulent references compare (method.md J.2, J.5):
+/// U_b from the mass flux into the fluid region at the threshold's mean density, that density
+/// (τ_w's), ν of the first phase, the measured mean dp/dx and its steps.
+struct TurbulentMeanFlow {
+    exponent: Option<f64>,
+    kinematic_viscosity_m2_s: f64,
+    bulk_velocity_m_s: f64,
+    density_kg_m3: f64,
+    gradient_pa_m: Option<f64>,
+    gradient_steps: usize,
 }
 
 /// The developing pipe against its reference (method.md I.5), x from the buffer threshold.
@@ -709,11 +723,7 @@ impl OpenMonitor {
         let steady = self.reference.is_some_and(|(_, t0)| time_s >= t0);
         self.track_count(&counts, steady);
         let grids = StepGrids::new(&self.boundary);
-        let gradient = steady
-            && matches!(
-                self.reference,
-                Some((Reference::TurbulentChannel { .. }, _))
-            );
+        let gradient = steady && matches!(self.reference, Some((Reference::Turbulent { .. }, _)));
         if steady {
             self.acc.pressure.start_step(grids.cols * grids.rows);
         }
@@ -971,7 +981,7 @@ impl OpenMonitor {
                 })
                 .collect(),
             // Reported in the `turbulence_reference` block, not checked.
-            Reference::TurbulentChannel { .. } => Vec::new(),
+            Reference::Turbulent { .. } => Vec::new(),
         }
     }
 
@@ -1026,7 +1036,7 @@ impl OpenMonitor {
             mass_out_kg: totals.mass_out_kg.clone(),
         };
         let two_phase = matches!(reference, Reference::Stacked(_));
-        let turbulent = matches!(reference, Reference::TurbulentChannel { .. });
+        let turbulent = matches!(reference, Reference::Turbulent { .. });
         let per_phase = two_phase || (turbulent && self.phases >= 2);
         let mut flux_in_total = 0.0;
         if let Some(first) = first.filter(|f| time_s > f.time_s) {
@@ -1135,14 +1145,59 @@ impl OpenMonitor {
     }
 
     /// The turbulent channel's comparison with its correlations at the end of a run at
-    /// `time_s` (None for another reference, or before the steady window has a record).
+    /// `time_s` (None in a pipe, for another reference, or before the steady window has a
+    /// record).
     pub fn turbulence_reference(
         &self,
         time_s: f64,
         totals: &BoundaryTotals,
     ) -> Option<TurbulenceReference> {
+        let CrossSection::Channel { y0_m, height_m } = self.boundary.section else {
+            return None;
+        };
+        let t = self.turbulent_mean_flow(time_s, totals)?;
+        let channel = turbulent_channel::Channel {
+            y0_m,
+            height_m,
+            bulk_velocity_m_s: t.bulk_velocity_m_s,
+            density_kg_m3: t.density_kg_m3,
+            kinematic_viscosity_m2_s: t.kinematic_viscosity_m2_s,
+            exponent: t.exponent,
+        };
+        Some(channel.compare(&self.acc.steady.rows(), t.gradient_pa_m, t.gradient_steps))
+    }
+
+    /// The turbulent pipe's comparison with the smooth-pipe correlations at the end of a run
+    /// at `time_s` (None in a channel, for another reference, or before the steady window has
+    /// a record): the radial profile at the outflow threshold, the gradient as the channel's.
+    pub fn turbulent_pipe_reference(
+        &self,
+        time_s: f64,
+        totals: &BoundaryTotals,
+    ) -> Option<TurbulentPipeReference> {
+        let CrossSection::Circle { radius_m, .. } = self.boundary.section else {
+            return None;
+        };
+        let t = self.turbulent_mean_flow(time_s, totals)?;
+        let pipe = turbulent_pipe::Pipe {
+            radius_m,
+            bulk_velocity_m_s: t.bulk_velocity_m_s,
+            density_kg_m3: t.density_kg_m3,
+            kinematic_viscosity_m2_s: t.kinematic_viscosity_m2_s,
+            exponent: t.exponent,
+        };
+        Some(pipe.compare(&self.acc.pipe.radial(), t.gradient_pa_m, t.gradient_steps))
+    }
+
+    /// What both turbulent references take from the steady window (None for another
+    /// reference, or before the window has a record).
+    fn turbulent_mean_flow(
+        &self,
+        time_s: f64,
+        totals: &BoundaryTotals,
+    ) -> Option<TurbulentMeanFlow> {
         let Some((
-            Reference::TurbulentChannel {
+            Reference::Turbulent {
                 exponent,
                 kinematic_viscosity_m2_s,
             },
@@ -1154,19 +1209,14 @@ impl OpenMonitor {
         let flux = self.steady_mass_flux_kg_s(time_s, totals)?;
         let rho = self.acc.steady.mean_density_kg_m3();
         let g = &self.acc.gradient;
-        let channel = turbulent_channel::Channel {
-            y0_m: self.boundary.y0_m(),
-            height_m: self.boundary.height_m(),
+        Some(TurbulentMeanFlow {
+            exponent,
+            kinematic_viscosity_m2_s,
             bulk_velocity_m_s: flux / (rho * self.section_m2),
             density_kg_m3: rho,
-            kinematic_viscosity_m2_s,
-            exponent,
-        };
-        Some(channel.compare(
-            &self.acc.steady.rows(),
-            (g.steps > 0).then(|| g.slope_sum_pa_m / g.steps as f64),
-            g.steps,
-        ))
+            gradient_pa_m: turbulent_channel::measured_gradient_pa_m(g.slope_sum_pa_m, g.steps),
+            gradient_steps: g.steps,
+        })
     }
 
     /// The developing pipe's comparison at the end of a run at `time_s` (None in a channel,

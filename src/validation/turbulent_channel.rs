@@ -158,6 +158,62 @@ fn interpolate(rows: &[(f64, f64)], y_m: f64) -> Option<f64> {
         })
 }
 
+/// The rows of a mean profile in the log layer (y⁺ ≥ 30 and y at most an outer bound, with a
+/// correlation's u_τ), against the log law with that u_τ, and the friction velocity fitted to
+/// them: the mean over the rows of the u_τ that puts each on the law.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LogLawFit {
+    /// Rows in the log layer.
+    pub log_law_rows: usize,
+    /// Relative L2 difference of those rows from the log law with the correlation's u_τ.
+    pub log_law_relative_l2: Option<f64>,
+    /// Friction velocity fitted to those rows (with at least [`MIN_LOG_LAYER_ROWS`]) [m/s].
+    pub friction_velocity_fitted_m_s: Option<f64>,
+    /// Fitted over the correlation's u_τ.
+    pub friction_velocity_ratio: Option<f64>,
+}
+
+impl LogLawFit {
+    /// The fit over `rows` (wall distance [m], mean u [m/s]) within `outer_m` of the wall,
+    /// with the correlation's `friction_velocity_m_s`, ν and the bulk velocity (the bracket of
+    /// the per-row friction velocity).
+    pub fn of(
+        rows: impl Iterator<Item = (f64, f64)>,
+        outer_m: f64,
+        friction_velocity_m_s: f64,
+        kinematic_viscosity_m2_s: f64,
+        bulk_velocity_m_s: f64,
+    ) -> Self {
+        let (u_tau, nu) = (friction_velocity_m_s, kinematic_viscosity_m2_s);
+        let log_rows: Vec<(f64, f64)> = rows
+            .filter(|&(d, _)| d * u_tau / nu >= LOG_LAYER_Y_PLUS_MIN && d <= outer_m)
+            .collect();
+        let relative_l2 = (!log_rows.is_empty())
+            .then(|| super::relative_l2(&log_rows, |d| log_law_velocity_m_s(d, u_tau, nu)));
+        let fitted = (log_rows.len() >= MIN_LOG_LAYER_ROWS)
+            .then(|| {
+                log_rows
+                    .iter()
+                    .map(|&(d, u)| log_law_friction_velocity_m_s(d, u, nu, bulk_velocity_m_s))
+                    .collect::<Option<Vec<f64>>>()
+            })
+            .flatten()
+            .map(|v| v.iter().sum::<f64>() / v.len() as f64);
+        Self {
+            log_law_rows: log_rows.len(),
+            log_law_relative_l2: relative_l2,
+            friction_velocity_fitted_m_s: fitted,
+            friction_velocity_ratio: fitted.map(|f| f / u_tau),
+        }
+    }
+}
+
+/// The steady window's mean pressure gradient over the fluid region, as measured: the mean
+/// over `steps` steps of each step's least-squares slope (None without a step).
+pub fn measured_gradient_pa_m(slope_sum_pa_m: f64, steps: usize) -> Option<f64> {
+    (steps > 0).then(|| slope_sum_pa_m / steps as f64)
+}
+
 /// What the mean flow of a run is compared with.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Channel {
@@ -201,14 +257,9 @@ pub struct TurbulenceReference {
     pub power_law_relative_l2: f64,
     /// The same over the lower and the upper half.
     pub power_law_relative_l2_halves: [f64; 2],
-    /// Rows in the log layer (y⁺ ≥ 30 and y ≤ 0.2 δ with Dean's u_τ, both walls).
-    pub log_law_rows: usize,
-    /// Relative L2 difference of those rows from the log law with Dean's u_τ.
-    pub log_law_relative_l2: Option<f64>,
-    /// Friction velocity fitted to those rows (with at least two of them) [m/s].
-    pub friction_velocity_fitted_m_s: Option<f64>,
-    /// Fitted over Dean's u_τ.
-    pub friction_velocity_ratio: Option<f64>,
+    /// The rows in the log layer (y ≤ 0.2 δ, both walls) against the log law with Dean's u_τ.
+    #[serde(flatten)]
+    pub log_law: LogLawFit,
     /// Measured mean dp/dx over the fluid region: the mean over the steady window's steps
     /// of the slope of a line fitted to the mean pressure of x bins [Pa/m].
     pub pressure_gradient_pa_m: Option<f64>,
@@ -254,24 +305,13 @@ impl Channel {
                 .collect::<Vec<_>>(),
             rows.iter().copied().filter(|r| r.0 >= centre).collect(),
         ];
-        let log_rows: Vec<(f64, f64)> = rows
-            .iter()
-            .map(|&(y, u)| (wall_distance(y), u))
-            .filter(|&(d, _)| {
-                d * u_tau / nu >= LOG_LAYER_Y_PLUS_MIN && d <= LOG_LAYER_OUTER_FRACTION * half
-            })
-            .collect();
-        let log_l2 = (!log_rows.is_empty())
-            .then(|| super::relative_l2(&log_rows, |d| log_law_velocity_m_s(d, u_tau, nu)));
-        let fitted = (log_rows.len() >= MIN_LOG_LAYER_ROWS)
-            .then(|| {
-                log_rows
-                    .iter()
-                    .map(|&(d, u)| log_law_friction_velocity_m_s(d, u, nu, u_b))
-                    .collect::<Option<Vec<f64>>>()
-            })
-            .flatten()
-            .map(|v| v.iter().sum::<f64>() / v.len() as f64);
+        let log_law = LogLawFit::of(
+            rows.iter().map(|&(y, u)| (wall_distance(y), u)),
+            LOG_LAYER_OUTER_FRACTION * half,
+            u_tau,
+            nu,
+            u_b,
+        );
         let tau_w = wall_shear_stress_pa(c_f, self.density_kg_m3, u_b);
         let dpdx_dean = dean_pressure_gradient_pa_m(tau_w, self.height_m);
         let centre_velocity = interpolate(rows, centre);
@@ -287,10 +327,7 @@ impl Channel {
             power_law_exponent: n,
             power_law_relative_l2: super::relative_l2(rows, power),
             power_law_relative_l2_halves: halves.map(|h| super::relative_l2(&h, power)),
-            log_law_rows: log_rows.len(),
-            log_law_relative_l2: log_l2,
-            friction_velocity_fitted_m_s: fitted,
-            friction_velocity_ratio: fitted.map(|f| f / u_tau),
+            log_law,
             pressure_gradient_pa_m,
             pressure_gradient_steps: gradient_steps,
             pressure_gradient_dean_pa_m: dpdx_dean,
@@ -424,13 +461,16 @@ mod tests {
             .map(|&(y, _)| (y, log_law_velocity_m_s(y.min(H - y), u_tau, NU)))
             .collect();
         let r = channel.compare(&log_rows, None, 0);
-        assert_eq!(r.log_law_rows, 20, "y ≤ 0.2 δ = 10 rows per wall");
-        assert!(r.log_law_relative_l2.unwrap() < 1e-12);
-        assert!(close(r.friction_velocity_ratio.unwrap(), 1.0, 1e-9));
+        assert_eq!(r.log_law.log_law_rows, 20, "y ≤ 0.2 δ = 10 rows per wall");
+        assert!(r.log_law.log_law_relative_l2.unwrap() < 1e-12);
+        assert!(close(r.log_law.friction_velocity_ratio.unwrap(), 1.0, 1e-9));
         assert!(r.pressure_gradient_ratio.is_none());
         // No log layer at all: the log-law numbers are null, not zero.
         let r = channel.compare(&power_rows[45..55], None, 0);
-        assert_eq!(r.log_law_rows, 0);
-        assert!(r.log_law_relative_l2.is_none() && r.friction_velocity_fitted_m_s.is_none());
+        assert_eq!(r.log_law.log_law_rows, 0);
+        assert!(
+            r.log_law.log_law_relative_l2.is_none()
+                && r.log_law.friction_velocity_fitted_m_s.is_none()
+        );
     }
 }

@@ -780,6 +780,10 @@ fn bad_open_boundaries_in_a_pipe_are_rejected_with_the_key() {
             vec!["validation.reference={profile=\"turbulent_channel\"}"],
             vec!["validation.reference", "for channels"],
         ),
+        (
+            vec!["validation.reference={profile=\"turbulent_pipe\",exponent=25.0}"],
+            vec!["validation.reference.exponent", "[2, 20]"],
+        ),
     ] {
         let mut want = vec![shown.as_str()];
         want.extend(needles);
@@ -969,6 +973,10 @@ fn bad_open_boundaries_are_rejected_with_the_key() {
     bad(
         &["validation.reference={profile=\"turbulent_channel\",exponent=0.5}"],
         &["validation.reference.exponent", "[2, 20]"],
+    );
+    bad(
+        &["validation.reference={profile=\"turbulent_pipe\"}"],
+        &["validation.reference", "needs a [pipe]"],
     );
 }
 

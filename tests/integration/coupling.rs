@@ -49,9 +49,15 @@ fn start_solver(out: &Path, service: &str, extra: &[&str]) -> Child {
 
 /// `pipesph run` of the coupled case into `out` on `service`, with the overrides `extra`.
 fn solver_command(out: &Path, service: &str, extra: &[&str]) -> Command {
+    case_command(CASE, out, service, extra)
+}
+
+/// `pipesph run` of the coupled case file `case` into `out` on `service`, with the overrides
+/// `extra`.
+fn case_command(case: &str, out: &Path, service: &str, extra: &[&str]) -> Command {
     let mut args: Vec<String> = vec![
         "run".into(),
-        repo().join(CASE).display().to_string(),
+        repo().join(case).display().to_string(),
         "--out".into(),
         out.display().to_string(),
         "--threads".into(),
@@ -261,6 +267,103 @@ fn a_partner_prescribes_the_inflow_in_lock_step_and_reads_every_window() {
     assert_eq!(r["outflow_compared"], 21, "{r}");
     assert_eq!(r["outflow_identical"], 21, "{r}");
     assert_eq!(r["max_velocity_difference_m_s"], 0.0, "{r}");
+}
+
+/// Coupling across a round pipe (`cases/coupled/pipe_slug.toml` at D/dx = 10): the partner's
+/// height profile (y/D) is applied over the whole section, its slug fills the circle above the
+/// axis, and the solver publishes the outflow over rings about the axis (r/R).
+#[test]
+fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_rings() {
+    let out = unique_dir("coupling", "pipe");
+    let name = service("pipe");
+    let end_s = 0.6;
+    let partner = start_partner(
+        &name,
+        end_s,
+        &["--slug-start-s", "0.1", "--slug-duration-s", "1.0"],
+    );
+    let solver = case_command(
+        "cases/coupled/pipe_slug.toml",
+        &out,
+        &name,
+        &[
+            "particles.spacing_m=1e-3",
+            "domain.upper_m=[0.029,5e-3,5e-3]",
+            "open_boundary.outflow_length_m=5e-3",
+            "time.end_s=0.6",
+            "time.output_interval_s=0.3",
+            "coupling.outflow_coordinate=\"r_over_r\"",
+        ],
+    )
+    .spawn()
+    .expect("start pipesph");
+    let solver = finish(solver, "solver");
+    let partner = finish(partner, "partner");
+    assert_eq!(solver.code, Some(0), "solver: {}", solver.stderr);
+    assert_eq!(partner.code, Some(0), "partner: {}", partner.stderr);
+    let c = &summary(&out)["coupling"];
+    assert_eq!(c["windows"], 12, "{c}");
+    assert_eq!(c["inflow_accepted"], 13, "INITIAL and 12 windows: {c}");
+    assert_eq!(c["inflow_rejected"], 0);
+
+    // At 0.6 s the inflow zone (4 dx = 4 mm at 1 cm/s) has been recycled under the slug for
+    // half a second: above the axis (beyond half a spacing) oil, below it water, whatever z;
+    // every inflow particle at the partner's velocity of that moment (f32 storage).
+    let snap = std::fs::read_dir(out.join("particles"))
+        .unwrap()
+        .map(|e| read_snapshot(&e.unwrap().path()).unwrap())
+        .max_by(|a, b| a.time_s.total_cmp(&b.time_s))
+        .unwrap();
+    assert!((snap.time_s - end_s).abs() < 1e-9);
+    let (mut above, mut below) = (0, 0);
+    for i in (0..snap.kind.len()).filter(|&i| snap.kind[i] == Kind::Inflow as u8) {
+        let u = snap.vel_m_s[0][i] as f64;
+        let expected = bulk_velocity(end_s);
+        let before = bulk_velocity(end_s - snap.dt_s);
+        assert!(
+            (u - expected).abs() <= 1e-5 * expected || (u - before).abs() <= 2e-3 * before,
+            "inflow u {u} against the partner's {expected}"
+        );
+        let y = snap.pos_m[1][i];
+        if y > 5e-4 {
+            above += 1;
+            assert_eq!(snap.phase[i], 1, "oil above the axis, y = {y}");
+        } else if y < -5e-4 {
+            below += 1;
+            assert_eq!(snap.phase[i], 0, "water below the axis, y = {y}");
+        }
+    }
+    assert!(above > 20 && below > 20, "{above} above, {below} below");
+
+    // The outflow over rings: r/R in (0, 1), increasing, one point per sampled ring of the
+    // five (R = 5 dx), the flow along +x near the bulk velocity.
+    let record = read_record(&out).unwrap();
+    assert_eq!(record.outflow.len(), 13);
+    let (_, points, bulk) = record.outflow.last().unwrap();
+    assert!(
+        !points.is_empty() && points.len() <= 5,
+        "{} points",
+        points.len()
+    );
+    for w in points.windows(2) {
+        assert!(w[0].coord[0] < w[1].coord[0]);
+    }
+    for p in points {
+        assert!(
+            p.coord[0] > 0.0 && p.coord[0] < 1.0 && p.coord[1] == 0.0,
+            "{:?}",
+            p.coord
+        );
+        let u = f64::from(p.vel_m_s[0]);
+        assert!(u > 0.0 && u < 3.0 * U0_M_S, "{:?}", p.vel_m_s);
+    }
+    // The bulk state over the height rows, weighted by the particles: the slug, 6 mm past
+    // the inflow by 0.6 s, is far from the threshold, so the water's holdup there is one.
+    assert!(
+        (bulk.holdup[0] - 1.0).abs() < 1e-9 && bulk.holdup[1] == 0.0,
+        "{:?}",
+        bulk.holdup
+    );
 }
 
 /// Inflow particle velocities of every snapshot after t = 0: (time, dt, u of each).
@@ -683,6 +786,11 @@ fn bad_coupling_input_is_rejected_with_the_key() {
             ["coupling.service", "cannot name"],
         ),
         ("coupling.role=\"sideways\"", ["coupling.role", "sideways"]),
+        // Rings about an axis the channel does not have.
+        (
+            "coupling.outflow_coordinate=\"r_over_r\"",
+            ["coupling.outflow_coordinate", "needs a [pipe]"],
+        ),
     ] {
         pipesph(&["check", case, "--set", set])
             .expect_code(2)
@@ -701,6 +809,16 @@ fn bad_coupling_input_is_rejected_with_the_key() {
     pipesph(&["check", path.to_str().unwrap()])
         .expect_code(2)
         .expect_error(&["coupling", "open_boundary"]);
+
+    // A 3-D case couples across a pipe only: the 3-D plates refuse it.
+    let plates = repo().join("cases/poiseuille_3d.toml");
+    let text = std::fs::read_to_string(&plates).unwrap();
+    let coupled = format!("{text}\n[coupling]\nrole = \"outlet_consumer\"\nwindow_s = 0.05\n");
+    let path = dir.join("plates.toml");
+    std::fs::write(&path, coupled).unwrap();
+    pipesph(&["check", path.to_str().unwrap()])
+        .expect_code(2)
+        .expect_error(&["coupling", "3-D channel"]);
 
     // --replay needs a coupled case, a record, and another output directory.
     let record_dir = dir.join("norecord");
@@ -780,10 +898,11 @@ fn start_python_client(service: &str, end_s: f64) -> Child {
 
 #[test]
 fn a_coupled_inflow_is_linear_in_time_and_in_y_and_takes_the_phase_of_the_larger_fraction() {
-    use pipesph::boundaries::profile::{CoupledInflow, InflowFrame};
+    use pipesph::boundaries::profile::{CoupledInflow, FrameAxis, InflowFrame};
     let frame = |t_s: f64, u: [f64; 2], oil_top: bool| InflowFrame {
         t_s,
-        y_m: vec![0.0, 1.0],
+        axis: FrameAxis::Height,
+        coord_m: vec![0.0, 1.0],
         u_m_s: u.to_vec(),
         p_gauge_pa: vec![0.0; 2],
         alpha: vec![
@@ -791,29 +910,45 @@ fn a_coupled_inflow_is_linear_in_time_and_in_y_and_takes_the_phase_of_the_larger
             [f64::from(!oil_top), f64::from(oil_top), 0.0, 0.0],
         ],
     };
+    // Section points (y, z): a height frame ignores z.
+    let at = |y: f64| [y, 0.37];
     let c = CoupledInflow::linear(frame(1.0, [1.0, 3.0], false), frame(2.0, [2.0, 6.0], true));
     // Bilinear: at y = 0.5 the frames give 2 and 4; a quarter into the window, 2.5.
-    assert!((c.velocity(0.5, 1.25) - 2.5).abs() < 1e-12);
+    assert!((c.velocity(at(0.5), 1.25) - 2.5).abs() < 1e-12);
     // Held constant outside [0, 1] in y and outside the window in time.
-    assert!((c.velocity(-1.0, 0.0) - 1.0).abs() < 1e-12);
-    assert!((c.velocity(2.0, 9.0) - 6.0).abs() < 1e-12);
+    assert!((c.velocity(at(-1.0), 0.0) - 1.0).abs() < 1e-12);
+    assert!((c.velocity(at(2.0), 9.0) - 6.0).abs() < 1e-12);
     // At y = 1 the oil fraction goes 0 → 1 over the window: water before half-way, oil after.
-    assert_eq!(c.phase(1.0, 1.4, 2), 0);
-    assert_eq!(c.phase(1.0, 1.6, 2), 1);
+    assert_eq!(c.phase(at(1.0), 1.4, 2), 0);
+    assert_eq!(c.phase(at(1.0), 1.6, 2), 1);
     assert_eq!(
-        c.phase(0.2, 1.9, 2),
+        c.phase(at(0.2), 1.9, 2),
         0,
         "water below, where the oil fraction is 0.2"
     );
     let held = CoupledInflow::held(frame(1.0, [1.0, 3.0], true));
-    assert!((held.velocity(1.0, 5.0) - 3.0).abs() < 1e-12);
+    assert!((held.velocity(at(1.0), 5.0) - 3.0).abs() < 1e-12);
+    // A radial frame about the axis (0.3, −0.2): the value at r = |point − axis|, whatever
+    // the direction.
+    let radial = InflowFrame {
+        axis: FrameAxis::Radius {
+            centre_m: [0.3, -0.2],
+        },
+        ..frame(1.0, [2.0, 0.0], false)
+    };
+    for angle in [0.0f64, 1.0, 2.5, 4.0] {
+        let point = [0.3 + 0.25 * angle.cos(), -0.2 + 0.25 * angle.sin()];
+        assert!(
+            (radial.velocity(point) - 1.5).abs() < 1e-12,
+            "at angle {angle}"
+        );
+    }
+    assert!((radial.velocity([0.3, -0.2]) - 2.0).abs() < 1e-12);
 }
 
-#[test]
-fn a_bulk_inflow_is_spread_into_layers_by_holdup_heaviest_at_the_bottom() {
-    use pipesph::coupling::{spread_bulk, CouplingConfig, PartnerLoss};
-    use pipesph_interfaces::{flow_basis, BulkStateV1};
-    let config = CouplingConfig {
+fn bulk_config(pipe: bool) -> pipesph::coupling::CouplingConfig {
+    use pipesph::coupling::{CouplingConfig, PartnerLoss};
+    CouplingConfig {
         service: "x".into(),
         role: 1,
         sync: 0,
@@ -826,11 +961,20 @@ fn a_bulk_inflow_is_spread_into_layers_by_holdup_heaviest_at_the_bottom() {
         t_end_s: 1.0,
         height_m: 0.2,
         y0_m: 0.0,
+        pipe_centre_m: pipe.then_some([0.1, 0.0]),
         p_ref_pa: 1e4,
         // The light phase first in the case: the spread puts the heavy one at the bottom.
         phases: vec![("gas".into(), 1.0), ("water".into(), 1000.0)],
         outlet_points: 20,
-    };
+        outflow_coord: pipesph_interfaces::coord_kind::Y_OVER_D,
+    }
+}
+
+#[test]
+fn a_bulk_inflow_is_spread_into_layers_by_holdup_heaviest_at_the_bottom() {
+    use pipesph::coupling::spread_bulk;
+    use pipesph_interfaces::{flow_basis, BulkStateV1};
+    let config = bulk_config(false);
     let mut bulk = BulkStateV1 {
         flow_basis: flow_basis::MASS_FLOW,
         ..BulkStateV1::ZEROED
@@ -839,11 +983,52 @@ fn a_bulk_inflow_is_spread_into_layers_by_holdup_heaviest_at_the_bottom() {
     // Water: 0.15 m of 0.2 m at 2 m/s → 300 kg/s per metre; gas: 0.05 m at 4 m/s → 0.2 kg/s.
     bulk.mass_flow_kg_s[..2].copy_from_slice(&[0.2, 300.0]);
     let f = spread_bulk(&bulk, &config, 0.5);
+    let at = |y: f64| [y, 0.0];
     assert_eq!(f.t_s, 0.5);
-    assert!((f.velocity(0.05) - 2.0).abs() < 1e-12, "water layer");
-    assert!((f.velocity(0.18) - 4.0).abs() < 1e-12, "gas layer");
-    assert_eq!(f.fraction(1, 0.1), 1.0);
-    assert_eq!(f.fraction(0, 0.17), 1.0);
-    assert_eq!(f.y_m.first(), Some(&0.0));
-    assert!((f.y_m.last().unwrap() - 0.2).abs() < 1e-12);
+    assert!((f.velocity(at(0.05)) - 2.0).abs() < 1e-12, "water layer");
+    assert!((f.velocity(at(0.18)) - 4.0).abs() < 1e-12, "gas layer");
+    assert_eq!(f.fraction(1, at(0.1)), 1.0);
+    assert_eq!(f.fraction(0, at(0.17)), 1.0);
+    assert_eq!(f.coord_m.first(), Some(&0.0));
+    assert!((f.coord_m.last().unwrap() - 0.2).abs() < 1e-12);
+}
+
+/// In a pipe a layer's holdup is its share of the circle, and its velocity the flow over that
+/// share: half the section's area below the axis, a quarter below 0.596 R from the bottom.
+#[test]
+fn a_bulk_inflow_in_a_pipe_is_spread_into_circular_segments() {
+    use pipesph::coupling::{segment_height_m, spread_bulk};
+    use pipesph_interfaces::{flow_basis, BulkStateV1};
+    let r = 0.1;
+    assert!((segment_height_m(0.5, r) - r).abs() < 1e-12);
+    assert_eq!(segment_height_m(0.0, r), 0.0);
+    assert!((segment_height_m(1.0, r) - 2.0 * r).abs() < 1e-12);
+    // The segment below h = 0.596 R: θ = 2 acos(0.404), (θ − sin θ)/2π = 0.2500.
+    let quarter = segment_height_m(0.25, r);
+    let theta = 2.0 * (1.0 - quarter / r).acos();
+    assert!(((theta - theta.sin()) / std::f64::consts::TAU - 0.25).abs() < 1e-12);
+    assert!((quarter / r - 0.596).abs() < 1e-3, "{}", quarter / r);
+    let config = bulk_config(true);
+    let mut bulk = BulkStateV1 {
+        flow_basis: flow_basis::MASS_FLOW,
+        ..BulkStateV1::ZEROED
+    };
+    bulk.holdup[..2].copy_from_slice(&[0.75, 0.25]);
+    // Water: a quarter of π R² at 2 m/s; gas: three quarters at 4 m/s.
+    let area = std::f64::consts::PI * r * r;
+    bulk.mass_flow_kg_s[..2]
+        .copy_from_slice(&[1.0 * 0.75 * area * 4.0, 1000.0 * 0.25 * area * 2.0]);
+    let f = spread_bulk(&bulk, &config, 0.5);
+    let at = |y: f64| [y, 0.03];
+    assert!(
+        (f.velocity(at(0.5 * quarter)) - 2.0).abs() < 1e-12,
+        "water layer"
+    );
+    assert!(
+        (f.velocity(at(quarter + 0.01)) - 4.0).abs() < 1e-12,
+        "gas layer"
+    );
+    assert_eq!(f.fraction(1, at(quarter - 1e-4)), 1.0);
+    assert_eq!(f.fraction(0, at(quarter + 1e-3)), 1.0);
+    assert!((f.coord_m.last().unwrap() - 2.0 * r).abs() < 1e-12);
 }

@@ -676,6 +676,20 @@ fn poiseuille_3d_coarse_converges() {
     );
 }
 
+/// Gravity in any direction: the pipe of `hagen_poiseuille.toml` inclined at 45°, driven by
+/// gravity's axial component alone, its transverse component (in no axis of the section)
+/// balanced by the hydrostatic start, meets the level pipe's targets (measured 0.69 % steady,
+/// 1.34 % transient against 0.65 % and 1.34 %).
+#[test]
+fn an_inclined_pipe_driven_by_gravity_meets_the_level_targets() {
+    let (transient, steady) =
+        poiseuille_errors("cases/pipe/hagen_poiseuille_inclined.toml", &[], "hpincl");
+    assert!(
+        steady <= 0.01 && transient <= 0.03,
+        "inclined pipe at D/dx = 20: steady {steady}, transient {transient}"
+    );
+}
+
 /// The round pipe at D/dx = 20 (the case file) meets issue 31's targets, and the error falls
 /// from D/dx = 10.
 #[test]
