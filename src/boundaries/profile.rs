@@ -470,7 +470,7 @@ pub struct InflowFrame {
     pub t_s: f64,
     /// What `coord_m` measures.
     pub axis: FrameAxis,
-    /// Point coordinates [m], strictly increasing.
+    /// Point coordinates [m], non-decreasing (a step between layers repeats one).
     pub coord_m: Vec<f64>,
     /// Axial velocity [m/s].
     pub u_m_s: Vec<f64>,
