@@ -78,6 +78,7 @@ fn outflow(n: usize) -> OutflowProfile {
     OutflowProfile {
         y_mean_m: y.clone(),
         y_m: y,
+        z_m: Vec::new(),
         u_m_s: vec![0.01; n],
         p_pa: vec![1.0e5; n],
         rho_kg_m3: vec![1000.0; n],
@@ -140,6 +141,7 @@ fn lock_step_window(bencher: Bencher, points: u32) {
     let outflow = Outflow {
         rows: &profile,
         rings: &rings,
+        cells: &rings,
         outlet_mass_kg: &mass,
     };
     coupler.initial_outflow(outflow).expect("initial outflow");

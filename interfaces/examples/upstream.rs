@@ -19,15 +19,18 @@
 //! `window`, `count`), `--sync MODE` (`lock_step`, default, `parallel` or `free_running`, as
 //! the case's `coupling.sync`; the partner behaves the same in each: it sends window k, then
 //! reads the outflow of window k), `--role ROLE` (`inlet_provider`, default, or
-//! `outlet_consumer`: it only reads the outflow).
+//! `outlet_consumer`: it only reads the outflow), `--coord KIND` (`y_over_d`, default: `--points`
+//! points along the vertical diameter; `yz_over_d`: a square grid of `--points` per side clipped
+//! to the section's disc, for a round pipe), `--lateral-shear A` (0: the velocity
+//! U(t) (1 + A · 2z/D) across the section, with `yz_over_d`).
 //!
 //! Exit status 0 when the run ended (FINAL received), 1 on any failure.
 
 use core::time::Duration;
 use pipesph_interfaces::partner::Partner;
 use pipesph_interfaces::{
-    flag, inflow_kind, kind, role, sync_mode, HelloV1, MsgHeaderV1, ProfilePointV1, MAX_PHASES,
-    SCHEMA_MAJOR,
+    coord_kind, flag, inflow_kind, kind, role, sync_mode, HelloV1, MsgHeaderV1, ProfilePointV1,
+    MAX_PHASES, SCHEMA_MAJOR,
 };
 
 type Error = Box<dyn core::error::Error>;
@@ -50,6 +53,8 @@ struct Options {
     malformed: Option<String>,
     sync: u16,
     role: u16,
+    coord: u16,
+    lateral_shear: f64,
 }
 
 fn parse() -> Result<Options, Error> {
@@ -71,6 +76,8 @@ fn parse() -> Result<Options, Error> {
         malformed: None,
         sync: sync_mode::LOCK_STEP,
         role: role::INLET_PROVIDER,
+        coord: coord_kind::Y_OVER_D,
+        lateral_shear: 0.0,
     };
     let mut args = std::env::args().skip(1);
     while let Some(key) = args.next() {
@@ -108,6 +115,14 @@ fn parse() -> Result<Options, Error> {
                     other => return Err(format!("--role {other}: unknown").into()),
                 }
             }
+            "--lateral-shear" => o.lateral_shear = num()?,
+            "--coord" => {
+                o.coord = match value.as_str() {
+                    "y_over_d" => coord_kind::Y_OVER_D,
+                    "yz_over_d" => coord_kind::YZ_OVER_D,
+                    other => return Err(format!("--coord {other}: unknown").into()),
+                }
+            }
             "--sync" => {
                 o.sync = match value.as_str() {
                     "lock_step" => sync_mode::LOCK_STEP,
@@ -132,14 +147,26 @@ fn profile(o: &Options, t_s: f64) -> Vec<ProfilePointV1> {
         o.phases.len() > 1 && t_s >= o.slug_start_s && t_s < o.slug_start_s + o.slug_duration_s;
     // The slug fills the section from the top down to 1/2 − holdup (y/D from the axis).
     let slug_bottom = 0.5 - o.slug_holdup;
-    (0..o.points)
-        .map(|i| {
-            let s = -0.5 + i as f64 / (o.points - 1) as f64;
+    let across = |i: usize| -0.5 + i as f64 / (o.points - 1) as f64;
+    // (y/D, z/D) in lexicographic order: along the vertical diameter, or a grid over the disc.
+    let coords: Vec<[f64; 2]> = if o.coord == coord_kind::YZ_OVER_D {
+        (0..o.points)
+            .flat_map(|i| (0..o.points).map(move |k| (i, k)))
+            .map(|(i, k)| [across(i), across(k)])
+            .filter(|c| c[0].hypot(c[1]) <= 0.5)
+            .collect()
+    } else {
+        (0..o.points).map(|i| [across(i), 0.0]).collect()
+    };
+    coords
+        .into_iter()
+        .map(|c| {
             let mut fraction = [0.0f32; MAX_PHASES];
-            fraction[usize::from(slug && s >= slug_bottom)] = 1.0;
+            fraction[usize::from(slug && c[0] >= slug_bottom)] = 1.0;
+            let u_here = u * (1.0 + o.lateral_shear * 2.0 * c[1]);
             ProfilePointV1 {
-                coord: [s as f32, 0.0],
-                vel_m_s: [u as f32, 0.0, 0.0],
+                coord: [c[0] as f32, c[1] as f32],
+                vel_m_s: [u_here as f32, 0.0, 0.0],
                 phase_fraction: fraction,
                 ..ProfilePointV1::ZEROED
             }
@@ -165,7 +192,8 @@ fn run() -> Result<(), Error> {
         } else {
             inflow_kind::NONE
         },
-        max_points: o.points as u32,
+        max_points: profile(&o, 0.0).len() as u32,
+        coord_kind: o.coord,
         window_dt_s: o.window_s,
         t_start_s: 0.0,
         t_end_s: o.end_s,
@@ -174,7 +202,8 @@ fn run() -> Result<(), Error> {
     };
     // Either process may start first: `connect` retries until the solver's services exist.
     let timeout = Duration::from_secs_f64(o.timeout_s);
-    let partner = Partner::connect(&o.case, "upstream", &hello, o.points.max(64), timeout)?;
+    let capacity = (hello.max_points as usize).max(64);
+    let partner = Partner::connect(&o.case, "upstream", &hello, capacity, timeout)?;
     let welcome = *partner.welcome();
     eprintln!(
         "upstream: accepted, window {} s, {} to {} s, from window {}",

@@ -5,4 +5,5 @@
 
 pub mod open;
 pub mod profile;
+pub mod scattered;
 pub mod walls;

@@ -496,6 +496,15 @@ impl OpenBoundary {
         ((self.height_m() / self.dx_m).round() as usize).max(1)
     }
 
+    /// The outflow profile's row (of [`Self::rows`] equal bins across the section) holding
+    /// height `y_m`, clamped into the section.
+    pub fn profile_row(&self, y_m: f64) -> usize {
+        let bins = self.rows();
+        let (y0, height) = self.section.y_extent_m();
+        let dy = height / bins as f64;
+        (((y_m - y0) / dy).floor().max(0.0) as usize).min(bins - 1)
+    }
+
     /// Lattice row (of `rows` across the channel) holding height `y_m`.
     pub fn row_of(&self, y_m: f64, rows: usize) -> usize {
         (((y_m - self.y0_m()) / self.dx_m).floor().max(0.0) as usize).min(rows - 1)
@@ -599,6 +608,8 @@ pub struct BoundaryTotals {
 pub struct OutflowProfile {
     /// Bin centres [m].
     pub y_m: Vec<f64>,
+    /// Bin centres' z [m] of cells across a pipe's section (empty for rows and rings).
+    pub z_m: Vec<f64>,
     /// Mean height of the particles sampled per bin [m] (NaN for an empty bin): where the
     /// bin's means are located when the particles do not sit on the lattice rows.
     pub y_mean_m: Vec<f64>,
@@ -640,6 +651,13 @@ pub struct OpenState<const D: usize> {
     /// the particles' mean radius; empty in a channel): a coupled partner's axisymmetric
     /// outflow.
     pub outflow_radial: OutflowProfile,
+    /// The same over square cells of Δx across a pipe's section, row by row (y, then z),
+    /// when [`Self::outflow_cells_wanted`] (empty otherwise): a coupled partner's outflow over
+    /// (y, z).
+    pub outflow_cells: OutflowProfile,
+    /// Whether [`Self::update_outflow_profile`] bins the cells too (a pipe's coupled outflow
+    /// over (y, z)).
+    pub outflow_cells_wanted: bool,
     mirror: MirrorSearch<D>,
     inflow: Vec<u32>,
     pressures: Vec<f64>,
@@ -758,6 +776,8 @@ impl<const D: usize> OpenState<D> {
             },
             outflow: OutflowProfile::default(),
             outflow_radial: OutflowProfile::default(),
+            outflow_cells: OutflowProfile::default(),
+            outflow_cells_wanted: false,
             mirror: MirrorSearch {
                 search: NeighbourSearch::new(support_m, Periodicity::none()),
                 rows: NeighbourList::default(),
@@ -1245,7 +1265,8 @@ impl<const D: usize> OpenState<D> {
     }
 
     /// Recomputes the outflow state (profiles over y at the outflow threshold, and in a pipe
-    /// over rings about its axis), in one pass over the particles.
+    /// over rings about its axis and, when wanted, over cells across its section), in one
+    /// pass over the particles.
     pub fn update_outflow_profile(&mut self, particles: &Particles<D>, phases: usize) {
         let b = &self.boundary;
         let bins = b.rows();
@@ -1260,13 +1281,15 @@ impl<const D: usize> OpenState<D> {
             }
             CrossSection::Channel { .. } => ([0.0; 2], 0),
         };
+        let cells = self.outflow_cells_wanted && rings > 0;
         let empty = || {
             (
                 vec![BinSums::default(); bins],
                 vec![BinSums::default(); rings],
+                Vec::new(),
             )
         };
-        let (rows, radial) = (0..particles.len())
+        let (rows, radial, mut threshold) = (0..particles.len())
             .into_par_iter()
             .with_min_len(4096)
             .fold(empty, |mut acc, i| {
@@ -1274,12 +1297,14 @@ impl<const D: usize> OpenState<D> {
                 let x = particles.pos_m[0][i];
                 if matches!(k, Some(Kind::Fluid | Kind::Outflow)) && (x - x0).abs() < dx {
                     let [y, z] = section_point(&particles.pos_m, i);
-                    let row = (((y - y0) / dy).floor().max(0.0) as usize).min(bins - 1);
-                    acc.0[row].add(particles, i, y);
+                    acc.0[b.profile_row(y)].add(particles, i, y);
                     if rings > 0 {
                         let r = (y - centre[0]).hypot(z - centre[1]);
                         let ring = ((r / dx).floor() as usize).min(rings - 1);
                         acc.1[ring].add(particles, i, r);
+                    }
+                    if cells {
+                        acc.2.push(i as u32);
                     }
                 }
                 acc
@@ -1288,10 +1313,29 @@ impl<const D: usize> OpenState<D> {
                 for (x, y) in a.0.iter_mut().zip(&b.0).chain(a.1.iter_mut().zip(&b.1)) {
                     x.merge(y);
                 }
+                a.2.extend(b.2);
                 a
             });
         self.outflow = BinSums::profile(&rows, |k| y0 + (k as f64 + 0.5) * dy, phases);
         self.outflow_radial = BinSums::profile(&radial, |k| (k as f64 + 0.5) * dx, phases);
+        self.outflow_cells = OutflowProfile::default();
+        if cells {
+            // Columns across z as the rows across y (the section's square about the axis),
+            // summed in index order whatever the threads.
+            let z0 = centre[1] - 0.5 * height;
+            let col = |z: f64| (((z - z0) / dy).floor().max(0.0) as usize).min(bins - 1);
+            threshold.sort_unstable();
+            let mut sums = vec![BinSums::default(); bins * bins];
+            for &i in &threshold {
+                let [y, z] = section_point(&particles.pos_m, i as usize);
+                sums[b.profile_row(y) * bins + col(z)].add(particles, i as usize, y);
+            }
+            let mut p = BinSums::profile(&sums, |k| y0 + ((k / bins) as f64 + 0.5) * dy, phases);
+            p.z_m = (0..sums.len())
+                .map(|k| z0 + ((k % bins) as f64 + 0.5) * dy)
+                .collect();
+            self.outflow_cells = p;
+        }
     }
 }
 
@@ -1322,6 +1366,7 @@ impl BinSums {
         let mean = |s: f64, n: u32| if n > 0 { s / n as f64 } else { f64::NAN };
         OutflowProfile {
             y_m: (0..sums.len()).map(centre).collect(),
+            z_m: Vec::new(),
             y_mean_m: sums.iter().map(|s| mean(s.y, s.count)).collect(),
             u_m_s: sums.iter().map(|s| mean(s.u, s.count)).collect(),
             p_pa: sums.iter().map(|s| mean(s.p, s.count)).collect(),

@@ -21,6 +21,9 @@
 //! The time factor multiplies the whole profile: constant, a smooth ramp ½(1 − cos πt/T) to 1,
 //! a sinusoid 1 + a sin(2πt/T), or a piecewise-linear table.
 
+use super::scattered::ScatteredSection;
+use crate::geometry::Surface;
+
 /// von Kármán constant κ of the log law.
 pub const KARMAN: f64 = 0.41;
 /// Additive constant B of the log law (smooth wall).
@@ -53,6 +56,19 @@ impl CrossSection {
         match *self {
             CrossSection::Channel { y0_m, height_m } => (y0_m, height_m),
             CrossSection::Circle { centre_m, radius_m } => (centre_m[0] - radius_m, 2.0 * radius_m),
+        }
+    }
+
+    /// The wall surface that bounds the section (a channel's lower plate: both plates are
+    /// lattice faces alike).
+    pub fn wall_surface(&self) -> Surface {
+        match *self {
+            CrossSection::Channel { y0_m, .. } => Surface::Plane {
+                axis: 1,
+                inward_sign: 1.0,
+                plane_m: y0_m,
+            },
+            CrossSection::Circle { centre_m, radius_m } => Surface::Pipe { centre_m, radius_m },
         }
     }
 
@@ -437,7 +453,7 @@ impl TimeFunction {
 }
 
 /// What the coordinate of a coupled inflow frame measures across the section.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum FrameAxis {
     /// The height y [m] (from the domain's lower corner): across a channel, or over a pipe's
     /// section constant along z (a stratified profile).
@@ -447,18 +463,9 @@ pub enum FrameAxis {
         /// The axis (y, z) [m].
         centre_m: [f64; 2],
     },
-}
-
-impl FrameAxis {
-    /// The frame coordinate of the section point `point` (y, z) [m].
-    pub fn coordinate(&self, point: [f64; 2]) -> f64 {
-        match self {
-            FrameAxis::Height => point[0],
-            FrameAxis::Radius { centre_m } => {
-                (point[0] - centre_m[0]).hypot(point[1] - centre_m[1])
-            }
-        }
-    }
+    /// Scattered points (y, z) [m] across a pipe's section, in the frame's point order
+    /// (`coord_m` holds their y): a profile over the whole section.
+    Section(ScatteredSection),
 }
 
 /// One inflow frame from a coupled partner, valid at `t_s`: points across the section with
@@ -482,9 +489,16 @@ pub struct InflowFrame {
 
 impl InflowFrame {
     /// Piecewise-linear interpolation of `values` at the section point `point`, held
-    /// constant beyond the ends.
+    /// constant beyond the ends (over scattered points: linear over their triangulation, the
+    /// nearest point's value beyond it).
     fn at(&self, values: impl Fn(usize) -> f64, point: [f64; 2]) -> f64 {
-        let s = self.axis.coordinate(point);
+        let s = match &self.axis {
+            FrameAxis::Height => point[0],
+            FrameAxis::Radius { centre_m } => {
+                (point[0] - centre_m[0]).hypot(point[1] - centre_m[1])
+            }
+            FrameAxis::Section(points) => return points.at(values, point),
+        };
         let c = &self.coord_m;
         match c.len() {
             0 => 0.0,

@@ -104,10 +104,12 @@ pub fn resolve(
     let outflow_coord = match c.outflow_coordinate {
         OutflowCoordinateSpec::YOverD => coord_kind::Y_OVER_D,
         OutflowCoordinateSpec::ROverR if file.pipe.is_some() => coord_kind::R_OVER_R,
-        OutflowCoordinateSpec::ROverR => return Err(invalid(
+        OutflowCoordinateSpec::YzOverD if file.pipe.is_some() => coord_kind::YZ_OVER_D,
+        OutflowCoordinateSpec::ROverR | OutflowCoordinateSpec::YzOverD => return Err(invalid(
             f,
             "coupling.outflow_coordinate",
-            "`r_over_r` (rings about the axis) needs a [pipe]; a channel's outflow is `y_over_d`",
+            "`r_over_r` (rings about the axis) and `yz_over_d` (cells across the section) need a \
+             [pipe]; a channel's outflow is `y_over_d`",
         )),
     };
     Ok(Some(CouplingConfig {
@@ -144,7 +146,12 @@ pub fn resolve(
             .iter()
             .map(|p| (p.name.clone(), p.rest_density_kg_m3))
             .collect(),
-        outlet_points: open.rows() as u32,
+        // One point per row; per cell of the section's square for (y, z).
+        outlet_points: if outflow_coord == coord_kind::YZ_OVER_D {
+            open.rows().pow(2) as u32
+        } else {
+            open.rows() as u32
+        },
         outflow_coord,
     }))
 }

@@ -1388,8 +1388,9 @@ pub struct CouplingSpec {
     #[serde(default = "default_coupling_max_points")]
     pub max_points: u32,
     /// Coordinate of the outflow profile the solver publishes: `y_over_d` (the lattice rows
-    /// across y, the default) or, in a `[pipe]`, `r_over_r` (rings of Δx about its axis). The
-    /// services' `pipesph.coord` attribute names it.
+    /// across y, the default) or, in a `[pipe]`, `r_over_r` (rings of Δx about its axis) or
+    /// `yz_over_d` (square cells of Δx across its section). The services' `pipesph.coord`
+    /// attribute names it.
     #[serde(default)]
     pub outflow_coordinate: OutflowCoordinateSpec,
 }
@@ -1403,6 +1404,9 @@ pub enum OutflowCoordinateSpec {
     YOverD,
     /// r/R over rings about a pipe's axis (axisymmetric).
     ROverR,
+    /// (y, z)/D over square cells of Δx across a pipe's section (those whose centre lies
+    /// inside it).
+    YzOverD,
 }
 
 /// What the coupled partner does.

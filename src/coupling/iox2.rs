@@ -101,6 +101,7 @@ fn attributes(
     };
     let coord_name = match outflow_coord {
         coord_kind::R_OVER_R => "r_over_r",
+        coord_kind::YZ_OVER_D => "yz_over_d",
         _ => "y_over_d",
     };
     let mut spec = AttributeSpecifier::new();

@@ -43,6 +43,7 @@ pub mod record;
 
 use crate::boundaries::open::OutflowProfile;
 use crate::boundaries::profile::{CoupledInflow, FrameAxis, InflowFrame};
+use crate::boundaries::scattered::ScatteredSection;
 use crate::physics::MAX_PHASES;
 use pipesph_interfaces::validate::{self, Expected, Rejection, WindowGrid, WindowRule};
 use pipesph_interfaces::{
@@ -56,10 +57,15 @@ use std::time::{Duration, Instant};
 /// across it.
 pub const CHANNEL_COORD_KINDS: [u16; 2] = [coord_kind::Y_OVER_D, coord_kind::Y_M];
 
-/// Coordinate kinds across a pipe's section: the height (a profile constant along z, as a
-/// stratified one) and the radius (axisymmetric). The (y, z) kinds are not supported yet.
-pub const PIPE_COORD_KINDS: [u16; 3] =
-    [coord_kind::R_OVER_R, coord_kind::Y_OVER_D, coord_kind::Y_M];
+/// Coordinate kinds across a pipe's section: the radius (axisymmetric), the height (a
+/// profile constant along z, as a stratified one), and points (y, z) across the section.
+pub const PIPE_COORD_KINDS: [u16; 5] = [
+    coord_kind::R_OVER_R,
+    coord_kind::Y_OVER_D,
+    coord_kind::Y_M,
+    coord_kind::YZ_OVER_D,
+    coord_kind::YZ_M,
+];
 
 /// How often the solver checks, while waiting, whether the partner's node died [s].
 pub const LIVENESS_CHECK_S: f64 = 1.0;
@@ -125,7 +131,7 @@ pub struct CouplingConfig {
     /// Most outflow profile points (one per lattice row across y; a pipe has fewer rings).
     pub outlet_points: u32,
     /// [`coord_kind`] of the published outflow profile: `Y_OVER_D` (rows) or, in a pipe,
-    /// `R_OVER_R` (rings).
+    /// `R_OVER_R` (rings) or `YZ_OVER_D` (cells across the section).
     pub outflow_coord: u16,
 }
 
@@ -136,6 +142,8 @@ pub struct Outflow<'a> {
     pub rows: &'a OutflowProfile,
     /// Over rings about a pipe's axis (empty in a channel).
     pub rings: &'a OutflowProfile,
+    /// Over cells across a pipe's section (empty unless the outflow is over (y, z)).
+    pub cells: &'a OutflowProfile,
     /// Mass each phase has lost through the outlet so far [kg].
     pub outlet_mass_kg: &'a [f64],
 }
@@ -150,18 +158,40 @@ impl CouplingConfig {
     }
 
     /// The solver's section coordinate [m] of a profile coordinate `coord` of kind `kind`
-    /// (a height, or for `R_OVER_R` a distance from the pipe's axis), and the axis it is
-    /// measured along.
+    /// (a height, or for `R_OVER_R` a distance from the pipe's axis; the height of a (y, z)
+    /// kind's first coordinate), and the axis it is measured along.
     fn section_coordinate(&self, kind: u16, coord: f64) -> (FrameAxis, f64) {
         match (kind, self.pipe_centre_m) {
             (coord_kind::R_OVER_R, Some(centre_m)) => {
                 (FrameAxis::Radius { centre_m }, coord * 0.5 * self.height_m)
             }
-            (coord_kind::Y_OVER_D, _) => {
+            (coord_kind::Y_OVER_D | coord_kind::YZ_OVER_D, _) => {
                 (FrameAxis::Height, self.axis_y_m() + coord * self.height_m)
             }
             _ => (FrameAxis::Height, self.axis_y_m() + coord),
         }
+    }
+
+    /// The section points (y, z) [m] of the profile `points` of a (y, z) kind (None for a
+    /// kind with one coordinate).
+    fn section_points(&self, kind: u16, points: &[ProfilePointV1]) -> Option<Vec<[f64; 2]>> {
+        let scale = match kind {
+            coord_kind::YZ_OVER_D => self.height_m,
+            coord_kind::YZ_M => 1.0,
+            _ => return None,
+        };
+        let centre = self.pipe_centre_m?;
+        Some(
+            points
+                .iter()
+                .map(|p| {
+                    [
+                        centre[0] + scale * p.coord[0] as f64,
+                        centre[1] + scale * p.coord[1] as f64,
+                    ]
+                })
+                .collect(),
+        )
     }
 
     /// The profile coordinate of kind `kind` of a section coordinate `section_m` (the inverse
@@ -171,6 +201,19 @@ impl CouplingConfig {
             coord_kind::R_OVER_R => section_m / (0.5 * self.height_m),
             coord_kind::Y_OVER_D => (section_m - self.axis_y_m()) / self.height_m,
             _ => section_m - self.axis_y_m(),
+        }
+    }
+
+    /// The published coordinate of bin `b` of the outflow `profile` (None for a cell whose
+    /// centre lies outside the pipe's section, whose few particles the partner then misses).
+    fn outflow_coordinates(&self, profile: &OutflowProfile, b: usize) -> Option<[f32; 2]> {
+        let first = self.profile_coordinate(self.outflow_coord, profile.y_m[b]);
+        match (self.outflow_coord, self.pipe_centre_m) {
+            (coord_kind::YZ_OVER_D, Some(centre)) => {
+                let second = (profile.z_m[b] - centre[1]) / self.height_m;
+                (first.hypot(second) <= 0.5).then_some([first as f32, second as f32])
+            }
+            _ => Some([first as f32, 0.0]),
         }
     }
 
@@ -238,6 +281,15 @@ pub enum CouplingError {
         /// Simulation time [s].
         time_s: f64,
         /// Dead node or silence.
+        why: String,
+    },
+    /// A validated profile's points across the section could not be triangulated (the
+    /// validation's strictly increasing coordinates exclude it).
+    #[error("the inflow profile of window {window}: its points across the section: {why}")]
+    SectionPoints {
+        /// The message's window.
+        window: u64,
+        /// What the triangulation found.
         why: String,
     },
     /// The partner aborted the run.
@@ -727,7 +779,7 @@ impl Coupler {
                     self.stats.partner_final = true;
                     self.done = true;
                 }
-                Ok(Some(self.frame(&msg)))
+                self.frame(&msg).map(Some)
             }
         };
         self.stats.exchange_s += exchange.elapsed().as_secs_f64();
@@ -743,16 +795,26 @@ impl Coupler {
         }
     }
 
-    /// A validated message in the solver's frame: heights from the domain's lower corner, or
-    /// radii from the pipe's axis [m].
-    fn frame(&self, msg: &InflowMessage) -> InflowFrame {
+    /// A validated message in the solver's frame: heights from the domain's lower corner,
+    /// radii from the pipe's axis, or points (y, z) across its section [m].
+    fn frame(&self, msg: &InflowMessage) -> Result<InflowFrame, CouplingError> {
         let c = &self.config;
         let coord = self.hello.coord_kind;
         let t_s = msg.header.t_end_s;
         match &msg.bulk {
-            Some(b) => spread_bulk(b, c, t_s),
+            Some(b) => Ok(spread_bulk(b, c, t_s)),
             None => {
-                let (axis, _) = c.section_coordinate(coord, 0.0);
+                let axis = match c.section_points(coord, &msg.points) {
+                    Some(points) => {
+                        FrameAxis::Section(ScatteredSection::new(points).map_err(|e| {
+                            CouplingError::SectionPoints {
+                                window: msg.header.window,
+                                why: e.to_string(),
+                            }
+                        })?)
+                    }
+                    None => c.section_coordinate(coord, 0.0).0,
+                };
                 let mut f = InflowFrame {
                     t_s,
                     axis,
@@ -772,7 +834,7 @@ impl Coupler {
                     }
                     f.alpha.push(a);
                 }
-                f
+                Ok(f)
             }
         }
     }
@@ -842,23 +904,21 @@ impl Coupler {
         header.flags = flags;
         header.sender_time_s = t1;
         header.wall_clock_ns = now_ns();
-        let profile = if c.outflow_coord == coord_kind::R_OVER_R {
-            outflow.rings
-        } else {
-            outflow.rows
+        let profile = match c.outflow_coord {
+            coord_kind::R_OVER_R => outflow.rings,
+            coord_kind::YZ_OVER_D => outflow.cells,
+            _ => outflow.rows,
         };
         let points: Vec<ProfilePointV1> = (0..profile.y_m.len())
             .filter(|&b| profile.samples.get(b).is_some_and(|&n| n > 0))
-            .map(|b| {
+            .filter_map(|b| Some((b, c.outflow_coordinates(profile, b)?)))
+            .map(|(b, coord)| {
                 let mut fraction = [0.0f32; MAX_PHASES];
                 for (f, a) in fraction.iter_mut().zip(&profile.alpha[b]) {
                     *f = *a as f32;
                 }
                 ProfilePointV1 {
-                    coord: [
-                        c.profile_coordinate(c.outflow_coord, profile.y_m[b]) as f32,
-                        0.0,
-                    ],
+                    coord,
                     vel_m_s: [profile.u_m_s[b] as f32, 0.0, 0.0],
                     p_gauge_pa: (profile.p_pa[b] - c.p_ref_pa) as f32,
                     phase_fraction: fraction,

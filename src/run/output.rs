@@ -286,6 +286,8 @@ pub(super) fn start_coupling<const D: usize>(
     let mut coupler = crate::coupling::Coupler::start(config.clone(), link, first_window)?;
     log::info!("coupling: partner {:?} accepted", coupler.stats.partner);
     if let Some(open) = solver.open.as_mut() {
+        open.outflow_cells_wanted =
+            config.outflow_coord == pipesph_interfaces::coord_kind::YZ_OVER_D;
         open.update_outflow_profile(&solver.particles, solver.model.phases.len());
         coupler.initial_outflow(outflow(open))?;
     }
@@ -314,6 +316,7 @@ fn outflow<const D: usize>(
     crate::coupling::Outflow {
         rows: &open.outflow,
         rings: &open.outflow_radial,
+        cells: &open.outflow_cells,
         outlet_mass_kg: &open.totals.mass_outlet_kg,
     }
 }

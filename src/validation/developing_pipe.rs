@@ -15,9 +15,11 @@
 //! plane channel). Each station solves two tridiagonal systems, A u₁ = b and A u₂ = 1, and
 //! sets the pressure gradient G of u = u₁ − G u₂ so that the flow rate is exact; v follows
 //! from continuity. The step grows geometrically from a tiny first one (the inlet's corner is
-//! singular) to a cap. Axial diffusion is left out, which the Reynolds numbers of order 100
-//! this is used at afford (it shortens the entrance length by about 0.6 D against the full
-//! equations, Durst et al. 2005).
+//! singular) to a cap. Axial diffusion is left out: at Re = 81 it shortens the lengths to 95 %
+//! and 99 % of the developed centreline by a quarter of a diameter against the full steady
+//! equations (2.47 against 2.72 D, 4.50 against 4.76 D; docs/validation.md and
+//! docs/scripts/developing_pipe_navier_stokes.py), and near the inlet its centreline runs
+//! ahead of theirs (1.34 against 1.11 U at 0.25 D).
 
 /// The developing flow in a pipe.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,10 +76,13 @@ impl DevelopingPipe {
         };
         let flow_rate = |w: &[f64]| trapezoid_flow_rate(w, dr);
         let (mut lower, mut diag, mut upper) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut rhs, ones) = (vec![0.0; n], vec![1.0; n]);
+        // The two solutions with the wall node u_n = 0 appended, and the Thomas scratch.
+        let (mut w1, mut w2) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+        let mut scratch = (vec![0.0; n], vec![0.0; n]);
         while x < x_end {
             let h = step.min(x_end - x);
             // Rows j = 0..n−1 (u_n = 0 at the wall).
-            let mut rhs = vec![0.0; n];
             for j in 0..n {
                 let r = j as f64 * dr;
                 let conv = u[j] / h;
@@ -96,14 +101,14 @@ impl DevelopingPipe {
                 }
                 rhs[j] = conv * u[j];
             }
-            let u1 = tridiagonal(&lower, &diag, &upper, &rhs);
-            let u2 = tridiagonal(&lower, &diag, &upper, &vec![1.0; n]);
-            let mut w1 = u1.clone();
-            w1.push(0.0);
-            let mut w2 = u2.clone();
-            w2.push(0.0);
+            tridiagonal(&lower, &diag, &upper, &rhs, &mut scratch, &mut w1[..n]);
+            tridiagonal(&lower, &diag, &upper, &ones, &mut scratch, &mut w2[..n]);
             let g = (flow_rate(&w1) - 0.5) / flow_rate(&w2);
-            let next: Vec<f64> = w1.iter().zip(&w2).map(|(a, b)| a - g * b).collect();
+            // The new station, into w1 (the previous one stays in u for ∂u/∂x).
+            for (a, b) in w1.iter_mut().zip(&w2) {
+                *a -= g * b;
+            }
+            let next = &w1;
             // r v = −∫₀ʳ r' ∂u/∂x dr' (trapezoid).
             let mut rv = 0.0;
             v[0] = 0.0;
@@ -115,7 +120,7 @@ impl DevelopingPipe {
                 v[j] = rv / r1;
             }
             v[n] = 0.0;
-            u = next;
+            u.copy_from_slice(next);
             x += h;
             step = (step * STEP_GROWTH).min(MAX_STEP);
             out.x_m.push(x * self.radius_m * re_r);
@@ -137,11 +142,17 @@ fn trapezoid_flow_rate(u: &[f64], dr: f64) -> f64 {
         .sum()
 }
 
-/// Solves the tridiagonal system (Thomas algorithm; diagonally dominant here).
-fn tridiagonal(lower: &[f64], diag: &[f64], upper: &[f64], rhs: &[f64]) -> Vec<f64> {
+/// Solves the tridiagonal system into `x` (Thomas algorithm; diagonally dominant here), with
+/// `scratch` two vectors of the system's size.
+fn tridiagonal(
+    lower: &[f64],
+    diag: &[f64],
+    upper: &[f64],
+    rhs: &[f64],
+    (c, d): &mut (Vec<f64>, Vec<f64>),
+    x: &mut [f64],
+) {
     let n = diag.len();
-    let mut c = vec![0.0; n];
-    let mut d = vec![0.0; n];
     c[0] = upper[0] / diag[0];
     d[0] = rhs[0] / diag[0];
     for j in 1..n {
@@ -149,12 +160,10 @@ fn tridiagonal(lower: &[f64], diag: &[f64], upper: &[f64], rhs: &[f64]) -> Vec<f
         c[j] = upper[j] / m;
         d[j] = (rhs[j] - lower[j] * d[j - 1]) / m;
     }
-    let mut x = vec![0.0; n];
     x[n - 1] = d[n - 1];
     for j in (0..n - 1).rev() {
         x[j] = d[j] - c[j] * x[j + 1];
     }
-    x
 }
 
 impl DevelopingFlow {

@@ -37,7 +37,6 @@ use super::turbulent_pipe::{self, TurbulentPipeReference};
 use super::ValidationEntry;
 use crate::boundaries::open::{section_point, BoundaryTotals, Layout, OpenBoundary, OpenState};
 use crate::boundaries::profile::CrossSection;
-use crate::geometry::CURVED_SURFACE_SLACK_SPACINGS;
 use crate::particles::{Kind, Particles, KIND_COUNT};
 
 /// Tolerance on the relative L2 error of the developed profile (issue #4).
@@ -185,6 +184,10 @@ struct ProfileSums {
     rho: Vec<f64>,
     alpha0: Vec<f64>,
     samples: Vec<f64>,
+    /// Σ r² of the sampled particles per bin in a pipe (r from its axis; empty in a
+    /// channel): the bin's own mean of a radial profile (absent from older checkpoints).
+    #[serde(default)]
+    r2: Vec<f64>,
 }
 
 impl ProfileSums {
@@ -201,7 +204,24 @@ impl ProfileSums {
             .collect()
     }
 
-    fn add(&mut self, o: &crate::boundaries::open::OutflowProfile) {
+    /// Relative L2 of a pipe's bin means of u against Hagen–Poiseuille 2 U_b (1 − r²/R²)
+    /// averaged over each bin's own particles, 2 U_b (1 − <r²>/R²) (needs `r2`).
+    fn hagen_poiseuille_error(&self, bulk_m_s: f64, radius_m: f64) -> f64 {
+        super::relative_l2_of(
+            (0..self.u.len())
+                .filter(|&k| self.samples[k] > 0.0)
+                .map(|k| {
+                    let mean_r2 = self.r2[k] / self.samples[k];
+                    (
+                        self.u[k] / self.samples[k],
+                        2.0 * bulk_m_s * (1.0 - mean_r2 / radius_m.powi(2)),
+                    )
+                }),
+        )
+    }
+
+    /// Adds one step's profile `o` and, in a pipe, the Σ r² of its bins' particles.
+    fn add(&mut self, o: &crate::boundaries::open::OutflowProfile, r2_m2: &[f64]) {
         let n = o.y_m.len();
         if self.u.len() != n {
             *self = ProfileSums {
@@ -210,7 +230,14 @@ impl ProfileSums {
                 rho: vec![0.0; n],
                 alpha0: vec![0.0; n],
                 samples: vec![0.0; n],
+                r2: Vec::new(),
             };
+        }
+        if r2_m2.len() == n {
+            self.r2.resize(n, 0.0);
+            for (sum, step) in self.r2.iter_mut().zip(r2_m2) {
+                *sum += step;
+            }
         }
         for b in 0..n {
             let c = o.samples[b] as f64;
@@ -225,15 +252,14 @@ impl ProfileSums {
     }
 }
 
-/// Sums over the steady window of a pipe's velocity: in radial bins of Δx at the outflow
-/// threshold (the particles within Δx of it, as the outflow profile), and in x bins of
-/// [`CENTRELINE_BIN_DX`] spacings from the inflow threshold to the outflow threshold near
-/// the axis (r < [`CENTRELINE_DISC_DX`] Δx).
+/// Sums over the steady window of a pipe's velocity: the outflow state's rings of Δx at the
+/// threshold ([`OpenState::outflow_radial`]), and x bins of [`CENTRELINE_BIN_DX`] spacings
+/// from the inflow threshold to the outflow threshold near the axis (r <
+/// [`CENTRELINE_DISC_DX`] Δx).
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct PipeSums {
-    radial_r: Vec<f64>,
-    radial_u: Vec<f64>,
-    radial_n: Vec<f64>,
+    #[serde(default)]
+    rings: ProfileSums,
     axial_x: Vec<f64>,
     axial_u: Vec<f64>,
     axial_n: Vec<f64>,
@@ -242,7 +268,7 @@ struct PipeSums {
 impl PipeSums {
     /// Adds particle `i` at (x, r) with axial velocity u, in the pipe of `boundary`.
     fn add(&mut self, b: &OpenBoundary, kind: Kind, x: f64, r: f64, u: f64) {
-        let CrossSection::Circle { radius_m, .. } = b.section else {
+        let CrossSection::Circle { .. } = b.section else {
             return;
         };
         let l = &b.layout;
@@ -256,17 +282,6 @@ impl PipeSums {
                 *v = vec![0.0; n];
             }
         };
-        let radial = (radius_m / dx).round().max(1.0) as usize;
-        if matches!(kind, Kind::Fluid | Kind::Outflow) && (x - l.x_o0_m).abs() < dx {
-            if let Some(k) = bin(r, dx, radial) {
-                for v in [&mut self.radial_r, &mut self.radial_u, &mut self.radial_n] {
-                    grow(v, radial);
-                }
-                self.radial_r[k] += r;
-                self.radial_u[k] += u;
-                self.radial_n[k] += 1.0;
-            }
-        }
         let width = CENTRELINE_BIN_DX * dx;
         let axial = ((l.x_o0_m - l.x_in1_m) / width).ceil().max(1.0) as usize;
         if matches!(kind, Kind::Buffer | Kind::Fluid) && r < CENTRELINE_DISC_DX * dx {
@@ -281,9 +296,9 @@ impl PipeSums {
         }
     }
 
-    /// (mean r, mean u) of the sampled radial bins.
+    /// (mean r, mean u) of the sampled rings.
     fn radial(&self) -> Vec<(f64, f64)> {
-        means(&self.radial_r, &self.radial_u, &self.radial_n)
+        self.rings.rows()
     }
 
     /// (mean x, mean u) of the sampled centreline bins.
@@ -447,7 +462,7 @@ impl ZoneSums {
 #[derive(Debug, Default)]
 struct StepScan {
     /// Non-wall particles inside a wall: beyond its surface (a pipe's by more than
-    /// [`CURVED_SURFACE_SLACK_SPACINGS`] spacings).
+    /// [`crate::geometry::CURVED_SURFACE_SLACK_SPACINGS`] spacings).
     crossings: usize,
     /// The farthest a non-wall particle lies beyond a wall surface (negative: the nearest any
     /// comes to one) [m].
@@ -456,6 +471,8 @@ struct StepScan {
     outflow_speed_max_m_s: f64,
     /// Pressure sums per zone of [`ZONES`].
     zones: [ZoneSums; 4],
+    /// Σ r² of the outflow profile's particles per row, in a pipe (empty in a channel).
+    row_r2_m2: Vec<f64>,
 }
 
 /// The zones along x, the Eulerian cells of the pressure-fluctuation metric (over the
@@ -738,7 +755,7 @@ impl OpenMonitor {
             self.acc.gradient.end_step();
         }
         let ratio = self.track_extremes(&scan);
-        self.record_outflow(open, time_s, dt_s, steady);
+        self.record_outflow(open, &scan.row_r2_m2, time_s, dt_s, steady);
         self.write_row(time_s, dt_s, &counts, &open.totals, &scan, ratio);
     }
 
@@ -773,14 +790,15 @@ impl OpenMonitor {
     ) -> StepScan {
         let l = grids.layout;
         let section = self.boundary.section;
-        let slack = match section {
-            CrossSection::Channel { .. } => 0.0,
-            CrossSection::Circle { .. } => CURVED_SURFACE_SLACK_SPACINGS * self.boundary.dx_m,
-        };
+        let dx = self.boundary.dx_m;
+        let slack = section.wall_surface().crossing_slack_m(dx);
         let mut scan = StepScan {
             beyond_wall_max_m: f64::NEG_INFINITY,
             ..StepScan::default()
         };
+        if let CrossSection::Circle { .. } = section {
+            scan.row_r2_m2 = vec![0.0; self.boundary.rows()];
+        }
         for i in 0..particles.len() {
             let Some(kind) = Kind::from_code(particles.kind[i]) else {
                 continue;
@@ -813,10 +831,16 @@ impl OpenMonitor {
             if steady && x < grids.region_end_m && x >= l.x_in0_m {
                 self.acc.pressure.add(grids.cell(x, y), p);
             }
-            if let (true, CrossSection::Circle { radius_m, .. }) = (steady, section) {
+            if let CrossSection::Circle { radius_m, .. } = section {
                 let r = radius_m - section.wall_distance_m(section_point(&particles.pos_m, i));
-                let u = particles.vel_m_s[0][i];
-                self.acc.pipe.add(&self.boundary, kind, x, r, u);
+                // The outflow profile's particles (OpenState::update_outflow_profile).
+                if matches!(kind, Kind::Fluid | Kind::Outflow) && (x - l.x_o0_m).abs() < dx {
+                    scan.row_r2_m2[self.boundary.profile_row(y)] += r * r;
+                }
+                if steady {
+                    let u = particles.vel_m_s[0][i];
+                    self.acc.pipe.add(&self.boundary, kind, x, r, u);
+                }
             }
         }
         scan
@@ -844,10 +868,12 @@ impl OpenMonitor {
     }
 
     /// The cumulative mass record (when a sample is due), the start of the current interval,
-    /// and the outflow profile sums of the interval and (when `steady`) the steady window.
+    /// and the outflow profile sums (with `row_r2_m2`, the Σ r² of its rows in a pipe) of the
+    /// interval and (when `steady`) the steady window and a pipe's rings.
     fn record_outflow<const D: usize>(
         &mut self,
         open: &OpenState<D>,
+        row_r2_m2: &[f64],
         time_s: f64,
         dt_s: f64,
         steady: bool,
@@ -865,7 +891,7 @@ impl OpenMonitor {
                 mass_out_kg: totals.mass_out_kg.clone(),
             });
         }
-        self.acc.interval.add(&open.outflow);
+        self.acc.interval.add(&open.outflow, row_r2_m2);
         if self.acc.interval_mass.is_none() {
             self.acc.interval_mass = Some(MassRecord {
                 time_s: time_s - dt_s,
@@ -874,7 +900,10 @@ impl OpenMonitor {
             });
         }
         if steady {
-            self.acc.steady.add(&open.outflow);
+            self.acc.steady.add(&open.outflow, row_r2_m2);
+            if !open.outflow_radial.y_m.is_empty() {
+                self.acc.pipe.rings.add(&open.outflow_radial, &[]);
+            }
         }
     }
 
@@ -954,17 +983,30 @@ impl OpenMonitor {
                 let u_b = mass_flux_in_kg_s / (sums.mean_density_kg_m3() * self.section_m2);
                 let profile: Vec<(f64, f64)> =
                     filled.iter().map(|&k| (y(k), mean(&sums.u, k))).collect();
-                let e = super::relative_l2(&profile, |yy| match b.section {
+                let e = match b.section {
                     CrossSection::Channel { y0_m, height_m } => {
-                        let eta = (yy - y0_m) / height_m;
-                        6.0 * u_b * eta * (1.0 - eta)
+                        super::relative_l2(&profile, |yy| {
+                            let eta = (yy - y0_m) / height_m;
+                            6.0 * u_b * eta * (1.0 - eta)
+                        })
                     }
-                    // The row's chord mean of 2 U (1 − r²/R²): (4/3) U (1 − y²/R²).
+                    // Each row against the mean of 2 U (1 − r²/R²) over its own particles,
+                    // 2 U (1 − <r²>/R²): the lattice's rows end short of the circle, and their
+                    // means differ from the chord mean (4/3) U (1 − y²/R²) of the continuous
+                    // profile by 3 % (relative L2 at R = 10 Δx). At the bin centres, or
+                    // without the sums of r² (an older checkpoint), the chord mean.
                     CrossSection::Circle { centre_m, radius_m } => {
-                        let s = (yy - centre_m[0]) / radius_m;
-                        4.0 / 3.0 * u_b * (1.0 - s * s)
+                        let chord = |yy: f64| {
+                            let s = (yy - centre_m[0]) / radius_m;
+                            4.0 / 3.0 * u_b * (1.0 - s * s)
+                        };
+                        if at_bin_centres || sums.r2.len() != bins {
+                            super::relative_l2(&profile, chord)
+                        } else {
+                            sums.hagen_poiseuille_error(u_b, radius_m)
+                        }
                     }
-                });
+                };
                 vec![("open_profile".into(), e)]
             }
             Reference::Stacked(c) => (0..2)
@@ -1339,4 +1381,52 @@ const ZONES: [&str; 4] = ["inflow", "buffer", "first_height", "outflow"];
 
 fn fluid_like<const D: usize>(p: &Particles<D>) -> usize {
     p.kind.iter().filter(|&&k| k != Kind::Wall as u8).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Exact Hagen–Poiseuille flow on the lattice points of a circle of R = 10 Δx, summed
+    /// per row as the outflow profile sums them.
+    fn lattice_rows(bulk: f64, radius: f64) -> ProfileSums {
+        let n = 20;
+        let mut sums = ProfileSums {
+            y: vec![0.0; n],
+            u: vec![0.0; n],
+            rho: vec![0.0; n],
+            alpha0: vec![0.0; n],
+            samples: vec![0.0; n],
+            r2: vec![0.0; n],
+        };
+        for j in 0..n {
+            let y = -radius + (j as f64 + 0.5) * radius / 10.0;
+            for k in 0..n {
+                let z = -radius + (k as f64 + 0.5) * radius / 10.0;
+                let r2 = y * y + z * z;
+                if r2 < radius * radius {
+                    sums.y[j] += y;
+                    sums.u[j] += 2.0 * bulk * (1.0 - r2 / (radius * radius));
+                    sums.samples[j] += 1.0;
+                    sums.r2[j] += r2;
+                }
+            }
+        }
+        sums
+    }
+
+    #[test]
+    fn a_pipes_rows_are_judged_by_the_mean_over_their_own_particles() {
+        let (bulk, radius) = (0.1, 5e-4);
+        let sums = lattice_rows(bulk, radius);
+        assert!(sums.hagen_poiseuille_error(bulk, radius) < 1e-12);
+        // The continuous chord mean misjudges the same exact rows by about 3 %.
+        let chord = super::super::relative_l2(&sums.rows(), |y| {
+            4.0 / 3.0 * bulk * (1.0 - (y / radius).powi(2))
+        });
+        assert!((0.025..0.035).contains(&chord), "{chord}");
+        // And a 2 % faster flow shows as 2 %.
+        let fast = sums.hagen_poiseuille_error(bulk / 1.02, radius);
+        assert!((fast - 0.02).abs() < 1e-9, "{fast}");
+    }
 }

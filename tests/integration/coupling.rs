@@ -269,19 +269,21 @@ fn a_partner_prescribes_the_inflow_in_lock_step_and_reads_every_window() {
     assert_eq!(r["max_velocity_difference_m_s"], 0.0, "{r}");
 }
 
-/// Coupling across a round pipe (`cases/coupled/pipe_slug.toml` at D/dx = 10): the partner's
-/// height profile (y/D) is applied over the whole section, its slug fills the circle above the
-/// axis, and the solver publishes the outflow over rings about the axis (r/R).
-#[test]
-fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_rings() {
-    let out = unique_dir("coupling", "pipe");
-    let name = service("pipe");
-    let end_s = 0.6;
-    let partner = start_partner(
-        &name,
-        end_s,
-        &["--slug-start-s", "0.1", "--slug-duration-s", "1.0"],
-    );
+/// The coupled pipe of `cases/coupled/pipe_slug.toml` at 10 across to 0.6 s with the example
+/// partner (a slug of oil above the axis from 0.1 s; `partner_extra` on top) and the outflow
+/// over `outflow_coordinate`: checks that both ended well over 12 windows, every inflow taken,
+/// and returns the run directory and the last snapshot.
+fn coupled_pipe(
+    tag: &str,
+    partner_extra: &[&str],
+    outflow_coordinate: &str,
+) -> (PathBuf, pipesph::io::snapshot::Snapshot) {
+    let out = unique_dir("coupling", tag);
+    let name = service(tag);
+    let slug = ["--slug-start-s", "0.1", "--slug-duration-s", "1.0"];
+    let args: Vec<&str> = slug.iter().chain(partner_extra).copied().collect();
+    let partner = start_partner(&name, PIPE_END_S, &args);
+    let coordinate = format!("coupling.outflow_coordinate=\"{outflow_coordinate}\"");
     let solver = case_command(
         "cases/coupled/pipe_slug.toml",
         &out,
@@ -292,7 +294,7 @@ fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_ring
             "open_boundary.outflow_length_m=5e-3",
             "time.end_s=0.6",
             "time.output_interval_s=0.3",
-            "coupling.outflow_coordinate=\"r_over_r\"",
+            &coordinate,
         ],
     )
     .spawn()
@@ -305,25 +307,23 @@ fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_ring
     assert_eq!(c["windows"], 12, "{c}");
     assert_eq!(c["inflow_accepted"], 13, "INITIAL and 12 windows: {c}");
     assert_eq!(c["inflow_rejected"], 0);
-
-    // At 0.6 s the inflow zone (4 dx = 4 mm at 1 cm/s) has been recycled under the slug for
-    // half a second: above the axis (beyond half a spacing) oil, below it water, whatever z;
-    // every inflow particle at the partner's velocity of that moment (f32 storage).
     let snap = std::fs::read_dir(out.join("particles"))
         .unwrap()
         .map(|e| read_snapshot(&e.unwrap().path()).unwrap())
         .max_by(|a, b| a.time_s.total_cmp(&b.time_s))
         .unwrap();
-    assert!((snap.time_s - end_s).abs() < 1e-9);
+    assert!((snap.time_s - PIPE_END_S).abs() < 1e-9);
+    (out, snap)
+}
+
+/// End of the coupled pipe runs [s].
+const PIPE_END_S: f64 = 0.6;
+
+/// The inflow particles of `snap` (the coupled pipe at its end): oil above the axis (beyond
+/// half a spacing), water below it, whatever z, many of each.
+fn slug_above_the_axis(snap: &pipesph::io::snapshot::Snapshot) {
     let (mut above, mut below) = (0, 0);
     for i in (0..snap.kind.len()).filter(|&i| snap.kind[i] == Kind::Inflow as u8) {
-        let u = snap.vel_m_s[0][i] as f64;
-        let expected = bulk_velocity(end_s);
-        let before = bulk_velocity(end_s - snap.dt_s);
-        assert!(
-            (u - expected).abs() <= 1e-5 * expected || (u - before).abs() <= 2e-3 * before,
-            "inflow u {u} against the partner's {expected}"
-        );
         let y = snap.pos_m[1][i];
         if y > 5e-4 {
             above += 1;
@@ -334,6 +334,29 @@ fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_ring
         }
     }
     assert!(above > 20 && below > 20, "{above} above, {below} below");
+}
+
+/// Coupling across a round pipe (`cases/coupled/pipe_slug.toml` at D/dx = 10): the partner's
+/// height profile (y/D) is applied over the whole section, its slug fills the circle above the
+/// axis, and the solver publishes the outflow over rings about the axis (r/R).
+#[test]
+fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_rings() {
+    let (out, snap) = coupled_pipe("pipe", &[], "r_over_r");
+    let end_s = PIPE_END_S;
+
+    // At 0.6 s the inflow zone (4 dx = 4 mm at 1 cm/s) has been recycled under the slug for
+    // half a second: above the axis (beyond half a spacing) oil, below it water, whatever z;
+    // every inflow particle at the partner's velocity of that moment (f32 storage).
+    slug_above_the_axis(&snap);
+    for i in (0..snap.kind.len()).filter(|&i| snap.kind[i] == Kind::Inflow as u8) {
+        let u = snap.vel_m_s[0][i] as f64;
+        let expected = bulk_velocity(end_s);
+        let before = bulk_velocity(end_s - snap.dt_s);
+        assert!(
+            (u - expected).abs() <= 1e-5 * expected || (u - before).abs() <= 2e-3 * before,
+            "inflow u {u} against the partner's {expected}"
+        );
+    }
 
     // The outflow over rings: r/R in (0, 1), increasing, one point per sampled ring of the
     // five (R = 5 dx), the flow along +x near the bulk velocity.
@@ -364,6 +387,88 @@ fn a_partner_prescribes_a_pipes_inflow_by_height_and_reads_its_outflow_over_ring
         "{:?}",
         bulk.holdup
     );
+}
+
+#[test]
+fn a_partner_prescribes_a_pipes_inflow_over_points_across_its_section_and_reads_cells() {
+    // A grid of 11 × 11 points over (y/D, z/D) clipped to the disc: u = U(t) (1 + 0.4 · 2z/D),
+    // oil above the axis from 0.1 s (by 0.6 s the 4 mm inflow zone has been recycled under
+    // it).
+    let shear = 0.4;
+    let grid = [
+        "--coord",
+        "yz_over_d",
+        "--points",
+        "11",
+        "--lateral-shear",
+        "0.4",
+    ];
+    let (out, snap) = coupled_pipe("pipe_yz", &grid, "yz_over_d");
+    let end_s = PIPE_END_S;
+
+    // Inside the points' hull (r < 0.3 D) each inflow particle has the partner's linear field
+    // at its (y, z), exactly up to f32 storage and the step's timing; across the hull the
+    // velocity rises with z.
+    let diameter = 0.01;
+    slug_above_the_axis(&snap);
+    let mut inside = 0;
+    let (mut low_z, mut high_z) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in (0..snap.kind.len()).filter(|&i| snap.kind[i] == Kind::Inflow as u8) {
+        let (y, z) = (snap.pos_m[1][i], snap.pos_m[2][i]);
+        let u = snap.vel_m_s[0][i] as f64;
+        let field = |t: f64| bulk_velocity(t) * (1.0 + shear * 2.0 * z / diameter);
+        if y.hypot(z) < 0.3 * diameter {
+            inside += 1;
+            let (now, before) = (field(end_s), field(end_s - snap.dt_s));
+            assert!(
+                (u - now).abs() <= 1e-5 * now || (u - before).abs() <= 2e-3 * before,
+                "inflow u {u} at ({y}, {z}) against the partner's {now}"
+            );
+        }
+        if z < -0.35 * diameter {
+            low_z = low_z.min(u);
+        }
+        if z > 0.35 * diameter {
+            high_z = high_z.max(u);
+        }
+    }
+    assert!(inside > 20, "{inside} inflow particles inside the hull");
+    assert!(
+        high_z > 1.4 * low_z,
+        "u {low_z} at z < -0.35 D, {high_z} at z > 0.35 D"
+    );
+
+    // The outflow over cells of Δx (R = 5 Δx): the cells whose centre lies inside the section,
+    // (y/D, z/D) in lexicographic order, the flow along +x.
+    let record = read_record(&out).unwrap();
+    let (_, points, _) = record.outflow.last().unwrap();
+    let inside_cells = (0..100)
+        .filter(|k| {
+            let centre = |j: i32| (j as f64 + 0.5 - 5.0) / 10.0;
+            centre(k / 10).hypot(centre(k % 10)) <= 0.5
+        })
+        .count();
+    assert_eq!(
+        points.len(),
+        inside_cells,
+        "one point per sampled cell inside the section"
+    );
+    for w in points.windows(2) {
+        let (a, b) = (w[0].coord, w[1].coord);
+        assert!(
+            a[0] < b[0] || (a[0] == b[0] && a[1] < b[1]),
+            "{a:?} then {b:?}"
+        );
+    }
+    for p in points {
+        assert!(
+            f64::from(p.coord[0]).hypot(f64::from(p.coord[1])) <= 0.5,
+            "{:?}",
+            p.coord
+        );
+        let u = f64::from(p.vel_m_s[0]);
+        assert!(u > 0.0 && u < 3.0 * U0_M_S, "{:?}", p.vel_m_s);
+    }
 }
 
 /// Inflow particle velocities of every snapshot after t = 0: (time, dt, u of each).
@@ -786,10 +891,14 @@ fn bad_coupling_input_is_rejected_with_the_key() {
             ["coupling.service", "cannot name"],
         ),
         ("coupling.role=\"sideways\"", ["coupling.role", "sideways"]),
-        // Rings about an axis the channel does not have.
+        // Rings about an axis, cells across a section the channel does not have.
         (
             "coupling.outflow_coordinate=\"r_over_r\"",
-            ["coupling.outflow_coordinate", "needs a [pipe]"],
+            ["coupling.outflow_coordinate", "need a [pipe]"],
+        ),
+        (
+            "coupling.outflow_coordinate=\"yz_over_d\"",
+            ["coupling.outflow_coordinate", "need a [pipe]"],
         ),
     ] {
         pipesph(&["check", case, "--set", set])
