@@ -4,9 +4,10 @@
 //! `ρ0 (1 ± max_density_deviation)`, a particle outside the domain grown by the wall layers, a
 //! particle beyond the surface of a wall (the domain face the wall stands on), or, with open
 //! boundaries, a fluid-like particle count N with |N/N0 − 1| above `max_particle_count_drift`
-//! stops the run. A particle's failure names the first offending particle (lowest array index,
-//! so the report does not depend on the thread count) by its stable id; a count failure has
-//! particle id −1 and the count as its value.
+//! stops the run, and so does a fluid-like particle faster than `max_mach_number` times its
+//! phase's sound speed. A particle's failure names the first offending particle (lowest array index,
+//! so the report does not depend on the thread count) by its stable id, its position and its
+//! phase; a count failure has particle id −1 and the count as its value.
 
 use crate::geometry::{Surface, Wall};
 use crate::particles::{Kind, Particles};
@@ -22,8 +23,12 @@ pub struct Unphysical {
     pub time_s: f64,
     /// Stable id of the first offending particle (−1 for the particle count).
     pub particle_id: i64,
+    /// Its position [m] (empty for the particle count).
+    pub position_m: Vec<f64>,
+    /// Its phase's name (empty for the particle count).
+    pub phase: String,
     /// Field name (`rho_kg_m3`, `p_pa`, `vel_m_s`, `pos_m`, `particle_count`).
-    pub field: String,
+    pub field: &'static str,
     /// The offending value.
     pub value: f64,
     /// What is wrong with it.
@@ -32,11 +37,18 @@ pub struct Unphysical {
 
 impl std::fmt::Display for Unphysical {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "step {} (t = {:.6e} s): particle id {}: {} = {:e}: {}",
-            self.step, self.time_s, self.particle_id, self.field, self.value, self.reason
-        )
+        write!(f, "step {} (t = {:.6e} s): ", self.step, self.time_s)?;
+        if self.particle_id >= 0 {
+            let at: Vec<String> = self.position_m.iter().map(|x| format!("{x:.6e}")).collect();
+            write!(
+                f,
+                "particle id {} (phase {}, at ({}) m): ",
+                self.particle_id,
+                self.phase,
+                at.join(", ")
+            )?;
+        }
+        write!(f, "{} = {:e}: {}", self.field, self.value, self.reason)
     }
 }
 
@@ -53,6 +65,8 @@ pub struct HealthLimits<const D: usize> {
     pub walls: Vec<Wall<D>>,
     /// Allowed count drift of the fluid-like particles against N0, for open boundaries.
     pub count: Option<CountLimit>,
+    /// Largest |u|/c of a fluid-like particle (c its phase's sound speed).
+    pub max_mach_number: f64,
 }
 
 /// The fluid-like particle count an open-boundary run must keep.
@@ -84,7 +98,12 @@ pub fn health_check<const D: usize>(
             step,
             time_s,
             particle_id: particles.id[i],
-            field: field.into(),
+            position_m: (0..D).map(|a| particles.pos_m[a][i]).collect(),
+            phase: model
+                .phases
+                .get(particles.phase[i] as usize)
+                .map_or_else(|| particles.phase[i].to_string(), |p| p.name.clone()),
+            field,
             value,
             reason,
         });
@@ -100,7 +119,9 @@ pub fn health_check<const D: usize>(
         step,
         time_s,
         particle_id: -1,
-        field: "particle_count".into(),
+        position_m: Vec::new(),
+        phase: String::new(),
+        field: "particle_count",
         value: n as f64,
         reason: format!(
             "the fluid-like particle count drifted by {:+.2} % from {} (allowed ±{} %)",
@@ -158,7 +179,24 @@ fn check_particle<const D: usize>(
             return Some((i, "pos_m", value, reason));
         }
     }
-    let rho0 = model.eos(p.phase[i]).rest_density_kg_m3;
+    let eos = model.eos(p.phase[i]);
+    let speed = (0..D)
+        .map(|a| p.vel_m_s[a][i] * p.vel_m_s[a][i])
+        .sum::<f64>()
+        .sqrt();
+    let mach = speed / eos.sound_speed_m_s as f64;
+    if mach > limits.max_mach_number {
+        return Some((
+            i,
+            "vel_m_s",
+            speed,
+            format!(
+                "Mach number {mach:.3} (|u| over the phase's sound speed {} m/s) exceeds health.max_mach_number = {}",
+                eos.sound_speed_m_s, limits.max_mach_number
+            ),
+        ));
+    }
+    let rho0 = eos.rest_density_kg_m3;
     if (rho / rho0 as f64 - 1.0).abs() > limits.max_density_deviation {
         return Some((
             i,

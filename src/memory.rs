@@ -33,6 +33,17 @@ pub fn memory_items(dimension: usize, h_over_dx: f64, skin_ratio: f64) -> Vec<Me
     }
 }
 
+/// What a run holds whatever its size [bytes]: the binary, its libraries, the thread pool and
+/// the output writers' buffers. Measured as the peak resident set of runs of a few hundred
+/// particles (2D Poiseuille, 460 particles: 15.2 MB; 3D, 2,300: 17.2 MB; 2026-12-25).
+pub const PROCESS_BASELINE_BYTES: f64 = 15.0 * 1024.0 * 1024.0;
+
+/// The peak resident memory of a run of `particles` particles [bytes]: the process baseline
+/// and [`bytes_per_particle`] for each (docs/performance.md compares it with measured peaks).
+pub fn run_memory_bytes(particles: f64, dimension: usize, h_over_dx: f64, skin_ratio: f64) -> f64 {
+    PROCESS_BASELINE_BYTES + particles * bytes_per_particle(dimension, h_over_dx, skin_ratio)
+}
+
 /// Peak memory per particle [bytes]: everything held, plus the largest transient.
 pub fn bytes_per_particle(dimension: usize, h_over_dx: f64, skin_ratio: f64) -> f64 {
     let items = memory_items(dimension, h_over_dx, skin_ratio);
@@ -71,8 +82,8 @@ fn items<const D: usize>(h_over_dx: f64, skin_ratio: f64) -> Vec<MemoryItem> {
             false,
         ),
         item(
-            "positions at the last build (skin check)",
-            D * size_of::<f64>(),
+            "positions and kinds at the last build (skin check, restart)",
+            D * size_of::<f64>() + size_of::<u8>(),
             false,
         ),
         item("interface distances", size_of::<f32>(), false),

@@ -3,7 +3,7 @@
 
 use crate::case::ResolvedCase;
 use crate::io::chart::{Chart, Panel, Scale, Series, Style};
-use crate::memory::bytes_per_particle;
+use crate::memory::run_memory_bytes as run_memory;
 use crate::particles::{Kind, Particles};
 use crate::setup;
 use crate::validation::co_current::CoCurrent;
@@ -13,17 +13,10 @@ use crate::validation::poiseuille::{Poiseuille, Section};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Initial particle counts of a case, by kind name (builds the setup).
+/// Initial particle counts of a case, by kind name, as the setup places them (without
+/// building the particle store: `check` and a sweep's dry run allocate none).
 pub fn counts(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
-    match case.dimension {
-        2 => counts_of::<2>(case),
-        _ => counts_of::<3>(case),
-    }
-}
-
-fn counts_of<const D: usize>(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
-    let p: Particles<D> = setup::build::<D>(case).particles;
-    p.counts_by_kind_name()
+    setup::counts(case)
 }
 
 /// The `pipesph check` report.
@@ -93,12 +86,12 @@ pub fn describe(case: &ResolvedCase) -> String {
         case.file.time.end_s,
         ((case.file.time.end_s / case.file.time.output_interval_s).ceil() as u64).saturating_add(1)
     );
-    let mem = total as f64
-        * bytes_per_particle(
-            case.dimension,
-            case.file.particles.smoothing_length_ratio,
-            case.file.numerics.neighbour_skin_ratio,
-        );
+    let mem = run_memory(
+        total as f64,
+        case.dimension,
+        case.file.particles.smoothing_length_ratio,
+        case.file.numerics.neighbour_skin_ratio,
+    );
     let _ = writeln!(
         s,
         "memory          about {:.1} MiB",

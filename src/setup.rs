@@ -232,17 +232,19 @@ fn shifting(case: &ResolvedCase) -> Shifting {
 /// |∇c| h above which a particle counts as an interface particle (method.md D.4).
 const INTERFACE_COLOUR_THRESHOLD: f64 = 0.1;
 
-/// Builds the initial state of a resolved `D`-dimensional case.
-pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
-    let model = model::<D>(case);
-    let dx = case.dx_m;
-    let lower: [f64; D] = std::array::from_fn(|a| case.lower_m[a]);
-    let upper: [f64; D] = std::array::from_fn(|a| case.upper_m[a]);
-    let walls = &model.walls;
-    // Grown box: walls add layers on their faces, a pipe on the y and z faces.
+/// One site of the initial lattice that holds a particle.
+enum Site<const D: usize> {
+    /// A fluid particle of `phase` moving with `vel` [m/s].
+    Fluid { phase: u8, vel: [f64; D] },
+    /// A wall particle moving with `vel` [m/s].
+    Wall { vel: [f64; D] },
+}
+
+/// The lattice of a case grown by its wall layers: the extra layers below and above each axis.
+fn growth<const D: usize>(model: &Model<D>) -> ([usize; D], [usize; D]) {
     let mut grow_lo = [0usize; D];
     let mut grow_hi = [0usize; D];
-    for wall in walls {
+    for wall in &model.walls {
         match wall.surface {
             Surface::Plane {
                 axis, inward_sign, ..
@@ -255,46 +257,35 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
             }
         }
     }
+    (grow_lo, grow_hi)
+}
+
+/// Walks the case's lattice (axis 0 fastest) and calls `visit` at every site that holds a
+/// particle: the one walk that both [`build`] and [`counts`] take, so a count is what a build
+/// places.
+fn walk_lattice<const D: usize>(
+    case: &ResolvedCase,
+    model: &Model<D>,
+    mut visit: impl FnMut([f64; D], Site<D>),
+) {
+    let dx = case.dx_m;
+    let lower: [f64; D] = std::array::from_fn(|a| case.lower_m[a]);
+    let upper: [f64; D] = std::array::from_fn(|a| case.upper_m[a]);
+    let walls = &model.walls;
+    let (grow_lo, grow_hi) = growth(model);
     let n_in: [usize; D] = std::array::from_fn(|a| ((upper[a] - lower[a]) / dx).round() as usize);
     let lo_idx: [i64; D] = std::array::from_fn(|a| -(grow_lo[a] as i64));
     let hi_idx: [i64; D] = std::array::from_fn(|a| (n_in[a] + grow_hi[a]) as i64);
-
-    let mut particles = Particles::<D>::default();
-    let mut next_id = 0i64;
     let mut idx = lo_idx;
     'lattice: loop {
         let x: [f64; D] = std::array::from_fn(|a| lower[a] + (idx[a] as f64 + 0.5) * dx);
         let in_box = (0..D).all(|a| idx[a] >= 0 && (idx[a] as usize) < n_in[a]);
         if in_box && walls.iter().all(|w| w.distance_m(&x) > 0.0) {
             if let Some((phase, vel)) = fill_at(case, &x) {
-                let eos = &model.phases[phase as usize].eos;
-                let p = eos.background_pressure_pa as f64 + initial_overpressure(case, &x);
-                let rho = eos.density(p);
-                particles.push(ParticleRecord {
-                    pos_m: x,
-                    vel_m_s: vel,
-                    rho_kg_m3: rho,
-                    p_pa: eos.pressure(rho) as f32,
-                    mass_kg: (rho as f64 * dx.powi(D as i32)) as f32,
-                    phase,
-                    kind: Kind::Fluid as u8,
-                    id: next_id,
-                });
-                next_id += 1;
+                visit(x, Site::Fluid { phase, vel });
             }
         } else if let Some(vel) = wall_velocity(case, walls, &idx, &n_in, &x) {
-            let eos = model.phases[0].eos;
-            particles.push(ParticleRecord {
-                pos_m: x,
-                vel_m_s: vel,
-                rho_kg_m3: eos.rest_density_kg_m3 as f64,
-                p_pa: eos.background_pressure_pa,
-                mass_kg: (eos.rest_density_kg_m3 as f64 * dx.powi(D as i32)) as f32,
-                phase: 0,
-                kind: Kind::Wall as u8,
-                id: next_id,
-            });
-            next_id += 1;
+            visit(x, Site::Wall { vel });
         }
         // Next lattice index (axis 0 fastest).
         for a in 0..D {
@@ -306,6 +297,77 @@ pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
         }
         break;
     }
+}
+
+/// The initial particle counts of a resolved case by kind name, as [`build`] would place
+/// them, without building the store (`pipesph check`).
+pub fn counts(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
+    match case.dimension {
+        2 => counts_of::<2>(case),
+        _ => counts_of::<3>(case),
+    }
+}
+
+fn counts_of<const D: usize>(case: &ResolvedCase) -> std::collections::BTreeMap<String, usize> {
+    let model = model::<D>(case);
+    let mut by_kind = std::collections::BTreeMap::<String, usize>::new();
+    walk_lattice(case, &model, |x, site| {
+        let kind = match site {
+            Site::Wall { .. } => Kind::Wall,
+            Site::Fluid { .. } => case
+                .open
+                .as_ref()
+                .map_or(Kind::Fluid, |o| o.layout.kind_at(x[0])),
+        };
+        *by_kind.entry(kind.name().to_string()).or_default() += 1;
+    });
+    by_kind
+}
+
+/// Builds the initial state of a resolved `D`-dimensional case.
+pub fn build<const D: usize>(case: &ResolvedCase) -> Setup<D> {
+    let model = model::<D>(case);
+    let dx = case.dx_m;
+    let lower: [f64; D] = std::array::from_fn(|a| case.lower_m[a]);
+    let upper: [f64; D] = std::array::from_fn(|a| case.upper_m[a]);
+    let (grow_lo, grow_hi) = growth(&model);
+    let mut particles = Particles::<D>::default();
+    let mut next_id = 0i64;
+    let cell_volume = dx.powi(D as i32);
+    walk_lattice(case, &model, |x, site| {
+        let record = match site {
+            Site::Fluid { phase, vel } => {
+                let eos = &model.phases[phase as usize].eos;
+                let p = eos.background_pressure_pa as f64 + initial_overpressure(case, &x);
+                let rho = eos.density(p);
+                ParticleRecord {
+                    pos_m: x,
+                    vel_m_s: vel,
+                    rho_kg_m3: rho,
+                    p_pa: eos.pressure(rho) as f32,
+                    mass_kg: (rho * cell_volume) as f32,
+                    phase,
+                    kind: Kind::Fluid as u8,
+                    id: next_id,
+                }
+            }
+            Site::Wall { vel } => {
+                let eos = model.phases[0].eos;
+                ParticleRecord {
+                    pos_m: x,
+                    vel_m_s: vel,
+                    rho_kg_m3: eos.rest_density_kg_m3 as f64,
+                    p_pa: eos.background_pressure_pa,
+                    mass_kg: (eos.rest_density_kg_m3 as f64 * cell_volume) as f32,
+                    phase: 0,
+                    kind: Kind::Wall as u8,
+                    id: next_id,
+                }
+            }
+        };
+        particles.push(record);
+        next_id += 1;
+    });
 
     if let Some(open) = &case.open {
         open_zones(case, open, &mut particles);

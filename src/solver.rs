@@ -160,6 +160,8 @@ pub struct Solver<const D: usize> {
     integrator: Symplectic<D>,
     /// Positions at the last neighbour build (Verlet skin check).
     built_at: [Vec<f64>; D],
+    /// Kinds at the last neighbour build (with `built_at`, what the rows were built from).
+    built_kind: Vec<u8>,
     /// Step of the last Morton sort.
     sorted_at_step: Option<u64>,
     /// Number of neighbour builds so far.
@@ -204,6 +206,7 @@ impl<const D: usize> Solver<D> {
             shifts: Vec::new(),
             integrator: Symplectic::default(),
             built_at: std::array::from_fn(|_| Vec::new()),
+            built_kind: Vec::new(),
             sorted_at_step: None,
             builds: 0,
             skin_used_m: 0.0,
@@ -218,9 +221,30 @@ impl<const D: usize> Solver<D> {
     /// the clock and the open boundary's counters.
     pub fn checkpoint(&self, case_toml: String, end_s: f64) -> crate::io::checkpoint::Checkpoint {
         use crate::io::checkpoint::{
-            Checkpoint, Clock, OpenCounters, INLET_MEAN_COLUMN, ROW_PRESSURE_COLUMN,
+            Checkpoint, Clock, OpenCounters, BUILT_AT_COLUMN, BUILT_KIND_COLUMN, INLET_MEAN_COLUMN,
+            ROW_PRESSURE_COLUMN,
         };
         let mut columns = self.particles.column_images();
+        // Rows the next step goes on with (a checkpoint between output times): what they were
+        // built from, so that the restart builds the same rows and sums in the same order.
+        let rows_carried = !self.rows_stale && self.built_kind.len() == self.particles.len();
+        if rows_carried {
+            for a in 0..D {
+                columns.push(crate::particles::ColumnImage {
+                    name: format!("{BUILT_AT_COLUMN}_{a}"),
+                    type_name: "f64".into(),
+                    bytes: self.built_at[a]
+                        .iter()
+                        .flat_map(|x| x.to_le_bytes())
+                        .collect(),
+                });
+            }
+            columns.push(crate::particles::ColumnImage {
+                name: BUILT_KIND_COLUMN.into(),
+                type_name: "u8".into(),
+                bytes: self.built_kind.clone(),
+            });
+        }
         if let Some(open) = &self.open {
             columns.push(crate::particles::ColumnImage {
                 name: ROW_PRESSURE_COLUMN.into(),
@@ -252,6 +276,7 @@ impl<const D: usize> Solver<D> {
                 dt_s: self.dt_s,
                 builds: self.builds,
                 sorted_at_step: self.sorted_at_step,
+                skin_used_m: rows_carried.then_some(self.skin_used_m),
             },
             open: self.open.as_ref().map(|o| OpenCounters {
                 next_id: o.next_id,
@@ -264,7 +289,8 @@ impl<const D: usize> Solver<D> {
     }
 
     /// Continues from a checkpoint of the same case: the particles, clock and counters are
-    /// replaced; the neighbour rows are rebuilt at the next step.
+    /// replaced; the neighbour rows are rebuilt as the checkpoint's were (from the positions
+    /// and kinds they were built from) when it carries them, else at the next step.
     pub fn restore(
         &mut self,
         c: &crate::io::checkpoint::Checkpoint,
@@ -293,10 +319,20 @@ impl<const D: usize> Solver<D> {
         self.time_s = c.clock.time_s;
         self.step = c.clock.step;
         self.dt_s = c.clock.dt_s;
-        self.builds = c.clock.builds;
         self.sorted_at_step = c.clock.sorted_at_step;
         self.rates.clear();
         self.invalidate_neighbours();
+        if let (Some(skin_used_m), Some((built_at, built_kind))) =
+            (c.clock.skin_used_m, c.rows_built_from::<D>()?)
+        {
+            let now_at = std::mem::replace(&mut self.particles.pos_m, built_at);
+            let now_kind = std::mem::replace(&mut self.particles.kind, built_kind);
+            self.build_neighbours();
+            self.particles.pos_m = now_at;
+            self.particles.kind = now_kind;
+            self.skin_used_m = skin_used_m;
+        }
+        self.builds = c.clock.builds;
         Ok(())
     }
 
@@ -333,6 +369,7 @@ impl<const D: usize> Solver<D> {
         for a in 0..D {
             self.built_at[a].clone_from(&self.particles.pos_m[a]);
         }
+        self.built_kind.clone_from(&self.particles.kind);
         self.builds += 1;
         self.rows_stale = false;
         self.walls.clear();

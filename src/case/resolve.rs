@@ -383,6 +383,76 @@ fn check_vector(file: &Path, key: &str, v: &[f64], d: usize) -> Result<(), CaseE
     Ok(())
 }
 
+/// The case name is the default output folder's last component (`runs/<name>`): one plain
+/// folder name, never a path that leads elsewhere (`..`, `/x`, `a/b`) or into `runs/` itself.
+fn check_name(f: &Path, name: &str) -> Result<(), CaseError> {
+    let problem = if name.trim().is_empty() {
+        Some("must not be empty".to_string())
+    } else if name == "." || name == ".." {
+        Some(format!("`{name}` is not a folder name"))
+    } else if let Some(c) = name
+        .chars()
+        .find(|c| matches!(c, '/' | '\\' | ':') || c.is_control())
+    {
+        Some(format!(
+            "must be a plain folder name (it names the output folder runs/<name>), not a path: it holds {c:?}"
+        ))
+    } else if name.starts_with('.') {
+        Some("must not start with `.` (a hidden folder)".to_string())
+    } else {
+        None
+    };
+    match problem {
+        Some(message) => Err(invalid(f, "name", message)),
+        None => Ok(()),
+    }
+}
+
+/// No wall moves faster than `health.max_mach_number` times the smallest sound speed: the
+/// fluid it drags along would stop the run at its first steps (or, without the check, run on
+/// as a flow that is no longer weakly compressible).
+fn check_wall_speeds(f: &Path, file: &CaseFile, phases: &[ResolvedPhase]) -> Result<(), CaseError> {
+    let Some(slowest) = phases
+        .iter()
+        .min_by(|a, b| a.sound_speed_m_s.total_cmp(&b.sound_speed_m_s))
+    else {
+        return Ok(());
+    };
+    let limit = file.health.max_mach_number;
+    let mut moving: Vec<(String, f64)> = file
+        .walls
+        .iter()
+        .enumerate()
+        .map(|(k, w)| {
+            let v = w.velocity_m_s.as_deref().unwrap_or(&[]);
+            (
+                format!("wall[{k}].velocity_m_s"),
+                v.iter().map(|x| x * x).sum::<f64>().sqrt(),
+            )
+        })
+        .collect();
+    if let Some(pipe) = &file.pipe {
+        moving.push((
+            "pipe.axial_velocity_m_s".into(),
+            pipe.axial_velocity_m_s.abs(),
+        ));
+    }
+    for (key, speed) in moving {
+        let mach = speed / slowest.sound_speed_m_s;
+        if mach > limit {
+            return Err(invalid(
+                f,
+                key,
+                format!(
+                    "the wall's speed {speed:e} m/s is Mach {mach:.3} in phase `{}` (sound speed {:e} m/s), beyond health.max_mach_number = {limit}: raise physics.reference_velocity_m_s, and with it the sound speeds",
+                    slowest.name, slowest.sound_speed_m_s
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Resolves and checks a case read from `source`: the sections below in order, so the first
 /// problem found is the one reported.
 pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseError> {
@@ -391,6 +461,7 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
     if d != 2 && d != 3 {
         return Err(invalid(f, "dimension", format!("must be 2 or 3, got {d}")));
     }
+    check_name(f, &file.name)?;
     let limits = super::limits::resolve(f, &file.limits)?;
     let lattice = resolve_lattice(f, &mut file, d)?;
     let (u_ref, gravity) = check_physics(f, &file, d)?;
@@ -427,13 +498,14 @@ pub fn resolve(mut file: CaseFile, source: &Path) -> Result<ResolvedCase, CaseEr
         })
         .product();
     let memory =
-        particles * crate::memory::bytes_per_particle(d, ratio, file.numerics.neighbour_skin_ratio);
+        crate::memory::run_memory_bytes(particles, d, ratio, file.numerics.neighbour_skin_ratio);
     super::limits::check_size(f, &limits, particles, memory)?;
     check_fill_regions(f, &file, &lattice.lower, &lattice.upper, dx)?;
     check_fills_reach_the_pipe(f, &file, &lattice.lower, &lattice.upper)?;
 
     let open = resolve_open_boundary(f, &mut file, &lattice, &phases)?;
     check_time_numerics_health(f, &file)?;
+    check_wall_speeds(f, &file, &phases)?;
     check_references(f, &file, &lattice, &faces, &phases)?;
     let t = &file.time;
     let time_step = time_step_limits(t, h, &phases);
@@ -1184,6 +1256,14 @@ fn check_time_numerics_health(f: &Path, file: &CaseFile) -> Result<(), CaseError
             f,
             "health.max_particle_count_drift",
             format!("must lie in (0, 1), got {drift}"),
+        ));
+    }
+    let mach = file.health.max_mach_number;
+    if !(mach.is_finite() && mach > 0.0) {
+        return Err(invalid(
+            f,
+            "health.max_mach_number",
+            format!("must be positive and finite, got {mach}"),
         ));
     }
     Ok(())

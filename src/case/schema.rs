@@ -780,6 +780,13 @@ pub struct HealthSpec {
     /// an outlet draining the domain or an inlet flooding it.
     #[serde(default = "default_count_drift")]
     pub max_particle_count_drift: f64,
+    /// Largest allowed Mach number |u|/c of any fluid-like particle, c its phase's sound
+    /// speed (default 1: ten times the design Mach number 0.1 of the sound speeds, room for a
+    /// flow carried along by moving walls): a flow beyond it is no longer weakly
+    /// compressible, whatever its densities say. A wall faster than this in the phase of the
+    /// smallest sound speed is refused.
+    #[serde(default = "default_max_mach")]
+    pub max_mach_number: f64,
 }
 
 impl Default for HealthSpec {
@@ -788,8 +795,13 @@ impl Default for HealthSpec {
             max_density_deviation: default_density_deviation(),
             stop_on_wall_penetration: true,
             max_particle_count_drift: default_count_drift(),
+            max_mach_number: default_max_mach(),
         }
     }
+}
+
+fn default_max_mach() -> f64 {
+    1.0
 }
 
 fn default_density_deviation() -> f64 {

@@ -8,10 +8,14 @@
 //! every neighbour sum), the solver's clock (time, step, last time step, neighbour builds, the
 //! step of the last Morton sort), the open boundary's counters (next particle id, every
 //! cumulative crossing total, the inflow plane's row pressures), and the resolved case as
-//! `case.toml` renders it. Nothing else carries from one step to the next: the neighbour rows
-//! are rebuilt at the first step after a checkpoint in the uninterrupted run too
-//! ([`Solver::invalidate_neighbours`](crate::solver::Solver::invalidate_neighbours)), which is
-//! what makes the restarted run identical to it.
+//! `case.toml` renders it. Nothing else carries from one step to the next but the neighbour
+//! rows. At an output time they are rebuilt at the next step in the uninterrupted run too
+//! ([`Solver::invalidate_neighbours`](crate::solver::Solver::invalidate_neighbours)); a
+//! checkpoint between output times (a stop request: SIGTERM at a cluster's time limit) carries
+//! what the rows were built from (the positions and kinds of the last build, and the share of
+//! the skin used), and the restart builds the same rows. Rows differing only by candidates
+//! beyond the support would change no term but the order of the sums, and with it the last
+//! bits; either way the restarted run is identical to the uninterrupted one.
 //!
 //! # Format (version 1)
 //!
@@ -53,6 +57,12 @@ pub struct Clock {
     pub builds: u64,
     /// Step of the last Morton sort.
     pub sorted_at_step: Option<u64>,
+    /// The share of the Verlet skin the rows have used [m], when the checkpoint carries what
+    /// the rows were built from ([`BUILT_AT_COLUMN`], [`BUILT_KIND_COLUMN`]: a checkpoint
+    /// between output times, at a stop request); absent when the rows are rebuilt at the next
+    /// step anyway.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin_used_m: Option<f64>,
 }
 
 /// The open boundary's counters (its row pressures travel as a column).
@@ -118,6 +128,13 @@ pub struct Checkpoint {
     pub run_record: Option<serde_json::Value>,
 }
 
+/// Stem of the columns holding the positions the neighbour rows were built from
+/// (`neighbours_built_at_pos_m_<axis>`, f64).
+pub const BUILT_AT_COLUMN: &str = "neighbours_built_at_pos_m";
+
+/// Name of the column holding the kinds the neighbour rows were built from (u8).
+pub const BUILT_KIND_COLUMN: &str = "neighbours_built_kind";
+
 /// Name of the open boundary's row-pressure column.
 pub const ROW_PRESSURE_COLUMN: &str = "open_row_pressure_pa";
 
@@ -134,6 +151,36 @@ impl Checkpoint {
             )));
         }
         Particles::from_column_images(&self.columns, self.particles).map_err(|m| self.format(m))
+    }
+
+    /// The positions and kinds the neighbour rows were built from, when the checkpoint
+    /// carries them ([`Clock::skin_used_m`]).
+    #[allow(clippy::type_complexity)]
+    pub fn rows_built_from<const D: usize>(
+        &self,
+    ) -> Result<Option<([Vec<f64>; D], Vec<u8>)>, CheckpointError> {
+        let find = |name: &str| self.columns.iter().find(|c| c.name == name);
+        let Some(kind) = find(BUILT_KIND_COLUMN) else {
+            return Ok(None);
+        };
+        if kind.type_name != "u8" || kind.bytes.len() != self.particles {
+            return Err(self.format(format!("column {BUILT_KIND_COLUMN} is malformed")));
+        }
+        let mut at: [Vec<f64>; D] = std::array::from_fn(|_| Vec::new());
+        for (a, axis) in at.iter_mut().enumerate() {
+            let name = format!("{BUILT_AT_COLUMN}_{a}");
+            match find(&name) {
+                Some(c) if c.type_name == "f64" && c.bytes.len() == 8 * self.particles => {
+                    *axis = c
+                        .bytes
+                        .chunks_exact(8)
+                        .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+                        .collect();
+                }
+                _ => return Err(self.format(format!("column {name} is missing or malformed"))),
+            }
+        }
+        Ok(Some((at, kind.bytes.clone())))
     }
 
     /// The open boundary's row pressures [Pa] (NaN for a row without ghosts).
@@ -366,6 +413,19 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     read_where(path, |_| Ok(()))
 }
 
+/// The bytes of `path` if it is a regular file (after symbolic links): a FIFO would block the
+/// read forever and a device (`/dev/zero`) fill the memory; either is an `InvalidInput` error.
+fn read_regular(path: &Path) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a checkpoint is one; this is a FIFO, a device or a socket)",
+        ));
+    }
+    std::fs::read(path)
+}
+
 /// As [`read`], with checkpoints that `usable` refuses (its reason) treated like damaged ones:
 /// a run directory gives its latest usable checkpoint, a file is refused.
 pub fn read_where(
@@ -385,7 +445,7 @@ pub fn read_where(
         Ok(c)
     };
     if !path.is_dir() {
-        let bytes = std::fs::read(path).map_err(io(path))?;
+        let bytes = read_regular(path).map_err(io(path))?;
         return checked(&bytes, path);
     }
     let dir = path.join(DIR);
@@ -393,8 +453,18 @@ pub fn read_where(
     all.sort();
     let mut last_error = None;
     for file in all.iter().rev() {
-        let bytes = std::fs::read(file).map_err(io(file))?;
-        match checked(&bytes, file) {
+        let bytes = match read_regular(file) {
+            Ok(b) => Ok(b),
+            // Not a checkpoint at all (a FIFO, a device): passed over like a damaged one.
+            Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => {
+                Err(CheckpointError::Format {
+                    path: file.clone(),
+                    message: e.to_string(),
+                })
+            }
+            Err(e) => return Err(io(file)(e)),
+        };
+        match bytes.and_then(|b| checked(&b, file)) {
             Ok(c) => return Ok(c),
             Err(e) => {
                 log::warn!("skipping {e}");
@@ -447,6 +517,7 @@ mod tests {
                 dt_s: 1.0e-4,
                 builds: 7,
                 sorted_at_step: Some(100),
+                skin_used_m: None,
             },
             open: Some(OpenCounters {
                 next_id: 15,

@@ -29,6 +29,7 @@
 //!                                            (`--restart`; see `io::checkpoint`)
 //! ```
 
+pub mod folder;
 mod output;
 mod record;
 mod validate;
@@ -50,6 +51,7 @@ use crate::solver::{Damping, Solver, SolverOptions, StageTimes};
 use crate::validation::steady::Steadiness;
 use crate::validation::turbulent_channel::TurbulenceReference;
 use crate::validation::ValidationEntry;
+pub use folder::ExistingRun;
 use output::{Output, Series};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -93,6 +95,9 @@ pub struct RunOptions {
     /// `interrupted`, [`RunError::Interrupted`] naming the signal. None: the run is never
     /// asked to stop.
     pub stop: Option<std::sync::Arc<AtomicUsize>>,
+    /// What to do when `out_dir` already holds a run ([`folder`]); a restart always continues
+    /// its run.
+    pub existing: ExistingRun,
 }
 
 impl RunOptions {
@@ -105,6 +110,7 @@ impl RunOptions {
             replay: None,
             restart: None,
             stop: None,
+            existing: ExistingRun::Refuse,
         }
     }
 
@@ -149,6 +155,19 @@ pub enum RunError {
     /// and the summary were written.
     #[error("coupling stopped the run: {0}; final snapshot and summary.json written")]
     Coupling(#[from] crate::coupling::CouplingError),
+    /// The output folder is not this run's to write (another run's, in use, or the case
+    /// file's own): nothing was written.
+    #[error(transparent)]
+    Folder(#[from] folder::FolderError),
+    /// A validation metric came out as NaN: the run reached its end but its check could not
+    /// be measured (summary.json keeps the entry, failed).
+    #[error("validation {name}: {metric} is not a number: the check could not be measured")]
+    Unmeasured {
+        /// The validation entry.
+        name: String,
+        /// Its metric.
+        metric: String,
+    },
     /// A checkpoint could not be written or restored.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] crate::io::checkpoint::CheckpointError),
@@ -279,6 +298,11 @@ pub fn run_with_progress(
     options: &RunOptions,
     progress: &mut dyn ProgressSink,
 ) -> Result<Summary, RunError> {
+    let existing = match options.restart {
+        Some(_) => ExistingRun::Continue,
+        None => options.existing,
+    };
+    let _lock = folder::claim(&options.out_dir, &case.source, existing)?;
     let threads = options
         .threads
         .unwrap_or_else(rayon::current_num_threads)
@@ -357,6 +381,7 @@ fn health_limits<const D: usize>(case: &ResolvedCase, s: &setup::Setup<D>) -> He
         upper_m: s.bounds_upper_m,
         walls,
         count,
+        max_mach_number: health.max_mach_number,
     }
 }
 
@@ -465,8 +490,10 @@ impl<const D: usize> TimeLoop<'_, D> {
         if let Some(series) = self.series.as_mut() {
             series.flush()?;
         }
-        self.checkpoint()?;
+        // The rows are rebuilt at the next step, here as in a run restarted from this
+        // checkpoint, which then need not carry them.
         self.solver.invalidate_neighbours();
+        self.checkpoint()?;
         self.next_output += 1;
         Ok(())
     }
@@ -500,7 +527,7 @@ impl<const D: usize> TimeLoop<'_, D> {
             error.get_or_insert(e);
         }
         if !matches!(stop, Stop::Completed) && error.is_none() {
-            error = self.output.snapshot(&self.solver).err();
+            error = self.output.final_snapshot(&self.solver).err();
         }
         // A partner lost or aborting stops a coupled run where it waits for a window's inflow,
         // at a window boundary: its checkpoint there is where a restart goes on (protocol 6.6).
@@ -589,6 +616,9 @@ fn run_dim<const D: usize>(
         ..
     } = run;
     let judged = validators.judge(&solver, case, dir, &mut error);
+    if let Some(e) = unmeasured(&judged.validation) {
+        error.get_or_insert(e);
+    }
     let summary = Summary {
         open_boundary: judged.open_summary,
         turbulence_reference: judged.turbulence_reference,
@@ -640,6 +670,18 @@ fn run_dim<const D: usize>(
     }
 }
 
+/// A metric that is not a number was not measured: the run cannot say how it did, and must
+/// not end as a success ([`RunError::Unmeasured`] for the first such entry).
+fn unmeasured(validation: &[ValidationEntry]) -> Option<RunError> {
+    validation
+        .iter()
+        .find(|v| v.value.is_nan())
+        .map(|v| RunError::Unmeasured {
+            name: v.name.clone(),
+            metric: v.metric.clone(),
+        })
+}
+
 /// Starts the coupling of a coupled case (`None` for another): a restart goes on at the window
 /// that starts at the checkpoint.
 fn start_coupling<const D: usize>(
@@ -678,4 +720,24 @@ fn write_summary(dir: &Path, summary: &Summary, error: Option<&RunError>) -> Res
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_metric_that_is_not_a_number_fails_the_run() {
+        let ok = ValidationEntry::within("a", "relative_l2", 0.01, 0.02);
+        let failed = ValidationEntry::within("b", "relative_l2", 0.05, 0.02);
+        assert!(unmeasured(&[ok.clone(), failed.clone()]).is_none());
+        let nan = ValidationEntry::within("c", "relative_l2", f64::NAN, 0.02);
+        assert!(!nan.passed);
+        let e = unmeasured(&[ok, nan, failed]).expect("a NaN metric fails the run");
+        assert!(
+            e.to_string()
+                .contains("validation c: relative_l2 is not a number"),
+            "{e}"
+        );
+    }
 }

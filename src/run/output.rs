@@ -32,6 +32,22 @@ impl<'a> Output<'a> {
         }
     }
 
+    /// [`Self::snapshot`] unless the last snapshot is of this very state (a run stopped
+    /// right after an output time): the index never lists one time twice.
+    pub(super) fn final_snapshot<const D: usize>(
+        &mut self,
+        solver: &Solver<D>,
+    ) -> Result<(), RunError> {
+        if self
+            .entries
+            .last()
+            .is_some_and(|e| e.time_s == solver.time_s)
+        {
+            return Ok(());
+        }
+        self.snapshot(solver)
+    }
+
     /// Writes the solver's state as the next snapshot and rewrites the XDMF index.
     pub(super) fn snapshot<const D: usize>(&mut self, solver: &Solver<D>) -> Result<(), RunError> {
         if !self.case.file.output.snapshots {

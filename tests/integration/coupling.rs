@@ -116,6 +116,18 @@ struct Finished {
     stderr: String,
 }
 
+/// The solver's end: exit 4, the coupling stopped it.
+fn finish_stopped_by_coupling(solver: Child) -> Finished {
+    let solver = finish(solver, "solver");
+    assert_eq!(
+        solver.code,
+        Some(4),
+        "exit 4 (coupling):\n{}",
+        solver.stderr
+    );
+    solver
+}
+
 fn finish(child: Child, what: &str) -> Finished {
     let out = child.wait_with_output().expect(what);
     Finished {
@@ -741,6 +753,31 @@ fn restarts_bit_identical(tag: &str, start_partner: &dyn Fn(&str, f64) -> Child)
     }
 }
 
+/// A coupled run with no partner stops at t = 0, right after its first snapshot: the final
+/// snapshot is not written again, so particles.xmf lists each time once and the snapshot
+/// check passes on the run folder.
+#[test]
+fn a_run_that_finds_no_partner_lists_each_snapshot_time_once() {
+    let out = unique_dir("coupling", "nopartner");
+    let solver = start_solver(
+        &out,
+        &service("nopartner"),
+        &["coupling.handshake_timeout_s=0.5"],
+    );
+    let solver = finish_stopped_by_coupling(solver);
+    let xmf = std::fs::read_to_string(out.join("particles.xmf")).unwrap();
+    let mut times: Vec<&str> = xmf
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("<Time Value=\""))
+        .collect();
+    assert!(!times.is_empty(), "{xmf}");
+    let listed = times.len();
+    times.dedup();
+    assert_eq!(times.len(), listed, "a time listed twice:\n{xmf}");
+    let snapshots = std::fs::read_dir(out.join("particles")).unwrap().count();
+    assert_eq!(snapshots, listed, "one snapshot file per listed time");
+}
+
 #[test]
 fn a_killed_partner_is_detected_within_the_window_timeout_and_the_run_aborts() {
     let out = unique_dir("coupling", "kill");
@@ -767,13 +804,7 @@ fn a_killed_partner_is_detected_within_the_window_timeout_and_the_run_aborts() {
     assert!(said.contains("stopping after 6 windows"), "partner: {said}");
     partner.kill().expect("SIGKILL the partner");
     let _ = partner.wait();
-    let solver = finish(solver, "solver");
-    assert_eq!(
-        solver.code,
-        Some(4),
-        "exit 4 (coupling):\n{}",
-        solver.stderr
-    );
+    let solver = finish_stopped_by_coupling(solver);
     assert!(solver.stderr.contains("partner lost"), "{}", solver.stderr);
     let s = summary(&out);
     assert_eq!(s["status"], "coupling_failed");

@@ -159,7 +159,8 @@ fn an_end_time_needing_billions_of_steps_is_refused_unless_the_limit_is_raised()
 #[test]
 fn each_limit_stops_a_run_and_its_key_lets_it_through() {
     let case = poiseuille();
-    // The short run: 460 particles, about 0.1 MiB, 57 steps, 3 snapshots.
+    // The short run: 460 particles, about 15 MiB (the process baseline and 0.2 MiB of
+    // particles), 57 steps, 3 snapshots.
     for (low, enough, needle) in [
         (
             "limits.max_particles=100",
@@ -168,7 +169,7 @@ fn each_limit_stops_a_run_and_its_key_lets_it_through() {
         ),
         (
             "limits.max_memory_gib=1e-5",
-            "limits.max_memory_gib=0.01",
+            "limits.max_memory_gib=0.05",
             "limits.max_memory_gib",
         ),
         (

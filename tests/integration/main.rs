@@ -5,6 +5,7 @@
 
 mod common;
 
+mod careless_user;
 mod cli;
 mod coupling;
 mod coupling_layout;

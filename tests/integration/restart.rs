@@ -16,11 +16,16 @@ const SETS: [&str; 2] = ["time.end_s=0.6", "time.output_interval_s=0.1"];
 
 /// `pipesph run` of the case with [`SETS`] into `out`.
 fn command(out: &Path, threads: &str) -> Command {
+    case_command(CASE, &SETS, out, threads)
+}
+
+/// `pipesph run CASE --out OUT --quiet --threads N --set ...`.
+fn case_command(case: &str, sets: &[&str], out: &Path, threads: &str) -> Command {
     let mut command = Command::new(env!("CARGO_BIN_EXE_pipesph"));
     command
-        .args(["run", repo().join(CASE).to_str().unwrap(), "--quiet"])
+        .args(["run", repo().join(case).to_str().unwrap(), "--quiet"])
         .args(["--out", out.to_str().unwrap(), "--threads", threads]);
-    for set in SETS {
+    for set in sets {
         command.args(["--set", set]);
     }
     command
@@ -42,6 +47,28 @@ fn checkpoints(dir: &Path) -> Vec<PathBuf> {
     files.retain(|p| p.extension().is_some_and(|e| e == "ckpt"));
     files.sort();
     files
+}
+
+/// A stream of moments in [0, 1) from `seed` (xorshift64): the same seed, the same moments,
+/// so a failure can be reproduced.
+fn moments(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed | 1;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % 1000) as f64 / 1000.0
+    }
+}
+
+/// The run ended with exit 0.
+fn expect_completed(out: &std::process::Output, what: &str) {
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 fn assert_same_state(a: &Checkpoint, b: &Checkpoint, what: &str) {
@@ -190,14 +217,7 @@ fn a_run_killed_at_random_moments_and_restarted_each_time_ends_in_the_same_state
         .ok()
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(0x5eed_c0de);
-    let mut state = seed | 1;
-    let mut random = move || {
-        // xorshift64
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state % 1000) as f64 / 1000.0
-    };
+    let mut random = moments(seed);
     let dir = unique_dir("restart", "killed");
     let mut kills = 0;
     let mut restarts = 0;
@@ -236,19 +256,136 @@ fn a_run_killed_at_random_moments_and_restarted_each_time_ends_in_the_same_state
                 continue;
             }
         }
-        let out = child.wait_with_output().unwrap();
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "seed {seed}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        expect_completed(&child.wait_with_output().unwrap(), &format!("seed {seed}"));
         break;
     }
     assert!(kills >= 1, "seed {seed}: the run ended before any kill");
     assert!(restarts >= 1, "seed {seed}");
     assert_same_state(&end, &latest(&dir), &format!("seed {seed}, {kills} kills"));
     assert_same_record(&whole, &dir, &format!("seed {seed}, {kills} kills"));
+}
+
+/// Ends a run of `case` with SIGTERM `stops` times at moments drawn from `seed` (uniform over
+/// `window_s` of stepping after the run's first snapshot), restarts it after each, and checks
+/// that its end state is the uninterrupted run's, bit for bit. Returns how many stops fell
+/// between output times (`interval_s` apart).
+fn sigterm_study(
+    case: &str,
+    sets: &[&str],
+    interval_s: f64,
+    stops: usize,
+    window_s: f64,
+    seed: u64,
+) -> usize {
+    let whole = unique_dir("restart", "term-reference");
+    expect_completed(
+        &case_command(case, sets, &whole, "2").output().unwrap(),
+        case,
+    );
+    let end = latest(&whole);
+    let mut random = moments(seed);
+    let dir = unique_dir("restart", "terminated");
+    let (mut stopped, mut between_outputs) = (0, 0);
+    loop {
+        let mut command = case_command(case, sets, &dir, "2");
+        if stopped > 0 {
+            command.args(["--restart", dir.to_str().unwrap()]);
+        }
+        let child = command
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        if stopped < stops {
+            // Once the run steps (a restart rewrites particles.xmf only at its next output:
+            // wait for the lock instead, which it takes first).
+            let deadline = Instant::now() + Duration::from_secs(120);
+            while !dir.join("pipesph.lock").exists() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            std::thread::sleep(Duration::from_secs_f64(0.3 + window_s * random()));
+            let sent = Command::new("kill")
+                .args(["-TERM", &child.id().to_string()])
+                .status()
+                .unwrap();
+            assert!(sent.success());
+        }
+        let out = child.wait_with_output().unwrap();
+        if out.status.code() == Some(143) {
+            stopped += 1;
+            let at = latest(&dir).clock.time_s / interval_s;
+            if (at - at.round()).abs() > 1e-6 {
+                between_outputs += 1;
+            }
+            continue;
+        }
+        // The last run, or a signal that came after the end: the run has completed.
+        expect_completed(&out, &format!("{case}, seed {seed}"));
+        break;
+    }
+    assert_same_state(
+        &end,
+        &latest(&dir),
+        &format!("{case}, seed {seed}, {stopped} SIGTERMs"),
+    );
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&dir);
+    between_outputs
+}
+
+/// The seed of the SIGTERM moments: `PIPESPH_KILL_SEED` explores others.
+fn term_seed(default: u64) -> u64 {
+    std::env::var("PIPESPH_KILL_SEED")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(default)
+}
+
+/// A cluster ends a job with SIGTERM at its time limit, at any step: the open channel (the
+/// case with the most state) ended that way three times and restarted each time ends in the
+/// uninterrupted run's state, bit for bit (the stop's checkpoint carries what the neighbour
+/// rows were built from; without it the clock already differs).
+#[test]
+fn a_run_ended_by_sigterm_at_random_moments_and_restarted_each_time_ends_in_the_same_state() {
+    let seed = term_seed(0x7e57_5157);
+    let between = sigterm_study(CASE, &SETS, 0.1, 3, 1.5, seed);
+    assert!(
+        between >= 1,
+        "seed {seed}: no stop fell between output times"
+    );
+}
+
+/// The study of docs/testing.md ("Restarts after SIGTERM"): `PIPESPH_TERM_STOPS` (default 20)
+/// stops in each of the Poiseuille, a 1000:1 co-current and the open channel case. Run with
+/// `cargo test --test integration restart::sigterm_study_ -- --ignored --nocapture`.
+#[test]
+#[ignore = "a study of a few minutes: docs/testing.md"]
+fn sigterm_study_over_three_cases() {
+    let stops: usize = std::env::var("PIPESPH_TERM_STOPS")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(20);
+    let seed = term_seed(0x5747_0001);
+    for (case, sets, interval_s, window_s) in [
+        (
+            "cases/poiseuille_2d.toml",
+            &["time.end_s=10.0", "time.output_interval_s=2.5"][..],
+            2.5,
+            0.6,
+        ),
+        (
+            "cases/co_current/stacked_force1_ratio1000.toml",
+            &["time.end_s=10.0", "time.output_interval_s=2.5"][..],
+            2.5,
+            0.6,
+        ),
+        (CASE, &SETS[..], 0.1, 0.6),
+    ] {
+        let between = sigterm_study(case, sets, interval_s, stops, window_s, seed);
+        eprintln!(
+            "{case}: {stops} SIGTERMs, {between} between output times: end state bit-identical"
+        );
+    }
 }
 
 #[test]

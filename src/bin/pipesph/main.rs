@@ -1,6 +1,7 @@
 //! `pipesph`: the command line. Parses arguments, loads and resolves the case, dispatches.
 //!
-//! Exit status: 0 success, 2 bad input (case file, key or override), 3 the run went
+//! Exit status: 0 success, 2 bad input (case file, key or override; an output folder that
+//! holds another run, is in use by one, or holds the case file itself), 3 the run went
 //! unphysical (final snapshot and summary written), 4 the coupling stopped the run (no
 //! partner, partner lost under `on_partner_loss = "abort"`, or the partner aborted; final
 //! snapshot and summary written), 130 / 143 a SIGINT / SIGTERM ended the run (final
@@ -30,7 +31,8 @@ mod sweep;
 use clap::{Args, Parser, Subcommand};
 use pipesph::case::{self, CaseError};
 use pipesph::report;
-use pipesph::run::{self, RunError, RunOptions};
+use pipesph::run::folder::FolderError;
+use pipesph::run::{self, ExistingRun, RunError, RunOptions};
 use plot::{Field, PlotOptions};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -80,6 +82,10 @@ enum Command {
         /// differ); output goes on in that run directory unless --out says otherwise.
         #[arg(long, value_name = "RUN_DIR|FILE")]
         restart: Option<PathBuf>,
+        /// Replace the run the output directory holds (its snapshots, checkpoints, summary and
+        /// charts; nothing else) instead of refusing it.
+        #[arg(long, conflicts_with = "restart")]
+        overwrite: bool,
     },
     /// Run a parameter study: every point of a grid of overrides of one base case.
     Sweep(SweepArgs),
@@ -137,8 +143,9 @@ fn speed_accuracy_command(args: SpeedAccuracyArgs) -> ExitCode {
             for note in &done.curves.notes {
                 eprintln!("note: {note}");
             }
-            print!("{}", speed_accuracy::table(&done.curves.curves));
-            images_written(&done.png, &done.svg)
+            let mut text = speed_accuracy::table(&done.curves.curves);
+            text.push_str(&images_written(&done.png, &done.svg));
+            to_stdout(&text, ExitCode::SUCCESS)
         }
         Err(e) => {
             eprintln!("error: {e}");
@@ -195,9 +202,9 @@ fn plot_command(args: PlotArgs) -> ExitCode {
             }
             let (count, first, last) = done.snapshots;
             let t = plot::compact_number;
-            println!("snapshot: {}", done.snapshot.path.display());
-            println!(
-                "time: {} s ({}; {count} snapshots, {} s to {} s)",
+            let mut text = format!("snapshot: {}\n", done.snapshot.path.display());
+            text += &format!(
+                "time: {} s ({}; {count} snapshots, {} s to {} s)\n",
                 t(done.snapshot.time_s),
                 match args.time {
                     Some(requested) => format!("nearest to --time {requested} s"),
@@ -206,16 +213,17 @@ fn plot_command(args: PlotArgs) -> ExitCode {
                 t(first),
                 t(last),
             );
-            match done.range {
-                Some((lo, hi)) => println!(
-                    "particles: {} ({} from {lo:.4e} to {hi:.4e} {})",
+            text += &match done.range {
+                Some((lo, hi)) => format!(
+                    "particles: {} ({} from {lo:.4e} to {hi:.4e} {})\n",
                     done.particles,
                     args.field,
                     done.field.unit()
                 ),
-                None => println!("particles: {}", done.particles),
-            }
-            images_written(&done.png, &done.svg)
+                None => format!("particles: {}\n", done.particles),
+            };
+            text += &images_written(&done.png, &done.svg);
+            to_stdout(&text, ExitCode::SUCCESS)
         }
         Err(e) => {
             eprintln!("error: {e}");
@@ -224,11 +232,53 @@ fn plot_command(args: PlotArgs) -> ExitCode {
     }
 }
 
-/// Prints the two image paths (the last lines of `plot` and `chart`); success.
-fn images_written(png: &std::path::Path, svg: &std::path::Path) -> ExitCode {
-    println!("png: {}", png.display());
-    println!("svg: {}", svg.display());
-    ExitCode::SUCCESS
+/// The two image paths (the last lines of `plot` and `chart`).
+fn images_written(png: &std::path::Path, svg: &std::path::Path) -> String {
+    format!("png: {}\nsvg: {}\n", png.display(), svg.display())
+}
+
+/// Writes `text` to standard output and exits with `done`. A reader that closed the pipe
+/// early (`pipesph check CASE | head`) has what it wanted: still `done`. Any other failure (a
+/// full disk behind a redirection) is an error, exit 1: the output is lost.
+fn to_stdout(text: &str, done: ExitCode) -> ExitCode {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => done,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => done,
+        Err(e) => {
+            eprintln!("error: cannot write to standard output: {e}");
+            ExitCode::from(EXIT_FAILED)
+        }
+    }
+}
+
+/// More worker threads than any one machine has cores (`--threads` beyond is refused: spawning
+/// a hundred thousand threads takes minutes before it fails).
+const MAX_THREADS: usize = 4096;
+
+/// `--threads`: at least 1 and at most [`MAX_THREADS`]; more than this machine's cores is
+/// allowed (a shared node may report fewer than it runs on) but said, since it only slows the
+/// run down.
+fn check_threads(threads: Option<usize>) -> Result<(), String> {
+    let Some(n) = threads else {
+        return Ok(());
+    };
+    if n == 0 {
+        return Err("--threads must be at least 1".into());
+    }
+    if n > MAX_THREADS {
+        return Err(format!(
+            "--threads {n}: at most {MAX_THREADS} (one per core is fastest)"
+        ));
+    }
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    if n > cores {
+        log::warn!(
+            "--threads {n} is more than the {cores} cores available here: the run will be slower than with {cores}"
+        );
+    }
+    Ok(())
 }
 
 const EXIT_BAD_INPUT: u8 = 2;
@@ -273,11 +323,14 @@ fn sweep_command(args: SweepArgs) -> ExitCode {
         }
     };
     if args.dry_run {
-        print!("{}", sweep::dry_run(&study));
-        return ExitCode::SUCCESS;
+        return to_stdout(&sweep::dry_run(&study), ExitCode::SUCCESS);
     }
     if args.threads == Some(0) || args.jobs == 0 {
         eprintln!("error: --threads and --jobs must be at least 1");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if let Err(message) = check_threads(args.threads) {
+        eprintln!("error: {message}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let threads = args.threads.unwrap_or_else(|| {
@@ -415,10 +468,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => plot_command(args),
         Command::Chart(ChartCommand::SpeedAccuracy(args)) => speed_accuracy_command(args),
         Command::Check { case, overrides } => match load(&case, &overrides) {
-            Ok(resolved) => {
-                print!("{}", report::describe(&resolved));
-                ExitCode::SUCCESS
-            }
+            Ok(resolved) => to_stdout(&report::describe(&resolved), ExitCode::SUCCESS),
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(EXIT_BAD_INPUT)
@@ -432,6 +482,7 @@ fn main() -> ExitCode {
             quiet,
             replay,
             restart,
+            overwrite,
         } => {
             let resolved = match load(&case, &overrides) {
                 Ok(r) => r,
@@ -440,8 +491,8 @@ fn main() -> ExitCode {
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }
             };
-            if threads == Some(0) {
-                eprintln!("error: --threads must be at least 1");
+            if let Err(message) = check_threads(threads) {
+                eprintln!("error: {message}");
                 return ExitCode::from(EXIT_BAD_INPUT);
             }
             if restart.is_some() && replay.is_some() {
@@ -494,6 +545,11 @@ fn main() -> ExitCode {
                 replay,
                 restart: restart.map(std::sync::Arc::new),
                 stop: Some(stop),
+                existing: if overwrite {
+                    ExistingRun::Overwrite
+                } else {
+                    ExistingRun::Refuse
+                },
             };
             let mut progress = progress::ProgressReporter::new(
                 std::io::stderr().is_terminal(),
@@ -546,6 +602,14 @@ fn main() -> ExitCode {
                         out_dir.display()
                     );
                     ExitCode::from(EXIT_DIVERGED)
+                }
+                Err(e @ RunError::Folder(FolderError::Io { .. })) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_FAILED)
+                }
+                Err(e @ RunError::Folder(_)) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
                 }
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -914,13 +914,13 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
         }
     };
     let dir = out_dir.join(&run_dir);
-    // A summary left by an earlier sweep into the same folder must not be read back as this
-    // run's; the file is usually absent, so the result is ignored.
-    let _ = std::fs::remove_file(dir.join("summary.json"));
     // No stop request: the command line registers SIGINT and SIGTERM for `run` only, so a
-    // signal ends a sweep, and the runs in it, at once (the default action).
+    // signal ends a sweep, and the runs in it, at once (the default action). The sweep owns
+    // its points' folders: an earlier sweep's run there is replaced, its summary too (it must
+    // not be read back as this run's).
     let options = RunOptions {
         threads: Some(threads),
+        existing: run::ExistingRun::Overwrite,
         ..RunOptions::new(&dir)
     };
     let outcome =
@@ -966,7 +966,10 @@ fn execute(study: &Study, point: &GridPoint, out_dir: &Path, threads: usize) -> 
         Ok(Err(e)) => {
             record.status = Status::Failed;
             record.message = Some(e.to_string());
-            read_back(&mut record);
+            // A folder the run could not claim holds another run's summary, not this one's.
+            if !matches!(e, RunError::Folder(_)) {
+                read_back(&mut record);
+            }
         }
         Err(panic) => {
             let what = panic
@@ -1094,7 +1097,7 @@ fn csv(study: &Study, records: &[RunRecord]) -> String {
         row.push(r.overrides.join(";"));
         row.push(r.status.name().into());
         row.push(opt(r.failure.as_ref().map(|u| u.time_s)));
-        row.push(opt(r.failure.as_ref().map(|u| u.field.clone())));
+        row.push(opt(r.failure.as_ref().map(|u| u.field.to_string())));
         row.push(opt(r.failure.as_ref().map(|u| u.reason.clone())));
         row.push(r.message.clone().unwrap_or_default());
         for n in &names {
