@@ -764,7 +764,7 @@ fn a_run_that_finds_no_partner_lists_each_snapshot_time_once() {
         &service("nopartner"),
         &["coupling.handshake_timeout_s=0.5"],
     );
-    let solver = finish_stopped_by_coupling(solver);
+    finish_stopped_by_coupling(solver);
     let xmf = std::fs::read_to_string(out.join("particles.xmf")).unwrap();
     let mut times: Vec<&str> = xmf
         .lines()
