@@ -220,6 +220,15 @@ pub fn run_output_in(dir: &Path) -> Option<&'static str> {
         .find(|n| dir.join(n).is_file() || holds_run_files(n))
 }
 
+/// Whether `dir` is the run folder of the checkpoint file `checkpoint`
+/// (`DIR/checkpoints/FILE`).
+pub fn is_run_of(dir: &Path, checkpoint: &Path) -> bool {
+    checkpoint
+        .parent()
+        .and_then(Path::parent)
+        .is_some_and(|run| same_file(run, dir))
+}
+
 fn same_file(a: &Path, b: &Path) -> bool {
     matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
 }

@@ -298,9 +298,11 @@ pub fn run_with_progress(
     options: &RunOptions,
     progress: &mut dyn ProgressSink,
 ) -> Result<Summary, RunError> {
-    let existing = match options.restart {
-        Some(_) => ExistingRun::Continue,
-        None => options.existing,
+    // A restart continues the run of its checkpoint's folder; into another folder it starts
+    // that folder as a new run would.
+    let existing = match &options.restart {
+        Some(c) if folder::is_run_of(&options.out_dir, &c.path) => ExistingRun::Continue,
+        _ => options.existing,
     };
     let _lock = folder::claim(&options.out_dir, &case.source, existing)?;
     let threads = options

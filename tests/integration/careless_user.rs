@@ -89,6 +89,34 @@ fn a_folder_holding_a_run_is_refused_unless_overwritten_and_then_holds_only_the_
 }
 
 #[test]
+fn a_restart_into_another_run_s_folder_is_refused() {
+    let (a, b) = (dir("restart-a"), dir("restart-b"));
+    run(&poiseuille(), &a, &[], &SHORT).expect_code(0);
+    run(&poiseuille(), &b, &[], &SHORT).expect_code(0);
+    let from = a.display().to_string();
+    run(
+        &poiseuille(),
+        &b,
+        &["--restart", &from],
+        &["time.end_s=0.02", "time.output_interval_s=0.005"],
+    )
+    .expect_code(EXIT_BAD_INPUT)
+    .expect_error(&["already holds a run"]);
+    // Into its own folder, or a new one, it goes on.
+    let fresh = dir("restart-c");
+    run(
+        &poiseuille(),
+        &fresh,
+        &["--restart", &from],
+        &["time.end_s=0.02", "time.output_interval_s=0.005"],
+    )
+    .expect_code(0);
+    for d in [a, b, fresh] {
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+#[test]
 fn the_folder_of_the_case_file_is_never_an_output_folder() {
     let folder = dir("own-case");
     std::fs::create_dir_all(&folder).unwrap();
