@@ -35,6 +35,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -353,6 +354,8 @@ def run_pipesph(across, case, opts, out_dir):
         "--set",
         f"domain.upper_m=[{width!r}, {case['y0_m'] + case['gap_m']!r}]",
     ]
+    # The folder is this script's own: a run refuses a folder that holds an earlier one.
+    shutil.rmtree(run_dir, ignore_errors=True)
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)

@@ -22,6 +22,8 @@ variants=(
 for v in "${variants[@]}"; do
   name=${v%%|*}
   set_arg=${v#*|}
+  # The study's own folders: a run refuses one that holds an earlier run.
+  rm -rf "${out:?}/$name"
   args=(run cases/channel_inflow_outflow.toml --out "$out/$name" --threads "$threads" --quiet
         --set time.end_s=16.0 --set time.output_interval_s=2.0)
   [ -n "$set_arg" ] && args+=(--set "$set_arg")
