@@ -413,6 +413,11 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     read_where(path, |_| Ok(()))
 }
 
+/// The run folder a checkpoint file lies in (`RUN/checkpoints/FILE`).
+pub fn run_folder_of(checkpoint_file: &Path) -> Option<&Path> {
+    checkpoint_file.parent().and_then(Path::parent)
+}
+
 /// The bytes of `path` if it is a regular file (after symbolic links): a FIFO would block the
 /// read forever and a device (`/dev/zero`) fill the memory; either is an `InvalidInput` error.
 fn read_regular(path: &Path) -> std::io::Result<Vec<u8>> {

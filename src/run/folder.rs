@@ -207,11 +207,8 @@ pub fn run_output_in(dir: &Path) -> Option<&'static str> {
         };
         std::fs::read_dir(dir.join(sub)).is_ok_and(|entries| {
             entries.filter_map(Result::ok).any(|e| {
-                let name = e.file_name().to_string_lossy().into_owned();
                 e.file_type().is_ok_and(|t| t.is_file())
-                    && extensions
-                        .iter()
-                        .any(|x| name.rsplit_once('.').is_some_and(|(_, ext)| ext == *x))
+                    && has_extension(&e.file_name().to_string_lossy(), extensions)
             })
         })
     };
@@ -220,16 +217,19 @@ pub fn run_output_in(dir: &Path) -> Option<&'static str> {
         .find(|n| dir.join(n).is_file() || holds_run_files(n))
 }
 
-/// Whether `dir` is the run folder of the checkpoint file `checkpoint`
-/// (`DIR/checkpoints/FILE`).
-pub fn is_run_of(dir: &Path, checkpoint: &Path) -> bool {
-    checkpoint
-        .parent()
-        .and_then(Path::parent)
-        .is_some_and(|run| same_file(run, dir))
+/// Whether `name` ends in one of `extensions` (without the dot).
+fn has_extension(name: &str, extensions: &[&str]) -> bool {
+    name.rsplit_once('.')
+        .is_some_and(|(_, x)| extensions.contains(&x))
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
+/// Whether `dir` is the run folder of the checkpoint file `checkpoint`.
+pub fn is_run_of(dir: &Path, checkpoint: &Path) -> bool {
+    crate::io::checkpoint::run_folder_of(checkpoint).is_some_and(|run| same_file(run, dir))
+}
+
+/// Whether `a` and `b` name the same existing file or folder.
+pub fn same_file(a: &Path, b: &Path) -> bool {
     matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b)
 }
 
@@ -260,11 +260,7 @@ fn remove_files(dir: &Path, remove: impl Fn(&str) -> bool) -> Result<(), FolderE
 fn remove_run(dir: &Path) -> Result<(), FolderError> {
     for (sub, extensions) in RUN_SUBFOLDERS {
         let folder = dir.join(sub);
-        remove_files(&folder, |name| {
-            extensions
-                .iter()
-                .any(|e| name.rsplit_once('.').is_some_and(|(_, x)| x == *e))
-        })?;
+        remove_files(&folder, |name| has_extension(name, extensions))?;
         // Empty now unless it holds files of the user's: then it stays.
         let _ = std::fs::remove_dir(&folder);
     }

@@ -95,8 +95,8 @@ pub struct RunOptions {
     /// `interrupted`, [`RunError::Interrupted`] naming the signal. None: the run is never
     /// asked to stop.
     pub stop: Option<std::sync::Arc<AtomicUsize>>,
-    /// What to do when `out_dir` already holds a run ([`folder`]); a restart always continues
-    /// its run.
+    /// What to do when `out_dir` already holds a run ([`folder`]); a restart into its
+    /// checkpoint's own folder continues that run instead.
     pub existing: ExistingRun,
 }
 

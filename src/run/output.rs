@@ -142,7 +142,7 @@ pub(super) fn restore<const D: usize>(
     let mut restored = Restored::default();
     if let Some(rows) = carried.as_ref().and_then(RunRecord::kept_series_rows) {
         // The checkpoint's own run directory (`RUN/checkpoints/FILE`) may be another one.
-        let origin = c.path.parent().and_then(Path::parent);
+        let origin = crate::io::checkpoint::run_folder_of(&c.path);
         restored.series = series_source(dir, origin, rows[0]).map(|from| (from, rows));
         if restored.series.is_none() {
             log::warn!(

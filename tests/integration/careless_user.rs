@@ -5,7 +5,7 @@
 //! closed or full standard output is no panic, a flow beyond its Mach limit stops, and the
 //! failure report says where and in which phase.
 
-use crate::common::{pipesph, repo, unique_dir, Run};
+use crate::common::{pipesph, repo, unique_dir, wait_for_lock, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -144,10 +144,7 @@ fn a_second_run_into_a_folder_in_use_is_refused_with_the_owner() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !out.join("pipesph.lock").exists() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    wait_for_lock(&out, Duration::from_secs(60));
     let owner = first.id().to_string();
     for args in [&[][..], &["--overwrite"][..]] {
         run(&poiseuille(), &out, args, &SHORT)
@@ -191,10 +188,7 @@ fn a_killed_restart_leaves_no_summary_of_the_earlier_run_and_no_temporary_files(
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !out.join("pipesph.lock").exists() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    wait_for_lock(&out, Duration::from_secs(60));
     std::thread::sleep(Duration::from_millis(300));
     restart.kill().unwrap(); // SIGKILL: no summary of its own
     restart.wait().unwrap();

@@ -299,10 +299,7 @@ fn sigterm_study(
         if stopped < stops {
             // Once the run steps (a restart rewrites particles.xmf only at its next output:
             // wait for the lock instead, which it takes first).
-            let deadline = Instant::now() + Duration::from_secs(120);
-            while !dir.join("pipesph.lock").exists() && Instant::now() < deadline {
-                std::thread::sleep(Duration::from_millis(2));
-            }
+            crate::common::wait_for_lock(&dir, Duration::from_secs(120));
             std::thread::sleep(Duration::from_secs_f64(0.3 + window_s * random()));
             let sent = Command::new("kill")
                 .args(["-TERM", &child.id().to_string()])

@@ -434,13 +434,12 @@ fn replay_record(
             case_path.display()
         ));
     }
-    let same = |a: &std::path::Path, b: &std::path::Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(a), Ok(b)) if a == b);
     let source_dir = if source.is_dir() {
         source
     } else {
         source.parent().unwrap_or(source)
     };
-    if same(source_dir, out_dir) {
+    if pipesph::run::folder::same_file(source_dir, out_dir) {
         return Err(format!(
             "the replay would overwrite its own record: give another --out than {}",
             out_dir.display()
@@ -510,10 +509,7 @@ fn main() -> ExitCode {
                 };
             // A restart goes on in the checkpoint's run directory by default.
             let restart_dir = restart.as_ref().and_then(|c| {
-                c.path
-                    .parent()
-                    .and_then(std::path::Path::parent)
-                    .map(std::path::Path::to_path_buf)
+                pipesph::io::checkpoint::run_folder_of(&c.path).map(std::path::Path::to_path_buf)
             });
             let out_dir = out
                 .or(restart_dir)

@@ -32,6 +32,15 @@ pub fn unique_dir(suite: &str, tag: &str) -> PathBuf {
     dir
 }
 
+/// Waits until the run writing `dir` holds its lock (`pipesph.lock`, taken before it writes
+/// anything), for at most `limit`.
+pub fn wait_for_lock(dir: &std::path::Path, limit: std::time::Duration) {
+    let deadline = std::time::Instant::now() + limit;
+    while !dir.join("pipesph.lock").exists() && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
 /// What one invocation did.
 pub struct Run {
     pub what: String,
